@@ -1,0 +1,25 @@
+# Two entry points for a fresh machine (Debian, Python 3.11): `make run` and `make test`.
+# Both create .venv and install the package with its test extra on first use.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+OUT ?= out
+
+.PHONY: setup run test diagrams clean
+
+$(BIN)/drake-aerial: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	$(BIN)/pip install --quiet -e '.[test]'
+	touch $@
+
+setup: $(BIN)/drake-aerial
+
+run: setup
+	$(BIN)/drake-aerial plan --scenario_name paper --out $(OUT)
+
+test: setup
+	MPLBACKEND=Agg $(BIN)/python -m pytest -q
+
+clean:
+	rm -rf $(VENV) $(OUT)

@@ -1,0 +1,1 @@
+"""Dynamics of the aerial manipulator in the paper's coordinates."""

@@ -1,0 +1,112 @@
+"""The passive decomposition of eqs. (2)-(3), computed from a MultibodyPlant.
+
+Paper coordinates: zeta = (v0, w0, rdot), body-frame base velocities. Drake's: v =
+(w_WB_W, v_WB_W, rdot). With c(r) the system COM in the base frame and J_c = dc/dr,
+
+    v0 = bp_dot + S_E mu,   S_E = [hat(c), -J_c],   mu = (w0, rdot),
+
+so that S^T M_t S = blockdiag(m I3, M(r)) and the shape system reads
+M(r) mu_dot + C(r, mu) mu = S_E^T F0 + (tau0, tau_r).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import JacobianWrtVariable
+
+from drake_aerial.math.jet import hat
+from drake_aerial.model import sdf
+from drake_aerial.model.plant import check_layout
+
+
+def paper_velocity_from_drake(R_WB, v):
+    """(v0, w0, rdot) in the base frame from Drake's (w_WB_W, v_WB_W, rdot)."""
+    R_WB = np.asarray(R_WB)
+    v = np.asarray(v)
+    return R_WB.T @ v[3:6], R_WB.T @ v[0:3], v[6:]
+
+
+def drake_velocity_from_paper(R_WB, v0, w0, rdot) -> np.ndarray:
+    """Drake's (w_WB_W, v_WB_W, rdot) from the paper's body-frame (v0, w0, rdot)."""
+    R_WB = np.asarray(R_WB)
+    return np.concatenate([R_WB @ np.asarray(w0), R_WB @ np.asarray(v0), np.asarray(rdot)])
+
+
+def velocity_map(R_WB, n: int) -> np.ndarray:
+    """T with v_drake = T zeta; paper generalized forces are then u = T^T tau_drake."""
+    T = np.zeros((6 + n, 6 + n))
+    T[0:3, 3:6] = R_WB
+    T[3:6, 0:3] = R_WB
+    T[6:, 6:] = np.eye(n)
+    return T
+
+
+@dataclass
+class Decomposition:
+    """The decomposed dynamics at one state (everything in the base frame)."""
+    m: float               # total mass
+    c: np.ndarray          # system COM in the base frame, measured from joint 1
+    S_E: np.ndarray        # 3 x (3+n), eq. (2)
+    M_t: np.ndarray        # mass matrix in the paper's velocities zeta, eq. (1)
+    M: np.ndarray          # shape mass matrix M(r), eq. (3)
+    C_mu: np.ndarray       # shape Coriolis term C(r, mu) mu, eq. (3)
+    R_WB: np.ndarray
+    mu: np.ndarray         # (w0, rdot)
+
+    def shape_acceleration(self, F0, tau0, tau_r) -> np.ndarray:
+        """mu_dot from the shape system of eq. (3)."""
+        tau_E = self.S_E.T @ np.asarray(F0) + np.concatenate([tau0, tau_r])
+        return np.linalg.solve(self.M, tau_E - self.C_mu)
+
+    def shape_torques(self, mu_dot, F0) -> np.ndarray:
+        """(tau0, tau_r) giving mu_dot under the base force F0: eq. (3) solved for them."""
+        return self.M @ np.asarray(mu_dot) + self.C_mu - self.S_E.T @ np.asarray(F0)
+
+
+class DynamicsDecomposition:
+    """Evaluates eqs. (2)-(3) on a plant (the controller's own model).
+
+    Every term comes from the plant's own kinematics and dynamics (mass matrix, bias
+    term, COM Jacobian and its bias), never from a hand-derived model.
+    """
+
+    def __init__(self, plant: MultibodyPlant, n: int):
+        self.plant = plant
+        self.n = n
+        self.layout = check_layout(plant, n)
+        self.context = plant.CreateDefaultContext()
+        self.base_frame = plant.GetBodyByName(sdf.BASE_BODY).body_frame()
+        self.m = plant.CalcTotalMass(self.context)
+
+    def evaluate(self, q, v) -> Decomposition:
+        plant, context, n = self.plant, self.context, self.n
+        plant.SetPositions(context, q)
+        plant.SetVelocities(context, v)
+        R_WB = self.layout.rotation(q)
+        p_WB = np.asarray(q[4:7])
+        c = R_WB.T @ (plant.CalcCenterOfMassPositionInWorld(context) - p_WB)
+        B = self.base_frame
+        J_c = plant.CalcJacobianCenterOfMassTranslationalVelocity(
+            context, JacobianWrtVariable.kV, B, B)[:, 6:]
+        Jdot_c_rdot = plant.CalcBiasCenterOfMassTranslationalAcceleration(
+            context, JacobianWrtVariable.kV, B, B)
+        S_E = np.hstack([hat(c), -J_c])
+        T = velocity_map(R_WB, n)
+        M_drake = plant.CalcMassMatrix(context)
+        M_t = T.T @ M_drake @ T
+        Delta = np.vstack([S_E, np.eye(3 + n)])
+        M = Delta.T @ M_t @ Delta
+        v0, w0, rdot = paper_velocity_from_drake(R_WB, v)
+        # Drake's vdot while eta = (bp_dot, mu) stays constant, d(T S)/dt eta: only the
+        # base's linear rows move (T's rotation blocks and S_E's dependence on r).
+        dv0 = np.cross(w0, v0) + np.cross(J_c @ rdot, w0) - Jdot_c_rdot
+        vdot_bias = np.zeros(6 + n)
+        vdot_bias[3:6] = R_WB @ dv0
+        generalized = (M_drake @ vdot_bias + plant.CalcBiasTerm(context)
+                       - plant.CalcGravityGeneralizedForces(context))
+        C_mu = Delta.T @ (T.T @ generalized)
+        return Decomposition(m=self.m, c=c, S_E=S_E, M_t=M_t, M=M, C_mu=C_mu, R_WB=R_WB,
+                             mu=np.concatenate([w0, rdot]))

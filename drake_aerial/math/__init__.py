@@ -1,0 +1,1 @@
+"""Pure math: jets (Taylor-mode arithmetic) and the SO(3) maps of the paper."""

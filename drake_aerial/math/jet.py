@@ -1,0 +1,255 @@
+"""Taylor-mode (jet) arithmetic: a value together with its first K time derivatives.
+
+A `Jet` stores normalised Taylor coefficients c[k] = x^(k)(t) / k! of a scalar, vector
+or matrix function of time, so products are Cauchy products and the chain rule never has
+to be expanded by hand. Every flatness map in this package is written once, on jets.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+class Jet:
+    """A truncated Taylor series in time with array-valued coefficients.
+
+    ``coefficients`` has shape ``(order + 1, *shape)``; ``coefficients[k]`` is the k-th
+    derivative divided by k!.
+    """
+
+    __slots__ = ("c",)
+    __array_ufunc__ = None  # ndarray (op) Jet defers to Jet's reflected operators
+
+    def __init__(self, coefficients):
+        self.c = np.asarray(coefficients, dtype=float)
+        if self.c.ndim == 0:
+            raise ValueError("Jet coefficients need a leading order axis")
+
+    # ----- construction and read-out -------------------------------------------------
+    @staticmethod
+    def from_derivatives(derivatives) -> "Jet":
+        """Builds a jet from [x, x', x'', ...] (each an array of one shape)."""
+        d = np.asarray(derivatives, dtype=float)
+        scale = np.array([1.0 / math.factorial(k) for k in range(d.shape[0])])
+        return Jet(d * scale.reshape((-1,) + (1,) * (d.ndim - 1)))
+
+    @staticmethod
+    def constant(value, order: int) -> "Jet":
+        value = np.asarray(value, dtype=float)
+        c = np.zeros((order + 1,) + value.shape)
+        c[0] = value
+        return Jet(c)
+
+    @property
+    def order(self) -> int:
+        return self.c.shape[0] - 1
+
+    @property
+    def shape(self) -> tuple:
+        return self.c.shape[1:]
+
+    @property
+    def value(self) -> np.ndarray:
+        return self.c[0]
+
+    def derivative_value(self, k: int) -> np.ndarray:
+        """The k-th time derivative at the expansion point."""
+        return self.c[k] * math.factorial(k)
+
+    def derivatives(self) -> np.ndarray:
+        """All derivatives, shape (order + 1, *shape)."""
+        scale = np.array([math.factorial(k) for k in range(self.order + 1)], dtype=float)
+        return self.c * scale.reshape((-1,) + (1,) * len(self.shape))
+
+    def differentiate(self) -> "Jet":
+        """The jet of the time derivative (one order lower)."""
+        k = np.arange(1, self.order + 1, dtype=float)
+        return Jet(self.c[1:] * k.reshape((-1,) + (1,) * len(self.shape)))
+
+    def truncate(self, order: int) -> "Jet":
+        return Jet(self.c[: order + 1])
+
+    def __getitem__(self, index) -> "Jet":
+        if not isinstance(index, tuple):
+            index = (index,)
+        return Jet(self.c[(slice(None),) + index])
+
+    @property
+    def T(self) -> "Jet":
+        return Jet(np.swapaxes(self.c, -1, -2))
+
+    def reshape(self, *shape) -> "Jet":
+        return Jet(self.c.reshape((self.c.shape[0],) + tuple(shape)))
+
+    def __repr__(self) -> str:
+        return f"Jet(order={self.order}, shape={self.shape}, value={self.value!r})"
+
+    # ----- arithmetic ----------------------------------------------------------------
+    def _coerce(self, other) -> "Jet":
+        if isinstance(other, Jet):
+            return other
+        return Jet.constant(other, self.order)
+
+    def _common_order(self, other: "Jet") -> int:
+        return min(self.order, other.order)
+
+    def __add__(self, other):
+        other = self._coerce(other)
+        k = self._common_order(other)
+        return Jet(self.c[: k + 1] + other.c[: k + 1])
+
+    __radd__ = __add__
+
+    def __neg__(self):
+        return Jet(-self.c)
+
+    def __sub__(self, other):
+        return self + (-self._coerce(other))
+
+    def __rsub__(self, other):
+        return self._coerce(other) - self
+
+    def __mul__(self, other):
+        if not isinstance(other, Jet):
+            other = np.asarray(other, dtype=float)
+            return Jet(self.c * other)
+        return _cauchy(self, other, np.multiply)
+
+    __rmul__ = __mul__
+
+    def __matmul__(self, other):
+        if not isinstance(other, Jet):
+            return Jet(self.c @ np.asarray(other, dtype=float))
+        return _cauchy(self, other, np.matmul)
+
+    def __rmatmul__(self, other):
+        other = np.asarray(other, dtype=float)
+        if self.c.ndim == 2:  # a vector-valued jet: matrix times each coefficient
+            return Jet((other @ self.c.T).T)
+        return Jet(other @ self.c)
+
+    def __truediv__(self, other):
+        if not isinstance(other, Jet):
+            return Jet(self.c / np.asarray(other, dtype=float))
+        return other.reciprocal() * self
+
+    def __rtruediv__(self, other):
+        return self.reciprocal() * other
+
+    def reciprocal(self) -> "Jet":
+        """1 / x, elementwise."""
+        a = self.c
+        if np.any(a[0] == 0.0):
+            raise ZeroDivisionError("Jet.reciprocal: value is zero")
+        q = np.zeros_like(a)
+        q[0] = 1.0 / a[0]
+        for k in range(1, a.shape[0]):
+            s = sum(a[i] * q[k - i] for i in range(1, k + 1))
+            q[k] = -s / a[0]
+        return Jet(q)
+
+    def sum(self, axis=-1) -> "Jet":
+        axis = axis if axis < 0 else axis + 1
+        return Jet(self.c.sum(axis=axis))
+
+
+def _cauchy(a: Jet, b: Jet, op) -> Jet:
+    k_max = min(a.order, b.order)
+    first = op(a.c[0], b.c[0])
+    out = np.zeros((k_max + 1,) + np.shape(first))
+    out[0] = first
+    for k in range(1, k_max + 1):
+        out[k] = sum(op(a.c[i], b.c[k - i]) for i in range(k + 1))
+    return Jet(out)
+
+
+# ----- elementary functions (scalar-shaped or elementwise) -----------------------------
+def sqrt(x: Jet) -> Jet:
+    a = x.c
+    if np.any(a[0] <= 0.0):
+        raise ValueError("jet sqrt needs a positive value (its derivative is singular at 0)")
+    s = np.zeros_like(a)
+    s[0] = np.sqrt(a[0])
+    for k in range(1, a.shape[0]):
+        acc = sum(s[i] * s[k - i] for i in range(1, k))
+        s[k] = (a[k] - acc) / (2.0 * s[0])
+    return Jet(s)
+
+
+def sin_cos(x: Jet) -> tuple[Jet, Jet]:
+    """sin and cos of a jet by the recurrences k s_k = sum j u_j c_{k-j}, etc."""
+    u = x.c
+    s = np.zeros_like(u)
+    c = np.zeros_like(u)
+    s[0], c[0] = np.sin(u[0]), np.cos(u[0])
+    for k in range(1, u.shape[0]):
+        s[k] = sum(j * u[j] * c[k - j] for j in range(1, k + 1)) / k
+        c[k] = -sum(j * u[j] * s[k - j] for j in range(1, k + 1)) / k
+    return Jet(s), Jet(c)
+
+
+def integrate(rate: Jet, initial) -> Jet:
+    """The jet whose derivative is ``rate`` and whose value is ``initial``."""
+    r = rate.c
+    out = np.zeros((r.shape[0] + 1,) + r.shape[1:])
+    out[0] = initial
+    for k in range(1, r.shape[0] + 1):
+        out[k] = r[k - 1] / k
+    return Jet(out)
+
+
+def atan2(y: Jet, x: Jet, value=None) -> Jet:
+    """atan2 of jets; ``value`` overrides the zeroth coefficient (to pick a branch)."""
+    theta0 = np.arctan2(y.value, x.value) if value is None else value
+    rate = (x * y.differentiate() - y * x.differentiate()) / (x * x + y * y)
+    return integrate(rate, theta0)
+
+
+# ----- polymorphic helpers: the same formula on floats and on jets ---------------------
+def dot(a, b):
+    """Inner product over the last axis, for arrays or jets."""
+    if isinstance(a, Jet) or isinstance(b, Jet):
+        prod = a * b if isinstance(a, Jet) else b * a
+        return prod.sum(-1)
+    return np.dot(a, b)
+
+
+def hat(w):
+    """The skew matrix of a 3-vector (array or jet)."""
+    if isinstance(w, Jet):
+        c = w.c
+        out = np.zeros((c.shape[0], 3, 3))
+        out[:, 0, 1], out[:, 0, 2] = -c[:, 2], c[:, 1]
+        out[:, 1, 0], out[:, 1, 2] = c[:, 2], -c[:, 0]
+        out[:, 2, 0], out[:, 2, 1] = -c[:, 1], c[:, 0]
+        return Jet(out)
+    x, y, z = w
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+def vee(W):
+    """The 3-vector of a skew matrix (array or jet); uses the antisymmetric part."""
+    if isinstance(W, Jet):
+        c = W.c
+        return Jet(0.5 * np.stack(
+            [c[:, 2, 1] - c[:, 1, 2], c[:, 0, 2] - c[:, 2, 0], c[:, 1, 0] - c[:, 0, 1]],
+            axis=-1))
+    return 0.5 * np.array([W[2, 1] - W[1, 2], W[0, 2] - W[2, 0], W[1, 0] - W[0, 1]])
+
+
+def cross(a, b):
+    return hat(a) @ b
+
+
+def rotation_about_axis(axis, angle) -> Jet | np.ndarray:
+    """exp(angle * hat(axis)) for a fixed unit axis and a scalar angle (array or jet)."""
+    K = hat(np.asarray(axis, dtype=float))
+    K2 = K @ K
+    if isinstance(angle, Jet):
+        s, c = sin_cos(angle)
+        out = s.c[:, None, None] * K - c.c[:, None, None] * K2
+        out[0] += np.eye(3) + K2  # the constant part I + K^2 lives in the value only
+        return Jet(out)
+    return np.eye(3) + np.sin(angle) * K + (1.0 - np.cos(angle)) * K2

@@ -1,0 +1,1 @@
+"""The aerial manipulator's parameters, SDFormat model and MultibodyPlant helpers."""

@@ -1,0 +1,163 @@
+"""Flat-output trajectories y1(t) = (h_t(t), r2..rn(t)) with exact derivatives to order 4.
+
+Each family is a dataclass (so a scenario can give it in YAML) with ``evaluate(t)``
+returning jets of the end-effector pose; joint references are `JointReference` lists.
+"""
+
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.math import RollPitchYaw
+
+from drake_aerial.math.jet import Jet, rotation_about_axis
+from drake_aerial.math.so3 import log_so3
+
+#: Derivative order every flat output supplies (COM snap needs the 4th).
+FLAT_ORDER = 4
+
+
+@dataclass
+class FlatOutput:
+    """y1 at one time, as jets of order FLAT_ORDER."""
+    t: float
+    R_t: Jet      # end-effector attitude R_WE, shape (3, 3)
+    p_t: Jet      # end-effector position p_WE, shape (3,)
+    r_rest: Jet   # joints r2..rn, shape (n - 1,)
+
+
+@dataclass
+class ScrewTrajectory:
+    """p_t = offset + (radius cos(w t), handedness radius sin(w t), climb_rate t),
+    R_t = exp((attitude_rate t + attitude_phase) hat(a)), a = attitude_axis / |.|.
+
+    The defaults are the paper's example in Drake's z-up world (DESIGN.md section 3).
+    """
+    # Circle radius (m) and angular rate (rad/s).
+    radius: float = 2.0
+    angular_rate: float = math.sqrt(2.0)
+    # +1 or -1: direction of travel around the circle, seen from +z.
+    handedness: float = -1.0
+    # Vertical speed (m/s).
+    climb_rate: float = -1.0
+    # Constant added to the position (m).
+    offset: list[float] = field(default_factory=lambda: [-2.0, 0.0, 0.0])
+    # Attitude: rotation axis (any nonzero vector), rate (rad/s) and phase (rad).
+    attitude_axis: list[float] = field(default_factory=lambda: [0.0, -0.5, -1.0])
+    attitude_rate: float = math.sqrt(2.0)
+    attitude_phase: float = math.pi
+
+    def validate(self) -> "ScrewTrajectory":
+        axis = np.asarray(self.attitude_axis, dtype=float)
+        if axis.shape != (3,) or not np.linalg.norm(axis) > 1e-12:
+            raise ValueError(f"attitude_axis={self.attitude_axis!r} must be a nonzero 3-vector")
+        if self.handedness not in (1.0, -1.0):
+            raise ValueError(f"handedness={self.handedness!r} must be +1 or -1")
+        return self
+
+    def pose(self, t: float, order: int = FLAT_ORDER) -> tuple[Jet, Jet]:
+        w, rho = self.angular_rate, self.radius
+        p = np.zeros((order + 1, 3))
+        for k in range(order + 1):
+            phase = w * t + k * math.pi / 2.0
+            p[k, 0] = rho * w**k * math.cos(phase)
+            p[k, 1] = self.handedness * rho * w**k * math.sin(phase)
+        p[0] += np.asarray(self.offset, float) + [0.0, 0.0, self.climb_rate * t]
+        if order >= 1:
+            p[1, 2] += self.climb_rate
+        a = np.asarray(self.attitude_axis, float)
+        a = a / np.linalg.norm(a)
+        angle = Jet.from_derivatives(
+            [self.attitude_rate * t + self.attitude_phase, self.attitude_rate]
+            + [0.0] * (order - 1))
+        return rotation_about_axis(a, angle), Jet.from_derivatives(p)
+
+
+# The C^4 smoothstep: s(0)=0, s(1)=1 and derivatives 1..4 vanish at both ends.
+_SMOOTHSTEP = np.polynomial.Polynomial([0, 0, 0, 0, 0, 126, -420, 540, -315, 70])
+
+
+def _smoothstep_jet(tau: float, duration: float, order: int) -> Jet:
+    """Jet in t of s((t - t0) / duration), given tau = (t - t0) / duration."""
+    values, poly = [], _SMOOTHSTEP
+    for k in range(order + 1):
+        values.append(poly(tau) / duration**k)
+        poly = poly.deriv()
+    return Jet.from_derivatives(values)
+
+
+@dataclass
+class WaypointTrajectory:
+    """Timed end-effector pose waypoints, joined by a C^4 interpolation that comes to
+    rest at every waypoint: position along the straight segment and attitude along the
+    geodesic, both timed by the degree-9 smoothstep (derivatives 1..4 vanish at the
+    waypoints). The pose is held before the first and after the last time.
+    """
+    # Strictly increasing waypoint times (s).
+    times: list[float] = field(default_factory=lambda: [0.0, 2.0])
+    # End-effector positions p_WE (m), one per time.
+    positions: list[list[float]] = field(
+        default_factory=lambda: [[0.0, 0.0, 0.0], [0.5, 0.0, 0.5]])
+    # End-effector attitudes as roll-pitch-yaw (rad, Drake's RollPitchYaw), one per time.
+    rpy: list[list[float]] = field(
+        default_factory=lambda: [[0.0, 0.0, 0.0], [0.0, 0.0, 0.5]])
+
+    def validate(self) -> "WaypointTrajectory":
+        times = np.asarray(self.times, dtype=float)
+        if times.ndim != 1 or times.size < 2 or np.any(np.diff(times) <= 0):
+            raise ValueError(f"times={self.times!r} must be >= 2 strictly increasing values")
+        for name in ("positions", "rpy"):
+            value = np.asarray(getattr(self, name), dtype=float)
+            if value.shape != (times.size, 3) or not np.all(np.isfinite(value)):
+                raise ValueError(f"{name} must hold one finite 3-vector per time "
+                                 f"({times.size}), got shape {value.shape}")
+        return self
+
+    def pose(self, t: float, order: int = FLAT_ORDER) -> tuple[Jet, Jet]:
+        times = np.asarray(self.times, float)
+        positions = np.asarray(self.positions, float)
+        rotations = [RollPitchYaw(rpy).ToRotationMatrix().matrix() for rpy in self.rpy]
+        i = int(np.clip(np.searchsorted(times, t, side="right") - 1, 0, times.size - 2))
+        duration = times[i + 1] - times[i]
+        tau = float(np.clip((t - times[i]) / duration, 0.0, 1.0))
+        s = _smoothstep_jet(tau, duration, order)
+        p = Jet.constant(positions[i], order) + s.reshape(1) * (positions[i + 1] - positions[i])
+        xi = log_so3(rotations[i].T @ rotations[i + 1])
+        angle = float(np.linalg.norm(xi))
+        if angle < 1e-12:
+            R = Jet.constant(rotations[i], order)
+        else:
+            R = rotations[i] @ rotation_about_axis(xi / angle, s * angle)
+        return R, p
+
+
+@dataclass
+class JointReference:
+    """r_j(t) = value + amplitude sin(2 pi frequency t + phase) (rad)."""
+    value: float = 0.0
+    amplitude: float = 0.0
+    frequency: float = 0.0   # Hz
+    phase: float = 0.0       # rad
+
+    def jet(self, t: float, order: int = FLAT_ORDER) -> Jet:
+        w = 2.0 * math.pi * self.frequency
+        d = [self.amplitude * w**k * math.sin(w * t + self.phase + k * math.pi / 2.0)
+             for k in range(order + 1)]
+        d[0] += self.value
+        return Jet.from_derivatives(d)
+
+
+def evaluate_flat_output(pose_trajectory, joints: list[JointReference], t: float,
+                         order: int = FLAT_ORDER) -> FlatOutput:
+    """y1(t) as jets: the pose family plus the references of joints 2..n."""
+    R_t, p_t = pose_trajectory.pose(t, order)
+    if joints:
+        r_rest = Jet(np.stack([j.jet(t, order).c for j in joints], axis=-1))
+    else:
+        r_rest = Jet(np.zeros((order + 1, 0)))
+    return FlatOutput(t=t, R_t=R_t, p_t=p_t, r_rest=r_rest)
+
+
+__all__ = ["FLAT_ORDER", "FlatOutput", "ScrewTrajectory", "WaypointTrajectory",
+           "JointReference", "evaluate_flat_output"]

@@ -1,0 +1,136 @@
+"""The typed Scenario (hardware_sim style) and its YAML loading.
+
+(No `from __future__ import annotations` in modules of YAML dataclasses: Drake's
+yaml_load_typed reads field types at run time.)
+
+A scenario is read in two passes with Drake's ``yaml_load_typed``: the named scenario
+from a file (by default the shipped ``scenarios/scenarios.yaml``), then override text.
+"""
+
+
+import contextlib
+import math
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from pydrake.common.yaml import yaml_load, yaml_load_typed
+from pydrake.math import RollPitchYaw
+from pydrake.systems.analysis import SimulatorConfig
+
+from drake_aerial.model.parameters import SHIPPED_MODELS, AerialManipulatorParameters
+from drake_aerial.model.plant import shipped_model_url
+from drake_aerial.planning.trajectories import (
+    JointReference, ScrewTrajectory, WaypointTrajectory)
+
+SCENARIOS_FILE = Path(__file__).resolve().parent / "scenarios" / "scenarios.yaml"
+DEFAULT_SCENARIO_NAME = "paper"
+
+
+@dataclass
+class Scenario:
+    # Name of a shipped model (drake_aerial/models/NAME.sdf): "paper" or "three_joint".
+    model: str = "paper"
+    # A model of your own, replacing `model` when given (parsed from generated SDFormat).
+    custom_model: typing.Optional[AerialManipulatorParameters] = None
+    # The desired end-effector pose h_t,d(t): !ScrewTrajectory or !WaypointTrajectory.
+    trajectory: typing.Union[ScrewTrajectory, WaypointTrajectory] = field(
+        default_factory=ScrewTrajectory)
+    # References r2,d..rn,d (rad), one per joint after the first.
+    joint_references: list[JointReference] = field(
+        default_factory=lambda: [JointReference(value=0.2)])
+    # Initial base origin p_WB (m) and attitude as roll-pitch-yaw (rad), paper section IV.
+    initial_base_position: list[float] = field(default_factory=lambda: [1.0, 0.0, 0.0])
+    initial_base_rpy: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # Initial joints r1..rn (rad) and velocities (base at rest unless given).
+    initial_joints: list[float] = field(default_factory=lambda: [-0.5, 0.5])
+    # Length of the run and of the plan (s).
+    duration: float = 10.0
+    # Sample interval of `drake-aerial plan` (s).
+    plan_time_step: float = 0.01
+    # Drake's simulator settings (integrator, accuracy, real-time rate).
+    simulator_config: SimulatorConfig = field(default_factory=lambda: SimulatorConfig(
+        integration_scheme="runge_kutta3", accuracy=1e-6, max_step_size=0.01,
+        target_realtime_rate=0.0, publish_every_time_step=False))
+    # Seed of every random quantity of a run.
+    random_seed: int = 0
+
+    def parameters(self) -> AerialManipulatorParameters:
+        """The true (plant) parameters: the custom model, else the named shipped one."""
+        if self.custom_model is not None:
+            return self.custom_model.validate()
+        if self.model not in SHIPPED_MODELS:
+            raise ValueError(f"model={self.model!r} is not a shipped model "
+                             f"({', '.join(sorted(SHIPPED_MODELS))})")
+        return SHIPPED_MODELS[self.model]()
+
+    def model_url(self) -> typing.Optional[str]:
+        """The shipped model's package:// URL; None for a custom model."""
+        return None if self.custom_model is not None else shipped_model_url(self.model)
+
+    def initial_rotation(self) -> np.ndarray:
+        return RollPitchYaw(self.initial_base_rpy).ToRotationMatrix().matrix()
+
+    def validate(self) -> "Scenario":
+        """Raises ValueError naming the first bad field."""
+        n = self.parameters().n
+        self.trajectory.validate()
+        _positive("duration", self.duration)
+        _positive("plan_time_step", self.plan_time_step)
+        if len(self.joint_references) != n - 1:
+            raise ValueError(f"joint_references has {len(self.joint_references)} entries; "
+                             f"model {self.model!r} needs n - 1 = {n - 1}")
+        if len(self.initial_joints) != n:
+            raise ValueError(f"initial_joints has {len(self.initial_joints)} entries; "
+                             f"model {self.model!r} needs n = {n}")
+        for name in ("initial_base_position", "initial_base_rpy"):
+            value = np.asarray(getattr(self, name), dtype=float)
+            if value.shape != (3,) or not np.all(np.isfinite(value)):
+                raise ValueError(f"{name}={getattr(self, name)!r} must be a finite 3-vector")
+        return self
+
+
+def _positive(name: str, value) -> None:
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        raise ValueError(f"{name}={value!r} must be positive")
+
+
+def load_scenario(*, filename: str | Path | None = None, scenario_name: str | None = None,
+                  scenario_text: str = "{}") -> Scenario:
+    """Loads and validates a scenario; errors are one-line ValueErrors."""
+    filename = SCENARIOS_FILE if filename is None else Path(filename)
+    scenario_name = scenario_name or DEFAULT_SCENARIO_NAME
+    if not filename.is_file():
+        raise ValueError(f"scenario file {str(filename)!r} does not exist")
+    names = scenario_names(filename)
+    if scenario_name not in names:
+        raise ValueError(f"no scenario {scenario_name!r} in {filename} "
+                         f"(it has: {', '.join(names)})")
+    with _one_line_errors(f"scenario {scenario_name!r} of {filename.name}"):
+        result = yaml_load_typed(schema=Scenario, filename=str(filename),
+                                 child_name=scenario_name, defaults=Scenario())
+    with _one_line_errors("scenario_text"):
+        result = yaml_load_typed(schema=Scenario, data=scenario_text, defaults=result)
+    return result.validate()
+
+
+@contextlib.contextmanager
+def _one_line_errors(what: str):
+    """Turns the YAML loader's errors (of several types) into one-line ValueErrors."""
+    try:
+        yield
+    except Exception as e:  # noqa: BLE001 - yaml_load_typed raises many types
+        message = " ".join(str(e).split()) or type(e).__name__
+        raise ValueError(f"bad {what}: {message}") from None
+
+
+def scenario_names(filename: str | Path | None = None) -> list[str]:
+    """The scenario names (top-level keys) of a scenarios file."""
+    data = yaml_load(filename=str(SCENARIOS_FILE if filename is None else filename))
+    if not isinstance(data, dict):
+        raise ValueError(f"{filename} must map scenario names to scenarios")
+    return list(data.keys())
+
+
+__all__ = ["Scenario", "load_scenario", "scenario_names", "SCENARIOS_FILE"]

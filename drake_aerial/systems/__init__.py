@@ -1,0 +1,1 @@
+"""The paper's blocks (Fig. 3) as Drake LeafSystems."""

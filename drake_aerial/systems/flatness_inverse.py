@@ -1,0 +1,125 @@
+"""FlatnessInverse: y1,d and its derivatives -> y2,d, the reference state and the
+feed-forward input (Proposition 1, Theorem 1)."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from drake_aerial.dynamics.decomposition import DynamicsDecomposition
+from drake_aerial.dynamics.feedforward import (
+    feedforward_input, reference_q, reference_v, reference_vdot)
+from drake_aerial.model.parameters import AerialManipulatorParameters
+from drake_aerial.model.plant import make_plant
+from drake_aerial.planning.flatness import Reference, flatness_inverse
+from drake_aerial.planning.trajectories import FLAT_ORDER
+from drake_aerial.systems.caching import object_value_producer
+from drake_aerial.systems.trajectory_source import flat_output_from_ports
+
+_K = FLAT_ORDER + 1
+
+#: How often the r1a and phi branches follow the reference (s); a binary-exact period.
+BRANCH_UPDATE_PERIOD = 1.0 / 128.0
+
+
+def y2_derivatives(reference: Reference) -> np.ndarray:
+    """[p (5x3), R0l (5x9, row-major), r_f = (r1a, r2..rn) (5xn)] stacked by order."""
+    return np.concatenate([reference.p_com.derivatives().ravel(),
+                           reference.R0l.derivatives().ravel(),
+                           reference.r_f_derivatives().ravel()])
+
+
+class FlatnessInverse(LeafSystem):
+    """Maps the desired flat output to everything the controllers need.
+
+    .. pydrake_system::
+
+        name: FlatnessInverse
+        input_ports:
+        - R_WE_derivatives
+        - p_WE_derivatives
+        - r_rest_derivatives
+        output_ports:
+        - reference_state
+        - reference_acceleration
+        - feedforward_input
+        - y2_derivatives
+        - margins
+
+    ``reference_state`` is the reference in the plant's layout (q, v); ``feedforward_input``
+    is (<F0, z1>, <F0, z1_perp>, tau0, tau_r); ``y2_derivatives`` stacks the derivatives
+    0..4 of p_d, R0l,d and r_f,d = (r1a,d, r2,d..rn,d); ``margins`` is (1 + z1^T R1 z1,
+    |(F_d - m g) x R0 z1| / |F_d - m g|). The discrete state holds the branches of r1a
+    and phi (both defined modulo 2 pi), which follow the reference every
+    BRANCH_UPDATE_PERIOD so that the outputs are continuous in time.
+
+    The feed-forward torques use ``controller_parameters`` (the controller's own,
+    possibly perturbed model); by default the nominal ``parameters``.
+    """
+
+    def __init__(self, *, parameters: AerialManipulatorParameters,
+                 controller_parameters: AerialManipulatorParameters | None = None,
+                 initial_r1a: float = 0.0, initial_phi: float = 0.0):
+        super().__init__()
+        self._parameters = parameters.validate()
+        n = parameters.n
+        model = controller_parameters or parameters
+        self._decomposition = DynamicsDecomposition(make_plant(model), n)
+        self._R = self.DeclareVectorInputPort("R_WE_derivatives", 9 * _K)
+        self._p = self.DeclareVectorInputPort("p_WE_derivatives", 3 * _K)
+        self._r = self.DeclareVectorInputPort("r_rest_derivatives", (n - 1) * _K)
+        self._branches = self.DeclareDiscreteState(np.array([initial_r1a, initial_phi]))
+        self.DeclarePeriodicDiscreteUpdateEvent(
+            BRANCH_UPDATE_PERIOD, 0.0, self._update_branches)
+        sources = {self.time_ticket(), self.xd_ticket(), self._R.ticket(),
+                   self._p.ticket(), self._r.ticket()}
+        self._reference = self.DeclareCacheEntry(
+            description="reference", value_producer=object_value_producer(self._calc),
+            prerequisites_of_calc=sources)
+        self.DeclareVectorOutputPort("reference_state", 13 + 2 * n, self._calc_state,
+                                     prerequisites_of_calc=sources)
+        self.DeclareVectorOutputPort("reference_acceleration", 6 + n, self._calc_vdot,
+                                     prerequisites_of_calc=sources)
+        self.DeclareVectorOutputPort("feedforward_input", 5 + n, self._calc_feedforward,
+                                     prerequisites_of_calc=sources)
+        self.DeclareVectorOutputPort("y2_derivatives", (12 + n) * _K,
+                                     self._calc_y2, prerequisites_of_calc=sources)
+        self.DeclareVectorOutputPort("margins", 2, self._calc_margins,
+                                     prerequisites_of_calc=sources)
+
+    def _calc(self, context):
+        flat = flat_output_from_ports(context.get_time(), self._R.Eval(context),
+                                      self._p.Eval(context), self._r.Eval(context))
+        r1a_branch, phi_branch = context.get_discrete_state(self._branches).value()
+        reference = flatness_inverse(self._parameters, flat, r1a_branch=r1a_branch,
+                                     phi_branch=phi_branch)
+        return reference, np.concatenate(feedforward_input(self._decomposition, reference))
+
+    def reference(self, context) -> Reference:
+        """The Reference at the context's time (computed once per time and input)."""
+        return self._reference.Eval(context)[0]
+
+    def _update_branches(self, context, discrete_state):
+        reference = self.reference(context)
+        discrete_state.set_value(
+            self._branches, [float(reference.r1a.value), float(reference.phi.value)])
+
+    def _calc_state(self, context, output: BasicVector):
+        reference = self.reference(context)
+        output.SetFromVector(np.concatenate([reference_q(reference), reference_v(reference)]))
+
+    def _calc_vdot(self, context, output: BasicVector):
+        output.SetFromVector(reference_vdot(self.reference(context)))
+
+    def _calc_feedforward(self, context, output: BasicVector):
+        output.SetFromVector(self._reference.Eval(context)[1])
+
+    def _calc_y2(self, context, output: BasicVector):
+        output.SetFromVector(y2_derivatives(self.reference(context)))
+
+    def _calc_margins(self, context, output: BasicVector):
+        reference = self.reference(context)
+        output.SetFromVector([reference.margin_tilt, reference.margin_force])
+
+
+__all__ = ["FlatnessInverse", "y2_derivatives", "BRANCH_UPDATE_PERIOD"]
