@@ -78,6 +78,9 @@ class Jet:
 
     @property
     def T(self) -> "Jet":
+        """Transpose of a matrix-valued jet (a vector's transpose is itself, as in numpy)."""
+        if len(self.shape) < 2:
+            return self
         return Jet(np.swapaxes(self.c, -1, -2))
 
     def reshape(self, *shape) -> "Jet":
@@ -98,7 +101,8 @@ class Jet:
     def __add__(self, other):
         other = self._coerce(other)
         k = self._common_order(other)
-        return Jet(self.c[: k + 1] + other.c[: k + 1])
+        ndim = max(len(self.shape), len(other.shape))
+        return Jet(_lift(self.c[: k + 1], ndim) + _lift(other.c[: k + 1], ndim))
 
     __radd__ = __add__
 
@@ -114,7 +118,7 @@ class Jet:
     def __mul__(self, other):
         if not isinstance(other, Jet):
             other = np.asarray(other, dtype=float)
-            return Jet(self.c * other)
+            return Jet(_lift(self.c, other.ndim) * other)
         return _cauchy(self, other, np.multiply)
 
     __rmul__ = __mul__
@@ -132,7 +136,8 @@ class Jet:
 
     def __truediv__(self, other):
         if not isinstance(other, Jet):
-            return Jet(self.c / np.asarray(other, dtype=float))
+            other = np.asarray(other, dtype=float)
+            return Jet(_lift(self.c, other.ndim) / other)
         return other.reciprocal() * self
 
     def __rtruediv__(self, other):
@@ -153,6 +158,15 @@ class Jet:
     def sum(self, axis=-1) -> "Jet":
         axis = axis if axis < 0 else axis + 1
         return Jet(self.c.sum(axis=axis))
+
+
+def _lift(c: np.ndarray, ndim: int) -> np.ndarray:
+    """Coefficients with singleton axes inserted after the order axis, so that a jet of
+    value shape S broadcasts against arrays of ``ndim`` dimensions as a value would."""
+    missing = ndim - (c.ndim - 1)
+    if missing <= 0:
+        return c
+    return c.reshape((c.shape[0],) + (1,) * missing + c.shape[1:])
 
 
 def _cauchy(a: Jet, b: Jet, op) -> Jet:

@@ -101,7 +101,7 @@ def base_attitude_from_force(parameters: AerialManipulatorParameters, R0l: Jet, 
     gravity_force = np.array([0.0, 0.0, -parameters.total_mass * parameters.gravity])
     f = R0l.T @ (F_d - gravity_force)  # eq. (15): exp(phi z1^) F0
     along = dot(f, z1)
-    f_perp = f - along.reshape(1) * z1
+    f_perp = f - along * z1
     norm_f = float(np.linalg.norm(f.value))
     perp = float(np.linalg.norm(f_perp.value))
     margin = perp / norm_f if norm_f > 0 else 0.0

@@ -122,7 +122,7 @@ class WaypointTrajectory:
         duration = times[i + 1] - times[i]
         tau = float(np.clip((t - times[i]) / duration, 0.0, 1.0))
         s = _smoothstep_jet(tau, duration, order)
-        p = Jet.constant(positions[i], order) + s.reshape(1) * (positions[i + 1] - positions[i])
+        p = Jet.constant(positions[i], order) + s * (positions[i + 1] - positions[i])
         xi = log_so3(rotations[i].T @ rotations[i + 1])
         angle = float(np.linalg.norm(xi))
         if angle < 1e-12:
