@@ -1,4 +1,5 @@
-"""The `drake-aerial` command: plan a reference along a scenario's trajectory.
+"""The `drake-aerial` command: `plan` a reference along a scenario's trajectory,
+`simulate` the closed loop, or export the `diagram` graphs.
 
 Scenarios are read as in Drake's hardware_sim: the named scenario from a YAML file (by
 default the shipped one), then --scenario_text on top. Errors print one line and exit 2.
@@ -39,6 +40,42 @@ def run_plan(args) -> int:
     return 0
 
 
+def run_simulate(args) -> int:
+    from drake_aerial.simulation.diagram import build_diagram
+    from drake_aerial.simulation.outputs import (
+        metrics, summary_table, time_series, write_outputs)
+    from drake_aerial.simulation.run import simulate
+    scenario = _load(args)
+    closed_loop = build_diagram(scenario)
+    if args.graphviz is not None:
+        from drake_aerial.simulation.graphs import write_graph
+        write_graph(closed_loop.diagram, args.graphviz)
+    result = simulate(scenario, closed_loop=closed_loop)
+    series = time_series(result)
+    values = metrics(result, series)
+    paths = write_outputs(series, values, args.out)
+    try:
+        from drake_aerial.simulation.figures import write_figures
+    except ImportError:  # figures not available in this build
+        figures = []
+    else:
+        figures = write_figures(series, args.out / "figures")
+    print(f"simulated scenario {args.scenario_name!r} for {values['sim_time_s']:g} s")
+    print(summary_table(values))
+    print(f"wrote {', '.join(str(p) for p in paths)} and {len(figures)} figures in "
+          f"{args.out / 'figures'}")
+    return 0
+
+
+def run_diagram(args) -> int:
+    from drake_aerial.simulation.diagram import build_diagram
+    from drake_aerial.simulation.graphs import write_paper_graphs
+    closed_loop = build_diagram(_load(args))
+    written = write_paper_graphs(closed_loop, args.out, svg=not args.no_svg)
+    print("wrote " + ", ".join(str(p) for p in written))
+    return 0
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="drake-aerial", description=__doc__)
     commands = parser.add_subparsers(dest="command", required=True)
@@ -48,6 +85,15 @@ def main(argv=None) -> int:
                       help="sample interval (s); default: the scenario's plan_time_step "
                            "(0.01)")
     plan.set_defaults(run=run_plan)
+    simulate = commands.add_parser("simulate", help="closed-loop simulation, metrics, figures")
+    _add_scenario_flags(simulate)
+    simulate.add_argument("--graphviz", type=Path, default=None,
+                          help="also write the diagram's Graphviz DOT to this file")
+    simulate.set_defaults(run=run_simulate)
+    diagram = commands.add_parser("diagram", help="DOT and SVG graphs of the paper diagram")
+    _add_scenario_flags(diagram)
+    diagram.add_argument("--no_svg", action="store_true", help="write DOT only")
+    diagram.set_defaults(run=run_diagram)
     args = parser.parse_args(argv)
     try:
         return args.run(args)

@@ -19,8 +19,12 @@ from pydrake.common.yaml import yaml_load, yaml_load_typed
 from pydrake.math import RollPitchYaw
 from pydrake.systems.analysis import SimulatorConfig
 
+from drake_aerial.control.config import ControllerConfig
 from drake_aerial.model.parameters import SHIPPED_MODELS, AerialManipulatorParameters
 from drake_aerial.model.plant import shipped_model_url
+from drake_aerial.model.uncertainty import UncertaintyConfig
+from drake_aerial.systems.actuators import ActuatorConfig
+from drake_aerial.systems.disturbance import DisturbanceConfig
 from drake_aerial.planning.trajectories import (
     JointReference, ScrewTrajectory, WaypointTrajectory)
 
@@ -43,8 +47,25 @@ class Scenario:
     # Initial base origin p_WB (m) and attitude as roll-pitch-yaw (rad), paper section IV.
     initial_base_position: list[float] = field(default_factory=lambda: [1.0, 0.0, 0.0])
     initial_base_rpy: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
-    # Initial joints r1..rn (rad) and velocities (base at rest unless given).
+    # Initial joints r1..rn (rad).
     initial_joints: list[float] = field(default_factory=lambda: [-0.5, 0.5])
+    # Initial base angular velocity w_WB_B (rad/s, base frame); base and joints otherwise
+    # start at rest.
+    initial_base_angular_velocity: list[float] = field(
+        default_factory=lambda: [0.0, 0.0, 0.0])
+    # The cascade controller's gains, hysteresis and rate.
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    # Actuator lag and delay between the controller and the plant.
+    actuators: ActuatorConfig = field(default_factory=ActuatorConfig)
+    # Random forces and torques on the plant.
+    disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
+    # Errors of the controller's model (masses and inertias).
+    uncertainty: UncertaintyConfig = field(default_factory=UncertaintyConfig)
+    # Start of the window over which RMS and max errors are reported (s); the window
+    # ends at `duration`.
+    metrics_window_start: float = 3.0
+    # Sample interval of the logged time series (s).
+    log_period: float = 0.01
     # Length of the run and of the plan (s).
     duration: float = 10.0
     # Sample interval of `drake-aerial plan` (s).
@@ -84,7 +105,13 @@ class Scenario:
         if len(self.initial_joints) != n:
             raise ValueError(f"initial_joints has {len(self.initial_joints)} entries; "
                              f"model {self.model!r} needs n = {n}")
-        for name in ("initial_base_position", "initial_base_rpy"):
+        self.controller.validate(n)
+        self.actuators.validate()
+        self.disturbance.validate(n)
+        self.uncertainty.validate(n)
+        _positive("log_period", self.log_period)
+        for name in ("initial_base_position", "initial_base_rpy",
+                     "initial_base_angular_velocity"):
             value = np.asarray(getattr(self, name), dtype=float)
             if value.shape != (3,) or not np.all(np.isfinite(value)):
                 raise ValueError(f"{name}={getattr(self, name)!r} must be a finite 3-vector")

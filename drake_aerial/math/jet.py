@@ -217,6 +217,8 @@ def integrate(rate: Jet, initial) -> Jet:
 def atan2(y: Jet, x: Jet, value=None) -> Jet:
     """atan2 of jets; ``value`` overrides the zeroth coefficient (to pick a branch)."""
     theta0 = np.arctan2(y.value, x.value) if value is None else value
+    if min(x.order, y.order) == 0:
+        return Jet(np.asarray(theta0, dtype=float)[None])
     rate = (x * y.differentiate() - y * x.differentiate()) / (x * x + y * y)
     return integrate(rate, theta0)
 

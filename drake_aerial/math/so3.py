@@ -15,7 +15,8 @@ from drake_aerial.math.jet import Jet, atan2, cross, dot, hat, vee
 
 __all__ = [
     "SingularConfigurationError", "hat", "vee", "exp_so3", "log_so3", "f_Rl",
-    "lemma1_decompose", "f_theta_dot", "J_a", "unit_perpendicular",
+    "lemma1_decompose", "f_theta_dot", "J_a", "unit_perpendicular", "lemma1_rate_gradient",
+    "lemma1_rate_gradient_dot",
 ]
 
 #: Below this value of 1 + z^T R z, eq. (6) is treated as singular (R z = -z).
@@ -156,3 +157,22 @@ def J_a(xi) -> np.ndarray:
         coefficient = 1.0 / (theta * theta) - 1.0 / (2.0 * theta * math.tan(theta / 2.0))
     K = hat(xi)
     return np.eye(3) + 0.5 * K + coefficient * (K @ K)
+
+
+def lemma1_rate_gradient(R, z) -> np.ndarray:
+    """a(R) with theta_dot = a^T omega for R = R_l exp(theta hat(z)), omega the body rate.
+
+    The closed form of the tangent map (10): a = (z + R^T z) / (1 + z^T R z).
+    """
+    z = np.asarray(z, dtype=float)
+    u = np.asarray(R).T @ z
+    return (z + u) / (1.0 + float(z @ u))
+
+
+def lemma1_rate_gradient_dot(R, omega, z) -> np.ndarray:
+    """d a(R(t)) / dt along R_dot = R hat(omega)."""
+    z = np.asarray(z, dtype=float)
+    u = np.asarray(R).T @ z
+    u_dot = np.cross(u, omega)  # d/dt (R^T z) = -hat(omega) R^T z
+    denominator = 1.0 + float(z @ u)
+    return u_dot / denominator - (z + u) * float(z @ u_dot) / denominator**2

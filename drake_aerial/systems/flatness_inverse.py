@@ -76,6 +76,12 @@ class FlatnessInverse(LeafSystem):
         self._reference = self.DeclareCacheEntry(
             description="reference", value_producer=object_value_producer(self._calc),
             prerequisites_of_calc=sources)
+        # Only the open-loop users read the feed-forward: computed only when asked for.
+        self._feedforward = self.DeclareCacheEntry(
+            description="feedforward", value_producer=object_value_producer(
+                lambda context: np.concatenate(
+                    feedforward_input(self._decomposition, self.reference(context)))),
+            prerequisites_of_calc=sources)
         self.DeclareVectorOutputPort("reference_state", 13 + 2 * n, self._calc_state,
                                      prerequisites_of_calc=sources)
         self.DeclareVectorOutputPort("reference_acceleration", 6 + n, self._calc_vdot,
@@ -91,13 +97,12 @@ class FlatnessInverse(LeafSystem):
         flat = flat_output_from_ports(context.get_time(), self._R.Eval(context),
                                       self._p.Eval(context), self._r.Eval(context))
         r1a_branch, phi_branch = context.get_discrete_state(self._branches).value()
-        reference = flatness_inverse(self._parameters, flat, r1a_branch=r1a_branch,
-                                     phi_branch=phi_branch)
-        return reference, np.concatenate(feedforward_input(self._decomposition, reference))
+        return flatness_inverse(self._parameters, flat, r1a_branch=r1a_branch,
+                                phi_branch=phi_branch)
 
     def reference(self, context) -> Reference:
         """The Reference at the context's time (computed once per time and input)."""
-        return self._reference.Eval(context)[0]
+        return self._reference.Eval(context)
 
     def _update_branches(self, context, discrete_state):
         reference = self.reference(context)
@@ -112,7 +117,7 @@ class FlatnessInverse(LeafSystem):
         output.SetFromVector(reference_vdot(self.reference(context)))
 
     def _calc_feedforward(self, context, output: BasicVector):
-        output.SetFromVector(self._reference.Eval(context)[1])
+        output.SetFromVector(self._feedforward.Eval(context))
 
     def _calc_y2(self, context, output: BasicVector):
         output.SetFromVector(y2_derivatives(self.reference(context)))

@@ -1,0 +1,43 @@
+"""The locked (COM translation) controller, eq. (39), with the exact time derivatives of
+F_d along the closed loop that the shape controller needs for omega_0,d and its rate.
+
+Along the closed loop the COM obeys m p_ddot = R0 F0 + m g (eq. 3) with F0 the commanded
+force of eq. (16); so p_ddot and p_dddot follow from the state, F_d and F_d_dot, and the
+derivatives of F_d need no numerical differentiation.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from drake_aerial.math.jet import Jet, hat
+from drake_aerial.model.parameters import AerialManipulatorParameters
+from drake_aerial.planning.flatness import base_attitude_from_force
+
+
+def commanded_force_B(parameters, R0l_d: Jet, F_d: Jet, *, time=None) -> Jet:
+    """F0 of eq. (16) as a base-frame 3-vector jet, for the desired (R0l,d, F_d)."""
+    base = base_attitude_from_force(parameters, R0l_d, F_d, time=time)
+    z1, z1_perp = parameters.z1, np.asarray(parameters.z1_perp, float)
+    return base.F0_z1 * z1 + base.F0_z1perp * z1_perp
+
+
+def locked_force(parameters: AerialManipulatorParameters, *, m: float, kp, kv,
+                 p: np.ndarray, p_dot: np.ndarray, R_WB: np.ndarray, w_WB_B: np.ndarray,
+                 p_d: np.ndarray, R0l_d: Jet, time=None) -> Jet:
+    """F_d of eq. (39) with its first and second time derivatives (a jet of order 2).
+
+    ``p_d`` holds p_d and its derivatives 0..4 (5 x 3); ``R0l_d`` is a jet of order >= 1.
+    """
+    kp, kv = np.asarray(kp, float), np.asarray(kv, float)
+    g_W = np.array([0.0, 0.0, -parameters.gravity])
+    p_e, p_e_dot = p - p_d[0], p_dot - p_d[1]
+    F_d0 = m * (-kp * p_e - kv * p_e_dot + p_d[2])
+    F0 = commanded_force_B(parameters, R0l_d.truncate(0), Jet(F_d0[None]), time=time)
+    p_ddot = R_WB @ F0.value / m + g_W
+    F_d1 = m * (-kp * p_e_dot - kv * (p_ddot - p_d[2]) + p_d[3])
+    F0 = commanded_force_B(parameters, R0l_d.truncate(1), Jet(np.stack([F_d0, F_d1])),
+                           time=time)
+    p_dddot = R_WB @ (hat(w_WB_B) @ F0.value + F0.derivative_value(1)) / m
+    F_d2 = m * (-kp * (p_ddot - p_d[2]) - kv * (p_dddot - p_d[3]) + p_d[4])
+    return Jet.from_derivatives([F_d0, F_d1, F_d2])

@@ -1,0 +1,100 @@
+"""The shape controller, eq. (27), in the coordinates r_f = (r1a, r2..rn).
+
+Deviation from the paper, stated once: with r1a = r1 + phi and phi_dot = a(R0)^T w0
+(the tangent map (10)), mu = (w0, rdot) = P(R0) mu_f. Substituting into the shape system
+(3) gives  M P mu_f_dot + M P_dot mu_f + C mu = tau_E,  not eq. (21)'s M mu_f_dot + ...:
+the printed (21) drops the P factor (and the a_dot part of C_f). Premultiplying by P^T
+gives the symmetric positive definite M_f = P^T M P that Theorem 2's Lyapunov function
+needs, and the law below makes the closed loop exactly (29) with M_f:
+
+    M_f mu_f_e_dot = -k_gamma gamma_e - k_mu mu_f_e.
+
+With P = I (phi_dot = 0) it reduces to the printed (27).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from drake_aerial.control.config import ControllerConfig
+from drake_aerial.control.hybrid import exponential_coordinates
+from drake_aerial.dynamics.decomposition import Decomposition
+from drake_aerial.math.jet import Jet, hat, vee
+from drake_aerial.math.so3 import lemma1_rate_gradient, lemma1_rate_gradient_dot
+from drake_aerial.model.parameters import AerialManipulatorParameters
+from drake_aerial.planning.flatness import BaseAttitude, base_attitude_from_force
+
+
+@dataclass
+class DesiredAttitude:
+    R0_d: np.ndarray
+    w0_d: np.ndarray       # body angular velocity of R0,d(t)
+    w0_d_dot: np.ndarray
+    base: BaseAttitude     # eqs. (15)-(18), including F0 and margin_force
+
+
+def desired_attitude(parameters: AerialManipulatorParameters, R0l_d: Jet, F_d: Jet, *,
+                     time=None) -> DesiredAttitude:
+    """R0,d from (R0l,d, F_d) by eq. (18), and its exact rates from the jets."""
+    base = base_attitude_from_force(parameters, R0l_d.truncate(2), F_d.truncate(2),
+                                    time=time)
+    omega = vee(base.R0.T @ base.R0.differentiate())
+    return DesiredAttitude(R0_d=base.R0.value, w0_d=omega.value,
+                           w0_d_dot=omega.derivative_value(1), base=base)
+
+
+@dataclass
+class ShapeLaw:
+    """What eq. (27) computed at one state (all in the base frame)."""
+    tau0: np.ndarray
+    tau_r: np.ndarray
+    tau_E: np.ndarray
+    xi_e: np.ndarray
+    gamma_e: np.ndarray
+    mu_f_e: np.ndarray
+    mu_f: np.ndarray
+    r_f: np.ndarray
+    P: np.ndarray
+    P_dot_mu_f: np.ndarray
+    M_f: np.ndarray
+    feedforward_rate: np.ndarray  # w in mu_f_e_dot = mu_f_dot + w
+
+
+def shape_law(parameters: AerialManipulatorParameters, config: ControllerConfig,
+              d: Decomposition, *, r: np.ndarray, rdot: np.ndarray, phi: float,
+              q_e: np.ndarray, desired: DesiredAttitude, r_f_d: np.ndarray,
+              F0_B: np.ndarray) -> ShapeLaw:
+    """Eq. (27) corrected for mu = P mu_f; ``q_e`` is the lifted quaternion of
+    R_e = R0,d^T R0 (its sign is the hybrid branch), ``r_f_d`` the derivatives 0..2 of
+    r_f,d (3 x n), F0_B the commanded base force."""
+    n = parameters.n
+    z1 = parameters.z1
+    R0 = d.R_WB
+    w0 = d.mu[:3]
+    a = lemma1_rate_gradient(R0, z1)
+    a_dot = lemma1_rate_gradient_dot(R0, w0, z1)
+    P = np.eye(3 + n)
+    P[3, 0:3] = -a                            # rdot1 = r1a_dot - a^T w0
+    P_inv = np.eye(3 + n)
+    P_inv[3, 0:3] = a
+    mu_f = P_inv @ d.mu
+    P_dot_mu_f = np.zeros(3 + n)
+    P_dot_mu_f[3] = -float(a_dot @ w0)
+    r_f = np.concatenate([[r[0] + phi], r[1:]])
+    xi_e = exponential_coordinates(q_e)
+    R_e = desired.R0_d.T @ R0
+    w_e = w0 - R_e.T @ desired.w0_d
+    gamma_e = np.concatenate([xi_e, r_f - r_f_d[0]])
+    mu_f_e = np.concatenate([w_e, mu_f[3:] - r_f_d[1]])
+    # mu_f_e_dot = mu_f_dot + w, from the derivative of w_e = w0 - R_e^T w0,d.
+    w = np.concatenate([hat(w0) @ R_e.T @ desired.w0_d - R_e.T @ desired.w0_d_dot,
+                        -r_f_d[2]])
+    M_f = P.T @ d.M @ P
+    feedback = -config.k_gamma() @ gamma_e - config.k_mu() @ mu_f_e - M_f @ w
+    tau_E = P_inv.T @ feedback + d.M @ P_dot_mu_f + d.C_mu   # eq. (27), corrected
+    torques = tau_E - d.S_E.T @ F0_B                           # tau_E = S_E^T F0 + tau
+    return ShapeLaw(tau0=torques[:3], tau_r=torques[3:], tau_E=tau_E, xi_e=xi_e,
+                    gamma_e=gamma_e, mu_f_e=mu_f_e, mu_f=mu_f, r_f=r_f, P=P,
+                    P_dot_mu_f=P_dot_mu_f, M_f=M_f, feedforward_rate=w)

@@ -1,0 +1,63 @@
+"""Controller-model uncertainty: every mass and principal inertia scaled by a factor."""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from drake_aerial.model.parameters import AerialManipulatorParameters
+
+#: Redraws allowed per body before giving up on a physical inertia.
+MAX_REDRAWS = 1000
+
+
+@dataclass
+class UncertaintyConfig:
+    enabled: bool = True
+    # Each factor is drawn uniformly from [1 - range, 1 + range] (the paper's 20 %).
+    range: float = 0.2
+    # Explicit factors, body by body (base, then links): (mass, Ixx, Iyy, Izz). When
+    # empty they are drawn from the scenario's random_seed.
+    factors: list[float] = field(default_factory=list)
+
+    def validate(self, n: int) -> "UncertaintyConfig":
+        if not (0 <= self.range < 1):
+            raise ValueError(f"uncertainty.range={self.range!r} must be in [0, 1)")
+        if self.factors and (len(self.factors) != 4 * (n + 1)
+                             or min(self.factors) <= 0):
+            raise ValueError(f"uncertainty.factors needs 4 (n + 1) = {4 * (n + 1)} "
+                             f"positive entries, got {self.factors!r}")
+        return self
+
+
+def _physical(moments) -> bool:
+    a, b, c = moments
+    return a <= b + c and b <= a + c and c <= a + b
+
+
+def inertial_factors(config: UncertaintyConfig, parameters: AerialManipulatorParameters,
+                     seed: int) -> list[float]:
+    """The factors a run uses: explicit, all ones when disabled, else drawn from ``seed``.
+
+    Independent factors on the three principal moments of a slender link can break the
+    triangle inequality (no physical body has such moments); such a body's inertia
+    factors are redrawn from the same stream, so the draw stays a function of the seed.
+    """
+    n = parameters.n
+    config.validate(n)
+    if not config.enabled:
+        return [1.0] * (4 * (n + 1))
+    if config.factors:
+        return [float(f) for f in config.factors]
+    rng = np.random.default_rng(seed)
+    low, high = 1.0 - config.range, 1.0 + config.range
+    factors = []
+    for body in [parameters.base] + list(parameters.links):
+        factors.append(float(rng.uniform(low, high)))
+        for _ in range(MAX_REDRAWS):
+            moments = rng.uniform(low, high, size=3)
+            if _physical(np.multiply(body.inertia, moments)):
+                break
+        else:
+            raise ValueError("could not draw physical inertia factors")
+        factors.extend(float(m) for m in moments)
+    return factors

@@ -1,0 +1,148 @@
+"""build_diagram(scenario): the paper's Fig. 3 as one named Drake Diagram.
+
+    flat_output_trajectory -> flatness_inverse -> controller (locked -> shape)
+      -> actuators (delay, lag) -> input_mapping (+ disturbance) -> plant -> feedback
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
+
+from drake_aerial.model.parameters import AerialManipulatorParameters
+from drake_aerial.model.plant import make_plant
+from drake_aerial.model.uncertainty import inertial_factors
+from drake_aerial.planning.flatness import initial_branches
+from drake_aerial.scenario import Scenario
+from drake_aerial.systems.actuators import Actuators
+from drake_aerial.systems.disturbance import DisturbanceSource
+from drake_aerial.systems.flatness_inverse import FlatnessInverse
+from drake_aerial.systems.input_mapping import InputMapping
+from drake_aerial.systems.locked_controller import LockedController
+from drake_aerial.systems.shape_controller import ShapeController
+from drake_aerial.systems.trajectory_source import FlatOutputTrajectorySource
+
+DIAGRAM_NAME = "aerial_manipulator_closed_loop"
+
+
+class CascadeController(Diagram):
+    """The paper's cascade: LockedController (39) feeding ShapeController (27).
+
+    .. pydrake_system::
+
+        name: CascadeController
+        input_ports:
+        - plant_state
+        - y2_derivatives
+        output_ports:
+        - u
+        - attitude_error
+        - F_d_derivatives
+    """
+
+    def __init__(self, *, controller_parameters, config, initial_phi):
+        super().__init__()
+        builder = DiagramBuilder()
+        self.locked = builder.AddNamedSystem("locked_controller", LockedController(
+            controller_parameters=controller_parameters, config=config))
+        self.shape = builder.AddNamedSystem("shape_controller", ShapeController(
+            controller_parameters=controller_parameters, config=config,
+            initial_phi=initial_phi))
+        for name in ("plant_state", "y2_derivatives"):
+            builder.ExportInput(self.locked.GetInputPort(name), name)
+            builder.ConnectInput(name, self.shape.GetInputPort(name))
+        builder.Connect(self.locked.GetOutputPort("F_d_derivatives"),
+                        self.shape.GetInputPort("F_d_derivatives"))
+        builder.ExportOutput(self.shape.GetOutputPort("u"), "u")
+        builder.ExportOutput(self.shape.GetOutputPort("attitude_error"), "attitude_error")
+        builder.ExportOutput(self.locked.GetOutputPort("F_d_derivatives"), "F_d_derivatives")
+        builder.BuildInto(self)
+        self.set_name("controller")
+
+
+@dataclass
+class ClosedLoop:
+    """The built diagram and handles on its parts."""
+    diagram: Diagram
+    scenario: Scenario
+    parameters: AerialManipulatorParameters             # the true plant's
+    controller_parameters: AerialManipulatorParameters  # the controller's model
+    inertia_factors: list
+    plant: object
+    source: FlatOutputTrajectorySource
+    inverse: FlatnessInverse
+    controller: CascadeController
+    actuators: Actuators
+    disturbance: object
+    mapping: InputMapping
+    loggers: dict
+
+
+def build_diagram(scenario: Scenario) -> ClosedLoop:
+    """One runner, hardware_sim style: every block named, a continuous plant."""
+    scenario.validate()
+    parameters = scenario.parameters()
+    n = parameters.n
+    # The controller's model: every mass and principal inertia scaled (seeded).
+    factors = inertial_factors(scenario.uncertainty, parameters, scenario.random_seed)
+    controller_parameters = parameters.scaled(factors)
+    builder = DiagramBuilder()
+    plant = builder.AddNamedSystem("plant", make_plant(parameters, url=scenario.model_url()))
+    source = builder.AddNamedSystem("flat_output_trajectory", FlatOutputTrajectorySource(
+        pose_trajectory=scenario.trajectory, joint_references=scenario.joint_references))
+    # r1a,d and phi start on the branches nearest the actual configuration.
+    r1a0, phi0 = initial_branches(parameters, scenario.initial_rotation(),
+                                  scenario.initial_joints)
+    inverse = builder.AddNamedSystem("flatness_inverse", FlatnessInverse(
+        parameters=controller_parameters, initial_r1a=r1a0, initial_phi=phi0))
+    controller = builder.AddSystem(CascadeController(
+        controller_parameters=controller_parameters, config=scenario.controller,
+        initial_phi=phi0))
+    actuators = builder.AddSystem(Actuators(
+        config=scenario.actuators, size=5 + n,
+        control_period=scenario.controller.control_period))
+    if scenario.disturbance.enabled:
+        disturbance = builder.AddSystem(DisturbanceSource(config=scenario.disturbance, n=n))
+    else:
+        disturbance = builder.AddNamedSystem("disturbance", ConstantVectorSource(np.zeros(6 + n)))
+    mapping = builder.AddNamedSystem("input_mapping",
+                                     InputMapping(plant=plant, parameters=parameters))
+    for name in ("R_WE_derivatives", "p_WE_derivatives", "r_rest_derivatives"):
+        builder.Connect(source.GetOutputPort(name), inverse.GetInputPort(name))
+    state = plant.get_state_output_port()
+    builder.Connect(state, controller.GetInputPort("plant_state"))
+    builder.Connect(inverse.GetOutputPort("y2_derivatives"),
+                    controller.GetInputPort("y2_derivatives"))
+    builder.Connect(controller.GetOutputPort("u"), actuators.GetInputPort("command"))
+    builder.Connect(actuators.GetOutputPort("applied"), mapping.GetInputPort("u"))
+    builder.Connect(disturbance.get_output_port(), mapping.GetInputPort("disturbance"))
+    builder.Connect(state, mapping.GetInputPort("plant_state"))
+    builder.Connect(mapping.GetOutputPort("applied_spatial_force"),
+                    plant.get_applied_spatial_force_input_port())
+    builder.Connect(mapping.GetOutputPort("actuation"), plant.get_actuation_input_port())
+    # Loggers of everything the figures and metrics need.
+    period = scenario.log_period
+    logged = {
+        "plant_state": state,
+        "command": controller.GetOutputPort("u"),
+        "applied": actuators.GetOutputPort("applied"),
+        "attitude_error": controller.GetOutputPort("attitude_error"),
+        "disturbance": disturbance.get_output_port(),
+        "R_WE_desired": source.GetOutputPort("R_WE_derivatives"),
+        "p_WE_desired": source.GetOutputPort("p_WE_derivatives"),
+    }
+    loggers = {}
+    for name, port in logged.items():
+        logger = LogVectorOutput(port, builder, period)
+        logger.set_name(f"log_{name}")
+        loggers[name] = logger
+    diagram = builder.Build()
+    diagram.set_name(DIAGRAM_NAME)
+    return ClosedLoop(
+        diagram=diagram, scenario=scenario, parameters=parameters,
+        controller_parameters=controller_parameters, inertia_factors=factors, plant=plant,
+        source=source, inverse=inverse, controller=controller, actuators=actuators,
+        disturbance=disturbance, mapping=mapping, loggers=loggers)

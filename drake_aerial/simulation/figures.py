@@ -1,0 +1,243 @@
+"""Figures 4-9 of Yu & Lippiello drawn from a simulation log (see ``write_figures``).
+
+Each figure has a builder ``_fig_*(log) -> Figure`` so tests can inspect the artists;
+``write_figures`` renders them all off-screen (Agg) and writes each PNG atomically.
+"""
+
+from __future__ import annotations
+
+import os
+import pathlib
+
+import numpy as np
+
+DPI = 110
+SNAPSHOT_PERIOD = 0.1  # s, between drawn configurations in Fig. 4
+BASE_AXIS_LENGTH = 0.3  # m
+BASE_AXIS_COLORS = ("cyan", "green", "blue")
+LINK_COLORS = ("red", "black")  # links 1 and 2; further links use OTHER_LINK_COLOR
+OTHER_LINK_COLOR = "gray"
+REF = "--"  # line style of every reference / command signal
+
+
+def _pyplot():
+    # Select Agg before pyplot is first imported so no display is ever required.
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def _snapshot_window(t: np.ndarray, window: tuple[float, float]) -> tuple[float, float]:
+    """The requested window, or the last 1 s of the log when the log ends before it."""
+    t0, t1 = float(window[0]), float(window[1])
+    if t[-1] < t1:
+        t1 = float(t[-1])
+        t0 = t1 - 1.0
+    return max(t0, float(t[0])), t1
+
+
+def _nearest_indices(t: np.ndarray, times: np.ndarray) -> np.ndarray:
+    idx = np.clip(np.searchsorted(t, times), 1, len(t) - 1)
+    # Step back where the left neighbour is closer than the right one.
+    idx -= (times - t[idx - 1]) < (t[idx] - times)
+    return np.unique(idx)
+
+
+def _set_box_from_data(ax, points: np.ndarray) -> None:
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    # A flat coordinate would give a zero-thickness box; keep a small minimum extent.
+    span = np.maximum(hi - lo, 0.05 * max(float(np.max(hi - lo)), 1e-3))
+    mid = 0.5 * (lo + hi)
+    ax.set_xlim(mid[0] - span[0] / 2, mid[0] + span[0] / 2)
+    ax.set_ylim(mid[1] - span[1] / 2, mid[1] + span[1] / 2)
+    ax.set_zlim(mid[2] - span[2] / 2, mid[2] + span[2] / 2)
+    ax.set_box_aspect(tuple(span))
+
+
+def _fig_snapshots(log: dict, snapshot_window=(5.0, 6.0)):
+    """Fig. 4: base frame and arm links every 0.1 s, with the desired EE path."""
+    plt = _pyplot()
+    from matplotlib.lines import Line2D
+    t = np.asarray(log["t"], float)
+    t0, t1 = _snapshot_window(t, snapshot_window)
+    times = np.arange(t0, t1 + 1e-9, SNAPSHOT_PERIOD)
+    p_WB, R_WB = np.asarray(log["p_WB"], float), np.asarray(log["R_WB"], float)
+    joints = np.asarray(log["joint_positions"], float)
+    n_links = joints.shape[1] - 1
+    fig = plt.figure(figsize=(8, 7))
+    ax = fig.add_subplot(projection="3d")
+    drawn = []
+    for k in _nearest_indices(t, times):
+        for axis, color in enumerate(BASE_AXIS_COLORS):
+            seg = np.stack([p_WB[k], p_WB[k] + BASE_AXIS_LENGTH * R_WB[k][:, axis]])
+            ax.plot(*seg.T, color=color, lw=1.2)
+            drawn.append(seg)
+        for i in range(n_links):
+            seg = joints[k, i:i + 2]
+            color = LINK_COLORS[i] if i < len(LINK_COLORS) else OTHER_LINK_COLOR
+            ax.plot(*seg.T, color=color, lw=2.0)
+            drawn.append(seg)
+    in_window = (t >= t0 - 1e-9) & (t <= t1 + 1e-9)
+    path_d = np.asarray(log["p_WE_d"], float)[in_window]
+    ax.plot(*path_d.T, REF, color="magenta", lw=1.0)
+    drawn.append(path_d)
+    _set_box_from_data(ax, np.concatenate(drawn))
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_zlabel("z (m)")
+    ax.set_title(f"Fig. 4: snapshots every {SNAPSHOT_PERIOD:g} s, t = {t0:.2f}-{t1:.2f} s")
+    # Proxy handles: one legend entry per colour instead of one per snapshot.
+    handles = [Line2D([], [], color=c, label=f"base $e_{i + 1}$")
+               for i, c in enumerate(BASE_AXIS_COLORS)]
+    handles += [Line2D([], [], color=c, lw=2, label=f"link {i + 1}")
+                for i, c in enumerate(LINK_COLORS[:n_links])]
+    if n_links > len(LINK_COLORS):
+        handles.append(Line2D([], [], color=OTHER_LINK_COLOR, lw=2,
+                              label=f"links {len(LINK_COLORS) + 1}+"))
+    handles.append(Line2D([], [], ls=REF, color="magenta", label="desired EE path"))
+    ax.legend(handles=handles, loc="upper left", fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def _time_subplots(n_rows: int, title: str, height: float = 2.2):
+    plt = _pyplot()
+    fig, axes = plt.subplots(n_rows, 1, sharex=True, squeeze=False,
+                             figsize=(8, 1.0 + height * n_rows))
+    fig.suptitle(title)
+    for ax in axes[:, 0]:
+        ax.set_xlabel("t (s)")
+        ax.grid(True, alpha=0.3)
+    return fig, list(axes[:, 0])
+
+
+def _shape_label(i: int) -> str:
+    return "r_1^a" if i == 0 else f"r_{{{i + 1}}}"
+
+
+def _fig_rf_tracking(log: dict):
+    """Fig. 5: shape coordinates r_f against their references r_f_d."""
+    t = np.asarray(log["t"], float)
+    r_f, r_f_d = np.asarray(log["r_f"], float), np.asarray(log["r_f_d"], float)
+    fig, axes = _time_subplots(r_f.shape[1], "Fig. 5: shape coordinate tracking")
+    for i, ax in enumerate(axes):
+        name = _shape_label(i)
+        ax.plot(t, r_f[:, i], label=f"${name}$")
+        ax.plot(t, r_f_d[:, i], REF, label=f"${name}$ reference")
+        ax.set_ylabel(f"${name}$ (rad)")
+        ax.legend(loc="upper right", fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def _fig_joints(log: dict):
+    """Fig. 6: joint angles r(t)."""
+    t, r = np.asarray(log["t"], float), np.asarray(log["r"], float)
+    fig, (ax,) = _time_subplots(1, "Fig. 6: joint angles", height=4.0)
+    for i in range(r.shape[1]):
+        ax.plot(t, r[:, i], label=f"$r_{{{i + 1}}}$")
+    ax.set_ylabel("joint angle (rad)")
+    ax.legend(loc="upper right", fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def _fig_ee_position(log: dict):
+    """Fig. 7: EE position against its reference, and the position error norm."""
+    t = np.asarray(log["t"], float)
+    p, p_d = np.asarray(log["p_WE"], float), np.asarray(log["p_WE_d"], float)
+    err = np.asarray(log["ee_position_error"], float)
+    fig, axes = _time_subplots(4, "Fig. 7: end-effector position")
+    for k, (ax, name) in enumerate(zip(axes[:3], "xyz")):
+        ax.plot(t, p[:, k], label=f"${name}_E$")
+        ax.plot(t, p_d[:, k], REF, label=f"${name}_E^d$")
+        ax.set_ylabel(f"{name} (m)")
+        ax.legend(loc="upper right", fontsize=8)
+    axes[3].plot(t, err, color="tab:red")
+    axes[3].set_ylabel("position error (m)")
+    # Log scale shows convergence over decades, but is undefined for zero samples.
+    if err.size and np.all(np.isfinite(err)) and np.all(err > 0):
+        axes[3].set_yscale("log")
+    fig.tight_layout()
+    return fig
+
+
+def _fig_ee_attitude_error(log: dict):
+    """Fig. 8: EE attitude error, and |xi_e| of the hybrid controller with its branch."""
+    t = np.asarray(log["t"], float)
+    err = np.asarray(log["ee_attitude_error"], float)
+    xi, branch = np.asarray(log["xi_norm"], float), np.asarray(log["branch"]) > 0.5
+    fig, (ax_e, ax_x) = _time_subplots(2, "Fig. 8: end-effector attitude error", height=3.0)
+    ax_e.plot(t, err, color="tab:red", label="attitude error")
+    ax_e.set_ylabel("attitude error (rad)")
+    ax_x.plot(t, xi, color="tab:blue", label=r"$|\xi_e|$")
+    # Shade (rather than plot) the branch: it is a 0/1 flag, not a quantity in rad.
+    ax_x.fill_between(t, 0, 1, where=branch, transform=ax_x.get_xaxis_transform(),
+                      color="orange", alpha=0.25, step="mid", label="branch 1")
+    ax_x.set_ylabel(r"$|\xi_e|$ (rad)")
+    # pi is where the hybrid switch matters; it is left off the error subplot because
+    # it would squash the (usually small) tracking error to a flat line.
+    ax_x.axhline(np.pi, ls=":", color="gray", label=r"$\pi$")
+    ax_e.legend(loc="upper right", fontsize=8)
+    ax_x.legend(loc="upper right", fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def _fig_base_force(log: dict):
+    """Fig. 9: base thrust components, applied (after actuator lag) against command."""
+    t = np.asarray(log["t"], float)
+    cmd, app = np.asarray(log["command"], float), np.asarray(log["applied"], float)
+    fig, axes = _time_subplots(2, "Fig. 9: base force", height=3.0)
+    for k, (ax, name) in enumerate(zip(axes, (r"F_{0,z_1}", r"F_{0,z_1^\perp}"))):
+        ax.plot(t, app[:, k], label=f"${name}$ applied")
+        ax.plot(t, cmd[:, k], REF, label=f"${name}$ command")
+        ax.set_ylabel(f"${name}$ (N)")
+        ax.legend(loc="upper right", fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def _save_atomic(fig, path: pathlib.Path) -> None:
+    """Save ``fig`` to ``path`` via a temporary file so readers never see a partial PNG."""
+    plt = _pyplot()
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        fig.savefig(tmp, format="png", dpi=DPI)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    finally:
+        plt.close(fig)
+
+
+def write_figures(log: dict, out_dir: pathlib.Path, *,
+                  snapshot_window=(5.0, 6.0)) -> list[pathlib.Path]:
+    """Write Figs. 4-9 as PNGs into ``out_dir`` (created if needed); return their paths."""
+    out_dir = pathlib.Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    builders = [
+        ("fig4_snapshots.png", lambda lg: _fig_snapshots(lg, snapshot_window)),
+        ("fig5_rf_tracking.png", _fig_rf_tracking),
+        ("fig6_joints.png", _fig_joints),
+        ("fig7_ee_position.png", _fig_ee_position),
+        ("fig8_ee_attitude_error.png", _fig_ee_attitude_error),
+        ("fig9_base_force.png", _fig_base_force),
+    ]
+    plt = _pyplot()
+    paths = []
+    for name, build in builders:
+        open_before = set(plt.get_fignums())
+        try:
+            fig = build(log)
+        except BaseException:
+            # A builder that fails half-way would otherwise leak its figure in pyplot.
+            for num in set(plt.get_fignums()) - open_before:
+                plt.close(num)
+            raise
+        path = out_dir / name
+        _save_atomic(fig, path)
+        paths.append(path)
+    return paths

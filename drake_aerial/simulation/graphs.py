@@ -1,0 +1,70 @@
+"""Diagram graphs for review: Graphviz DOT (with Drake's system ids normalised, so a graph
+can be compared with a committed one) and SVG rendered by Graphviz's `dot`."""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+from pydrake.systems.framework import Diagram
+
+GRAPHVIZ_OPTIONS = {"plant/split": "I/O"}
+# Drake writes system ids as `_25`, `cluster25...` and `s25in`-like node names.
+_SYSTEM_ID = re.compile(r"(?<![A-Za-z0-9])(_|cluster|s)(\d+)")
+
+
+def normalized_dot(dot: str) -> str:
+    """Renumbers every system id by order of first appearance."""
+    numbers: dict[str, int] = {}
+
+    def renumber(match: re.Match) -> str:
+        number = numbers.setdefault(match.group(2), len(numbers))
+        return f"{match.group(1)}{number}"
+
+    return _SYSTEM_ID.sub(renumber, dot)
+
+
+def diagram_dot(diagram: Diagram, *, max_depth: int | None = None) -> str:
+    kwargs = {} if max_depth is None else {"max_depth": max_depth}
+    return normalized_dot(diagram.GetGraphvizString(options=GRAPHVIZ_OPTIONS, **kwargs))
+
+
+def write_graph(diagram: Diagram, path: Path, *, max_depth: int | None = None) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(diagram_dot(diagram, max_depth=max_depth))
+    return path
+
+
+def paper_graphs(closed_loop) -> dict[str, str]:
+    """{file stem: DOT}: the closed loop at top level, and the controller expanded."""
+    return {
+        "paper_closed_loop": diagram_dot(closed_loop.diagram, max_depth=1),
+        "paper_controller": diagram_dot(closed_loop.controller),
+    }
+
+
+def render_svg(dot_path: Path) -> Path:
+    """dot -Tsvg (Debian's graphviz); a clear error when it is missing."""
+    dot = shutil.which("dot")
+    if dot is None:
+        raise OSError("Graphviz's `dot` is not installed (apt-get install graphviz)")
+    svg_path = dot_path.with_suffix(".svg")
+    subprocess.run([dot, "-Tsvg", str(dot_path), "-o", str(svg_path)], check=True,
+                   capture_output=True, timeout=120)
+    return svg_path
+
+
+def write_paper_graphs(closed_loop, out_dir: Path, *, svg: bool = True) -> list[Path]:
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = []
+    for stem, dot in paper_graphs(closed_loop).items():
+        dot_path = out_dir / f"{stem}.dot"
+        dot_path.write_text(dot)
+        written.append(dot_path)
+        if svg:
+            written.append(render_svg(dot_path))
+    return written

@@ -1,0 +1,159 @@
+"""From a finished simulation to the time series (log.npz), the metrics (metrics.json)
+and the summary table."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+from pydrake.math import RotationMatrix
+
+from drake_aerial.control.hybrid import exponential_coordinates  # noqa: F401 (doc link)
+from drake_aerial.model import sdf
+from drake_aerial.simulation.run import SimulationResult
+
+
+def _aligned(logs: dict) -> tuple[np.ndarray, dict]:
+    """All loggers publish on one period; trim to the common length."""
+    count = min(len(times) for times, _ in logs.values())
+    times = next(iter(logs.values()))[0][:count]
+    return times, {name: data[:count] for name, (_, data) in logs.items()}
+
+
+def time_series(result: SimulationResult) -> dict:
+    """The log dict of DESIGN/README: true and desired EE pose, base, joints, inputs."""
+    closed_loop = result.closed_loop
+    n = closed_loop.parameters.n
+    plant = closed_loop.plant
+    context = plant.CreateDefaultContext()
+    t, logs = _aligned(result.logs)
+    x = logs["plant_state"]
+    frames = ([plant.GetBodyByName(sdf.link_body_name(i)).body_frame()
+               for i in range(1, n + 1)] + [plant.GetFrameByName(sdf.END_EFFECTOR_FRAME)])
+    base = plant.GetBodyByName(sdf.BASE_BODY)
+    p_WE, R_WE, p_WB, R_WB, points = [], [], [], [], []
+    for row in x:
+        plant.SetPositions(context, row[: 7 + n])
+        X_WE = frames[-1].CalcPoseInWorld(context)
+        X_WB = base.EvalPoseInWorld(context)
+        p_WE.append(X_WE.translation())
+        R_WE.append(X_WE.rotation().matrix())
+        p_WB.append(X_WB.translation())
+        R_WB.append(X_WB.rotation().matrix())
+        points.append([f.CalcPoseInWorld(context).translation() for f in frames])
+    p_WE, R_WE = np.array(p_WE), np.array(R_WE)
+    p_WE_d = logs["p_WE_desired"][:, :3]
+    R_WE_d = logs["R_WE_desired"][:, :9].reshape(-1, 3, 3)
+    attitude_error = np.array([
+        abs(RotationMatrix(Rd.T @ R).ToAngleAxis().angle()) for Rd, R in zip(R_WE_d, R_WE)])
+    diagnostics = logs["attitude_error"]
+    return {
+        "t": t, "p_WE": p_WE, "R_WE": R_WE, "p_WE_d": p_WE_d, "R_WE_d": R_WE_d,
+        "p_WB": np.array(p_WB), "R_WB": np.array(R_WB), "q_WB": x[:, 0:4],
+        "joint_positions": np.array(points), "r": x[:, 7:7 + n], "rdot": x[:, 13 + n:],
+        "v": x[:, 7 + n:], "command": logs["command"], "applied": logs["applied"],
+        "disturbance": logs["disturbance"], "xi_e": diagnostics[:, 0:3],
+        "xi_norm": np.linalg.norm(diagnostics[:, 0:3], axis=1), "branch": diagnostics[:, 3],
+        "margin_force": diagnostics[:, 4], "r_f": diagnostics[:, 6:6 + n],
+        "r_f_d": diagnostics[:, 6 + n:6 + 2 * n],
+        "ee_position_error": np.linalg.norm(p_WE - p_WE_d, axis=1),
+        "ee_attitude_error": attitude_error,
+    }
+
+
+def metrics(result: SimulationResult, series: dict) -> dict:
+    """The metrics.json content (SI units); the window is [metrics_window_start, end]."""
+    scenario = result.closed_loop.scenario
+    t = series["t"]
+    window = t >= scenario.metrics_window_start - 1e-12
+    e_p, e_R = series["ee_position_error"], series["ee_attitude_error"]
+
+    def rms(values):
+        return float(np.sqrt(np.mean(values[window] ** 2))) if window.any() else math.nan
+
+    def peak(values):
+        return float(np.max(values[window])) if window.any() else math.nan
+
+    command = series["command"]
+    n = result.closed_loop.parameters.n
+    return {
+        "ee_position_error_rms_m": rms(e_p),
+        "ee_attitude_error_rms_rad": rms(e_R),
+        "ee_position_error_max_m": peak(e_p),
+        "ee_attitude_error_max_rad": peak(e_R),
+        "ee_position_error_final_m": float(e_p[-1]),
+        "ee_attitude_error_final_rad": float(e_R[-1]),
+        "metrics_window_s": [float(scenario.metrics_window_start), float(result.sim_time)],
+        "hybrid_jumps": len(result.jumps),
+        "jump_times_s": [float(time) for time, _ in result.jumps],
+        "jump_xi_norms_rad": [float(norm) for _, norm in result.jumps],
+        "diverged": bool(result.diverged),
+        "seed": int(scenario.random_seed),
+        "inertia_factors": [float(f) for f in result.closed_loop.inertia_factors],
+        "peak_command": {
+            "F0_z1_N": float(np.abs(command[:, 0]).max()),
+            "F0_z1perp_N": float(np.abs(command[:, 1]).max()),
+            "tau0_Nm": float(np.linalg.norm(command[:, 2:5], axis=1).max()),
+            "tau_r_Nm": [float(np.abs(command[:, 5 + i]).max()) for i in range(n)],
+        },
+        "sim_time_s": float(result.sim_time),
+        "wall_time_s": float(result.wall_time),
+        "realtime_factor": float(result.sim_time / result.wall_time),
+    }
+
+
+def summary_table(values: dict) -> str:
+    rows = [
+        ("EE position error RMS (window)", f"{values['ee_position_error_rms_m']:.4g} m"),
+        ("EE attitude error RMS (window)",
+         f"{values['ee_attitude_error_rms_rad']:.4g} rad "
+         f"({math.degrees(values['ee_attitude_error_rms_rad']):.3g} deg)"),
+        ("EE position error max (window)", f"{values['ee_position_error_max_m']:.4g} m"),
+        ("EE attitude error max (window)", f"{values['ee_attitude_error_max_rad']:.4g} rad"),
+        ("EE position error final", f"{values['ee_position_error_final_m']:.4g} m"),
+        ("EE attitude error final", f"{values['ee_attitude_error_final_rad']:.4g} rad"),
+        ("hybrid jumps", f"{values['hybrid_jumps']} at {values['jump_times_s']} s"),
+        ("diverged", str(values["diverged"])),
+        ("seed", str(values["seed"])),
+        ("peak |F0| command", f"{values['peak_command']['F0_z1_N']:.3g}, "
+                              f"{values['peak_command']['F0_z1perp_N']:.3g} N"),
+        ("peak |tau0| command", f"{values['peak_command']['tau0_Nm']:.3g} N m"),
+        ("sim / wall time", f"{values['sim_time_s']:.3g} s / {values['wall_time_s']:.3g} s "
+                            f"(x{values['realtime_factor']:.2f})"),
+    ]
+    width = max(len(name) for name, _ in rows)
+    return "\n".join(f"  {name:<{width}}  {value}" for name, value in rows)
+
+
+def _replace_atomically(target: Path, write) -> None:
+    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=".tmp-", suffix=target.suffix)
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, target)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+
+
+def write_outputs(series: dict, values: dict, out_dir: Path) -> list[Path]:
+    """metrics.json and log.npz, each written atomically."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    metrics_path, log_path = out_dir / "metrics.json", out_dir / "log.npz"
+
+    def write_metrics(path):
+        with open(path, "w") as f:
+            json.dump(values, f, indent=2, sort_keys=True)
+            f.write("\n")
+
+    def write_log(path):
+        with open(path, "wb") as f:
+            np.savez_compressed(f, **series)
+
+    _replace_atomically(metrics_path, write_metrics)
+    _replace_atomically(log_path, write_log)
+    return [metrics_path, log_path]

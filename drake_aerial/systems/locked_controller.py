@@ -1,0 +1,79 @@
+"""LockedController: the COM translation law, eq. (39)."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from drake_aerial.control.config import ControllerConfig
+from drake_aerial.control.locked import locked_force
+from drake_aerial.dynamics.decomposition import DynamicsDecomposition
+from drake_aerial.math.jet import Jet
+from drake_aerial.model.parameters import AerialManipulatorParameters
+from drake_aerial.model.plant import StateLayout, make_plant
+from drake_aerial.planning.trajectories import FLAT_ORDER
+from drake_aerial.systems.caching import object_value_producer
+
+_K = FLAT_ORDER + 1
+
+
+def split_y2_derivatives(y2: np.ndarray, n: int):
+    """(p_d (5x3), R0l,d jet, r_f,d (5xn)) from the FlatnessInverse's y2 port."""
+    p_d = y2[: 3 * _K].reshape(_K, 3)
+    R0l_d = Jet.from_derivatives(y2[3 * _K: 12 * _K].reshape(_K, 3, 3))
+    r_f_d = y2[12 * _K:].reshape(_K, n)
+    return p_d, R0l_d, r_f_d
+
+
+class LockedController(LeafSystem):
+    """F_d = m (-k_p p_e - k_v p_e_dot + p_d_ddot) on the system COM, with the first two
+    time derivatives of F_d along the closed loop.
+
+    .. pydrake_system::
+
+        name: LockedController
+        input_ports:
+        - plant_state
+        - y2_derivatives
+        output_ports:
+        - F_d_derivatives
+
+    ``F_d_derivatives`` is (F_d, F_d_dot, F_d_ddot) in the world frame. The COM and the
+    mass m come from the controller's own model (``controller_parameters``).
+    """
+
+    def __init__(self, *, controller_parameters: AerialManipulatorParameters,
+                 config: ControllerConfig):
+        super().__init__()
+        self._parameters = controller_parameters.validate()
+        n = controller_parameters.n
+        self._n = n
+        self._config = config.validate(n)
+        self._decomposition = DynamicsDecomposition(make_plant(controller_parameters), n)
+        self._layout = StateLayout(n)
+        self._state = self.DeclareVectorInputPort("plant_state", 13 + 2 * n)
+        self._y2 = self.DeclareVectorInputPort("y2_derivatives", (12 + n) * _K)
+        sources = {self.time_ticket(), self._state.ticket(), self._y2.ticket()}
+        self._force = self.DeclareCacheEntry(
+            description="F_d", value_producer=object_value_producer(self._calc),
+            prerequisites_of_calc=sources)
+        self.DeclareVectorOutputPort("F_d_derivatives", 9, self._calc_output,
+                                     prerequisites_of_calc=sources)
+
+    def _calc(self, context) -> Jet:
+        x = self._state.Eval(context)
+        n = self._n
+        q, v = x[: 7 + n], x[7 + n:]
+        p, p_dot = self._decomposition.com_state(q, v)
+        R_WB = self._layout.rotation(q)
+        p_d, R0l_d, _ = split_y2_derivatives(self._y2.Eval(context), n)
+        return locked_force(
+            self._parameters, m=self._decomposition.m, kp=self._config.kp,
+            kv=self._config.kv, p=p, p_dot=p_dot, R_WB=R_WB, w_WB_B=R_WB.T @ v[0:3],
+            p_d=p_d, R0l_d=R0l_d, time=context.get_time())
+
+    def force(self, context) -> Jet:
+        return self._force.Eval(context)
+
+    def _calc_output(self, context, output: BasicVector):
+        output.SetFromVector(self.force(context).derivatives().ravel())

@@ -1,0 +1,200 @@
+"""Figures 4-9: files written atomically, in order, and containing the logged quantities."""
+
+import numpy as np
+import pytest
+from matplotlib.colors import to_rgba
+
+from drake_aerial.simulation import figures
+from drake_aerial.simulation.figures import (
+    _fig_base_force, _fig_ee_attitude_error, _fig_ee_position, _fig_joints,
+    _fig_rf_tracking, _fig_snapshots, write_figures)
+
+NAMES = ["fig4_snapshots.png", "fig5_rf_tracking.png", "fig6_joints.png",
+         "fig7_ee_position.png", "fig8_ee_attitude_error.png", "fig9_base_force.png"]
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def rot_z(a):
+    c, s = np.cos(a), np.sin(a)
+    R = np.zeros((len(a), 3, 3))
+    R[:, 0, 0], R[:, 0, 1], R[:, 1, 0], R[:, 1, 1] = c, -s, s, c
+    R[:, 2, 2] = 1.0
+    return R
+
+
+def synthetic_log(t_end=10.0, N=1001, n=2):
+    t = np.linspace(0.0, t_end, N)
+    p_WE_d = np.stack([np.cos(t), np.sin(t), 1.0 + 0.1 * t], axis=1)  # helix
+    p_WE = p_WE_d + np.array([0.01, -0.02, 0.005])
+    p_WB = p_WE_d + np.array([0.0, 0.0, 0.6])
+    j1 = p_WB - np.array([0.0, 0.0, 0.1])
+    j2 = 0.5 * (j1 + p_WE)
+    r = np.stack([0.3 * np.sin(t + i) for i in range(n)], axis=1)
+    u = np.stack([9.81 * (3 + np.sin(t + k)) for k in range(5 + n)], axis=1)
+    return {
+        "t": t, "p_WE": p_WE, "R_WE": rot_z(0.2 * t + 0.01), "p_WE_d": p_WE_d,
+        "R_WE_d": rot_z(0.2 * t), "p_WB": p_WB, "R_WB": rot_z(0.3 * t),
+        "joint_positions": np.stack([j1, j2, p_WE], axis=1),
+        "r": r, "r_f": r + 0.01, "r_f_d": r,
+        "command": u, "applied": u + 0.1 * np.cos(t)[:, None],
+        "ee_position_error": 0.02 * np.exp(-t) + 1e-4,
+        "ee_attitude_error": np.full(N, 0.01),
+        "xi_norm": np.abs(np.pi * np.cos(0.5 * t)),
+        "branch": (np.sin(t) > 0).astype(float),
+    }
+
+
+@pytest.fixture
+def log():
+    return synthetic_log()
+
+
+@pytest.fixture(autouse=True)
+def close_all():
+    yield
+    figures._pyplot().close("all")
+
+
+def lines_with(ax, ls):
+    return [ln for ln in ax.get_lines() if ln.get_linestyle() == ls]
+
+
+def has_line(ax, y, ls):
+    return any(np.array_equal(np.asarray(ln.get_ydata(), float), y)
+               for ln in lines_with(ax, ls))
+
+
+# ----- write_figures ------------------------------------------------------------------
+def test_write_figures_writes_six_pngs_in_order(log, tmp_path):
+    out = tmp_path / "nested" / "figs"  # does not exist yet
+    paths = write_figures(log, out)
+    assert [p.name for p in paths] == NAMES
+    assert all(p.parent == out for p in paths)
+    for p in paths:
+        assert p.read_bytes()[:8] == PNG_MAGIC
+    assert sorted(x.name for x in out.iterdir()) == sorted(NAMES)  # no temporaries left
+    assert figures._pyplot().get_fignums() == []  # every figure closed
+
+
+def test_failed_save_leaves_no_partial_png(log, tmp_path, monkeypatch):
+    from matplotlib.figure import Figure
+
+    def broken_savefig(self, fname, **kwargs):
+        with open(fname, "wb") as f:
+            f.write(PNG_MAGIC)  # a truncated file...
+        raise RuntimeError("disk full")  # ...then failure
+
+    monkeypatch.setattr(Figure, "savefig", broken_savefig)
+    with pytest.raises(RuntimeError, match="disk full"):
+        write_figures(log, tmp_path)
+    assert list(tmp_path.iterdir()) == []
+    assert figures._pyplot().get_fignums() == []
+
+
+def test_short_log_before_snapshot_window_uses_last_second(tmp_path):
+    short = synthetic_log(t_end=3.0, N=301)
+    paths = write_figures(short, tmp_path, snapshot_window=(5.0, 6.0))
+    assert [p.name for p in paths] == NAMES
+    assert all(p.read_bytes()[:8] == PNG_MAGIC for p in paths)
+
+    fig = _fig_snapshots(short, (5.0, 6.0))
+    ax = fig.axes[0]
+    red = [ln for ln in ax.get_lines() if to_rgba(ln.get_color()) == to_rgba("red")]
+    assert len(red) == 11  # 2.0, 2.1, ..., 3.0 s
+    starts = np.array([np.asarray(ln.get_data_3d())[:, 0] for ln in red])
+    idx = np.arange(200, 301, 10)
+    np.testing.assert_allclose(starts, short["joint_positions"][idx, 0])
+    (dashed,) = lines_with(ax, "--")
+    np.testing.assert_allclose(np.asarray(dashed.get_data_3d()).T, short["p_WE_d"][200:])
+
+
+# ----- individual figures -------------------------------------------------------------
+def test_snapshots_draw_base_axes_links_and_desired_path(log):
+    fig = _fig_snapshots(log, (5.0, 6.0))
+    (ax,) = fig.axes
+    assert ax.name == "3d"
+    lines = ax.get_lines()
+    by_color = {c: [ln for ln in lines if to_rgba(ln.get_color()) == to_rgba(c)]
+                for c in ("cyan", "green", "blue", "red", "black")}
+    assert all(len(v) == 11 for v in by_color.values())  # 5.0, 5.1, ..., 6.0 s
+    k = 550  # t = 5.5 s
+    e1 = np.stack([log["p_WB"][k], log["p_WB"][k] + 0.3 * log["R_WB"][k][:, 0]])
+    assert any(np.allclose(np.asarray(ln.get_data_3d()).T, e1) for ln in by_color["cyan"])
+    link2 = log["joint_positions"][k, 1:3]
+    assert any(np.allclose(np.asarray(ln.get_data_3d()).T, link2)
+               for ln in by_color["black"])
+    (dashed,) = lines_with(ax, "--")
+    np.testing.assert_allclose(np.asarray(dashed.get_data_3d()).T, log["p_WE_d"][500:601])
+    for label in (ax.get_xlabel(), ax.get_ylabel(), ax.get_zlabel()):
+        assert "(m)" in label
+    assert ax.get_title()
+    legend = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert {"link 1", "link 2", "desired EE path"} <= set(legend)
+
+
+def test_rf_tracking_one_subplot_per_shape_coordinate(log):
+    fig = _fig_rf_tracking(log)
+    assert len(fig.axes) == 2
+    for i, ax in enumerate(fig.axes):
+        assert has_line(ax, log["r_f_d"][:, i], "--")
+        assert has_line(ax, log["r_f"][:, i], "-")
+        assert "(rad)" in ax.get_ylabel() and "(s)" in ax.get_xlabel()
+    assert "r_1^a" in fig.axes[0].get_ylabel() and "r_{2}" in fig.axes[1].get_ylabel()
+    assert fig.get_suptitle()
+
+
+def test_joints_one_line_per_joint(log):
+    fig = _fig_joints(log)
+    (ax,) = fig.axes
+    assert len(ax.get_lines()) == 2
+    for i in range(2):
+        assert has_line(ax, log["r"][:, i], "-")
+    assert "(rad)" in ax.get_ylabel() and "(s)" in ax.get_xlabel()
+
+
+def test_ee_position_xyz_references_and_error(log):
+    fig = _fig_ee_position(log)
+    assert len(fig.axes) == 4
+    for k, ax in enumerate(fig.axes[:3]):
+        assert has_line(ax, log["p_WE_d"][:, k], "--")
+        assert has_line(ax, log["p_WE"][:, k], "-")
+        assert "(m)" in ax.get_ylabel() and "(s)" in ax.get_xlabel()
+    err_ax = fig.axes[3]
+    assert has_line(err_ax, log["ee_position_error"], "-")
+    assert "(m)" in err_ax.get_ylabel()
+    assert err_ax.get_yscale() == "log"
+
+
+def test_ee_position_error_linear_scale_when_zero(log):
+    log["ee_position_error"][0] = 0.0
+    assert _fig_ee_position(log).axes[3].get_yscale() == "linear"
+
+
+def test_ee_attitude_error_and_xi_with_pi_and_branch(log):
+    fig = _fig_ee_attitude_error(log)
+    assert len(fig.axes) == 2
+    ax_e, ax_x = fig.axes
+    assert has_line(ax_e, log["ee_attitude_error"], "-")
+    assert has_line(ax_x, log["xi_norm"], "-")
+    assert all("(rad)" in ax.get_ylabel() for ax in fig.axes)
+    assert any(np.allclose(ln.get_ydata(), np.pi) for ln in ax_x.get_lines())
+    assert r"$\pi$" in [t.get_text() for t in ax_x.get_legend().get_texts()]
+    assert len(ax_x.collections) == 1  # the shaded branch-1 intervals
+
+
+def test_base_force_applied_solid_command_dashed(log):
+    fig = _fig_base_force(log)
+    assert len(fig.axes) == 2
+    for k, ax in enumerate(fig.axes):
+        assert has_line(ax, log["command"][:, k], "--")
+        assert has_line(ax, log["applied"][:, k], "-")
+        assert "(N)" in ax.get_ylabel() and "(s)" in ax.get_xlabel()
+
+
+def test_failed_builder_closes_its_figure_and_writes_nothing(log, tmp_path):
+    # Too few reference columns: Fig. 5 fails after creating its figure, Fig. 4 is done.
+    log["r_f_d"] = log["r_f_d"][:, :1]
+    with pytest.raises(IndexError):
+        write_figures(log, tmp_path)
+    assert [p.name for p in tmp_path.iterdir()] == ["fig4_snapshots.png"]
+    assert figures._pyplot().get_fignums() == []
