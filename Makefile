@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 OUT ?= out
 
-.PHONY: setup run test diagrams clean
+.PHONY: setup run plan test diagrams clean
 
 $(BIN)/drake-aerial: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -16,7 +16,13 @@ $(BIN)/drake-aerial: pyproject.toml
 setup: $(BIN)/drake-aerial
 
 run: setup
+	$(BIN)/drake-aerial simulate --scenario_name paper --out $(OUT)
+
+plan: setup
 	$(BIN)/drake-aerial plan --scenario_name paper --out $(OUT)
+
+diagrams: setup
+	$(BIN)/drake-aerial diagram --out diagrams
 
 test: setup
 	MPLBACKEND=Agg $(BIN)/python -m pytest -q

@@ -107,6 +107,9 @@ class Scenario:
                              f"model {self.model!r} needs n = {n}")
         self.controller.validate(n)
         self.actuators.validate()
+        if self.actuators.delay_enabled and self.controller.control_period <= 0:
+            raise ValueError("actuators.delay_enabled needs controller.control_period > 0 "
+                             "(the delay is whole control periods)")
         self.disturbance.validate(n)
         self.uncertainty.validate(n)
         _positive("log_period", self.log_period)

@@ -22,22 +22,41 @@ def commanded_force_B(parameters, R0l_d: Jet, F_d: Jet, *, time=None) -> Jet:
     return base.F0_z1 * z1 + base.F0_z1perp * z1_perp
 
 
+def integral_rate(integral, p_e, ki, limit, zone=np.inf) -> np.ndarray:
+    """d/dt of the COM-error integral: p_e, except outside the zone |p_e| < zone or where
+    the anti-windup clamp holds it."""
+    held = ((np.abs(ki * integral) >= limit) & (np.sign(integral) == np.sign(p_e))
+            | (np.abs(p_e) >= zone))
+    return np.where(held, 0.0, p_e)
+
+
+def clamp_integral(integral, ki, limit) -> np.ndarray:
+    bound = np.where(ki > 0, limit / np.where(ki > 0, ki, 1.0), 0.0)
+    return np.clip(integral, -bound, bound)
+
+
 def locked_force(parameters: AerialManipulatorParameters, *, m: float, kp, kv,
                  p: np.ndarray, p_dot: np.ndarray, R_WB: np.ndarray, w_WB_B: np.ndarray,
-                 p_d: np.ndarray, R0l_d: Jet, time=None) -> Jet:
+                 p_d: np.ndarray, R0l_d: Jet, ki=(0.0, 0.0, 0.0),
+                 integral=(0.0, 0.0, 0.0), integral_limit: float = np.inf,
+                 integral_zone: float = np.inf, time=None) -> Jet:
     """F_d of eq. (39) with its first and second time derivatives (a jet of order 2).
 
     ``p_d`` holds p_d and its derivatives 0..4 (5 x 3); ``R0l_d`` is a jet of order >= 1.
+    With ``ki`` > 0, -m ki (integral of p_e) is added (see ControllerConfig.ki).
     """
-    kp, kv = np.asarray(kp, float), np.asarray(kv, float)
+    kp, kv, ki = np.asarray(kp, float), np.asarray(kv, float), np.asarray(ki, float)
+    integral = np.asarray(integral, float)
     g_W = np.array([0.0, 0.0, -parameters.gravity])
     p_e, p_e_dot = p - p_d[0], p_dot - p_d[1]
-    F_d0 = m * (-kp * p_e - kv * p_e_dot + p_d[2])
+    z_dot = integral_rate(integral, p_e, ki, integral_limit, integral_zone)
+    F_d0 = m * (-kp * p_e - kv * p_e_dot - ki * integral + p_d[2])
     F0 = commanded_force_B(parameters, R0l_d.truncate(0), Jet(F_d0[None]), time=time)
     p_ddot = R_WB @ F0.value / m + g_W
-    F_d1 = m * (-kp * p_e_dot - kv * (p_ddot - p_d[2]) + p_d[3])
+    F_d1 = m * (-kp * p_e_dot - kv * (p_ddot - p_d[2]) - ki * z_dot + p_d[3])
     F0 = commanded_force_B(parameters, R0l_d.truncate(1), Jet(np.stack([F_d0, F_d1])),
                            time=time)
     p_dddot = R_WB @ (hat(w_WB_B) @ F0.value + F0.derivative_value(1)) / m
-    F_d2 = m * (-kp * (p_ddot - p_d[2]) - kv * (p_dddot - p_d[3]) + p_d[4])
+    z_ddot = np.where(z_dot == 0.0, 0.0, p_e_dot)
+    F_d2 = m * (-kp * (p_ddot - p_d[2]) - kv * (p_dddot - p_d[3]) - ki * z_ddot + p_d[4])
     return Jet.from_derivatives([F_d0, F_d1, F_d2])

@@ -19,3 +19,31 @@ waypoints:
     positions: [[1.3, 0.0, -0.1], [1.8, 0.5, 0.4], [1.2, 1.0, 0.6], [0.8, 0.2, 0.2]]
     rpy: [[0.0, 0.0, 0.0], [0.3, 0.2, 0.8], [0.0, -0.3, 1.6], [0.0, 0.0, 0.4]]
   duration: 10.0
+
+# The paper's example with nothing but the law: no actuator lag or delay, no disturbance,
+# an exact controller model, and the controllers running continuously.
+paper_nominal:
+  actuators: {lag_enabled: false, delay_enabled: false}
+  disturbance: {enabled: false}
+  uncertainty: {enabled: false}
+  controller: {control_period: 0.0}
+  simulator_config: {accuracy: 1.0e-7}
+
+# Exercises the hybrid jump: hovering with the end effector level, the base starts
+# pitched by 3.0 rad about joint 1's axis (|xi_e| near pi; about z1, so far from Lemma 1's
+# singularity) and spinning outward at 14 rad/s: |xi_e| reaches pi + delta, the branch
+# jumps once, and the attitude converges the short way.
+hybrid_demo:
+  trajectory: !WaypointTrajectory
+    times: [0.0, 10.0]
+    positions: [[0.35, 0.0, 0.0], [0.35, 0.0, 0.0]]
+    rpy: [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
+  initial_base_position: [0.0, 0.0, 0.0]
+  initial_base_rpy: [0.0, 3.0, 0.0]
+  initial_base_angular_velocity: [0.0, 14.0, 0.0]
+  initial_joints: [-0.2, 0.2]
+  actuators: {lag_enabled: false, delay_enabled: false}
+  disturbance: {enabled: false}
+  uncertainty: {enabled: false}
+  duration: 5.0
+  metrics_window_start: 4.0

@@ -11,19 +11,29 @@ from pathlib import Path
 from pydrake.systems.framework import Diagram
 
 GRAPHVIZ_OPTIONS = {"plant/split": "I/O"}
-# Drake writes system ids as `_25`, `cluster25...` and `s25in`-like node names.
-_SYSTEM_ID = re.compile(r"(?<![A-Za-z0-9])(_|cluster|s)(\d+)")
+# Drake writes system ids as `_25`, `cluster25...`, `clusters25in` and `s25in`-like names.
+_SYSTEM_ID = re.compile(r"(?<![A-Za-z0-9])(_|clusters|cluster|s)(\d+)")
 
 
 def normalized_dot(dot: str) -> str:
-    """Renumbers every system id by order of first appearance."""
+    """Renumbers every system id by order of first appearance, and sorts each run of
+    edge lines (Drake emits edges in an order that varies from run to run)."""
     numbers: dict[str, int] = {}
 
     def renumber(match: re.Match) -> str:
         number = numbers.setdefault(match.group(2), len(numbers))
         return f"{match.group(1)}{number}"
 
-    return _SYSTEM_ID.sub(renumber, dot)
+    lines, edges = [], []
+    for line in _SYSTEM_ID.sub(renumber, dot).split("\n"):
+        if " -> " in line:
+            edges.append(line)
+            continue
+        lines.extend(sorted(edges))
+        edges = []
+        lines.append(line)
+    lines.extend(sorted(edges))
+    return "\n".join(lines)
 
 
 def diagram_dot(diagram: Diagram, *, max_depth: int | None = None) -> str:

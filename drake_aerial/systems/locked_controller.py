@@ -6,7 +6,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_aerial.control.config import ControllerConfig
-from drake_aerial.control.locked import locked_force
+from drake_aerial.control.locked import clamp_integral, integral_rate, locked_force
 from drake_aerial.dynamics.decomposition import DynamicsDecomposition
 from drake_aerial.math.jet import Jet
 from drake_aerial.model.parameters import AerialManipulatorParameters
@@ -39,7 +39,8 @@ class LockedController(LeafSystem):
         - F_d_derivatives
 
     ``F_d_derivatives`` is (F_d, F_d_dot, F_d_ddot) in the world frame. The COM and the
-    mass m come from the controller's own model (``controller_parameters``).
+    mass m come from the controller's own model (``controller_parameters``). With
+    ``config.ki`` > 0 the discrete state integrates p_e every control period (clamped).
     """
 
     def __init__(self, *, controller_parameters: AerialManipulatorParameters,
@@ -53,24 +54,64 @@ class LockedController(LeafSystem):
         self._layout = StateLayout(n)
         self._state = self.DeclareVectorInputPort("plant_state", 13 + 2 * n)
         self._y2 = self.DeclareVectorInputPort("y2_derivatives", (12 + n) * _K)
-        sources = {self.time_ticket(), self._state.ticket(), self._y2.ticket()}
+        self._sampled = config.control_period > 0
+        if self._sampled:
+            self._integral = self.DeclareDiscreteState(3)
+            if np.any(np.asarray(config.ki) > 0):
+                self.DeclarePeriodicDiscreteUpdateEvent(
+                    config.control_period, 0.0, self._integrate)
+        else:
+            self.DeclareContinuousState(3)  # the integral of p_e
+        sources = {self.time_ticket(), self._state.ticket(), self._y2.ticket(),
+                   self.xd_ticket(), self.xc_ticket()}
         self._force = self.DeclareCacheEntry(
             description="F_d", value_producer=object_value_producer(self._calc),
             prerequisites_of_calc=sources)
         self.DeclareVectorOutputPort("F_d_derivatives", 9, self._calc_output,
                                      prerequisites_of_calc=sources)
 
-    def _calc(self, context) -> Jet:
+    def _com_error(self, context):
         x = self._state.Eval(context)
         n = self._n
         q, v = x[: 7 + n], x[7 + n:]
         p, p_dot = self._decomposition.com_state(q, v)
-        R_WB = self._layout.rotation(q)
         p_d, R0l_d, _ = split_y2_derivatives(self._y2.Eval(context), n)
+        return q, v, p, p_dot, p_d, R0l_d
+
+    def _calc(self, context) -> Jet:
+        q, v, p, p_dot, p_d, R0l_d = self._com_error(context)
+        R_WB = self._layout.rotation(q)
+        config = self._config
         return locked_force(
-            self._parameters, m=self._decomposition.m, kp=self._config.kp,
-            kv=self._config.kv, p=p, p_dot=p_dot, R_WB=R_WB, w_WB_B=R_WB.T @ v[0:3],
-            p_d=p_d, R0l_d=R0l_d, time=context.get_time())
+            self._parameters, m=self._decomposition.m, kp=config.kp, kv=config.kv,
+            p=p, p_dot=p_dot, R_WB=R_WB, w_WB_B=R_WB.T @ v[0:3], p_d=p_d, R0l_d=R0l_d,
+            ki=config.ki, integral=self._integral_value(context),
+            integral_limit=config.integral_limit, integral_zone=config.integral_zone,
+            time=context.get_time())
+
+    def _integral_value(self, context) -> np.ndarray:
+        if self._sampled:
+            return context.get_discrete_state(self._integral).value()
+        return context.get_continuous_state_vector().CopyToVector()
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        if self._sampled:
+            return  # no continuous state: the integral is sampled
+        _, _, p, _, p_d, _ = self._com_error(context)
+        config = self._config
+        derivatives.get_mutable_vector().SetFromVector(integral_rate(
+            self._integral_value(context), p - p_d[0], np.asarray(config.ki, float),
+            config.integral_limit, config.integral_zone))
+
+    def _integrate(self, context, discrete_state):
+        _, _, p, _, p_d, _ = self._com_error(context)
+        config = self._config
+        integral = context.get_discrete_state(self._integral).value()
+        ki = np.asarray(config.ki, float)
+        rate = integral_rate(integral, p - p_d[0], ki, config.integral_limit,
+                             config.integral_zone)
+        discrete_state.set_value(self._integral, clamp_integral(
+            integral + config.control_period * rate, ki, config.integral_limit))
 
     def force(self, context) -> Jet:
         return self._force.Eval(context)

@@ -18,6 +18,7 @@ from drake_aerial.math.jet import Jet
 from drake_aerial.math.so3 import lemma1_decompose
 from drake_aerial.model.parameters import AerialManipulatorParameters
 from drake_aerial.model.plant import StateLayout, make_plant
+from drake_aerial.systems.caching import object_value_producer
 from drake_aerial.systems.locked_controller import split_y2_derivatives
 
 
@@ -57,7 +58,8 @@ class ShapeController(LeafSystem):
 
     R0,d comes from R0l,d and the locked controller's F_d through eq. (18); omega0,d and
     its rate come from the exact derivatives of F_d. The law is evaluated every
-    ``config.control_period`` (and at each hybrid jump) and held: ``u`` =
+    ``config.control_period`` (and at each hybrid jump) and held, or continuously when
+    the period is 0: ``u`` =
     (<F0, z1>, <F0, z1_perp>, tau0, tau_r), F0 from eq. (16) with the *desired* attitude
     (so R0,d F0 = F_d - m g). ``attitude_error`` = (xi_e, branch (0 principal,
     1 extended), margin_force, |omega_e|, r_f, r_f,d) at the last evaluation.
@@ -85,10 +87,30 @@ class ShapeController(LeafSystem):
         self._phi = self.DeclareDiscreteState(np.array([initial_phi]))
         self._diagnostics = self.DeclareDiscreteState(diagnostics_size(n))
         self._jumps = self.DeclareAbstractState(AbstractValue.Make(()))
-        self.DeclareStateOutputPort("u", self._command)
-        self.DeclareStateOutputPort("attitude_error", self._diagnostics)
         self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
-        self.DeclarePeriodicUnrestrictedUpdateEvent(config.control_period, 0.0, self._tick)
+        if config.control_period > 0:
+            # Sampled and held: the law runs once per control tick.
+            self.DeclareStateOutputPort("u", self._command)
+            self.DeclareStateOutputPort("attitude_error", self._diagnostics)
+            self.DeclarePeriodicUnrestrictedUpdateEvent(
+                config.control_period, 0.0, self._tick)
+        else:
+            # Continuous: the law runs whenever u is needed; the branches of xi_e and phi
+            # follow the solution after every step.
+            sources = {self.time_ticket(), self.xd_ticket(), self._state.ticket(),
+                       self._y2.ticket(), self._force.ticket()}
+            self._evaluation = self.DeclareCacheEntry(
+                description="shape_law", value_producer=object_value_producer(
+                    lambda context: self.Evaluate(context)),
+                prerequisites_of_calc=sources)
+            self.DeclareVectorOutputPort(
+                "u", 5 + n, lambda context, output: output.SetFromVector(
+                    self._evaluation.Eval(context).command), prerequisites_of_calc=sources)
+            self.DeclareVectorOutputPort(
+                "attitude_error", diagnostics_size(n), lambda context, output:
+                output.SetFromVector(self._diagnostics_of(context, self._evaluation.Eval(
+                    context))), prerequisites_of_calc=sources)
+            self.DeclarePerStepUnrestrictedUpdateEvent(self._tick)
         self._witness = self.MakeWitnessFunction(
             "hybrid_attitude_jump", WitnessFunctionDirection.kNegativeThenNonNegative,
             self._guard, UnrestrictedUpdateEvent(self._jump))
@@ -119,17 +141,20 @@ class ShapeController(LeafSystem):
                                   law.tau0, law.tau_r])
         return ShapeEvaluation(law=law, desired=desired, q_e=q_e, phi=phi, command=command)
 
-    def _store(self, context, state, evaluation: ShapeEvaluation) -> None:
+    def _diagnostics_of(self, context, evaluation: ShapeEvaluation) -> np.ndarray:
         law = evaluation.law
-        n = self._n
-        r_f_d = split_y2_derivatives(self._y2.Eval(context), n)[2][0]
+        r_f_d = split_y2_derivatives(self._y2.Eval(context), self._n)[2][0]
+        return np.concatenate([
+            law.xi_e, [float(hybrid.is_extended(evaluation.q_e)),
+                       evaluation.desired.base.margin_force,
+                       float(np.linalg.norm(law.mu_f_e[:3]))], law.r_f, r_f_d])
+
+    def _store(self, context, state, evaluation: ShapeEvaluation) -> None:
         state.get_mutable_discrete_state(self._command).set_value(evaluation.command)
         state.get_mutable_discrete_state(self._quaternion).set_value(evaluation.q_e)
         state.get_mutable_discrete_state(self._phi).set_value([evaluation.phi])
-        state.get_mutable_discrete_state(self._diagnostics).set_value(np.concatenate([
-            law.xi_e, [float(hybrid.is_extended(evaluation.q_e)),
-                       evaluation.desired.base.margin_force,
-                       float(np.linalg.norm(law.mu_f_e[:3]))], law.r_f, r_f_d]))
+        state.get_mutable_discrete_state(self._diagnostics).set_value(
+            self._diagnostics_of(context, evaluation))
 
     # ----- events ----------------------------------------------------------------------
     def _initialize(self, context, state):
@@ -140,6 +165,9 @@ class ShapeController(LeafSystem):
         self._store(context, state, self.Evaluate(context))
 
     def _guard(self, context) -> float:
+        if self._config.control_period <= 0:
+            return hybrid.jump_guard(self._evaluation.Eval(context).law.xi_e,
+                                     self._config.delta)
         diagnostics = context.get_discrete_state(self._diagnostics).value()
         last = hybrid.jump_guard(diagnostics[:3], self._config.delta)
         window = (GUARD_WINDOW_TICKS * diagnostics[5] * self._config.control_period

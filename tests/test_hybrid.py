@@ -1,0 +1,88 @@
+"""The hybrid attitude error (22)-(26): one jump where it should be, none on noise, and
+the failure the hysteresis delta prevents."""
+
+import math
+
+import numpy as np
+import pytest
+
+from drake_aerial.control import hybrid
+from drake_aerial.math.so3 import exp_so3, log_so3
+from drake_aerial.scenario import load_scenario
+from drake_aerial.simulation.outputs import metrics, time_series
+from drake_aerial.simulation.run import simulate
+
+
+def test_lifted_quaternion_is_continuous_through_pi_and_jump_is_eq_22():
+    axis = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
+    reference = np.array([1.0, 0.0, 0.0, 0.0])
+    previous = None
+    for angle in np.linspace(2.5, 3.6, 200):  # through |xi| = pi, continuously
+        q = hybrid.lifted_quaternion(exp_so3(angle * axis), reference)
+        xi = hybrid.exponential_coordinates(q)
+        np.testing.assert_allclose(xi, angle * axis, atol=1e-12)
+        np.testing.assert_allclose(exp_so3(xi), exp_so3(angle * axis), atol=1e-12)
+        assert hybrid.is_extended(q) == (angle > math.pi)
+        if previous is not None:
+            assert np.linalg.norm(q - previous) < 0.05
+        previous = reference = q
+    jumped = hybrid.exponential_coordinates(hybrid.jump(reference))
+    xi = 3.6 * axis
+    np.testing.assert_allclose(jumped, xi - 2 * math.pi * xi / np.linalg.norm(xi), atol=1e-12)
+
+
+def _count_jumps(norms, axis, delta):
+    """Runs the branch logic of the ShapeController on a sampled |xi_e| history."""
+    reference = np.array([1.0, 0.0, 0.0, 0.0])
+    jumps, guard_before = 0, None
+    for norm in norms:
+        q = hybrid.lifted_quaternion(exp_so3(norm * axis), reference)
+        guard = hybrid.jump_guard(hybrid.exponential_coordinates(q), delta)
+        if guard_before is not None and guard_before < 0 <= guard:  # outward crossing
+            q = hybrid.jump(q)
+            jumps += 1
+            guard = hybrid.jump_guard(hybrid.exponential_coordinates(q), delta)
+        reference, guard_before = q, guard
+    return jumps
+
+
+def _noisy_approach(rng, amplitude, count=4000):
+    """|xi_e| grows to pi, then stays at pi with measurement noise of this amplitude."""
+    ramp = np.linspace(2.8, math.pi, 400)
+    noise = rng.uniform(-amplitude, amplitude, size=count)
+    return np.concatenate([ramp, math.pi + noise])
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_noise_smaller_than_delta_causes_no_jump(seed):
+    rng = np.random.default_rng(seed)
+    axis = np.array([0.0, 1.0, 0.0])
+    delta = 0.1
+    assert _count_jumps(_noisy_approach(rng, 0.9 * delta), axis, delta) <= 1
+
+
+def test_without_hysteresis_noise_makes_the_branch_chatter():
+    """delta -> 0: every noise crossing of pi flips the branch (and the law's direction)."""
+    rng = np.random.default_rng(0)
+    axis = np.array([0.0, 1.0, 0.0])
+    assert _count_jumps(_noisy_approach(rng, 0.05), axis, 1e-9) > 50
+
+
+def test_without_hysteresis_the_principal_log_takes_the_long_way_or_chatters():
+    """The discontinuity hysteresis removes: the principal log flips sign across pi,
+    so a law on log(R_e) alone reverses its torque on noise around pi."""
+    axis = np.array([0.0, 1.0, 0.0])
+    below, above = log_so3(exp_so3((math.pi - 1e-3) * axis)), log_so3(
+        exp_so3((math.pi + 1e-3) * axis))
+    assert below @ above < 0  # opposite directions for a 2e-3 rad change
+
+
+def test_hybrid_demo_jumps_once_at_pi_plus_delta_and_converges():
+    scenario = load_scenario(scenario_name="hybrid_demo")
+    result = simulate(scenario)
+    values = metrics(result, time_series(result))
+    delta = scenario.controller.delta
+    assert values["hybrid_jumps"] == 1 and not values["diverged"]
+    assert abs(values["jump_xi_norms_rad"][0] - (math.pi + delta)) <= 1e-6
+    assert values["ee_attitude_error_final_rad"] < 1e-6
+    assert values["ee_position_error_final_m"] < 1e-4
