@@ -76,6 +76,24 @@ def run_diagram(args) -> int:
     return 0
 
 
+def _seeds(text: str) -> list[int]:
+    """'0..9' or '0,3,5'."""
+    if ".." in text:
+        first, last = text.split("..")
+        return list(range(int(first), int(last) + 1))
+    return [int(part) for part in text.split(",")]
+
+
+def run_sweep(args) -> int:
+    from drake_aerial.simulation.sweep import run_sweep as sweep, sweep_table, write_sweep
+    _load(args)  # bad input fails here, before any worker starts
+    rows = sweep(filename=args.scenario_file, scenario_name=args.scenario_name,
+                 scenario_text=args.scenario_text, seeds=_seeds(args.seeds), jobs=args.jobs)
+    print(sweep_table(rows))
+    print(f"wrote {write_sweep(rows, args.out / 'sweep.json')}")
+    return 0
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="drake-aerial", description=__doc__)
     commands = parser.add_subparsers(dest="command", required=True)
@@ -94,6 +112,11 @@ def main(argv=None) -> int:
     _add_scenario_flags(diagram)
     diagram.add_argument("--no_svg", action="store_true", help="write DOT only")
     diagram.set_defaults(run=run_diagram)
+    sweep = commands.add_parser("sweep", help="one scenario over many seeds (robustness)")
+    _add_scenario_flags(sweep)
+    sweep.add_argument("--seeds", default="0..9", help="'0..9' or '0,3,5' (default 0..9)")
+    sweep.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
+    sweep.set_defaults(run=run_sweep)
     args = parser.parse_args(argv)
     try:
         return args.run(args)

@@ -1,6 +1,9 @@
 """Shared test fixtures: models and random states."""
 
 import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 
 from drake_aerial.math.so3 import exp_so3
 from drake_aerial.model.parameters import paper_parameters, three_joint_parameters
@@ -14,3 +17,16 @@ def random_rotation(rng) -> np.ndarray:
 
 def _unit(v):
     return v / np.linalg.norm(v)
+
+
+def plant_acceleration(plant, context, R_WB, F0_B, tau0, tau_r):
+    """MultibodyPlant's own forward dynamics under base force/torque (base frame, at the
+    base origin) and joint torques: the generalized acceleration output."""
+    applied = ExternallyAppliedSpatialForce()
+    applied.body_index = plant.GetBodyByName("base").index()
+    applied.p_BoBq_B = np.zeros(3)
+    applied.F_Bq_W = SpatialForce(R_WB @ tau0, R_WB @ F0_B)
+    plant.get_applied_spatial_force_input_port().FixValue(
+        context, AbstractValue.Make([applied]))
+    plant.get_actuation_input_port().FixValue(context, tau_r)
+    return plant.get_generalized_acceleration_output_port().Eval(context)

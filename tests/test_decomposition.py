@@ -2,15 +2,12 @@
 
 import numpy as np
 import pytest
-from pydrake.common.value import AbstractValue
-from pydrake.multibody.math import SpatialForce
-from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 
 from drake_aerial.dynamics.decomposition import (
     DynamicsDecomposition, drake_velocity_from_paper, paper_velocity_from_drake,
     velocity_map)
 from drake_aerial.model.plant import StateLayout, make_plant
-from helpers import MODELS, random_rotation
+from helpers import MODELS, plant_acceleration, random_rotation
 
 
 def _random_state(rng, n):
@@ -25,7 +22,6 @@ def test_shape_and_locked_dynamics_match_the_plant(model):
     plant = make_plant(parameters)
     decomposition = DynamicsDecomposition(plant, n)
     context = plant.CreateDefaultContext()
-    base = plant.GetBodyByName("base")
     g_W = np.array([0.0, 0.0, -parameters.gravity])
     rng = np.random.default_rng(3)
     worst_locked = worst_shape = worst_block = 0.0
@@ -35,14 +31,7 @@ def test_shape_and_locked_dynamics_match_the_plant(model):
         plant.SetPositions(context, q)
         plant.SetVelocities(context, v)
         R_WB = StateLayout(n).rotation(q)
-        applied = ExternallyAppliedSpatialForce()
-        applied.body_index = base.index()
-        applied.p_BoBq_B = np.zeros(3)
-        applied.F_Bq_W = SpatialForce(R_WB @ tau0, R_WB @ F0)
-        plant.get_applied_spatial_force_input_port().FixValue(
-            context, AbstractValue.Make([applied]))
-        plant.get_actuation_input_port().FixValue(context, tau_r)
-        vdot = plant.get_generalized_acceleration_output_port().Eval(context)
+        vdot = plant_acceleration(plant, context, R_WB, F0, tau0, tau_r)
         p_ddot = plant.CalcCenterOfMassTranslationalAccelerationInWorld(context)
 
         d = decomposition.evaluate(q, v)

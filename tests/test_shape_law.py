@@ -3,9 +3,6 @@ dynamics, and its ingredients (P from the tangent map (10), the rate of omega_e)
 
 import numpy as np
 import pytest
-from pydrake.common.value import AbstractValue
-from pydrake.multibody.math import SpatialForce
-from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 
 from drake_aerial.control import hybrid
 from drake_aerial.control.config import ControllerConfig
@@ -16,7 +13,7 @@ from drake_aerial.math.so3 import (
     exp_so3, f_theta_dot, lemma1_decompose, lemma1_rate_gradient,
     lemma1_rate_gradient_dot)
 from drake_aerial.model.plant import StateLayout, make_plant
-from helpers import MODELS, random_rotation
+from helpers import MODELS, plant_acceleration, random_rotation
 
 
 def _random_rotation_jet(rng, order=2):
@@ -27,18 +24,6 @@ def _random_rotation_jet(rng, order=2):
         term = term @ hat(w) / k
         E = E + term
     return random_rotation(rng) @ E
-
-
-def _apply(plant, context, R_WB, F0_B, tau0, tau_r):
-    base = plant.GetBodyByName("base")
-    applied = ExternallyAppliedSpatialForce()
-    applied.body_index = base.index()
-    applied.p_BoBq_B = np.zeros(3)
-    applied.F_Bq_W = SpatialForce(R_WB @ tau0, R_WB @ F0_B)
-    plant.get_applied_spatial_force_input_port().FixValue(
-        context, AbstractValue.Make([applied]))
-    plant.get_actuation_input_port().FixValue(context, tau_r)
-    return plant.get_generalized_acceleration_output_port().Eval(context)
 
 
 @pytest.mark.parametrize("model", sorted(MODELS))
@@ -69,11 +54,11 @@ def test_closed_loop_identity_29(model):
                         desired=desired, r_f_d=rng.normal(size=(3, n)), F0_B=F0_B)
         plant.SetPositions(context, q)
         plant.SetVelocities(context, v)
-        vdot = _apply(plant, context, R_WB, F0_B, law.tau0, law.tau_r)
+        vdot = plant_acceleration(plant, context, R_WB, F0_B, law.tau0, law.tau_r)
         mu_dot = np.concatenate([R_WB.T @ vdot[0:3], vdot[6:]])
         mu_f_dot = np.linalg.solve(law.P, mu_dot - law.P_dot_mu_f)
         mu_f_e_dot = mu_f_dot + law.feedforward_rate
-        right = -config.k_gamma() @ law.gamma_e - config.k_mu() @ law.mu_f_e
+        right = -config.k_gamma(n) @ law.gamma_e - config.k_mu(n) @ law.mu_f_e
         residual = law.M_f @ mu_f_e_dot - right
         worst = max(worst, np.abs(residual).max() / max(1.0, np.abs(right).max()))
     assert worst <= 1e-9

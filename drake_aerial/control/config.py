@@ -20,15 +20,25 @@ class ControllerConfig:
     # runs while |p_e_j| is below integral_zone (m), so a large initial error (the
     # paper's example starts 1.4 m off) does not wind it up.
     integral_limit: float = 3.0
-    integral_zone: float = 0.1
+    integral_zone: float = 0.3
+    # Safeguard (not in the paper): the feedback acceleration of (39) is smoothly
+    # saturated below this norm (m/s^2), so a large initial error cannot tilt F_d - m g
+    # onto R0 z1 (Theorem 1's singularity). Infinite: the paper's law.
+    acceleration_limit: float = math.inf
     # Shape controller (27): k_gamma = blockdiag(k_xi I3, diag(k_r)),
     # k_mu = blockdiag(k_omega I3, diag(k_rdot)). The attitude block must be a scalar
     # (the Lyapunov argument of Theorem 2 uses J_a(xi)^T xi = xi); the joint channels
-    # (r1a, r2..rn) have one gain each. Units: N m/rad and N m s/rad.
+    # (r1a, r2..rn) have one gain each, or one value for all. Units: N m/rad, N m s/rad.
     k_xi: float = 4.0
     k_omega: float = 1.0
-    k_r: list[float] = field(default_factory=lambda: [1.0, 1.0])
-    k_rdot: list[float] = field(default_factory=lambda: [0.1, 0.1])
+    k_r: list[float] = field(default_factory=lambda: [1.0])
+    k_rdot: list[float] = field(default_factory=lambda: [0.1])
+    # Integral gain on the joint-channel errors r_f - r_f,d (N m/(rad s)), an addition
+    # to (27) like ki: it removes the steady joint error that a wrong model inertia
+    # leaves in the feed-forward torques. Clamped at |k_i,r * integral| <= 0.5 N m.
+    # Zero (the default) gives the paper's law; needs a control period > 0.
+    ki_r: list[float] = field(default_factory=lambda: [0.0])
+    joint_integral_limit: float = 0.5
     # Hysteresis delta of (25)-(26) (rad), > 0.
     delta: float = 0.1
     # Control period (s): the controllers are sampled and held at this rate (1024 Hz, a
@@ -44,14 +54,23 @@ class ControllerConfig:
         ki = np.asarray(self.ki, dtype=float)
         if ki.shape != (3,) or np.any(ki < 0):
             raise ValueError(f"controller.ki={self.ki!r} must be 3 non-negative gains")
+        if not self.acceleration_limit > 0:
+            raise ValueError(f"controller.acceleration_limit={self.acceleration_limit!r} "
+                             "must be positive")
         if not (self.integral_limit > 0 and self.integral_zone > 0):
             raise ValueError(f"controller.integral_limit={self.integral_limit!r} and "
                              f"integral_zone={self.integral_zone!r} must be positive")
+        ki_r = np.asarray(self.ki_r, dtype=float)
+        if ki_r.shape not in ((n,), (1,)) or np.any(ki_r < 0):
+            raise ValueError(f"controller.ki_r={self.ki_r!r} must be {n} non-negative "
+                             "gains or one")
+        if np.any(ki_r > 0) and self.control_period <= 0:
+            raise ValueError("controller.ki_r needs controller.control_period > 0")
         for name in ("k_r", "k_rdot"):
             value = np.asarray(getattr(self, name), dtype=float)
-            if value.shape != (n,) or np.any(value <= 0):
+            if value.shape not in ((n,), (1,)) or np.any(value <= 0):
                 raise ValueError(f"controller.{name}={getattr(self, name)!r} must be "
-                                 f"{n} positive gains (one per joint channel)")
+                                 f"{n} positive gains (one per joint channel) or one")
         for name in ("k_xi", "k_omega"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"controller.{name}={getattr(self, name)!r} must be positive")
@@ -62,8 +81,17 @@ class ControllerConfig:
             raise ValueError(f"controller.delta={self.delta!r} must be in (0, pi)")
         return self
 
-    def k_gamma(self) -> np.ndarray:
-        return np.diag(np.concatenate([[self.k_xi] * 3, self.k_r]))
+    def k_gamma(self, n: int) -> np.ndarray:
+        """blockdiag(k_xi I3, diag(k_r)) for an n-joint arm."""
+        return np.diag(np.concatenate([[self.k_xi] * 3, _per_joint(self.k_r, n)]))
 
-    def k_mu(self) -> np.ndarray:
-        return np.diag(np.concatenate([[self.k_omega] * 3, self.k_rdot]))
+    def k_i_r(self, n: int) -> np.ndarray:
+        return _per_joint(self.ki_r, n)
+
+    def k_mu(self, n: int) -> np.ndarray:
+        """blockdiag(k_omega I3, diag(k_rdot)) for an n-joint arm."""
+        return np.diag(np.concatenate([[self.k_omega] * 3, _per_joint(self.k_rdot, n)]))
+
+
+def _per_joint(values, n: int) -> np.ndarray:
+    return np.broadcast_to(np.asarray(values, dtype=float), (n,))

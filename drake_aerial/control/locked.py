@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from drake_aerial.math.jet import Jet, hat
+from drake_aerial.math.jet import Jet, dot, hat, sqrt
 from drake_aerial.model.parameters import AerialManipulatorParameters
 from drake_aerial.planning.flatness import base_attitude_from_force
 
@@ -35,28 +35,43 @@ def clamp_integral(integral, ki, limit) -> np.ndarray:
     return np.clip(integral, -bound, bound)
 
 
+def saturate(a: Jet, limit: float) -> Jet:
+    """The smooth saturation a / sqrt(1 + |a|^2 / limit^2) of a vector jet (|.| < limit)."""
+    if not np.isfinite(limit):
+        return a
+    return a * (1.0 / sqrt(1.0 + dot(a, a) / (limit * limit)))
+
+
 def locked_force(parameters: AerialManipulatorParameters, *, m: float, kp, kv,
                  p: np.ndarray, p_dot: np.ndarray, R_WB: np.ndarray, w_WB_B: np.ndarray,
                  p_d: np.ndarray, R0l_d: Jet, ki=(0.0, 0.0, 0.0),
                  integral=(0.0, 0.0, 0.0), integral_limit: float = np.inf,
-                 integral_zone: float = np.inf, time=None) -> Jet:
+                 integral_zone: float = np.inf, acceleration_limit: float = np.inf,
+                 time=None) -> Jet:
     """F_d of eq. (39) with its first and second time derivatives (a jet of order 2).
 
     ``p_d`` holds p_d and its derivatives 0..4 (5 x 3); ``R0l_d`` is a jet of order >= 1.
-    With ``ki`` > 0, -m ki (integral of p_e) is added (see ControllerConfig.ki).
+    With ``ki`` > 0, -ki (integral of p_e) joins the feedback (see ControllerConfig.ki);
+    with a finite ``acceleration_limit`` the feedback acceleration is smoothly saturated.
+    The derivatives are built order by order: each needs the COM acceleration along the
+    closed loop, m p_ddot = R0 F0 + m g, and F0 (eq. 16) needs F_d of the order below.
     """
     kp, kv, ki = np.asarray(kp, float), np.asarray(kv, float), np.asarray(ki, float)
     integral = np.asarray(integral, float)
     g_W = np.array([0.0, 0.0, -parameters.gravity])
     p_e, p_e_dot = p - p_d[0], p_dot - p_d[1]
     z_dot = integral_rate(integral, p_e, ki, integral_limit, integral_zone)
-    F_d0 = m * (-kp * p_e - kv * p_e_dot - ki * integral + p_d[2])
-    F0 = commanded_force_B(parameters, R0l_d.truncate(0), Jet(F_d0[None]), time=time)
-    p_ddot = R_WB @ F0.value / m + g_W
-    F_d1 = m * (-kp * p_e_dot - kv * (p_ddot - p_d[2]) - ki * z_dot + p_d[3])
-    F0 = commanded_force_B(parameters, R0l_d.truncate(1), Jet(np.stack([F_d0, F_d1])),
-                           time=time)
-    p_dddot = R_WB @ (hat(w_WB_B) @ F0.value + F0.derivative_value(1)) / m
     z_ddot = np.where(z_dot == 0.0, 0.0, p_e_dot)
-    F_d2 = m * (-kp * (p_ddot - p_d[2]) - kv * (p_dddot - p_d[3]) - ki * z_ddot + p_d[4])
-    return Jet.from_derivatives([F_d0, F_d1, F_d2])
+    feedback = [-kp * p_e - kv * p_e_dot - ki * integral]
+
+    def force(order: int) -> Jet:
+        a = saturate(Jet.from_derivatives(feedback), acceleration_limit)
+        return m * (a + Jet.from_derivatives(p_d[2:3 + order]))
+
+    F0 = commanded_force_B(parameters, R0l_d.truncate(0), force(0), time=time)
+    p_ddot = R_WB @ F0.value / m + g_W
+    feedback.append(-kp * p_e_dot - kv * (p_ddot - p_d[2]) - ki * z_dot)
+    F0 = commanded_force_B(parameters, R0l_d.truncate(1), force(1), time=time)
+    p_dddot = R_WB @ (hat(w_WB_B) @ F0.value + F0.derivative_value(1)) / m
+    feedback.append(-kp * (p_ddot - p_d[2]) - kv * (p_dddot - p_d[3]) - ki * z_ddot)
+    return force(2)

@@ -65,7 +65,7 @@ class ShapeLaw:
 def shape_law(parameters: AerialManipulatorParameters, config: ControllerConfig,
               d: Decomposition, *, r: np.ndarray, rdot: np.ndarray, phi: float,
               q_e: np.ndarray, desired: DesiredAttitude, r_f_d: np.ndarray,
-              F0_B: np.ndarray) -> ShapeLaw:
+              F0_B: np.ndarray, joint_integral=None) -> ShapeLaw:
     """Eq. (27) corrected for mu = P mu_f; ``q_e`` is the lifted quaternion of
     R_e = R0,d^T R0 (its sign is the hybrid branch), ``r_f_d`` the derivatives 0..2 of
     r_f,d (3 x n), F0_B the commanded base force."""
@@ -92,7 +92,9 @@ def shape_law(parameters: AerialManipulatorParameters, config: ControllerConfig,
     w = np.concatenate([hat(w0) @ R_e.T @ desired.w0_d - R_e.T @ desired.w0_d_dot,
                         -r_f_d[2]])
     M_f = P.T @ d.M @ P
-    feedback = -config.k_gamma() @ gamma_e - config.k_mu() @ mu_f_e - M_f @ w
+    feedback = -config.k_gamma(n) @ gamma_e - config.k_mu(n) @ mu_f_e - M_f @ w
+    if joint_integral is not None:
+        feedback[3:] -= config.k_i_r(n) * joint_integral
     tau_E = P_inv.T @ feedback + d.M @ P_dot_mu_f + d.C_mu   # eq. (27), corrected
     torques = tau_E - d.S_E.T @ F0_B                           # tau_E = S_E^T F0 + tau
     return ShapeLaw(tau0=torques[:3], tau_r=torques[3:], tau_E=tau_E, xi_e=xi_e,

@@ -1,8 +1,20 @@
 # Shipped scenarios. Each top-level key is a scenario name for --scenario_name; fields
 # left out take the defaults of drake_aerial.scenario.Scenario (the paper's example).
 
-# The paper's numerical example (section IV, DESIGN.md section 4), in Drake's z-up frames.
-paper: {}
+# The paper's numerical example (section IV, DESIGN.md section 4), in Drake's z-up frames,
+# with everything on: 41 ms lag, 1.5 ms delay, random disturbances, 20 % model error.
+# Gains: see README "Gains".
+paper:
+  controller:
+    kp: [16.0, 16.0, 16.0]
+    kv: [8.0, 8.0, 8.0]
+    ki: [8.0, 8.0, 8.0]
+    k_xi: 4.0
+    k_omega: 1.0
+    k_r: [1.0, 1.0]
+    k_rdot: [0.12, 0.08]
+    ki_r: [2.0, 2.0]
+    acceleration_limit: 8.0
 
 # The three-joint arm (joints 2 and 3 with non-parallel axes) on the paper's screw.
 three_joint:
@@ -23,11 +35,11 @@ waypoints:
 # The paper's example with nothing but the law: no actuator lag or delay, no disturbance,
 # an exact controller model, and the controllers running continuously.
 paper_nominal:
+  controller: {ki: [0.0, 0.0, 0.0], control_period: 0.0}
   actuators: {lag_enabled: false, delay_enabled: false}
   disturbance: {enabled: false}
   uncertainty: {enabled: false}
-  controller: {control_period: 0.0}
-  simulator_config: {accuracy: 1.0e-7}
+  simulator_config: {accuracy: 1.0e-5}
 
 # Exercises the hybrid jump: hovering with the end effector level, the base starts
 # pitched by 3.0 rad about joint 1's axis (|xi_e| near pi; about z1, so far from Lemma 1's

@@ -12,8 +12,10 @@ from pathlib import Path
 import numpy as np
 from pydrake.math import RotationMatrix
 
-from drake_aerial.control.hybrid import exponential_coordinates  # noqa: F401 (doc link)
+from drake_aerial.dynamics.decomposition import DynamicsDecomposition
+from drake_aerial.math.so3 import lemma1_rate_gradient
 from drake_aerial.model import sdf
+from drake_aerial.model.plant import make_plant
 from drake_aerial.simulation.run import SimulationResult
 
 
@@ -65,6 +67,38 @@ def time_series(result: SimulationResult) -> dict:
     }
 
 
+def condition_28(result: SimulationResult, series: dict) -> dict:
+    """Theorem 2's gain condition k_mu > lambda_max(M_f_dot) / 2 along the run, with
+    M_f = P^T M P of the controller's model and M_f_dot by central differences of the
+    logged samples (a diagnostic, not a control input)."""
+    closed_loop = result.closed_loop
+    p = closed_loop.controller_parameters
+    n = p.n
+    decomposition = DynamicsDecomposition(make_plant(p), n)
+    t = series["t"]
+    x = result_states(result)
+    M_f = []
+    for row in x:
+        d = decomposition.evaluate(row[: 7 + n], row[7 + n:])
+        P = np.eye(3 + n)
+        P[3, 0:3] = -lemma1_rate_gradient(d.R_WB, p.z1)
+        M_f.append(P.T @ d.M @ P)
+    M_f = np.array(M_f)
+    M_f_dot = np.gradient(M_f, t, axis=0)
+    half_eig = 0.5 * np.array([np.linalg.eigvalsh(0.5 * (m + m.T)).max() for m in M_f_dot])
+    window = t >= closed_loop.scenario.metrics_window_start - 1e-12
+    k_mu = float(np.diag(closed_loop.scenario.controller.k_mu(n)).min())
+    half_max = float(half_eig.max())
+    half_max_window = float(half_eig[window].max()) if window.any() else math.nan
+    return {"k_mu_min": k_mu, "half_max_eig_M_f_dot": half_max,
+            "half_max_eig_M_f_dot_window": half_max_window, "holds": bool(k_mu > half_max),
+            "holds_in_window": bool(k_mu > half_max_window)}
+
+
+def result_states(result: SimulationResult) -> np.ndarray:
+    return _aligned(result.logs)[1]["plant_state"]
+
+
 def metrics(result: SimulationResult, series: dict) -> dict:
     """The metrics.json content (SI units); the window is [metrics_window_start, end]."""
     scenario = result.closed_loop.scenario
@@ -100,6 +134,7 @@ def metrics(result: SimulationResult, series: dict) -> dict:
             "tau0_Nm": float(np.linalg.norm(command[:, 2:5], axis=1).max()),
             "tau_r_Nm": [float(np.abs(command[:, 5 + i]).max()) for i in range(n)],
         },
+        "condition_28": condition_28(result, series),
         "sim_time_s": float(result.sim_time),
         "wall_time_s": float(result.wall_time),
         "realtime_factor": float(result.sim_time / result.wall_time),
@@ -122,6 +157,10 @@ def summary_table(values: dict) -> str:
         ("peak |F0| command", f"{values['peak_command']['F0_z1_N']:.3g}, "
                               f"{values['peak_command']['F0_z1perp_N']:.3g} N"),
         ("peak |tau0| command", f"{values['peak_command']['tau0_Nm']:.3g} N m"),
+        ("condition (28)", "min k_mu {k_mu_min:.3g} > max lambda(M_f_dot)/2: whole run "
+                           "{half_max_eig_M_f_dot:.3g} {holds}, window "
+                           "{half_max_eig_M_f_dot_window:.3g} {holds_in_window}".format(
+                               **values["condition_28"])),
         ("sim / wall time", f"{values['sim_time_s']:.3g} s / {values['wall_time_s']:.3g} s "
                             f"(x{values['realtime_factor']:.2f})"),
     ]

@@ -50,6 +50,7 @@ class SimulationResult:
     diverged: bool
     sim_time: float
     wall_time: float
+    simulator: Simulator  # holds the final context, for inspection
 
 
 def simulate(scenario: Scenario, *, closed_loop: ClosedLoop | None = None) -> SimulationResult:
@@ -90,4 +91,5 @@ def simulate(scenario: Scenario, *, closed_loop: ClosedLoop | None = None) -> Si
     shape = closed_loop.controller.shape
     jumps = shape.jumps(shape.GetMyContextFromRoot(context))
     return SimulationResult(closed_loop=closed_loop, logs=logs, jumps=jumps,
-                            diverged=diverged[0], sim_time=context.get_time(), wall_time=wall)
+                            diverged=diverged[0], sim_time=context.get_time(), wall_time=wall,
+                            simulator=simulator)

@@ -25,7 +25,24 @@ def split_y2_derivatives(y2: np.ndarray, n: int):
     return p_d, R0l_d, r_f_d
 
 
-class LockedController(LeafSystem):
+class ControllerSystem(LeafSystem):
+    """What both controllers share: their own (perturbed) model and the feedback ports
+    ``plant_state`` and ``y2_derivatives``."""
+
+    def __init__(self, *, controller_parameters: AerialManipulatorParameters,
+                 config: ControllerConfig):
+        super().__init__()
+        self._parameters = controller_parameters.validate()
+        n = controller_parameters.n
+        self._n = n
+        self._config = config.validate(n)
+        self._decomposition = DynamicsDecomposition(make_plant(controller_parameters), n)
+        self._layout = StateLayout(n)
+        self._state = self.DeclareVectorInputPort("plant_state", 13 + 2 * n)
+        self._y2 = self.DeclareVectorInputPort("y2_derivatives", (12 + n) * _K)
+
+
+class LockedController(ControllerSystem):
     """F_d = m (-k_p p_e - k_v p_e_dot + p_d_ddot) on the system COM, with the first two
     time derivatives of F_d along the closed loop.
 
@@ -45,15 +62,7 @@ class LockedController(LeafSystem):
 
     def __init__(self, *, controller_parameters: AerialManipulatorParameters,
                  config: ControllerConfig):
-        super().__init__()
-        self._parameters = controller_parameters.validate()
-        n = controller_parameters.n
-        self._n = n
-        self._config = config.validate(n)
-        self._decomposition = DynamicsDecomposition(make_plant(controller_parameters), n)
-        self._layout = StateLayout(n)
-        self._state = self.DeclareVectorInputPort("plant_state", 13 + 2 * n)
-        self._y2 = self.DeclareVectorInputPort("y2_derivatives", (12 + n) * _K)
+        super().__init__(controller_parameters=controller_parameters, config=config)
         self._sampled = config.control_period > 0
         if self._sampled:
             self._integral = self.DeclareDiscreteState(3)
@@ -87,7 +96,7 @@ class LockedController(LeafSystem):
             p=p, p_dot=p_dot, R_WB=R_WB, w_WB_B=R_WB.T @ v[0:3], p_d=p_d, R0l_d=R0l_d,
             ki=config.ki, integral=self._integral_value(context),
             integral_limit=config.integral_limit, integral_zone=config.integral_zone,
-            time=context.get_time())
+            acceleration_limit=config.acceleration_limit, time=context.get_time())
 
     def _integral_value(self, context) -> np.ndarray:
         if self._sampled:

@@ -7,19 +7,16 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import (
-    LeafSystem, UnrestrictedUpdateEvent, WitnessFunctionDirection)
+from pydrake.systems.framework import UnrestrictedUpdateEvent, WitnessFunctionDirection
 
 from drake_aerial.control import hybrid
 from drake_aerial.control.config import ControllerConfig
 from drake_aerial.control.shape import DesiredAttitude, ShapeLaw, desired_attitude, shape_law
-from drake_aerial.dynamics.decomposition import DynamicsDecomposition
 from drake_aerial.math.jet import Jet
 from drake_aerial.math.so3 import lemma1_decompose
 from drake_aerial.model.parameters import AerialManipulatorParameters
-from drake_aerial.model.plant import StateLayout, make_plant
 from drake_aerial.systems.caching import object_value_producer
-from drake_aerial.systems.locked_controller import split_y2_derivatives
+from drake_aerial.systems.locked_controller import ControllerSystem, split_y2_derivatives
 
 
 @dataclass
@@ -42,7 +39,7 @@ GUARD_WINDOW_TICKS = 10.0
 GUARD_WINDOW_MIN = 1e-2
 
 
-class ShapeController(LeafSystem):
+class ShapeController(ControllerSystem):
     """Eq. (27) in r_f coordinates with the hybrid attitude error; outputs the command u.
 
     .. pydrake_system::
@@ -72,20 +69,14 @@ class ShapeController(LeafSystem):
 
     def __init__(self, *, controller_parameters: AerialManipulatorParameters,
                  config: ControllerConfig, initial_phi: float = 0.0):
-        super().__init__()
-        self._parameters = controller_parameters.validate()
-        n = controller_parameters.n
-        self._n = n
-        self._config = config.validate(n)
-        self._decomposition = DynamicsDecomposition(make_plant(controller_parameters), n)
-        self._layout = StateLayout(n)
-        self._state = self.DeclareVectorInputPort("plant_state", 13 + 2 * n)
-        self._y2 = self.DeclareVectorInputPort("y2_derivatives", (12 + n) * 5)
+        super().__init__(controller_parameters=controller_parameters, config=config)
+        n = self._n
         self._force = self.DeclareVectorInputPort("F_d_derivatives", 9)
         self._command = self.DeclareDiscreteState(5 + n)
         self._quaternion = self.DeclareDiscreteState(np.array([1.0, 0.0, 0.0, 0.0]))
         self._phi = self.DeclareDiscreteState(np.array([initial_phi]))
         self._diagnostics = self.DeclareDiscreteState(diagnostics_size(n))
+        self._joint_integral = self.DeclareDiscreteState(n)  # used when ki_r > 0
         self._jumps = self.DeclareAbstractState(AbstractValue.Make(()))
         self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
         if config.control_period > 0:
@@ -134,9 +125,12 @@ class ShapeController(LeafSystem):
         base = desired.base
         F0_B = (float(base.F0_z1.value) * self._parameters.z1
                 + float(base.F0_z1perp.value) * np.asarray(self._parameters.z1_perp))
+        integral = None
+        if np.any(self._config.k_i_r(n) > 0):
+            integral = context.get_discrete_state(self._joint_integral).value()
         law = shape_law(self._parameters, self._config, d, r=x[7: 7 + n], rdot=x[13 + n:],
-                        phi=phi,
-                        q_e=q_e, desired=desired, r_f_d=r_f_d[:3], F0_B=F0_B)
+                        phi=phi, q_e=q_e, desired=desired, r_f_d=r_f_d[:3], F0_B=F0_B,
+                        joint_integral=integral)
         command = np.concatenate([[float(base.F0_z1.value), float(base.F0_z1perp.value)],
                                   law.tau0, law.tau_r])
         return ShapeEvaluation(law=law, desired=desired, q_e=q_e, phi=phi, command=command)
@@ -162,7 +156,15 @@ class ShapeController(LeafSystem):
         self._store(context, state, self.Evaluate(context, np.array([1.0, 0, 0, 0])))
 
     def _tick(self, context, state):
-        self._store(context, state, self.Evaluate(context))
+        evaluation = self.Evaluate(context)
+        self._store(context, state, evaluation)
+        k_i_r = self._config.k_i_r(self._n)
+        if np.any(k_i_r > 0):
+            integral = context.get_discrete_state(self._joint_integral).value()
+            integral = integral + self._config.control_period * evaluation.law.gamma_e[3:]
+            bound = self._config.joint_integral_limit / np.where(k_i_r > 0, k_i_r, 1.0)
+            state.get_mutable_discrete_state(self._joint_integral).set_value(
+                np.clip(integral, -bound, bound))
 
     def _guard(self, context) -> float:
         if self._config.control_period <= 0:

@@ -1,0 +1,57 @@
+"""Robustness sweeps: one scenario over many seeds, in worker processes (Python systems
+hold the GIL, and Drake objects do not pickle: each worker builds its own diagram)."""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+from pathlib import Path
+
+SWEEP_KEYS = ("seed", "ee_position_error_rms_m", "ee_attitude_error_rms_rad",
+              "ee_position_error_max_m", "ee_attitude_error_max_rad",
+              "ee_position_error_final_m", "ee_attitude_error_final_rad", "hybrid_jumps",
+              "diverged", "inertia_factors", "wall_time_s")
+
+
+def _run_one(job) -> dict:
+    filename, scenario_name, scenario_text, seed = job
+    from drake_aerial.scenario import load_scenario
+    from drake_aerial.simulation.outputs import metrics, time_series
+    from drake_aerial.simulation.run import simulate
+    scenario = load_scenario(filename=filename, scenario_name=scenario_name,
+                             scenario_text=scenario_text)
+    scenario.random_seed = int(seed)
+    result = simulate(scenario)
+    values = metrics(result, time_series(result))
+    return {key: values[key] for key in SWEEP_KEYS}
+
+
+def run_sweep(*, filename, scenario_name, scenario_text="{}", seeds, jobs=2) -> list[dict]:
+    """Metrics of every seed (same order as ``seeds``)."""
+    work = [(filename, scenario_name, scenario_text, seed) for seed in seeds]
+    if jobs <= 1:
+        return [_run_one(job) for job in work]
+    with multiprocessing.get_context("spawn").Pool(jobs) as pool:
+        return pool.map(_run_one, work)
+
+
+def sweep_table(rows: list[dict]) -> str:
+    import math
+    lines = ["  seed  pos RMS (m)  att RMS (deg)  pos max (m)  att max (deg)  jumps  diverged"]
+    for row in rows:
+        lines.append(
+            f"  {row['seed']:>4}  {row['ee_position_error_rms_m']:11.4f}  "
+            f"{math.degrees(row['ee_attitude_error_rms_rad']):13.3f}  "
+            f"{row['ee_position_error_max_m']:11.4f}  "
+            f"{math.degrees(row['ee_attitude_error_max_rad']):13.3f}  "
+            f"{row['hybrid_jumps']:>5}  {str(row['diverged']):>8}")
+    return "\n".join(lines)
+
+
+def write_sweep(rows: list[dict], path: Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(rows, indent=2) + "\n")
+    tmp.replace(path)
+    return path

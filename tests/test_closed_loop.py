@@ -1,0 +1,101 @@
+"""The closed loop end to end: convergence, determinism, outputs, trim start, bad input."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from drake_aerial.scenario import load_scenario
+from drake_aerial.simulation.diagram import build_diagram
+from drake_aerial.simulation.outputs import metrics, time_series
+from drake_aerial.simulation.run import initial_plant_state, simulate, trim_input
+
+FIGURES = ["fig4_snapshots.png", "fig5_rf_tracking.png", "fig6_joints.png",
+           "fig7_ee_position.png", "fig8_ee_attitude_error.png", "fig9_base_force.png"]
+METRICS = ["ee_position_error_rms_m", "ee_attitude_error_rms_rad", "ee_position_error_max_m",
+           "ee_attitude_error_max_rad", "ee_position_error_final_m",
+           "ee_attitude_error_final_rad", "hybrid_jumps", "jump_times_s", "diverged", "seed",
+           "inertia_factors", "sim_time_s", "wall_time_s", "realtime_factor"]
+
+
+def _run(text, name="paper"):
+    result = simulate(load_scenario(scenario_name=name, scenario_text=text))
+    series = time_series(result)
+    return result, series, metrics(result, series)
+
+
+def test_paper_nominal_converges_to_1e_4():
+    _, _, values = _run("{}", name="paper_nominal")
+    assert not values["diverged"]
+    assert values["ee_position_error_final_m"] <= 1e-4
+    assert values["ee_attitude_error_final_rad"] <= 1e-4
+    condition = values["condition_28"]
+    assert condition["holds"] == (condition["k_mu_min"] > condition["half_max_eig_M_f_dot"])
+
+
+def test_same_seed_same_metrics_other_seed_other_disturbance():
+    text = "{duration: 0.4, random_seed: %d}"
+    a_result, a_series, a = _run(text % 3)
+    _, b_series, b = _run(text % 3)
+    _, c_series, c = _run(text % 4)
+    for key in ("wall_time_s", "realtime_factor"):
+        a.pop(key), b.pop(key)
+    assert a == b
+    np.testing.assert_array_equal(a_series["disturbance"], b_series["disturbance"])
+    assert not np.allclose(a_series["disturbance"], c_series["disturbance"])
+    assert a["inertia_factors"] != c["inertia_factors"]
+    bound = np.asarray(a_result.closed_loop.scenario.disturbance.amplitude)
+    assert np.all(np.abs(a_series["disturbance"]) <= bound)
+    assert np.all(np.abs(np.asarray(a["inertia_factors"]) - 1) <= 0.2)
+
+
+def test_actuators_start_at_trim():
+    scenario = load_scenario(scenario_text="{duration: 0.05}")
+    closed_loop = build_diagram(scenario)
+    result = simulate(scenario, closed_loop=closed_loop)
+    _, applied = result.logs["applied"]
+    np.testing.assert_allclose(applied[0], trim_input(closed_loop, *initial_plant_state(
+        scenario)), atol=1e-12)
+    # Hover trim: F0 carries the weight of the controller's model.
+    m = closed_loop.controller_parameters.total_mass
+    assert applied[0][1] == pytest.approx(m * 9.81)
+
+
+def test_simulate_writes_metrics_log_figures_and_graph(tmp_path):
+    out, dot = tmp_path / "out", tmp_path / "graph.dot"
+    result = subprocess.run(
+        [sys.executable, "-m", "drake_aerial.cli", "simulate", "--out", str(out),
+         "--graphviz", str(dot), "--scenario_text", "{duration: 0.3, metrics_window_start: 0.1}"],
+        capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr
+    assert "EE position error RMS" in result.stdout
+    values = json.loads((out / "metrics.json").read_text())
+    assert set(METRICS) <= set(values)
+    log = np.load(out / "log.npz")
+    for key in ("t", "p_WE", "R_WE", "p_WE_d", "R_WE_d", "p_WB", "q_WB", "r", "applied",
+                "command", "xi_e", "branch"):
+        assert key in log.files, key
+    for name in FIGURES:
+        assert (out / "figures" / name).read_bytes()[:4] == b"\x89PNG"
+    assert "name=shape_controller" in dot.read_text() or "controller" in dot.read_text()
+
+
+@pytest.mark.parametrize("text, message", [
+    ("{controller: {delta: 0.0}}", "controller.delta=0.0 must be in (0, pi)"),
+    ("{controller: {k_r: [1, 2, 3]}}", "controller.k_r"),
+    ("{disturbance: {amplitude: [1, 2]}}", "disturbance.amplitude needs 6 + n = 8"),
+    ("{uncertainty: {range: 1.5}}", "uncertainty.range=1.5"),
+    ("{controller: {control_period: 0.0, ki_r: [0.0]}}", "actuators.delay_enabled needs"),
+    ("{controller: {control_period: 0.0}}", "controller.ki_r needs"),
+])
+def test_bad_closed_loop_input_exits_2(tmp_path, text, message):
+    out = tmp_path / "out"
+    result = subprocess.run(
+        [sys.executable, "-m", "drake_aerial.cli", "simulate", "--out", str(out),
+         "--scenario_text", text], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], result.stderr
+    assert not out.exists()
