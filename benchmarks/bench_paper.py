@@ -3,9 +3,9 @@
     .venv/bin/python benchmarks/bench_paper.py [--runs 5] [--duration 10] [--out FILE]
 
 For `paper` and for the floor (the same plant, actuators, disturbance, logging and
-integrator settings with every Python system replaced by Drake's C++ sources: the command
-is the constant hover trim, mapped onto the plant's generalized forces by a constant
-MatrixGain), it prints the median and min/max wall time of `runs` runs after a warm-up,
+integrator settings with every Python system replaced by Drake's C++ trajectory sources
+that replay the paper run's command and its total generalized force on the plant), it
+prints the median and min/max wall time of `runs` runs after a warm-up,
 the realtime factor, integrator steps, derivative evaluations and controller evaluations
 per simulated second, the ratio wall(paper) / wall(floor), and the per-tick controller
 cost for arms of n = 1..6 joints. Results also go to a JSON file.
@@ -22,16 +22,15 @@ import numpy as np
 from pydrake.common import RandomGenerator
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import (
-    Adder, ConstantVectorSource, LogVectorOutput, MatrixGain)
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
 
-from drake_aerial.dynamics.decomposition import velocity_map
 from drake_aerial.model.parameters import (
     AerialManipulatorParameters, LinkParameters, paper_parameters)
-from drake_aerial.model.plant import make_plant
+from drake_aerial.model.plant import StateLayout, make_plant
 from drake_aerial.scenario import load_scenario
 from drake_aerial.simulation.diagram import build_diagram
-from drake_aerial.simulation.run import initial_plant_state, simulate, trim_input
+from drake_aerial.simulation.run import initial_plant_state, simulate
 from drake_aerial.systems.actuators import Actuators
 from drake_aerial.systems.disturbance import DisturbanceSource
 from drake_aerial.systems.shape_controller import ShapeController
@@ -52,40 +51,49 @@ def _paper_run(scenario):
     integrator = result.simulator.get_integrator()
     return {"wall": result.wall_time, "steps": integrator.get_num_steps_taken(),
             "derivatives": integrator.get_num_derivative_evaluations(),
-            "controller": counts["controller"], "sim": result.sim_time}
+            "controller": counts["controller"], "sim": result.sim_time, "result": result}
 
 
-def _floor_run(scenario):
-    """Plant + actuators + disturbance + loggers, no Python system in the loop."""
+def _replayed_forces(result):
+    """The paper run's total generalized forces on the plant (applied input plus
+    disturbance, mapped at the logged attitude), sampled at the log period."""
+    parameters = result.closed_loop.parameters
+    n = parameters.n
+    t, applied = result.logs["applied"]
+    _, disturbance = result.logs["disturbance"]
+    _, state = result.logs["plant_state"]
+    count = min(len(t), len(disturbance), len(state))
+    layout = StateLayout(n)
+    plane = np.column_stack([parameters.z1, parameters.z1_perp])
+    forces = []
+    for u, d, x in zip(applied[:count], disturbance[:count], state[:count]):
+        R0 = layout.rotation(x[:7])
+        forces.append(np.concatenate([R0 @ (u[2:5] + d[3:6]), R0 @ (plane @ u[0:2] + d[0:3]),
+                                      u[5:] + d[6:]]))
+    return t[:count], np.array(forces), applied[:count]
+
+
+def _floor_run(scenario, paper_result):
+    """Plant + actuators + disturbance + loggers with every Python system replaced by
+    Drake's C++ trajectory sources: the paper run's command and its total generalized
+    force on the plant are replayed (first-order hold of the logged samples)."""
     parameters = scenario.parameters()
     n = parameters.n
-    closed_loop = build_diagram(scenario)  # only for the trim on the controller's model
+    t, forces, command_samples = _replayed_forces(paper_result)
     q0, v0 = initial_plant_state(scenario)
-    trim = trim_input(closed_loop, q0, v0)
     builder = DiagramBuilder()
     plant = builder.AddNamedSystem("plant", make_plant(parameters, url=scenario.model_url()))
-    command = builder.AddNamedSystem("command", ConstantVectorSource(trim))
+    command = builder.AddNamedSystem("command", TrajectorySource(
+        PiecewisePolynomial.FirstOrderHold(t, command_samples.T)))
+    generalized = builder.AddNamedSystem("generalized_force", TrajectorySource(
+        PiecewisePolynomial.FirstOrderHold(t, forces.T)))
     actuators = builder.AddSystem(Actuators(config=scenario.actuators, size=5 + n,
                                             control_period=scenario.controller.control_period))
     disturbance = builder.AddSystem(DisturbanceSource(config=scenario.disturbance, n=n))
-    # u (plane force, torques) and d (base-frame force, torque, joint torques) -> Drake's
-    # generalized forces at the initial attitude: tau = T^{-T} (u in paper coordinates).
-    R0 = scenario.initial_rotation()
-    T_inv_T = np.linalg.inv(velocity_map(R0, n)).T
-    plane = np.column_stack([parameters.z1, parameters.z1_perp])
-    to_paper_u = np.zeros((6 + n, 5 + n))
-    to_paper_u[0:3, 0:2] = plane
-    to_paper_u[3:, 2:] = np.eye(3 + n)
-    u_map = builder.AddNamedSystem("u_map", MatrixGain(T_inv_T @ to_paper_u))
-    d_map = builder.AddNamedSystem("d_map", MatrixGain(T_inv_T))
-    adder = builder.AddNamedSystem("adder", Adder(2, 6 + n))
-    builder.Connect(command.get_output_port(), actuators.GetInputPort("command"))
-    builder.Connect(actuators.GetOutputPort("applied"), u_map.get_input_port())
-    builder.Connect(disturbance.get_output_port(), d_map.get_input_port())
-    builder.Connect(u_map.get_output_port(), adder.get_input_port(0))
-    builder.Connect(d_map.get_output_port(), adder.get_input_port(1))
-    builder.Connect(adder.get_output_port(), plant.get_applied_generalized_force_input_port())
     zero = builder.AddNamedSystem("zero_actuation", ConstantVectorSource(np.zeros(n)))
+    builder.Connect(command.get_output_port(), actuators.GetInputPort("command"))
+    builder.Connect(generalized.get_output_port(),
+                    plant.get_applied_generalized_force_input_port())
     builder.Connect(zero.get_output_port(), plant.get_actuation_input_port())
     for port in (plant.get_state_output_port(), command.get_output_port(),
                  actuators.GetOutputPort("applied"), disturbance.get_output_port()):
@@ -98,11 +106,11 @@ def _floor_run(scenario):
     plant_context = plant.GetMyMutableContextFromRoot(context)
     plant.SetPositions(plant_context, q0)
     plant.SetVelocities(plant_context, v0)
-    actuators.SetTrim(context, trim)
+    actuators.SetTrim(context, command_samples[0])
     context.SetAccuracy(scenario.simulator_config.accuracy)
     start = time.perf_counter()
     simulator.Initialize()
-    simulator.AdvanceTo(scenario.duration)
+    simulator.AdvanceTo(min(scenario.duration, t[-1]))
     wall = time.perf_counter() - start
     integrator = simulator.get_integrator()
     return {"wall": wall, "steps": integrator.get_num_steps_taken(),
@@ -160,10 +168,12 @@ def main():
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results.json"))
     args = parser.parse_args()
     scenario = load_scenario(scenario_text=f"{{duration: {args.duration}}}")
-    results = {}
-    for name, run in (("paper", _paper_run), ("floor", _floor_run)):
-        run(load_scenario(scenario_text="{duration: 0.2}"))  # warm-up
-        results[name] = _summary([run(scenario) for _ in range(args.runs)])
+    _paper_run(load_scenario(scenario_text="{duration: 0.2}"))  # warm-up
+    paper_runs = [_paper_run(scenario) for _ in range(args.runs)]
+    reference = paper_runs[0]["result"]
+    _floor_run(scenario, reference)  # warm-up
+    floor_runs = [_floor_run(scenario, reference) for _ in range(args.runs)]
+    results = {"paper": _summary(paper_runs), "floor": _summary(floor_runs)}
     results["ratio_wall_paper_over_floor"] = (results["paper"]["wall_median_s"]
                                               / results["floor"]["wall_median_s"])
     results["controller_tick_cost_s"] = {n: controller_tick_cost(n) for n in range(1, 7)}

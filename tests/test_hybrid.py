@@ -86,3 +86,76 @@ def test_hybrid_demo_jumps_once_at_pi_plus_delta_and_converges():
     assert abs(values["jump_xi_norms_rad"][0] - (math.pi + delta)) <= 1e-6
     assert values["ee_attitude_error_final_rad"] < 1e-6
     assert values["ee_position_error_final_m"] < 1e-4
+
+
+class _NoisyAttitude:
+    """Base attitude exp(theta(t) hat(e_y)): theta ramps to pi in 0.5 s, then stays at pi
+    with smooth 'measurement noise' (a sum of sines) of the given amplitude."""
+
+    def __init__(self, amplitude):
+        self.amplitude = amplitude
+
+    def theta(self, t):
+        ramp = math.pi - 0.3 + 0.3 * min(t / 0.5, 1.0)
+        noise = (0.6 * math.sin(37.0 * t) + 0.4 * math.sin(91.0 * t + 1.0))
+        return ramp + self.amplitude * noise * min(t / 0.5, 1.0)
+
+
+def _jumps_with_noise(delta, amplitude, duration=2.0):
+    """The ShapeController alone, fed a scripted plant state whose xi_e hovers at pi."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
+    from pydrake.systems.primitives import ConstantVectorSource
+
+    from drake_aerial.control.config import ControllerConfig
+    from drake_aerial.math.jet import Jet
+    from drake_aerial.model.parameters import paper_parameters
+    from drake_aerial.model.plant import StateLayout
+    from drake_aerial.systems.shape_controller import ShapeController
+
+    parameters = paper_parameters()
+    attitude = _NoisyAttitude(amplitude)
+
+    class ScriptedState(LeafSystem):
+        def __init__(self):
+            super().__init__()
+            self.DeclareVectorOutputPort("state", 17, self._calc,
+                                         prerequisites_of_calc={self.time_ticket()})
+
+        def _calc(self, context, output: BasicVector):
+            R = exp_so3(attitude.theta(context.get_time()) * np.array([0.0, 1.0, 0.0]))
+            q = StateLayout.make_q(R, np.zeros(3), [0.0, 0.0])
+            output.SetFromVector(np.concatenate([q, np.zeros(8)]))
+
+    builder = DiagramBuilder()
+    shape = builder.AddSystem(ShapeController(controller_parameters=parameters,
+                                              config=ControllerConfig(delta=delta)))
+    state = builder.AddSystem(ScriptedState())
+    # Hover reference: R0l,d = I and F_d = 0, so R0,d = I and xi_e = theta e_y.
+    y2 = np.concatenate([np.zeros(15), Jet.constant(np.eye(3), 4).derivatives().ravel(),
+                         np.zeros(10)])
+    builder.Connect(state.get_output_port(), shape.GetInputPort("plant_state"))
+    builder.Connect(builder.AddSystem(ConstantVectorSource(y2)).get_output_port(),
+                    shape.GetInputPort("y2_derivatives"))
+    builder.Connect(builder.AddSystem(ConstantVectorSource(np.zeros(9))).get_output_port(),
+                    shape.GetInputPort("F_d_derivatives"))
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    simulator.get_mutable_context().SetAccuracy(1e-8)
+    simulator.Initialize()
+    simulator.AdvanceTo(duration)
+    return shape.jumps(shape.GetMyContextFromRoot(simulator.get_context()))
+
+
+def test_controller_ignores_attitude_noise_below_delta():
+    """Noise of amplitude 0.09 < delta = 0.1 around |xi_e| = pi: no jump at all."""
+    assert _jumps_with_noise(delta=0.1, amplitude=0.09) == ()
+
+
+def test_controller_chatters_when_noise_exceeds_delta():
+    """The same noise with delta = 0.02: the branch jumps back and forth, each time at
+    |xi_e| = pi + delta (isolated by the witness function)."""
+    jumps = _jumps_with_noise(delta=0.02, amplitude=0.09)
+    assert len(jumps) >= 5
+    for _, norm in jumps:
+        assert abs(norm - (math.pi + 0.02)) <= 1e-6

@@ -156,7 +156,9 @@ class ShapeController(ControllerSystem):
         self._store(context, state, self.Evaluate(context, np.array([1.0, 0, 0, 0])))
 
     def _tick(self, context, state):
-        evaluation = self.Evaluate(context)
+        # Continuous mode: the step's end is where u was last computed (cached).
+        evaluation = (self.Evaluate(context) if self._config.control_period > 0
+                      else self._evaluation.Eval(context))
         self._store(context, state, evaluation)
         k_i_r = self._config.k_i_r(self._n)
         if np.any(k_i_r > 0):
