@@ -2,6 +2,9 @@
 
     .venv/bin/python benchmarks/bench_paper.py [--runs 5] [--duration 10] [--out FILE]
 
+The floor replays an open-loop input on an unstable vehicle: over long runs it drifts off
+the closed-loop motion and its integrator works harder than the paper's (see README).
+
 For `paper` and for the floor (the same plant, actuators, disturbance, logging and
 integrator settings with every Python system replaced by Drake's C++ trajectory sources
 that replay the paper run's command and its total generalized force on the plant), it
@@ -165,8 +168,11 @@ def main():
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--runs", type=int, default=5)
     parser.add_argument("--duration", type=float, default=10.0)
-    parser.add_argument("--out", type=Path, default=Path("benchmarks/results.json"))
+    parser.add_argument("--out", type=Path, default=None,
+                        help="JSON file (default benchmarks/results_<duration>s.json)")
     args = parser.parse_args()
+    if args.out is None:
+        args.out = Path(f"benchmarks/results_{args.duration:g}s.json")
     scenario = load_scenario(scenario_text=f"{{duration: {args.duration}}}")
     _paper_run(load_scenario(scenario_text="{duration: 0.2}"))  # warm-up
     paper_runs = [_paper_run(scenario) for _ in range(args.runs)]
