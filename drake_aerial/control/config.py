@@ -25,6 +25,11 @@ class ControllerConfig:
     # saturated below this norm (m/s^2), so a large initial error cannot tilt F_d - m g
     # onto R0 z1 (Theorem 1's singularity). Infinite: the paper's law.
     acceleration_limit: float = math.inf
+    # Safeguard (not in the paper): near Theorem 1's singularity phi_d turns fast and
+    # omega0,d, omega0,d_dot blow up; their norms are capped here (rad/s, rad/s^2) so the
+    # feed-forward cannot command unphysical torques. Infinite: the paper's law.
+    desired_rate_limit: float = math.inf
+    desired_acceleration_limit: float = math.inf
     # Shape controller (27): k_gamma = blockdiag(k_xi I3, diag(k_r)),
     # k_mu = blockdiag(k_omega I3, diag(k_rdot)). The attitude block must be a scalar
     # (the Lyapunov argument of Theorem 2 uses J_a(xi)^T xi = xi); the joint channels
@@ -54,6 +59,9 @@ class ControllerConfig:
         ki = np.asarray(self.ki, dtype=float)
         if ki.shape != (3,) or np.any(ki < 0):
             raise ValueError(f"controller.ki={self.ki!r} must be 3 non-negative gains")
+        if not (self.desired_rate_limit > 0 and self.desired_acceleration_limit > 0):
+            raise ValueError("controller.desired_rate_limit and desired_acceleration_limit "
+                             "must be positive")
         if not self.acceleration_limit > 0:
             raise ValueError(f"controller.acceleration_limit={self.acceleration_limit!r} "
                              "must be positive")

@@ -45,6 +45,19 @@ def desired_attitude(parameters: AerialManipulatorParameters, R0l_d: Jet, F_d: J
                            w0_d_dot=omega.derivative_value(1), base=base)
 
 
+def limit_rates(desired: DesiredAttitude, rate_limit: float,
+                acceleration_limit: float) -> DesiredAttitude:
+    """The safeguard of ControllerConfig.desired_rate_limit: omega0,d and its rate scaled
+    down to the given norms (unchanged when below them)."""
+    def capped(vector, limit):
+        norm = float(np.linalg.norm(vector))
+        return vector if norm <= limit else vector * (limit / norm)
+
+    return DesiredAttitude(R0_d=desired.R0_d, w0_d=capped(desired.w0_d, rate_limit),
+                           w0_d_dot=capped(desired.w0_d_dot, acceleration_limit),
+                           base=desired.base)
+
+
 @dataclass
 class ShapeLaw:
     """What eq. (27) computed at one state (all in the base frame)."""

@@ -15,6 +15,8 @@ paper:
     k_rdot: [0.12, 0.08]
     ki_r: [2.0, 2.0]
     acceleration_limit: 8.0
+    desired_rate_limit: 10.0
+    desired_acceleration_limit: 100.0
 
 # The three-joint arm (joints 2 and 3 with non-parallel axes) on the paper's screw.
 three_joint:

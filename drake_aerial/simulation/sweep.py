@@ -10,7 +10,7 @@ from pathlib import Path
 SWEEP_KEYS = ("seed", "ee_position_error_rms_m", "ee_attitude_error_rms_rad",
               "ee_position_error_max_m", "ee_attitude_error_max_rad",
               "ee_position_error_final_m", "ee_attitude_error_final_rad", "hybrid_jumps",
-              "diverged", "inertia_factors", "wall_time_s")
+              "diverged", "inertia_factors", "peak_command", "wall_time_s")
 
 
 def _run_one(job) -> dict:
@@ -37,14 +37,16 @@ def run_sweep(*, filename, scenario_name, scenario_text="{}", seeds, jobs=2) -> 
 
 def sweep_table(rows: list[dict]) -> str:
     import math
-    lines = ["  seed  pos RMS (m)  att RMS (deg)  pos max (m)  att max (deg)  jumps  diverged"]
+    lines = ["  seed  pos RMS (m)  att RMS (deg)  pos max (m)  att max (deg)  jumps  diverged"
+             "  peak |tau0| (N m)"]
     for row in rows:
         lines.append(
             f"  {row['seed']:>4}  {row['ee_position_error_rms_m']:11.4f}  "
             f"{math.degrees(row['ee_attitude_error_rms_rad']):13.3f}  "
             f"{row['ee_position_error_max_m']:11.4f}  "
             f"{math.degrees(row['ee_attitude_error_max_rad']):13.3f}  "
-            f"{row['hybrid_jumps']:>5}  {str(row['diverged']):>8}")
+            f"{row['hybrid_jumps']:>5}  {str(row['diverged']):>8}  "
+            f"{row['peak_command']['tau0_Nm']:17.3g}")
     return "\n".join(lines)
 
 

@@ -11,7 +11,8 @@ from pydrake.systems.framework import UnrestrictedUpdateEvent, WitnessFunctionDi
 
 from drake_aerial.control import hybrid
 from drake_aerial.control.config import ControllerConfig
-from drake_aerial.control.shape import DesiredAttitude, ShapeLaw, desired_attitude, shape_law
+from drake_aerial.control.shape import (
+    DesiredAttitude, ShapeLaw, desired_attitude, limit_rates, shape_law)
 from drake_aerial.math.jet import Jet
 from drake_aerial.math.so3 import lemma1_decompose
 from drake_aerial.model.parameters import AerialManipulatorParameters
@@ -115,7 +116,9 @@ class ShapeController(ControllerSystem):
         time = context.get_time()
         _, R0l_d, r_f_d = split_y2_derivatives(self._y2.Eval(context), n)
         F_d = Jet.from_derivatives(self._force.Eval(context).reshape(3, 3))
-        desired = desired_attitude(self._parameters, R0l_d, F_d, time=time)
+        config = self._config
+        desired = limit_rates(desired_attitude(self._parameters, R0l_d, F_d, time=time),
+                              config.desired_rate_limit, config.desired_acceleration_limit)
         d = self._decomposition.evaluate(q, v)
         phi_branch = context.get_discrete_state(self._phi).value()[0]
         _, phi = lemma1_decompose(d.R_WB, self._parameters.z1, theta_branch=phi_branch)
