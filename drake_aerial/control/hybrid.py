@@ -15,12 +15,12 @@ import math
 
 import numpy as np
 
-from drake_aerial.math.so3 import _quaternion
+from drake_aerial.math.so3 import quaternion_wxyz
 
 
 def lifted_quaternion(R_e: np.ndarray, reference: np.ndarray) -> np.ndarray:
     """The unit quaternion of R_e with the sign nearest ``reference``."""
-    q = _quaternion(np.asarray(R_e, dtype=float))
+    q = quaternion_wxyz(np.asarray(R_e, dtype=float))
     return q if float(q @ reference) >= 0.0 else -q
 
 

@@ -17,9 +17,7 @@ from drake_aerial.planning.flatness import base_attitude_from_force
 
 def commanded_force_B(parameters, R0l_d: Jet, F_d: Jet, *, time=None) -> Jet:
     """F0 of eq. (16) as a base-frame 3-vector jet, for the desired (R0l,d, F_d)."""
-    base = base_attitude_from_force(parameters, R0l_d, F_d, time=time)
-    z1, z1_perp = parameters.z1, np.asarray(parameters.z1_perp, float)
-    return base.F0_z1 * z1 + base.F0_z1perp * z1_perp
+    return base_attitude_from_force(parameters, R0l_d, F_d, time=time).F0_B
 
 
 def integral_rate(integral, p_e, ki, limit, zone=np.inf) -> np.ndarray:

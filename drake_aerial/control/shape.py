@@ -58,6 +58,15 @@ def limit_rates(desired: DesiredAttitude, rate_limit: float,
                            base=desired.base)
 
 
+def shape_velocity_map(R0: np.ndarray, z1, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """(P, P^-1) with mu = P mu_f: rdot1 = r1a_dot - a(R0)^T w0 (tangent map (10))."""
+    a = lemma1_rate_gradient(R0, z1)
+    P, P_inv = np.eye(3 + n), np.eye(3 + n)
+    P[3, 0:3] = -a
+    P_inv[3, 0:3] = a
+    return P, P_inv
+
+
 @dataclass
 class ShapeLaw:
     """What eq. (27) computed at one state (all in the base frame)."""
@@ -86,12 +95,8 @@ def shape_law(parameters: AerialManipulatorParameters, config: ControllerConfig,
     z1 = parameters.z1
     R0 = d.R_WB
     w0 = d.mu[:3]
-    a = lemma1_rate_gradient(R0, z1)
+    P, P_inv = shape_velocity_map(R0, z1, n)
     a_dot = lemma1_rate_gradient_dot(R0, w0, z1)
-    P = np.eye(3 + n)
-    P[3, 0:3] = -a                            # rdot1 = r1a_dot - a^T w0
-    P_inv = np.eye(3 + n)
-    P_inv[3, 0:3] = a
     mu_f = P_inv @ d.mu
     P_dot_mu_f = np.zeros(3 + n)
     P_dot_mu_f[3] = -float(a_dot @ w0)

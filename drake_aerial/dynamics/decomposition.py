@@ -55,8 +55,6 @@ class Decomposition:
     C_mu: np.ndarray       # shape Coriolis term C(r, mu) mu, eq. (3)
     R_WB: np.ndarray
     mu: np.ndarray         # (w0, rdot)
-    p_com: np.ndarray      # system COM in the world, p = p_WB + R0 c
-    v_com: np.ndarray      # its velocity in the world, R0 (v0 - S_E mu), from eq. (2)
 
     def shape_acceleration(self, F0, tau0, tau_r) -> np.ndarray:
         """mu_dot from the shape system of eq. (3)."""
@@ -117,6 +115,5 @@ class DynamicsDecomposition:
         generalized = (M_drake @ vdot_bias + plant.CalcBiasTerm(context)
                        - plant.CalcGravityGeneralizedForces(context))
         C_mu = Delta.T @ (T.T @ generalized)
-        mu = np.concatenate([w0, rdot])
         return Decomposition(m=self.m, c=c, S_E=S_E, M_t=M_t, M=M, C_mu=C_mu, R_WB=R_WB,
-                             mu=mu, p_com=p_WB + R_WB @ c, v_com=R_WB @ (v0 - S_E @ mu))
+                             mu=np.concatenate([w0, rdot]))

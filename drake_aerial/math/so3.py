@@ -15,7 +15,7 @@ from drake_aerial.math.jet import Jet, atan2, cross, dot, hat, vee
 
 __all__ = [
     "SingularConfigurationError", "hat", "vee", "exp_so3", "log_so3", "f_Rl",
-    "lemma1_decompose", "f_theta_dot", "J_a", "unit_perpendicular", "lemma1_rate_gradient",
+    "lemma1_decompose", "f_theta_dot", "J_a", "unit_perpendicular", "lemma1_rate_gradient", "quaternion_wxyz",
     "lemma1_rate_gradient_dot",
 ]
 
@@ -42,7 +42,7 @@ def exp_so3(xi) -> np.ndarray:
     return np.eye(3) + a * K + b * (K @ K)
 
 
-def _quaternion(R: np.ndarray) -> np.ndarray:
+def quaternion_wxyz(R: np.ndarray) -> np.ndarray:
     """(w, x, y, z) with w >= 0 by Shepperd's method (accurate at every angle)."""
     t = np.trace(R)
     diag = (t, R[0, 0], R[1, 1], R[2, 2])
@@ -68,7 +68,7 @@ def log_so3(R) -> np.ndarray:
     R = np.asarray(R, dtype=float)
     if R.shape != (3, 3):
         raise ValueError(f"log_so3 needs a 3x3 rotation matrix, got shape {R.shape}")
-    q = _quaternion(R)
+    q = quaternion_wxyz(R)
     v = q[1:]
     s = math.sqrt(float(v @ v))
     if s < 1e-300:

@@ -86,6 +86,7 @@ class BaseAttitude:
     phi: Jet
     F0_z1: Jet       # <F0, z1>, eq. (16)
     F0_z1perp: Jet   # <F0, z1_perp> >= 0, eq. (16)
+    F0_B: Jet        # F0 as a base-frame 3-vector
     margin_force: float
 
 
@@ -115,8 +116,9 @@ def base_attitude_from_force(parameters: AerialManipulatorParameters, R0l: Jet, 
         phi0 += 2.0 * np.pi * round((phi_branch - phi0) / (2.0 * np.pi))
     phi = atan2(dot(z1, cross(z1_perp, f_perp)), dot(z1_perp, f_perp), value=phi0)
     R0 = R0l @ rotation_about_axis(z1, phi)  # eq. (18)
-    return BaseAttitude(R0=R0, phi=phi, F0_z1=along, F0_z1perp=sqrt(dot(f_perp, f_perp)),
-                        margin_force=margin)
+    F0_z1perp = sqrt(dot(f_perp, f_perp))
+    return BaseAttitude(R0=R0, phi=phi, F0_z1=along, F0_z1perp=F0_z1perp,
+                        F0_B=along * z1 + F0_z1perp * z1_perp, margin_force=margin)
 
 
 @dataclass
@@ -169,16 +171,15 @@ def flatness_inverse(parameters: AerialManipulatorParameters, flat: FlatOutput, 
     omega = vee(base.R0.T @ base.R0.differentiate())
     r = np.concatenate([r1.c[:, None], y2.r_rest.c[:3]], axis=1)
     r = Jet(r)
-    z1 = parameters.z1
-    F0_B = base.F0_z1.value * z1 + base.F0_z1perp.value * np.asarray(parameters.z1_perp)
     return Reference(
         t=flat.t, p_WB=y2.p_WB.value, R_WB=base.R0.value, r=r.value,
         w_WB_B=omega.value, v_WB_W=y2.p_WB.derivative_value(1), rdot=r.derivative_value(1),
         wdot_WB_B=omega.derivative_value(1), a_WB_W=y2.p_WB.derivative_value(2),
         rddot=r.derivative_value(2),
-        F0=np.array([float(base.F0_z1.value), float(base.F0_z1perp.value)]), F0_B=F0_B,
+        F0=np.array([float(base.F0_z1.value), float(base.F0_z1perp.value)]),
+        F0_B=base.F0_B.value,
         p_com=y2.p, R0l=y2.R0l, r1a=y2.r1a, r_rest=y2.r_rest, phi=base.phi,
-        margin_tilt=float(tilt_margin(y2.R1.value, z1)), margin_force=base.margin_force)
+        margin_tilt=float(tilt_margin(y2.R1.value, parameters.z1)), margin_force=base.margin_force)
 
 
 def initial_branches(parameters: AerialManipulatorParameters, R_WB, r) -> tuple[float, float]:

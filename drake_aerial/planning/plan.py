@@ -4,13 +4,12 @@ trajectory, as a table (plan.csv) and a figure (plan.png)."""
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from drake_aerial.atomic import atomic_path
 from drake_aerial.dynamics.decomposition import DynamicsDecomposition
 from drake_aerial.dynamics.feedforward import feedforward_input
 from drake_aerial.model.plant import make_plant
@@ -104,32 +103,12 @@ def write_plan(plan: Plan, out_dir: Path) -> tuple[Path, Path]:
     """Writes plan.csv and plan.png atomically (temporary files, then renamed)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     csv_path, png_path = out_dir / "plan.csv", out_dir / "plan.png"
-    with _atomic(csv_path) as tmp:
+    with atomic_path(csv_path) as tmp:
         np.savetxt(tmp, plan.data, delimiter=",", header=",".join(plan.columns),
                    comments="", fmt="%.17g")
-    with _atomic(png_path) as tmp:
+    with atomic_path(png_path) as tmp:
         _plot(plan, tmp)
     return csv_path, png_path
-
-
-class _atomic:
-    """A temporary path beside ``target`` that replaces it only on success."""
-
-    def __init__(self, target: Path):
-        self.target = target
-
-    def __enter__(self) -> str:
-        fd, self.tmp = tempfile.mkstemp(dir=self.target.parent, prefix=".tmp-",
-                                        suffix=self.target.suffix)
-        os.close(fd)
-        return self.tmp
-
-    def __exit__(self, kind, value, traceback):
-        if kind is None:
-            os.replace(self.tmp, self.target)
-        elif os.path.exists(self.tmp):
-            os.remove(self.tmp)
-        return False
 
 
 def _plot(plan: Plan, filename: str) -> None:

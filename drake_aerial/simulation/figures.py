@@ -6,10 +6,11 @@ Each figure has a builder ``_fig_*(log) -> Figure`` so tests can inspect the art
 
 from __future__ import annotations
 
-import os
 import pathlib
 
 import numpy as np
+
+from drake_aerial.atomic import atomic_path
 
 DPI = 110
 SNAPSHOT_PERIOD = 0.1  # s, between drawn configurations in Fig. 4
@@ -202,13 +203,9 @@ def _fig_base_force(log: dict):
 def _save_atomic(fig, path: pathlib.Path) -> None:
     """Save ``fig`` to ``path`` via a temporary file so readers never see a partial PNG."""
     plt = _pyplot()
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
-        fig.savefig(tmp, format="png", dpi=DPI)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, format="png", dpi=DPI)
     finally:
         plt.close(fig)
 

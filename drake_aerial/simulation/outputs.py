@@ -5,15 +5,14 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 from pydrake.math import RotationMatrix
 
+from drake_aerial.atomic import atomic_path
+from drake_aerial.control.shape import shape_velocity_map
 from drake_aerial.dynamics.decomposition import DynamicsDecomposition
-from drake_aerial.math.so3 import lemma1_rate_gradient
 from drake_aerial.model import sdf
 from drake_aerial.model.plant import make_plant
 from drake_aerial.simulation.run import SimulationResult
@@ -80,8 +79,7 @@ def condition_28(result: SimulationResult, series: dict) -> dict:
     M_f = []
     for row in x:
         d = decomposition.evaluate(row[: 7 + n], row[7 + n:])
-        P = np.eye(3 + n)
-        P[3, 0:3] = -lemma1_rate_gradient(d.R_WB, p.z1)
+        P, _ = shape_velocity_map(d.R_WB, p.z1, n)
         M_f.append(P.T @ d.M @ P)
     M_f = np.array(M_f)
     M_f_dot = np.gradient(M_f, t, axis=0)
@@ -168,31 +166,14 @@ def summary_table(values: dict) -> str:
     return "\n".join(f"  {name:<{width}}  {value}" for name, value in rows)
 
 
-def _replace_atomically(target: Path, write) -> None:
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=".tmp-", suffix=target.suffix)
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, target)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-
-
 def write_outputs(series: dict, values: dict, out_dir: Path) -> list[Path]:
     """metrics.json and log.npz, each written atomically."""
     out_dir.mkdir(parents=True, exist_ok=True)
     metrics_path, log_path = out_dir / "metrics.json", out_dir / "log.npz"
 
-    def write_metrics(path):
-        with open(path, "w") as f:
-            json.dump(values, f, indent=2, sort_keys=True)
-            f.write("\n")
-
-    def write_log(path):
-        with open(path, "wb") as f:
-            np.savez_compressed(f, **series)
-
-    _replace_atomically(metrics_path, write_metrics)
-    _replace_atomically(log_path, write_log)
+    with atomic_path(metrics_path) as tmp, open(tmp, "w") as f:
+        json.dump(values, f, indent=2, sort_keys=True)
+        f.write("\n")
+    with atomic_path(log_path) as tmp, open(tmp, "wb") as f:
+        np.savez_compressed(f, **series)
     return [metrics_path, log_path]

@@ -7,6 +7,8 @@ import json
 import multiprocessing
 from pathlib import Path
 
+from drake_aerial.atomic import atomic_path
+
 SWEEP_KEYS = ("seed", "ee_position_error_rms_m", "ee_attitude_error_rms_rad",
               "ee_position_error_max_m", "ee_attitude_error_max_rad",
               "ee_position_error_final_m", "ee_attitude_error_final_rad", "hybrid_jumps",
@@ -53,7 +55,6 @@ def sweep_table(rows: list[dict]) -> str:
 def write_sweep(rows: list[dict], path: Path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(rows, indent=2) + "\n")
-    tmp.replace(path)
+    with atomic_path(path) as tmp:
+        Path(tmp).write_text(json.dumps(rows, indent=2) + "\n")
     return path

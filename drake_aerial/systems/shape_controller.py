@@ -126,13 +126,11 @@ class ShapeController(ControllerSystem):
             quaternion_reference = context.get_discrete_state(self._quaternion).value()
         q_e = hybrid.lifted_quaternion(desired.R0_d.T @ d.R_WB, quaternion_reference)
         base = desired.base
-        F0_B = (float(base.F0_z1.value) * self._parameters.z1
-                + float(base.F0_z1perp.value) * np.asarray(self._parameters.z1_perp))
         integral = None
         if np.any(self._config.k_i_r(n) > 0):
             integral = context.get_discrete_state(self._joint_integral).value()
         law = shape_law(self._parameters, self._config, d, r=x[7: 7 + n], rdot=x[13 + n:],
-                        phi=phi, q_e=q_e, desired=desired, r_f_d=r_f_d[:3], F0_B=F0_B,
+                        phi=phi, q_e=q_e, desired=desired, r_f_d=r_f_d[:3], F0_B=base.F0_B.value,
                         joint_integral=integral)
         command = np.concatenate([[float(base.F0_z1.value), float(base.F0_z1perp.value)],
                                   law.tau0, law.tau_r])
