@@ -6,6 +6,7 @@ from pydrake.math import RotationMatrix
 from pydrake.multibody.tree import MultibodyForces
 from pydrake.systems.analysis import Simulator, ResetIntegratorFromFlags
 from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
 
 from drake_aerial.dynamics.feedforward import reference_q, reference_v, reference_vdot
 from drake_aerial.model.parameters import paper_parameters
@@ -33,7 +34,9 @@ def _open_loop_diagram(t0):
     for name in ("R_WE_derivatives", "p_WE_derivatives", "r_rest_derivatives"):
         builder.Connect(source.GetOutputPort(name), inverse.GetInputPort(name))
     builder.Connect(inverse.GetOutputPort("feedforward_input"), mapping.GetInputPort("u"))
-    builder.Connect(plant.get_state_output_port(), mapping.GetInputPort("plant_state"))
+    builder.Connect(plant.get_body_poses_output_port(), mapping.GetInputPort("body_poses"))
+    zero = builder.AddSystem(ConstantVectorSource(np.zeros(6 + PARAMETERS.n)))
+    builder.Connect(zero.get_output_port(), mapping.GetInputPort("disturbance"))
     builder.Connect(mapping.GetOutputPort("applied_spatial_force"),
                     plant.get_applied_spatial_force_input_port())
     builder.Connect(mapping.GetOutputPort("actuation"), plant.get_actuation_input_port())

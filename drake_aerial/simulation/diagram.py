@@ -119,7 +119,7 @@ def build_diagram(scenario: Scenario) -> ClosedLoop:
     builder.Connect(controller.GetOutputPort("u"), actuators.GetInputPort("command"))
     builder.Connect(actuators.GetOutputPort("applied"), mapping.GetInputPort("u"))
     builder.Connect(disturbance.get_output_port(), mapping.GetInputPort("disturbance"))
-    builder.Connect(state, mapping.GetInputPort("plant_state"))
+    builder.Connect(plant.get_body_poses_output_port(), mapping.GetInputPort("body_poses"))
     builder.Connect(mapping.GetOutputPort("applied_spatial_force"),
                     plant.get_applied_spatial_force_input_port())
     builder.Connect(mapping.GetOutputPort("actuation"), plant.get_actuation_input_port())

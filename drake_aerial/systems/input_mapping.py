@@ -1,20 +1,48 @@
 """InputMapping: the paper's input u = (F0, tau0, tau_r) plus a disturbance, onto the
-plant's ``applied_spatial_force`` and ``actuation`` ports."""
+plant's ``applied_spatial_force`` and ``actuation`` ports.
+
+Built from Drake's C++ primitives only (a gain matrix and a `Propeller` set that turns a
+base-frame wrench into an `ExternallyAppliedSpatialForce` at the current base pose): the
+mapping is evaluated at every derivative evaluation of the integrator, and Python there
+would dominate the run time.
+"""
 
 from __future__ import annotations
 
 import numpy as np
-from pydrake.common.value import AbstractValue
-from pydrake.multibody.math import SpatialForce
-from pydrake.multibody.plant import ExternallyAppliedSpatialForce, MultibodyPlant
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.plant import MultibodyPlant, Propeller, PropellerInfo
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import Demultiplexer, MatrixGain, Multiplexer
 
 from drake_aerial.model import sdf
 from drake_aerial.model.parameters import AerialManipulatorParameters
-from drake_aerial.model.plant import StateLayout
 
 
-class InputMapping(LeafSystem):
+def wrench_gain(parameters: AerialManipulatorParameters) -> np.ndarray:
+    """The matrix D with (force_B, torque_B, tau_r) = D (u, d).
+
+    ``u`` is (<F0, z1>, <F0, z1_perp>, tau0, tau_r); ``d`` is (force on the base, torque on
+    the base, joint torques), all in the base frame."""
+    n = parameters.n
+    D = np.zeros((6 + n, 11 + 2 * n))
+    D[0:3, 0] = parameters.z1
+    D[0:3, 1] = parameters.z1_perp
+    D[3:6, 2:5] = np.eye(3)
+    D[6:, 5:5 + n] = np.eye(n)
+    D[:, 5 + n:] = np.eye(6 + n)
+    return D
+
+
+def _axis_frame(axis: int) -> RigidTransform:
+    """A frame at the base origin whose z axis is the base's x, y or z axis."""
+    z = np.eye(3)[axis]
+    x = np.eye(3)[(axis + 1) % 3]
+    return RigidTransform(RotationMatrix(np.column_stack([x, np.cross(z, x), z])),
+                          np.zeros(3))
+
+
+class InputMapping(Diagram):
     """Applies F0 (in span(z1, z1_perp)) and tau0 to the base at joint 1, and tau_r.
 
     .. pydrake_system::
@@ -22,54 +50,37 @@ class InputMapping(LeafSystem):
         name: InputMapping
         input_ports:
         - u
-        - disturbance (optional)
-        - plant_state
+        - disturbance
+        - body_poses
         output_ports:
         - applied_spatial_force
         - actuation
 
     ``u`` is (<F0, z1>, <F0, z1_perp>, tau0, tau_r) with F0 and tau0 in the base frame.
     ``disturbance`` is (force on the base, torque on the base, joint torques), base frame,
-    the force in all three directions (the unactuated one included); left unconnected, it
-    is zero. Both act at the base origin, which is joint 1 and the base COM.
+    the force in all three directions (the unactuated one included). Both act at the base
+    origin, which is joint 1 and the base COM. ``body_poses`` is the plant's output.
     """
 
     def __init__(self, *, plant: MultibodyPlant, parameters: AerialManipulatorParameters):
         super().__init__()
         n = parameters.n
-        self._n = n
-        self._layout = StateLayout(n)
-        self._base_index = plant.GetBodyByName(sdf.BASE_BODY).index()
-        self._plane = np.column_stack([parameters.z1, parameters.z1_perp])
-        self._u = self.DeclareVectorInputPort("u", 5 + n)
-        self._disturbance = self.DeclareVectorInputPort("disturbance", 6 + n)
-        self._state = self.DeclareVectorInputPort("plant_state", 13 + 2 * n)
-        self.DeclareAbstractOutputPort(
-            "applied_spatial_force",
-            lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
-            self._calc_spatial_force,
-            prerequisites_of_calc={self._u.ticket(), self._disturbance.ticket(),
-                                   self._state.ticket()})
-        self.DeclareVectorOutputPort(
-            "actuation", n, self._calc_actuation,
-            prerequisites_of_calc={self._u.ticket(), self._disturbance.ticket()})
-
-    def _disturbance_value(self, context) -> np.ndarray:
-        if not self._disturbance.HasValue(context):
-            return np.zeros(6 + self._n)
-        return self._disturbance.Eval(context)
-
-    def _calc_spatial_force(self, context, output: AbstractValue):
-        u = self._u.Eval(context)
-        d = self._disturbance_value(context)
-        R_WB = self._layout.rotation(self._state.Eval(context)[:7])
-        force_B = self._plane @ u[0:2] + d[0:3]
-        torque_B = u[2:5] + d[3:6]
-        applied = ExternallyAppliedSpatialForce()
-        applied.body_index = self._base_index
-        applied.p_BoBq_B = np.zeros(3)
-        applied.F_Bq_W = SpatialForce(R_WB @ torque_B, R_WB @ force_B)
-        output.set_value([applied])
-
-    def _calc_actuation(self, context, output: BasicVector):
-        output.SetFromVector(self._u.Eval(context)[5:] + self._disturbance_value(context)[6:])
+        base = plant.GetBodyByName(sdf.BASE_BODY).index()
+        builder = DiagramBuilder()
+        mux = builder.AddNamedSystem("stack", Multiplexer([5 + n, 6 + n]))
+        gain = builder.AddNamedSystem("wrench_gain", MatrixGain(wrench_gain(parameters)))
+        split = builder.AddNamedSystem("split", Demultiplexer([6, n]))
+        # Three unit thrusters (forces) and three unit moment generators (torques), each
+        # along one base axis, all at the base origin.
+        infos = [PropellerInfo(base, _axis_frame(a), 1.0, 0.0) for a in range(3)]
+        infos += [PropellerInfo(base, _axis_frame(a), 0.0, 1.0) for a in range(3)]
+        wrench = builder.AddNamedSystem("base_wrench", Propeller(infos))
+        builder.Connect(mux.get_output_port(), gain.get_input_port())
+        builder.Connect(gain.get_output_port(), split.get_input_port())
+        builder.Connect(split.get_output_port(0), wrench.get_command_input_port())
+        builder.ExportInput(mux.get_input_port(0), "u")
+        builder.ExportInput(mux.get_input_port(1), "disturbance")
+        builder.ExportInput(wrench.get_body_poses_input_port(), "body_poses")
+        builder.ExportOutput(wrench.get_spatial_forces_output_port(), "applied_spatial_force")
+        builder.ExportOutput(split.get_output_port(1), "actuation")
+        builder.BuildInto(self)
