@@ -2,19 +2,22 @@
 
     .venv/bin/python benchmarks/bench_paper.py [--runs 5] [--duration 10] [--out FILE]
 
-The floor replays an open-loop input on an unstable vehicle: over long runs it drifts off
-the closed-loop motion and its integrator works harder than the paper's (see README).
+For `paper` and for the floor, it prints the median and min/max wall time of `runs` runs
+after a warm-up, the realtime factor, integrator steps, derivative evaluations and the
+evaluations per simulated second of each Python block (the shape law, the locked law, the
+flatness inverse), then the ratio wall(paper) / wall(floor) and the cost of one control
+tick (trajectory source, flatness inverse, locked and shape controllers) for arms of
+n = 1..6 joints. Results also go to a JSON file.
 
-For `paper` and for the floor (the same plant, actuators, disturbance, logging and
-integrator settings with every Python system replaced by Drake's C++ trajectory sources
-that replay the paper run's command and its total generalized force on the plant), it
-prints the median and min/max wall time of `runs` runs after a warm-up,
-the realtime factor, integrator steps, derivative evaluations and controller evaluations
-per simulated second, the ratio wall(paper) / wall(floor), and the per-tick controller
-cost for arms of n = 1..6 joints. Results also go to a JSON file.
+The floor is the identical diagram (plant, actuators, input mapping, disturbance, the
+same loggers and integrator settings) with every Python system replaced by Drake's C++
+sources: the paper run's logged command is replayed through a zero-order hold at the
+control period, so the integrator meets the same event grid.
 """
 
 import argparse
+import contextlib
+import importlib
 import json
 import math
 import statistics
@@ -25,81 +28,92 @@ import numpy as np
 from pydrake.common import RandomGenerator
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, TrajectorySource
+from pydrake.systems.primitives import (
+    ConstantVectorSource, LogVectorOutput, TrajectorySource, ZeroOrderHold)
 from pydrake.trajectories import PiecewisePolynomial
 
 from drake_aerial.model.parameters import (
     AerialManipulatorParameters, LinkParameters, paper_parameters)
-from drake_aerial.model.plant import StateLayout, make_plant
+from drake_aerial.model.plant import make_plant
+from drake_aerial.planning.trajectories import JointReference
 from drake_aerial.scenario import load_scenario
 from drake_aerial.simulation.diagram import build_diagram
 from drake_aerial.simulation.run import initial_plant_state, simulate
 from drake_aerial.systems.actuators import Actuators
 from drake_aerial.systems.disturbance import DisturbanceSource
-from drake_aerial.systems.shape_controller import ShapeController
+from drake_aerial.systems.input_mapping import InputMapping
+
+#: The Python blocks' per-tick work, counted: (name, module, function it calls).
+COUNTED = (("shape_law", "drake_aerial.systems.shape_controller", "shape_law"),
+           ("locked_law", "drake_aerial.systems.locked_controller", "locked_force"),
+           ("flatness_inverse", "drake_aerial.systems.flatness_inverse", "flatness_inverse"))
+
+
+@contextlib.contextmanager
+def _counting(counts: dict):
+    """Counts the calls of each COUNTED function (as the systems look it up)."""
+    originals = []
+    for name, module_name, function in COUNTED:
+        module = importlib.import_module(module_name)
+        original = getattr(module, function)
+        originals.append((module, function, original))
+
+        def counted(*args, _original=original, _name=name, **kwargs):
+            counts[_name] += 1
+            return _original(*args, **kwargs)
+
+        setattr(module, function, counted)
+    try:
+        yield
+    finally:
+        for module, function, original in originals:
+            setattr(module, function, original)
 
 
 def _paper_run(scenario):
-    counts = {"controller": 0}
+    counts = {name: 0 for name, _, _ in COUNTED}
     closed_loop = build_diagram(scenario)
-    shape = closed_loop.controller.shape
-    original = shape.Evaluate
-
-    def counted(*args, **kwargs):
-        counts["controller"] += 1
-        return original(*args, **kwargs)
-
-    shape.Evaluate = counted
-    result = simulate(scenario, closed_loop=closed_loop)
+    with _counting(counts):
+        result = simulate(scenario, closed_loop=closed_loop)
     integrator = result.simulator.get_integrator()
     return {"wall": result.wall_time, "steps": integrator.get_num_steps_taken(),
             "derivatives": integrator.get_num_derivative_evaluations(),
-            "controller": counts["controller"], "sim": result.sim_time, "result": result}
-
-
-def _replayed_forces(result):
-    """The paper run's total generalized forces on the plant (applied input plus
-    disturbance, mapped at the logged attitude), sampled at the log period."""
-    parameters = result.closed_loop.parameters
-    n = parameters.n
-    t, applied = result.logs["applied"]
-    _, disturbance = result.logs["disturbance"]
-    _, state = result.logs["plant_state"]
-    count = min(len(t), len(disturbance), len(state))
-    layout = StateLayout(n)
-    plane = np.column_stack([parameters.z1, parameters.z1_perp])
-    forces = []
-    for u, d, x in zip(applied[:count], disturbance[:count], state[:count]):
-        R0 = layout.rotation(x[:7])
-        forces.append(np.concatenate([R0 @ (u[2:5] + d[3:6]), R0 @ (plane @ u[0:2] + d[0:3]),
-                                      u[5:] + d[6:]]))
-    return t[:count], np.array(forces), applied[:count]
+            "evaluations": counts, "sim": result.sim_time, "result": result}
 
 
 def _floor_run(scenario, paper_result):
-    """Plant + actuators + disturbance + loggers with every Python system replaced by
-    Drake's C++ trajectory sources: the paper run's command and its total generalized
-    force on the plant are replayed (first-order hold of the logged samples)."""
+    """The paper diagram with every Python system replaced by C++ sources."""
     parameters = scenario.parameters()
     n = parameters.n
-    t, forces, command_samples = _replayed_forces(paper_result)
+    t, command_samples = paper_result.logs["command"]
     q0, v0 = initial_plant_state(scenario)
     builder = DiagramBuilder()
     plant = builder.AddNamedSystem("plant", make_plant(parameters, url=scenario.model_url()))
     command = builder.AddNamedSystem("command", TrajectorySource(
         PiecewisePolynomial.FirstOrderHold(t, command_samples.T)))
-    generalized = builder.AddNamedSystem("generalized_force", TrajectorySource(
-        PiecewisePolynomial.FirstOrderHold(t, forces.T)))
+    period = scenario.controller.control_period
+    hold = builder.AddNamedSystem("hold", ZeroOrderHold(period, 5 + n))
     actuators = builder.AddSystem(Actuators(config=scenario.actuators, size=5 + n,
-                                            control_period=scenario.controller.control_period))
+                                            control_period=period))
     disturbance = builder.AddSystem(DisturbanceSource(config=scenario.disturbance, n=n))
-    zero = builder.AddNamedSystem("zero_actuation", ConstantVectorSource(np.zeros(n)))
-    builder.Connect(command.get_output_port(), actuators.GetInputPort("command"))
-    builder.Connect(generalized.get_output_port(),
-                    plant.get_applied_generalized_force_input_port())
-    builder.Connect(zero.get_output_port(), plant.get_actuation_input_port())
-    for port in (plant.get_state_output_port(), command.get_output_port(),
-                 actuators.GetOutputPort("applied"), disturbance.get_output_port()):
+    mapping = builder.AddNamedSystem("input_mapping",
+                                     InputMapping(plant=plant, parameters=parameters))
+    builder.Connect(command.get_output_port(), hold.get_input_port())
+    builder.Connect(hold.get_output_port(), actuators.GetInputPort("command"))
+    builder.Connect(actuators.GetOutputPort("applied"), mapping.GetInputPort("u"))
+    builder.Connect(disturbance.get_output_port(), mapping.GetInputPort("disturbance"))
+    builder.Connect(plant.get_body_poses_output_port(), mapping.GetInputPort("body_poses"))
+    builder.Connect(mapping.GetOutputPort("applied_spatial_force"),
+                    plant.get_applied_spatial_force_input_port())
+    builder.Connect(mapping.GetOutputPort("actuation"), plant.get_actuation_input_port())
+    # The same loggers: the paper's Python-computed signals become constants here.
+    logged = [plant.get_state_output_port(), hold.get_output_port(),
+              actuators.GetOutputPort("applied"), disturbance.get_output_port()]
+    for name in ("attitude_error", "R_WE_desired", "p_WE_desired"):
+        size = paper_result.logs[name][1].shape[1]
+        logged.append(builder.AddNamedSystem(f"constant_{name}", ConstantVectorSource(
+            np.zeros(size))).get_output_port())
+    for port in logged:
         LogVectorOutput(port, builder, scenario.log_period)
     diagram = builder.Build()
     simulator = Simulator(diagram)
@@ -117,8 +131,8 @@ def _floor_run(scenario, paper_result):
     wall = time.perf_counter() - start
     integrator = simulator.get_integrator()
     return {"wall": wall, "steps": integrator.get_num_steps_taken(),
-            "derivatives": integrator.get_num_derivative_evaluations(), "controller": 0,
-            "sim": context.get_time()}
+            "derivatives": integrator.get_num_derivative_evaluations(),
+            "evaluations": {name: 0 for name, _, _ in COUNTED}, "sim": context.get_time()}
 
 
 def _summary(runs):
@@ -128,7 +142,8 @@ def _summary(runs):
     return {"wall_median_s": median, "wall_min_s": min(walls), "wall_max_s": max(walls),
             "realtime_factor": sim / median, "steps": runs[0]["steps"],
             "derivative_evaluations": runs[0]["derivatives"],
-            "controller_evaluations_per_sim_s": runs[0]["controller"] / sim,
+            "evaluations_per_sim_s": {name: count / sim
+                                      for name, count in runs[0]["evaluations"].items()},
             "sim_time_s": sim}
 
 
@@ -140,25 +155,34 @@ def _arm(n: int) -> AerialManipulatorParameters:
     return AerialManipulatorParameters(base=base.base, links=links).validate()
 
 
-def controller_tick_cost(n: int, repeats: int = 200) -> float:
-    """Median seconds of one ShapeController evaluation (decomposition + law) for n joints."""
-    from drake_aerial.control.config import ControllerConfig
-    from drake_aerial.math.jet import Jet
-    parameters = _arm(n)
-    system = ShapeController(controller_parameters=parameters, config=ControllerConfig())
-    context = system.CreateDefaultContext()
-    rng = np.random.default_rng(0)
-    q = np.concatenate([[1.0, 0, 0, 0], rng.normal(size=3), rng.normal(size=n) * 0.3])
-    system.GetInputPort("plant_state").FixValue(context, np.concatenate([q, rng.normal(
-        size=6 + n) * 0.1]))
-    y2 = np.concatenate([rng.normal(size=15), Jet.constant(np.eye(3), 4).derivatives().ravel(),
-                         rng.normal(size=5 * n) * 0.1])
-    system.GetInputPort("y2_derivatives").FixValue(context, y2)
-    system.GetInputPort("F_d_derivatives").FixValue(context, [0, 0, 20.0, 0, 0, 0, 0, 0, 0])
+def control_tick_cost(n: int, ticks: int = 400) -> float:
+    """Median seconds of one control tick's Python work for an n-joint arm: the
+    trajectory source, the flatness inverse, the locked and the shape law, as the
+    simulator runs them (a new time invalidates every cache)."""
+    scenario = load_scenario(scenario_name="paper")
+    scenario.custom_model = _arm(n)
+    scenario.joint_references = [JointReference(value=0.2)] * (n - 1)
+    scenario.initial_joints = [-0.5] + [0.2] * (n - 1)
+    scenario.uncertainty.enabled = False
+    scenario.controller.k_r = [1.0] * n
+    scenario.controller.k_rdot = [0.1] * n
+    scenario.controller.ki_r = [2.0] * n
+    scenario.disturbance.amplitude = [2.0, 2.0, 2.0, 0.2, 0.2, 0.2] + [0.1] * n
+    closed_loop = build_diagram(scenario)
+    context = closed_loop.diagram.CreateDefaultContext()
+    plant = closed_loop.plant
+    q0, v0 = initial_plant_state(scenario)
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    plant.SetPositions(plant_context, q0)
+    plant.SetVelocities(plant_context, v0)
+    shape = closed_loop.controller.shape
+    shape_context = shape.GetMyContextFromRoot(context)
+    period = scenario.controller.control_period
     times = []
-    for _ in range(repeats):
+    for k in range(ticks):
+        context.SetTime(k * period)
         start = time.perf_counter()
-        system.Evaluate(context)
+        shape.Evaluate(shape_context)
         times.append(time.perf_counter() - start)
     return statistics.median(times)
 
@@ -182,16 +206,22 @@ def main():
     results = {"paper": _summary(paper_runs), "floor": _summary(floor_runs)}
     results["ratio_wall_paper_over_floor"] = (results["paper"]["wall_median_s"]
                                               / results["floor"]["wall_median_s"])
-    results["controller_tick_cost_s"] = {n: controller_tick_cost(n) for n in range(1, 7)}
+    results["control_tick_cost_s"] = {n: control_tick_cost(n) for n in range(1, 7)}
+    results["control_rate_hz"] = 1.0 / scenario.controller.control_period
+    results["integrator"] = {"scheme": scenario.simulator_config.integration_scheme,
+                             "accuracy": scenario.simulator_config.accuracy}
     for name in ("paper", "floor"):
         r = results[name]
+        rates = ", ".join(f"{key} {value:.0f}/s"
+                          for key, value in r["evaluations_per_sim_s"].items())
         print(f"{name:6s} wall median {r['wall_median_s']:.3f} s (min {r['wall_min_s']:.3f}, "
               f"max {r['wall_max_s']:.3f}), realtime x{r['realtime_factor']:.2f}, "
               f"steps {r['steps']}, derivative evaluations {r['derivative_evaluations']}, "
-              f"controller evaluations/s {r['controller_evaluations_per_sim_s']:.0f}")
-    print(f"ratio wall(paper)/wall(floor) = {results['ratio_wall_paper_over_floor']:.1f}")
-    for n, cost in results["controller_tick_cost_s"].items():
-        print(f"controller tick, n = {n}: {cost * 1e3:.2f} ms")
+              f"evaluations: {rates}")
+    print(f"ratio wall(paper)/wall(floor) = {results['ratio_wall_paper_over_floor']:.2f}; "
+          f"control rate {results['control_rate_hz']:.0f} Hz")
+    for n, cost in results["control_tick_cost_s"].items():
+        print(f"control tick, n = {n}: {cost * 1e3:.3f} ms")
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(results, indent=2) + "\n")
     print(f"wrote {args.out}")

@@ -72,7 +72,7 @@ class Scenario:
     plan_time_step: float = 0.01
     # Drake's simulator settings (integrator, accuracy, real-time rate).
     simulator_config: SimulatorConfig = field(default_factory=lambda: SimulatorConfig(
-        integration_scheme="runge_kutta3", accuracy=1e-6, max_step_size=0.01,
+        integration_scheme="runge_kutta5", accuracy=1e-6, max_step_size=0.01,
         target_realtime_rate=0.0, publish_every_time_step=False))
     # Seed of every random quantity of a run.
     random_seed: int = 0

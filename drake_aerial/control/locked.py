@@ -12,12 +12,12 @@ import numpy as np
 
 from drake_aerial.math.jet import Jet, dot, hat, sqrt
 from drake_aerial.model.parameters import AerialManipulatorParameters
-from drake_aerial.planning.flatness import base_attitude_from_force
+from drake_aerial.planning.flatness import base_force
 
 
 def commanded_force_B(parameters, R0l_d: Jet, F_d: Jet, *, time=None) -> Jet:
     """F0 of eq. (16) as a base-frame 3-vector jet, for the desired (R0l,d, F_d)."""
-    return base_attitude_from_force(parameters, R0l_d, F_d, time=time).F0_B
+    return base_force(parameters, R0l_d, F_d, time=time).F0_B
 
 
 def integral_rate(integral, p_e, ki, limit, zone=np.inf) -> np.ndarray:

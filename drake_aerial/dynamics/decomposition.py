@@ -17,7 +17,7 @@ import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 
-from drake_aerial.math.jet import hat
+from drake_aerial.math.jet import cross, hat
 from drake_aerial.model import sdf
 from drake_aerial.model.plant import check_layout
 
@@ -109,7 +109,7 @@ class DynamicsDecomposition:
         v0, w0, rdot = paper_velocity_from_drake(R_WB, v)
         # Drake's vdot while eta = (bp_dot, mu) stays constant, d(T S)/dt eta: only the
         # base's linear rows move (T's rotation blocks and S_E's dependence on r).
-        dv0 = np.cross(w0, v0) + np.cross(J_c @ rdot, w0) - Jdot_c_rdot
+        dv0 = cross(w0, v0) + cross(J_c @ rdot, w0) - Jdot_c_rdot
         vdot_bias = np.zeros(6 + n)
         vdot_bias[3:6] = R_WB @ dv0
         generalized = (M_drake @ vdot_bias + plant.CalcBiasTerm(context)

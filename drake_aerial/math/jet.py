@@ -8,8 +8,22 @@ to be expanded by hand. Every flatness map in this package is written once, on j
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
+
+
+@lru_cache(maxsize=None)
+def _factorials(count: int) -> np.ndarray:
+    return np.array([math.factorial(k) for k in range(count)], dtype=float)
+
+
+@lru_cache(maxsize=None)
+def _shift(count: int) -> tuple[np.ndarray, np.ndarray]:
+    """(index, mask) with index[k, i] = k - i where i <= k: b[index] * mask holds
+    b[k - i] at (k, i), so a Cauchy product is one contraction over i."""
+    k, i = np.indices((count, count))
+    return np.where(k >= i, k - i, 0), (k >= i).astype(float)
 
 
 class Jet:
@@ -32,7 +46,7 @@ class Jet:
     def from_derivatives(derivatives) -> "Jet":
         """Builds a jet from [x, x', x'', ...] (each an array of one shape)."""
         d = np.asarray(derivatives, dtype=float)
-        scale = np.array([1.0 / math.factorial(k) for k in range(d.shape[0])])
+        scale = 1.0 / _factorials(d.shape[0])
         return Jet(d * scale.reshape((-1,) + (1,) * (d.ndim - 1)))
 
     @staticmethod
@@ -60,8 +74,8 @@ class Jet:
 
     def derivatives(self) -> np.ndarray:
         """All derivatives, shape (order + 1, *shape)."""
-        scale = np.array([math.factorial(k) for k in range(self.order + 1)], dtype=float)
-        return self.c * scale.reshape((-1,) + (1,) * len(self.shape))
+        scale = _factorials(self.c.shape[0])
+        return self.c * scale.reshape((-1,) + (1,) * (self.c.ndim - 1))
 
     def differentiate(self) -> "Jet":
         """The jet of the time derivative (one order lower)."""
@@ -148,6 +162,12 @@ class Jet:
         a = self.c
         if np.any(a[0] == 0.0):
             raise ZeroDivisionError("Jet.reciprocal: value is zero")
+        if a.ndim == 1:  # scalar-shaped: plain floats are far cheaper than 0-d arrays
+            x = a.tolist()
+            r = [1.0 / x[0]]
+            for k in range(1, len(x)):
+                r.append(-sum(x[i] * r[k - i] for i in range(1, k + 1)) * r[0])
+            return Jet(np.array(r))
         q = np.zeros_like(a)
         q[0] = 1.0 / a[0]
         for k in range(1, a.shape[0]):
@@ -169,14 +189,26 @@ def _lift(c: np.ndarray, ndim: int) -> np.ndarray:
     return c.reshape((c.shape[0],) + (1,) * missing + c.shape[1:])
 
 
+#: einsum subscripts of out[k] = sum_i a[i] @ b[k - i] by (a, b) value dimensions, with
+#: b already shifted to (k, i, ...).
+_MATMUL = {(1, 1): "ia,kia->k", (2, 1): "iab,kib->ka", (1, 2): "ia,kiab->kb",
+           (2, 2): "iab,kibc->kac"}
+
+
 def _cauchy(a: Jet, b: Jet, op) -> Jet:
-    k_max = min(a.order, b.order)
-    first = op(a.c[0], b.c[0])
-    out = np.zeros((k_max + 1,) + np.shape(first))
-    out[0] = first
-    for k in range(1, k_max + 1):
-        out[k] = sum(op(a.c[i], b.c[k - i]) for i in range(k + 1))
-    return Jet(out)
+    """out[k] = sum_{i <= k} op(a[i], b[k - i]) as one gather and one contraction."""
+    count = min(a.c.shape[0], b.c.shape[0])
+    A, B = a.c[:count], b.c[:count]
+    if op is np.multiply and A.ndim == 1 and B.ndim == 1:
+        return Jet(np.convolve(A, B)[:count])
+    index, mask = _shift(count)
+    if op is np.matmul:
+        shifted = B[index] * mask.reshape(mask.shape + (1,) * (B.ndim - 1))
+        return Jet(np.einsum(_MATMUL[(A.ndim - 1, B.ndim - 1)], A, shifted))
+    ndim = max(A.ndim, B.ndim) - 1
+    A, B = _lift(A, ndim), _lift(B, ndim)
+    shifted = B[index] * mask.reshape(mask.shape + (1,) * ndim)
+    return Jet(np.einsum("i...,ki...->k...", A, shifted))
 
 
 # ----- elementary functions (scalar-shaped or elementwise) -----------------------------
@@ -184,6 +216,12 @@ def sqrt(x: Jet) -> Jet:
     a = x.c
     if np.any(a[0] <= 0.0):
         raise ValueError("jet sqrt needs a positive value (its derivative is singular at 0)")
+    if a.ndim == 1:  # scalar-shaped: plain floats
+        c = a.tolist()
+        r = [math.sqrt(c[0])]
+        for k in range(1, len(c)):
+            r.append((c[k] - sum(r[i] * r[k - i] for i in range(1, k))) / (2.0 * r[0]))
+        return Jet(np.array(r))
     s = np.zeros_like(a)
     s[0] = np.sqrt(a[0])
     for k in range(1, a.shape[0]):
@@ -195,6 +233,13 @@ def sqrt(x: Jet) -> Jet:
 def sin_cos(x: Jet) -> tuple[Jet, Jet]:
     """sin and cos of a jet by the recurrences k s_k = sum j u_j c_{k-j}, etc."""
     u = x.c
+    if u.ndim == 1:  # scalar-shaped: plain floats
+        w = u.tolist()
+        sl, cl = [math.sin(w[0])], [math.cos(w[0])]
+        for k in range(1, len(w)):
+            sl.append(sum(j * w[j] * cl[k - j] for j in range(1, k + 1)) / k)
+            cl.append(-sum(j * w[j] * sl[k - j] for j in range(1, k + 1)) / k)
+        return Jet(np.array(sl)), Jet(np.array(cl))
     s = np.zeros_like(u)
     c = np.zeros_like(u)
     s[0], c[0] = np.sin(u[0]), np.cos(u[0])
@@ -256,7 +301,12 @@ def vee(W):
 
 
 def cross(a, b):
-    return hat(a) @ b
+    """a x b for 3-vectors (arrays or jets); plain arrays skip numpy's general np.cross."""
+    if isinstance(a, Jet) or isinstance(b, Jet):
+        return hat(a) @ b
+    a0, a1, a2 = a
+    b0, b1, b2 = b
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def rotation_about_axis(axis, angle) -> Jet | np.ndarray:

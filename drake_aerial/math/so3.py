@@ -115,7 +115,7 @@ def lemma1_decompose(R, z, *, time=None, theta_branch=None):
     R_l = f_Rl(R, z, time=time)
     R_p = R_l.T @ R  # eq. (7)
     x = unit_perpendicular(z)
-    y = np.cross(z, x)
+    y = cross(z, x)
     sin_theta = dot(y, R_p @ x)
     cos_theta = dot(x, R_p @ x)
     if isinstance(R, Jet):
@@ -173,6 +173,6 @@ def lemma1_rate_gradient_dot(R, omega, z) -> np.ndarray:
     """d a(R(t)) / dt along R_dot = R hat(omega)."""
     z = np.asarray(z, dtype=float)
     u = np.asarray(R).T @ z
-    u_dot = np.cross(u, omega)  # d/dt (R^T z) = -hat(omega) R^T z
+    u_dot = cross(u, omega)  # d/dt (R^T z) = -hat(omega) R^T z
     denominator = 1.0 + float(z @ u)
     return u_dot / denominator - (z + u) * float(z @ u_dot) / denominator**2

@@ -80,6 +80,37 @@ def end_effector_from_y2(parameters: AerialManipulatorParameters, p, R0l, r1a, r
 
 
 @dataclass
+class BaseForce:
+    """Eqs. (15)-(16): the base force F0 that realises F_d, given R0l (jets)."""
+    f_perp: Jet      # the part of exp(phi z1^) F0 = R0l^T (F_d - m g) normal to z1
+    F0_z1: Jet       # <F0, z1>, eq. (16)
+    F0_z1perp: Jet   # <F0, z1_perp> >= 0, eq. (16)
+    F0_B: Jet        # F0 as a base-frame 3-vector
+    margin_force: float
+
+
+def base_force(parameters: AerialManipulatorParameters, R0l: Jet, F_d: Jet, *,
+               time=None) -> BaseForce:
+    """Eqs. (15)-(16) alone (no attitude): F0 takes the positive root along z1_perp."""
+    z1 = parameters.z1
+    z1_perp = np.asarray(parameters.z1_perp, float)
+    gravity_force = np.array([0.0, 0.0, -parameters.total_mass * parameters.gravity])
+    f = R0l.T @ (F_d - gravity_force)  # eq. (15): exp(phi z1^) F0
+    along = dot(f, z1)
+    f_perp = f - along * z1
+    norm_f = float(np.linalg.norm(f.value))
+    perp = float(np.linalg.norm(f_perp.value))
+    margin = perp / norm_f if norm_f > 0 else 0.0
+    if margin < FORCE_MARGIN_MIN:
+        raise SingularConfigurationError(
+            f"Theorem 1 is singular{_at(time)}: (F_d - m g) is parallel to R0 z1 "
+            f"(margin_force = {margin:.3g})")
+    F0_z1perp = sqrt(dot(f_perp, f_perp))
+    return BaseForce(f_perp=f_perp, F0_z1=along, F0_z1perp=F0_z1perp,
+                     F0_B=along * z1 + F0_z1perp * z1_perp, margin_force=margin)
+
+
+@dataclass
 class BaseAttitude:
     """Theorem 1's solution for the base given (R0l, F_d): eqs. (15)-(19)."""
     R0: Jet
@@ -99,26 +130,16 @@ def base_attitude_from_force(parameters: AerialManipulatorParameters, R0l: Jet, 
     """
     z1 = parameters.z1
     z1_perp = np.asarray(parameters.z1_perp, float)
-    gravity_force = np.array([0.0, 0.0, -parameters.total_mass * parameters.gravity])
-    f = R0l.T @ (F_d - gravity_force)  # eq. (15): exp(phi z1^) F0
-    along = dot(f, z1)
-    f_perp = f - along * z1
-    norm_f = float(np.linalg.norm(f.value))
-    perp = float(np.linalg.norm(f_perp.value))
-    margin = perp / norm_f if norm_f > 0 else 0.0
-    if margin < FORCE_MARGIN_MIN:
-        raise SingularConfigurationError(
-            f"Theorem 1 is singular{_at(time)}: (F_d - m g) is parallel to R0 z1 "
-            f"(margin_force = {margin:.3g})")
+    force = base_force(parameters, R0l, F_d, time=time)
+    f_perp = force.f_perp
     phi0 = float(np.arctan2(float(dot(z1, cross(z1_perp, f_perp.value))),
                             float(dot(z1_perp, f_perp.value))))
     if phi_branch is not None:
         phi0 += 2.0 * np.pi * round((phi_branch - phi0) / (2.0 * np.pi))
     phi = atan2(dot(z1, cross(z1_perp, f_perp)), dot(z1_perp, f_perp), value=phi0)
     R0 = R0l @ rotation_about_axis(z1, phi)  # eq. (18)
-    F0_z1perp = sqrt(dot(f_perp, f_perp))
-    return BaseAttitude(R0=R0, phi=phi, F0_z1=along, F0_z1perp=F0_z1perp,
-                        F0_B=along * z1 + F0_z1perp * z1_perp, margin_force=margin)
+    return BaseAttitude(R0=R0, phi=phi, F0_z1=force.F0_z1, F0_z1perp=force.F0_z1perp,
+                        F0_B=force.F0_B, margin_force=force.margin_force)
 
 
 @dataclass
