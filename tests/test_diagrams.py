@@ -10,8 +10,8 @@ from drake_aerial.simulation.diagram import build_diagram
 from drake_aerial.simulation.graphs import normalized_dot, paper_graphs
 
 DIAGRAMS = Path(__file__).resolve().parent.parent / "diagrams"
-BLOCKS = ["flat_output_trajectory", "flatness_inverse", "controller", "actuators",
-          "disturbance", "input_mapping", "plant"]
+BLOCKS = ["flat_output_trajectory", "flatness_inverse", "controller", "lag_compensator",
+          "actuators", "disturbance", "input_mapping", "plant"]
 CONTROLLER_BLOCKS = ["locked_controller", "shape_controller"]
 
 

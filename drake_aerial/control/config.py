@@ -44,6 +44,12 @@ class ControllerConfig:
     # Zero (the default) gives the paper's law; needs a control period > 0.
     ki_r: list[float] = field(default_factory=lambda: [0.0])
     joint_integral_limit: float = 0.5
+    # Lag compensation (not in the paper): a lead-lag (1 + T_lead s) / (1 + T_pole s) on
+    # every commanded channel, ahead of the actuators. With T_lead equal to the actuator
+    # lag it turns the 41 ms lag into T_pole; the high-frequency gain is T_lead / T_pole.
+    # 0 (the default): no compensator, the paper's law.
+    lag_compensation_lead: float = 0.0
+    lag_compensation_pole: float = 0.01
     # Hysteresis delta of (25)-(26) (rad), > 0.
     delta: float = 0.1
     # Control period (s): the controllers are sampled and held at this rate (1024 Hz, a
@@ -85,6 +91,12 @@ class ControllerConfig:
         if not self.control_period >= 0:
             raise ValueError(f"controller.control_period={self.control_period!r} must be "
                              ">= 0 (0: continuous)")
+        if not self.lag_compensation_lead >= 0:
+            raise ValueError(f"controller.lag_compensation_lead="
+                             f"{self.lag_compensation_lead!r} must be >= 0 (0: off)")
+        if self.lag_compensation_lead > 0 and not self.lag_compensation_pole > 0:
+            raise ValueError(f"controller.lag_compensation_pole="
+                             f"{self.lag_compensation_pole!r} must be positive")
         if not (0 < self.delta < math.pi):
             raise ValueError(f"controller.delta={self.delta!r} must be in (0, pi)")
         return self

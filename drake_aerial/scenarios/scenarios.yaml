@@ -6,17 +6,20 @@
 # Gains: see README "Gains".
 paper:
   controller:
-    kp: [16.0, 16.0, 16.0]
-    kv: [8.0, 8.0, 8.0]
-    ki: [8.0, 8.0, 8.0]
-    k_xi: 4.0
-    k_omega: 1.0
-    k_r: [1.0, 1.0]
+    kp: [36.0, 36.0, 36.0]
+    kv: [12.0, 12.0, 12.0]
+    ki: [20.0, 20.0, 20.0]
+    k_xi: 20.0
+    k_omega: 3.0
+    k_r: [2.0, 2.0]
     k_rdot: [0.12, 0.08]
     ki_r: [2.0, 2.0]
     acceleration_limit: 8.0
     desired_rate_limit: 10.0
     desired_acceleration_limit: 100.0
+    # The lead cancels the 41 ms actuator lag and leaves a 10 ms one (README).
+    lag_compensation_lead: 0.041
+    lag_compensation_pole: 0.01
 
 # The three-joint arm (joints 2 and 3 with non-parallel axes) on the paper's screw.
 three_joint:

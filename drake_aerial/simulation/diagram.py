@@ -1,7 +1,10 @@
 """build_diagram(scenario): the paper's Fig. 3 as one named Drake Diagram.
 
     flat_output_trajectory -> flatness_inverse -> controller (locked -> shape)
-      -> actuators (delay, lag) -> input_mapping (+ disturbance) -> plant -> feedback
+      -> [lag_compensator] -> actuators (delay, lag) -> input_mapping (+ disturbance)
+      -> plant -> feedback
+
+The lag compensator is there only when ``controller.lag_compensation_lead`` > 0.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ from drake_aerial.systems.actuators import Actuators
 from drake_aerial.systems.disturbance import DisturbanceSource
 from drake_aerial.systems.flatness_inverse import FlatnessInverse
 from drake_aerial.systems.input_mapping import InputMapping
+from drake_aerial.systems.lag_compensator import lag_compensator
 from drake_aerial.systems.locked_controller import LockedController
 from drake_aerial.systems.shape_controller import ShapeController
 from drake_aerial.systems.trajectory_source import FlatOutputTrajectorySource
@@ -78,6 +82,7 @@ class ClosedLoop:
     actuators: Actuators
     disturbance: object
     mapping: InputMapping
+    compensator: object   # the lag compensator's LinearSystem, or None
     loggers: dict
 
 
@@ -116,7 +121,16 @@ def build_diagram(scenario: Scenario) -> ClosedLoop:
     builder.Connect(state, controller.GetInputPort("plant_state"))
     builder.Connect(inverse.GetOutputPort("y2_derivatives"),
                     controller.GetInputPort("y2_derivatives"))
-    builder.Connect(controller.GetOutputPort("u"), actuators.GetInputPort("command"))
+    compensator = None
+    config = scenario.controller
+    if config.lag_compensation_lead > 0:
+        compensator = builder.AddNamedSystem("lag_compensator", lag_compensator(
+            lead=config.lag_compensation_lead, pole=config.lag_compensation_pole,
+            size=5 + n))
+        builder.Connect(controller.GetOutputPort("u"), compensator.get_input_port())
+        builder.Connect(compensator.get_output_port(), actuators.GetInputPort("command"))
+    else:
+        builder.Connect(controller.GetOutputPort("u"), actuators.GetInputPort("command"))
     builder.Connect(actuators.GetOutputPort("applied"), mapping.GetInputPort("u"))
     builder.Connect(disturbance.get_output_port(), mapping.GetInputPort("disturbance"))
     builder.Connect(plant.get_body_poses_output_port(), mapping.GetInputPort("body_poses"))
@@ -145,4 +159,5 @@ def build_diagram(scenario: Scenario) -> ClosedLoop:
         diagram=diagram, scenario=scenario, parameters=parameters,
         controller_parameters=controller_parameters, inertia_factors=factors, plant=plant,
         source=source, inverse=inverse, controller=controller, actuators=actuators,
-        disturbance=disturbance, mapping=mapping, loggers=loggers)
+        disturbance=disturbance, mapping=mapping, compensator=compensator,
+        loggers=loggers)

@@ -1,0 +1,25 @@
+"""The lag compensator: a lead-lag (1 + T_lead s) / (1 + T_pole s) per channel, as
+Drake's C++ LinearSystem (an addition to the paper's law, see ControllerConfig)."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.primitives import LinearSystem
+
+
+def lag_compensator(*, lead: float, pole: float, size: int) -> LinearSystem:
+    """x_dot = (u - x) / T_pole,  y = (1 - r) x + r u,  r = T_lead / T_pole.
+
+    At rest (x = u) the output equals the input: a compensator started at the trim
+    (``set_trim``) adds nothing at t = 0."""
+    if not (lead > 0 and pole > 0):
+        raise ValueError(f"lag compensator needs lead={lead!r} > 0 and pole={pole!r} > 0")
+    ratio = lead / pole
+    eye = np.eye(size)
+    return LinearSystem(A=-eye / pole, B=eye / pole, C=(1.0 - ratio) * eye, D=ratio * eye)
+
+
+def set_trim(system: LinearSystem, root_context, trim: np.ndarray) -> None:
+    """Starts the compensator at rest at ``trim``."""
+    system.GetMyMutableContextFromRoot(root_context).SetContinuousState(
+        np.asarray(trim, dtype=float))
