@@ -12,11 +12,17 @@ n = 1..6 joints. Results also go to a JSON file.
 The floor is the identical diagram (plant, actuators, input mapping, disturbance, the
 same loggers and integrator settings) with every Python system replaced by Drake's C++
 sources: the paper run's logged command is replayed through a zero-order hold at the
-control period, so the integrator meets the same event grid.
+control period, so the integrator meets the same event grid. Open loop the vehicle is
+unstable and the replay drifts off the closed-loop motion, which makes the floor's error
+control work far harder than the paper's; `floor_paper_steps` therefore also runs it on
+the paper run's own step sequence (fixed-step, one step per control period, cut at the
+same events: the paper's error-controlled RK5 takes exactly those steps), which is the
+same integration work with no Python.
 """
 
 import argparse
 import contextlib
+import copy
 import importlib
 import json
 import math
@@ -81,8 +87,13 @@ def _paper_run(scenario):
             "evaluations": counts, "sim": result.sim_time, "result": result}
 
 
-def _floor_run(scenario, paper_result):
-    """The paper diagram with every Python system replaced by C++ sources."""
+def _floor_run(scenario, paper_result, *, paper_steps: bool = False):
+    """The paper diagram with every Python system replaced by C++ sources.
+
+    With ``paper_steps`` the integrator takes the paper run's step sequence (fixed-step,
+    one step per control period, cut at the same events) instead of its error control:
+    open loop the vehicle is unstable, and the drifting replay makes error control work
+    far harder than in the closed loop."""
     parameters = scenario.parameters()
     n = parameters.n
     t, command_samples = paper_result.logs["command"]
@@ -117,7 +128,11 @@ def _floor_run(scenario, paper_result):
         LogVectorOutput(port, builder, scenario.log_period)
     diagram = builder.Build()
     simulator = Simulator(diagram)
-    ApplySimulatorConfig(scenario.simulator_config, simulator)
+    config = copy.copy(scenario.simulator_config)
+    if paper_steps:
+        config.use_error_control = False
+        config.max_step_size = period
+    ApplySimulatorConfig(config, simulator)
     context = simulator.get_mutable_context()
     diagram.SetRandomContext(context, RandomGenerator(scenario.random_seed))
     plant_context = plant.GetMyMutableContextFromRoot(context)
@@ -203,22 +218,28 @@ def main():
     reference = paper_runs[0]["result"]
     _floor_run(scenario, reference)  # warm-up
     floor_runs = [_floor_run(scenario, reference) for _ in range(args.runs)]
-    results = {"paper": _summary(paper_runs), "floor": _summary(floor_runs)}
-    results["ratio_wall_paper_over_floor"] = (results["paper"]["wall_median_s"]
-                                              / results["floor"]["wall_median_s"])
+    same_step_runs = [_floor_run(scenario, reference, paper_steps=True)
+                      for _ in range(args.runs)]
+    results = {"paper": _summary(paper_runs), "floor": _summary(floor_runs),
+               "floor_paper_steps": _summary(same_step_runs)}
+    for name in ("floor", "floor_paper_steps"):
+        results[f"ratio_wall_paper_over_{name}"] = (results["paper"]["wall_median_s"]
+                                                    / results[name]["wall_median_s"])
     results["control_tick_cost_s"] = {n: control_tick_cost(n) for n in range(1, 7)}
     results["control_rate_hz"] = 1.0 / scenario.controller.control_period
     results["integrator"] = {"scheme": scenario.simulator_config.integration_scheme,
                              "accuracy": scenario.simulator_config.accuracy}
-    for name in ("paper", "floor"):
+    for name in ("paper", "floor", "floor_paper_steps"):
         r = results[name]
         rates = ", ".join(f"{key} {value:.0f}/s"
                           for key, value in r["evaluations_per_sim_s"].items())
-        print(f"{name:6s} wall median {r['wall_median_s']:.3f} s (min {r['wall_min_s']:.3f}, "
+        print(f"{name:17s} wall median {r['wall_median_s']:.3f} s (min {r['wall_min_s']:.3f}, "
               f"max {r['wall_max_s']:.3f}), realtime x{r['realtime_factor']:.2f}, "
               f"steps {r['steps']}, derivative evaluations {r['derivative_evaluations']}, "
               f"evaluations: {rates}")
-    print(f"ratio wall(paper)/wall(floor) = {results['ratio_wall_paper_over_floor']:.2f}; "
+    print(f"ratio wall(paper)/wall(floor) = {results['ratio_wall_paper_over_floor']:.2f}, "
+          f"/wall(floor_paper_steps) = "
+          f"{results['ratio_wall_paper_over_floor_paper_steps']:.2f}; "
           f"control rate {results['control_rate_hz']:.0f} Hz")
     for n, cost in results["control_tick_cost_s"].items():
         print(f"control tick, n = {n}: {cost * 1e3:.3f} ms")
