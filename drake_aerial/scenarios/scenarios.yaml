@@ -40,13 +40,14 @@ waypoints:
 # The paper's example with nothing but the law: no actuator lag or delay, no disturbance,
 # an exact controller model, and the controllers running continuously. The law runs at
 # every derivative evaluation here, so RK3 (4 per step) beats RK5 (7 per step) for both
-# speed and accuracy (tests/test_accuracy.py).
+# speed and accuracy; 3e-6 is the loosest accuracy whose 10 s metrics match the 1e-8
+# reference (tests/test_accuracy.py; 1e-5 leaves 2.3e-8 m of integration error at 10 s).
 paper_nominal:
   controller: {ki: [0.0, 0.0, 0.0], control_period: 0.0}
   actuators: {lag_enabled: false, delay_enabled: false}
   disturbance: {enabled: false}
   uncertainty: {enabled: false}
-  simulator_config: {integration_scheme: runge_kutta3, accuracy: 1.0e-5}
+  simulator_config: {integration_scheme: runge_kutta3, accuracy: 3.0e-6}
 
 # Exercises the hybrid jump: hovering with the end effector level, the base starts
 # pitched by 3.0 rad about joint 1's axis (|xi_e| near pi; about z1, so far from Lemma 1's
