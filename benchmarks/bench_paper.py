@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.common import RandomGenerator
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import (
     ConstantVectorSource, LogVectorOutput, TrajectorySource, ZeroOrderHold)
 from pydrake.trajectories import PiecewisePolynomial
@@ -202,6 +202,30 @@ def control_tick_cost(n: int, ticks: int = 400) -> float:
     return statistics.median(times)
 
 
+class _EmptyTick(LeafSystem):
+    """A Python system that does nothing but a periodic update: the framework's cost."""
+
+    def __init__(self, period: float):
+        super().__init__()
+        self.DeclareStateOutputPort("u", self.DeclareDiscreteState(7))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._tick)
+
+    def _tick(self, context, state):
+        state.get_mutable_discrete_state(0).set_value(np.zeros(7))
+
+
+def empty_python_systems_cost(period: float, duration: float, count: int = 4) -> float:
+    """Wall seconds of `count` empty Python systems ticking at 1/period for `duration`."""
+    builder = DiagramBuilder()
+    for _ in range(count):
+        builder.AddSystem(_EmptyTick(period))
+    simulator = Simulator(builder.Build())
+    simulator.Initialize()
+    start = time.perf_counter()
+    simulator.AdvanceTo(duration)
+    return time.perf_counter() - start
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -227,6 +251,8 @@ def main():
                                                     / results[name]["wall_median_s"])
     results["control_tick_cost_s"] = {n: control_tick_cost(n) for n in range(1, 7)}
     results["control_rate_hz"] = 1.0 / scenario.controller.control_period
+    results["four_empty_python_systems_s"] = empty_python_systems_cost(
+        scenario.controller.control_period, args.duration)
     results["integrator"] = {"scheme": scenario.simulator_config.integration_scheme,
                              "accuracy": scenario.simulator_config.accuracy}
     for name in ("paper", "floor", "floor_paper_steps"):
@@ -241,6 +267,8 @@ def main():
           f"/wall(floor_paper_steps) = "
           f"{results['ratio_wall_paper_over_floor_paper_steps']:.2f}; "
           f"control rate {results['control_rate_hz']:.0f} Hz")
+    print(f"four empty Python systems at the control rate: "
+          f"{results['four_empty_python_systems_s']:.3f} s")
     for n, cost in results["control_tick_cost_s"].items():
         print(f"control tick, n = {n}: {cost * 1e3:.3f} ms")
     args.out.parent.mkdir(parents=True, exist_ok=True)
