@@ -43,11 +43,8 @@ from drake_aerial.model.parameters import (
 from drake_aerial.model.plant import make_plant
 from drake_aerial.planning.trajectories import JointReference
 from drake_aerial.scenario import load_scenario
-from drake_aerial.simulation.diagram import build_diagram
+from drake_aerial.simulation.diagram import add_actuation, build_diagram
 from drake_aerial.simulation.run import initial_plant_state, simulate
-from drake_aerial.systems.actuators import Actuators
-from drake_aerial.systems.disturbance import DisturbanceSource
-from drake_aerial.systems.input_mapping import InputMapping
 
 #: The Python blocks' per-tick work, counted: (name, module, function it calls).
 COUNTED = (("shape_law", "drake_aerial.systems.shape_controller", "shape_law"),
@@ -104,22 +101,12 @@ def _floor_run(scenario, paper_result, *, paper_steps: bool = False):
         PiecewisePolynomial.FirstOrderHold(t, command_samples.T)))
     period = scenario.controller.control_period
     hold = builder.AddNamedSystem("hold", ZeroOrderHold(period, 5 + n))
-    actuators = builder.AddSystem(Actuators(config=scenario.actuators, size=5 + n,
-                                            control_period=period))
-    disturbance = builder.AddSystem(DisturbanceSource(config=scenario.disturbance, n=n))
-    mapping = builder.AddNamedSystem("input_mapping",
-                                     InputMapping(plant=plant, parameters=parameters))
     builder.Connect(command.get_output_port(), hold.get_input_port())
-    builder.Connect(hold.get_output_port(), actuators.GetInputPort("command"))
-    builder.Connect(actuators.GetOutputPort("applied"), mapping.GetInputPort("u"))
-    builder.Connect(disturbance.get_output_port(), mapping.GetInputPort("disturbance"))
-    builder.Connect(plant.get_body_poses_output_port(), mapping.GetInputPort("body_poses"))
-    builder.Connect(mapping.GetOutputPort("applied_spatial_force"),
-                    plant.get_applied_spatial_force_input_port())
-    builder.Connect(mapping.GetOutputPort("actuation"), plant.get_actuation_input_port())
+    actuation = add_actuation(builder, scenario, plant, parameters, hold.get_output_port())
     # The same loggers: the paper's Python-computed signals become constants here.
     logged = [plant.get_state_output_port(), hold.get_output_port(),
-              actuators.GetOutputPort("applied"), disturbance.get_output_port()]
+              actuation.actuators.GetOutputPort("applied"),
+              actuation.disturbance.get_output_port()]
     for name in ("attitude_error", "R_WE_desired", "p_WE_desired"):
         size = paper_result.logs[name][1].shape[1]
         logged.append(builder.AddNamedSystem(f"constant_{name}", ConstantVectorSource(
@@ -138,7 +125,7 @@ def _floor_run(scenario, paper_result, *, paper_steps: bool = False):
     plant_context = plant.GetMyMutableContextFromRoot(context)
     plant.SetPositions(plant_context, q0)
     plant.SetVelocities(plant_context, v0)
-    actuators.SetTrim(context, command_samples[0])
+    actuation.set_trim(context, command_samples[0])
     context.SetAccuracy(scenario.simulator_config.accuracy)
     start = time.perf_counter()
     simulator.Initialize()

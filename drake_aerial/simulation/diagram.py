@@ -24,7 +24,7 @@ from drake_aerial.systems.actuators import Actuators
 from drake_aerial.systems.disturbance import DisturbanceSource
 from drake_aerial.systems.flatness_inverse import FlatnessInverse
 from drake_aerial.systems.input_mapping import InputMapping
-from drake_aerial.systems.lag_compensator import lag_compensator
+from drake_aerial.systems.lag_compensator import lag_compensator, set_trim
 from drake_aerial.systems.locked_controller import LockedController
 from drake_aerial.systems.shape_controller import ShapeController
 from drake_aerial.systems.trajectory_source import FlatOutputTrajectorySource
@@ -68,6 +68,54 @@ class CascadeController(Diagram):
 
 
 @dataclass
+class Actuation:
+    """Everything between the commanded u and the plant's input ports."""
+    compensator: object      # the lag compensator's LinearSystem, or None
+    actuators: Actuators
+    disturbance: object
+    mapping: InputMapping
+
+    def set_trim(self, root_context, trim: np.ndarray) -> None:
+        """Starts the compensator and the actuators at ``trim`` (nothing drops at t = 0)."""
+        if self.compensator is not None:
+            set_trim(self.compensator, root_context, trim)
+        self.actuators.SetTrim(root_context, trim)
+
+
+def add_actuation(builder: DiagramBuilder, scenario: Scenario, plant, parameters,
+                  command) -> Actuation:
+    """command -> [lag_compensator] -> actuators -> input_mapping (+ disturbance) -> plant.
+
+    Shared by the closed loop and the benchmark's floor, which must be the same diagram."""
+    n = parameters.n
+    config = scenario.controller
+    compensator = None
+    if config.lag_compensation_lead > 0:
+        compensator = builder.AddNamedSystem("lag_compensator", lag_compensator(
+            lead=config.lag_compensation_lead, pole=config.lag_compensation_pole,
+            size=5 + n))
+        builder.Connect(command, compensator.get_input_port())
+        command = compensator.get_output_port()
+    actuators = builder.AddSystem(Actuators(
+        config=scenario.actuators, size=5 + n, control_period=config.control_period))
+    if scenario.disturbance.enabled:
+        disturbance = builder.AddSystem(DisturbanceSource(config=scenario.disturbance, n=n))
+    else:
+        disturbance = builder.AddNamedSystem("disturbance", ConstantVectorSource(np.zeros(6 + n)))
+    mapping = builder.AddNamedSystem("input_mapping",
+                                     InputMapping(plant=plant, parameters=parameters))
+    builder.Connect(command, actuators.GetInputPort("command"))
+    builder.Connect(actuators.GetOutputPort("applied"), mapping.GetInputPort("u"))
+    builder.Connect(disturbance.get_output_port(), mapping.GetInputPort("disturbance"))
+    builder.Connect(plant.get_body_poses_output_port(), mapping.GetInputPort("body_poses"))
+    builder.Connect(mapping.GetOutputPort("applied_spatial_force"),
+                    plant.get_applied_spatial_force_input_port())
+    builder.Connect(mapping.GetOutputPort("actuation"), plant.get_actuation_input_port())
+    return Actuation(compensator=compensator, actuators=actuators, disturbance=disturbance,
+                     mapping=mapping)
+
+
+@dataclass
 class ClosedLoop:
     """The built diagram and handles on its parts."""
     diagram: Diagram
@@ -79,10 +127,7 @@ class ClosedLoop:
     source: FlatOutputTrajectorySource
     inverse: FlatnessInverse
     controller: CascadeController
-    actuators: Actuators
-    disturbance: object
-    mapping: InputMapping
-    compensator: object   # the lag compensator's LinearSystem, or None
+    actuation: "Actuation"
     loggers: dict
 
 
@@ -90,7 +135,6 @@ def build_diagram(scenario: Scenario) -> ClosedLoop:
     """One runner, hardware_sim style: every block named, a continuous plant."""
     scenario.validate()
     parameters = scenario.parameters()
-    n = parameters.n
     # The controller's model: every mass and principal inertia scaled (seeded).
     factors = inertial_factors(scenario.uncertainty, parameters, scenario.random_seed)
     controller_parameters = parameters.scaled(factors)
@@ -106,45 +150,22 @@ def build_diagram(scenario: Scenario) -> ClosedLoop:
     controller = builder.AddSystem(CascadeController(
         controller_parameters=controller_parameters, config=scenario.controller,
         initial_phi=phi0))
-    actuators = builder.AddSystem(Actuators(
-        config=scenario.actuators, size=5 + n,
-        control_period=scenario.controller.control_period))
-    if scenario.disturbance.enabled:
-        disturbance = builder.AddSystem(DisturbanceSource(config=scenario.disturbance, n=n))
-    else:
-        disturbance = builder.AddNamedSystem("disturbance", ConstantVectorSource(np.zeros(6 + n)))
-    mapping = builder.AddNamedSystem("input_mapping",
-                                     InputMapping(plant=plant, parameters=parameters))
     for name in ("R_WE_derivatives", "p_WE_derivatives", "r_rest_derivatives"):
         builder.Connect(source.GetOutputPort(name), inverse.GetInputPort(name))
     state = plant.get_state_output_port()
     builder.Connect(state, controller.GetInputPort("plant_state"))
     builder.Connect(inverse.GetOutputPort("y2_derivatives"),
                     controller.GetInputPort("y2_derivatives"))
-    compensator = None
-    config = scenario.controller
-    if config.lag_compensation_lead > 0:
-        compensator = builder.AddNamedSystem("lag_compensator", lag_compensator(
-            lead=config.lag_compensation_lead, pole=config.lag_compensation_pole,
-            size=5 + n))
-        builder.Connect(controller.GetOutputPort("u"), compensator.get_input_port())
-        builder.Connect(compensator.get_output_port(), actuators.GetInputPort("command"))
-    else:
-        builder.Connect(controller.GetOutputPort("u"), actuators.GetInputPort("command"))
-    builder.Connect(actuators.GetOutputPort("applied"), mapping.GetInputPort("u"))
-    builder.Connect(disturbance.get_output_port(), mapping.GetInputPort("disturbance"))
-    builder.Connect(plant.get_body_poses_output_port(), mapping.GetInputPort("body_poses"))
-    builder.Connect(mapping.GetOutputPort("applied_spatial_force"),
-                    plant.get_applied_spatial_force_input_port())
-    builder.Connect(mapping.GetOutputPort("actuation"), plant.get_actuation_input_port())
+    actuation = add_actuation(builder, scenario, plant, parameters,
+                              controller.GetOutputPort("u"))
     # Loggers of everything the figures and metrics need.
     period = scenario.log_period
     logged = {
         "plant_state": state,
         "command": controller.GetOutputPort("u"),
-        "applied": actuators.GetOutputPort("applied"),
+        "applied": actuation.actuators.GetOutputPort("applied"),
         "attitude_error": controller.GetOutputPort("attitude_error"),
-        "disturbance": disturbance.get_output_port(),
+        "disturbance": actuation.disturbance.get_output_port(),
         "R_WE_desired": source.GetOutputPort("R_WE_derivatives"),
         "p_WE_desired": source.GetOutputPort("p_WE_derivatives"),
     }
@@ -158,6 +179,5 @@ def build_diagram(scenario: Scenario) -> ClosedLoop:
     return ClosedLoop(
         diagram=diagram, scenario=scenario, parameters=parameters,
         controller_parameters=controller_parameters, inertia_factors=factors, plant=plant,
-        source=source, inverse=inverse, controller=controller, actuators=actuators,
-        disturbance=disturbance, mapping=mapping, compensator=compensator,
+        source=source, inverse=inverse, controller=controller, actuation=actuation,
         loggers=loggers)

@@ -14,7 +14,6 @@ from drake_aerial.dynamics.decomposition import DynamicsDecomposition
 from drake_aerial.model.plant import StateLayout, make_plant
 from drake_aerial.scenario import Scenario
 from drake_aerial.simulation.diagram import ClosedLoop, build_diagram
-from drake_aerial.systems.lag_compensator import set_trim
 
 #: A run with a continuous state entry beyond this (m, rad/s, N, ...) is stopped as
 #: diverged (the paper's trajectory stays within about 10 m and 50 N).
@@ -68,10 +67,7 @@ def simulate(scenario: Scenario, *, closed_loop: ClosedLoop | None = None) -> Si
     q0, v0 = initial_plant_state(scenario)
     plant.SetPositions(plant_context, q0)
     plant.SetVelocities(plant_context, v0)
-    trim = trim_input(closed_loop, q0, v0)
-    closed_loop.actuators.SetTrim(context, trim)
-    if closed_loop.compensator is not None:
-        set_trim(closed_loop.compensator, context, trim)
+    closed_loop.actuation.set_trim(context, trim_input(closed_loop, q0, v0))
     # Witness isolation follows the context's accuracy (the integrator is error-controlled).
     context.SetAccuracy(scenario.simulator_config.accuracy)
     diverged = [False]
