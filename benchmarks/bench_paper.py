@@ -49,7 +49,9 @@ from drake_aerial.simulation.run import initial_plant_state, simulate
 #: The Python blocks' per-tick work, counted: (name, module, function it calls).
 COUNTED = (("shape_law", "drake_aerial.systems.shape_controller", "shape_law"),
            ("locked_law", "drake_aerial.systems.locked_controller", "locked_force"),
-           ("flatness_inverse", "drake_aerial.systems.flatness_inverse", "flatness_inverse"))
+           ("flatness_inverse", "drake_aerial.systems.flatness_inverse", "flat_output_to_y2"),
+           ("theorem1_reference", "drake_aerial.systems.flatness_inverse",
+            "reference_from_y2"))
 
 
 @contextlib.contextmanager

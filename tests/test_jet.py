@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from drake_aerial.math.jet import Jet, atan2, hat, rotation_about_axis, sin_cos, sqrt
+from drake_aerial.math.jet import Jet, atan2, cross, hat, rotation_about_axis, sin_cos, sqrt
 from drake_aerial.math.so3 import exp_so3
 
 ORDER = 4
@@ -205,6 +205,11 @@ OPERATIONS = [
     ("ndarray * matrix jet", lambda M, v: A * M, (3, 3)),
     ("vector jet * vector jet", lambda M, v: v * v, (3,)),
     ("matrix jet / scalar", lambda M, v: M / 4.0, (3, 3)),
+    ("scalar jet * vector jet", lambda M, v: v[0] * v, (3,)),
+    ("matrix jet * scalar jet", lambda M, v: M * v[1], (3, 3)),
+    ("scalar jet * scalar jet", lambda M, v: v[2] * v[0], ()),
+    ("cross(vector jet, vector jet)", lambda M, v: cross(v, M @ b), (3,)),
+    ("transposed matrix jet @ vector jet", lambda M, v: M.T @ v, (3,)),
 ]
 
 
@@ -245,3 +250,13 @@ def test_scalar_jet_with_constant_vector_broadcasts(name, order):
     for h in HS:
         expected = combine(poly_value(p, T0 + h))
         np.testing.assert_allclose(evaluate(got, h), expected, rtol=1e-12, err_msg=name)
+
+
+@pytest.mark.parametrize("combine", [lambda a, c: a @ c, lambda a, c: a * c,
+                                     lambda a, c: cross(a[0], c[1])])
+def test_products_of_jets_of_different_orders_keep_the_lower_order(combine):
+    # The product is known only to the lower order; its coefficients there are exact.
+    high, low = poly_jet(MP, T0, ORDER), poly_jet(MP, T0, 2)
+    got, full = combine(high, low), combine(high, high)
+    assert got.order == 2
+    np.testing.assert_allclose(got.c, full.c[:3], rtol=1e-13, atol=1e-13)

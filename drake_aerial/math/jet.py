@@ -12,6 +12,8 @@ from functools import lru_cache
 
 import numpy as np
 
+from drake_aerial.math import jet_kernels
+
 
 @lru_cache(maxsize=None)
 def _factorials(count: int) -> np.ndarray:
@@ -113,6 +115,13 @@ class Jet:
         return min(self.order, other.order)
 
     def __add__(self, other):
+        if isinstance(other, Jet):
+            if other.c.shape == self.c.shape:
+                return Jet(self.c + other.c)
+        elif isinstance(other, float) or np.shape(other) == self.c.shape[1:]:
+            c = self.c.copy()  # a constant changes the value only
+            c[0] += other
+            return Jet(c)
         other = self._coerce(other)
         k = self._common_order(other)
         ndim = max(len(self.shape), len(other.shape))
@@ -124,6 +133,8 @@ class Jet:
         return Jet(-self.c)
 
     def __sub__(self, other):
+        if isinstance(other, Jet) and other.c.shape == self.c.shape:
+            return Jet(self.c - other.c)
         return self + (-self._coerce(other))
 
     def __rsub__(self, other):
@@ -160,14 +171,12 @@ class Jet:
     def reciprocal(self) -> "Jet":
         """1 / x, elementwise."""
         a = self.c
+        if a.ndim == 1:  # scalar-shaped: the compiled recurrence
+            if a[0] == 0.0:
+                raise ZeroDivisionError("Jet.reciprocal: value is zero")
+            return Jet(jet_kernels.reciprocal(a))
         if np.any(a[0] == 0.0):
             raise ZeroDivisionError("Jet.reciprocal: value is zero")
-        if a.ndim == 1:  # scalar-shaped: plain floats are far cheaper than 0-d arrays
-            x = a.tolist()
-            r = [1.0 / x[0]]
-            for k in range(1, len(x)):
-                r.append(-sum(x[i] * r[k - i] for i in range(1, k + 1)) * r[0])
-            return Jet(np.array(r))
         q = np.zeros_like(a)
         q[0] = 1.0 / a[0]
         for k in range(1, a.shape[0]):
@@ -195,12 +204,32 @@ _MATMUL = {(1, 1): "ia,kia->k", (2, 1): "iab,kib->ka", (1, 2): "ia,kiab->kb",
            (2, 2): "iab,kibc->kac"}
 
 
+def _as_matrices(c: np.ndarray, left: bool) -> np.ndarray:
+    """Vector jets as (K, 1, n) rows on the left of a product, (K, n, 1) columns on the
+    right; matrix jets unchanged."""
+    if c.ndim == 3:
+        return c
+    return c[:, None, :] if left else c[:, :, None]
+
+
 def _cauchy(a: Jet, b: Jet, op) -> Jet:
-    """out[k] = sum_{i <= k} op(a[i], b[k - i]) as one gather and one contraction."""
+    """out[k] = sum_{i <= k} op(a[i], b[k - i]): compiled for the shapes the flatness
+    maps use (any matrix/vector product; elementwise products of equal shapes or with a
+    scalar jet), one numpy gather and contraction otherwise."""
     count = min(a.c.shape[0], b.c.shape[0])
     A, B = a.c[:count], b.c[:count]
-    if op is np.multiply and A.ndim == 1 and B.ndim == 1:
-        return Jet(np.convolve(A, B)[:count])
+    if op is np.matmul and A.ndim in (2, 3) and B.ndim in (2, 3):
+        out = jet_kernels.cauchy_matmul(_as_matrices(A, True), _as_matrices(B, False))
+        shape = A.shape[1:-1] + B.shape[2:]   # drops the axes a vector does not have
+        return Jet(out.reshape((count,) + shape))
+    if op is np.multiply:
+        if A.shape == B.shape:
+            out = jet_kernels.cauchy_multiply(A.reshape(count, -1), B.reshape(count, -1))
+            return Jet(out.reshape(A.shape))
+        if A.ndim == 1:
+            return Jet(jet_kernels.cauchy_scale(A, B.reshape(count, -1)).reshape(B.shape))
+        if B.ndim == 1:
+            return Jet(jet_kernels.cauchy_scale(B, A.reshape(count, -1)).reshape(A.shape))
     index, mask = _shift(count)
     if op is np.matmul:
         shifted = B[index] * mask.reshape(mask.shape + (1,) * (B.ndim - 1))
@@ -214,14 +243,10 @@ def _cauchy(a: Jet, b: Jet, op) -> Jet:
 # ----- elementary functions (scalar-shaped or elementwise) -----------------------------
 def sqrt(x: Jet) -> Jet:
     a = x.c
-    if np.any(a[0] <= 0.0):
+    if not (a[0] > 0.0 if a.ndim == 1 else np.all(a[0] > 0.0)):
         raise ValueError("jet sqrt needs a positive value (its derivative is singular at 0)")
-    if a.ndim == 1:  # scalar-shaped: plain floats
-        c = a.tolist()
-        r = [math.sqrt(c[0])]
-        for k in range(1, len(c)):
-            r.append((c[k] - sum(r[i] * r[k - i] for i in range(1, k))) / (2.0 * r[0]))
-        return Jet(np.array(r))
+    if a.ndim == 1:  # scalar-shaped: the compiled recurrence
+        return Jet(jet_kernels.square_root(a))
     s = np.zeros_like(a)
     s[0] = np.sqrt(a[0])
     for k in range(1, a.shape[0]):
@@ -233,13 +258,9 @@ def sqrt(x: Jet) -> Jet:
 def sin_cos(x: Jet) -> tuple[Jet, Jet]:
     """sin and cos of a jet by the recurrences k s_k = sum j u_j c_{k-j}, etc."""
     u = x.c
-    if u.ndim == 1:  # scalar-shaped: plain floats
-        w = u.tolist()
-        sl, cl = [math.sin(w[0])], [math.cos(w[0])]
-        for k in range(1, len(w)):
-            sl.append(sum(j * w[j] * cl[k - j] for j in range(1, k + 1)) / k)
-            cl.append(-sum(j * w[j] * sl[k - j] for j in range(1, k + 1)) / k)
-        return Jet(np.array(sl)), Jet(np.array(cl))
+    if u.ndim == 1:  # scalar-shaped: the compiled recurrence
+        s, c = jet_kernels.sine_cosine(u)
+        return Jet(s), Jet(c)
     s = np.zeros_like(u)
     c = np.zeros_like(u)
     s[0], c[0] = np.sin(u[0]), np.cos(u[0])
@@ -264,6 +285,8 @@ def atan2(y: Jet, x: Jet, value=None) -> Jet:
     theta0 = np.arctan2(y.value, x.value) if value is None else value
     if min(x.order, y.order) == 0:
         return Jet(np.asarray(theta0, dtype=float)[None])
+    if x.c.ndim == 1 and y.c.ndim == 1:  # scalar-shaped: the compiled series
+        return Jet(jet_kernels.atan2_series(y.c, x.c, float(theta0)))
     rate = (x * y.differentiate() - y * x.differentiate()) / (x * x + y * y)
     return integrate(rate, theta0)
 
@@ -302,6 +325,8 @@ def vee(W):
 
 def cross(a, b):
     """a x b for 3-vectors (arrays or jets); plain arrays skip numpy's general np.cross."""
+    if isinstance(a, Jet) and isinstance(b, Jet):
+        return Jet(jet_kernels.cauchy_cross(a.c, b.c))
     if isinstance(a, Jet) or isinstance(b, Jet):
         return hat(a) @ b
     a0, a1, a2 = a
@@ -311,11 +336,9 @@ def cross(a, b):
 
 def rotation_about_axis(axis, angle) -> Jet | np.ndarray:
     """exp(angle * hat(axis)) for a fixed unit axis and a scalar angle (array or jet)."""
-    K = hat(np.asarray(axis, dtype=float))
+    axis = np.asarray(axis, dtype=float)
+    if isinstance(angle, Jet):  # I + K^2 is constant: it lives in the value only
+        return Jet(jet_kernels.rotation_about_axis(axis, angle.c))
+    K = hat(axis)
     K2 = K @ K
-    if isinstance(angle, Jet):
-        s, c = sin_cos(angle)
-        out = s.c[:, None, None] * K - c.c[:, None, None] * K2
-        out[0] += np.eye(3) + K2  # the constant part I + K^2 lives in the value only
-        return Jet(out)
     return np.eye(3) + np.sin(angle) * K + (1.0 - np.cos(angle)) * K2

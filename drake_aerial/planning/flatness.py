@@ -175,8 +175,12 @@ class Reference:
 
     def r_f_derivatives(self) -> np.ndarray:
         """Derivatives 0..4 of r_f = (r1a, r2..rn), shape (5, n)."""
-        return np.concatenate([self.r1a.derivatives()[:, None], self.r_rest.derivatives()],
-                              axis=1)
+        return r_f_derivatives(self.r1a, self.r_rest)
+
+
+def r_f_derivatives(r1a: Jet, r_rest: Jet) -> np.ndarray:
+    """Derivatives 0..order of r_f = (r1a, r2..rn), shape (order + 1, n)."""
+    return np.concatenate([r1a.derivatives()[:, None], r_rest.derivatives()], axis=1)
 
 
 def flatness_inverse(parameters: AerialManipulatorParameters, flat: FlatOutput, *,
@@ -184,16 +188,23 @@ def flatness_inverse(parameters: AerialManipulatorParameters, flat: FlatOutput, 
                      phi_branch: float | None = None) -> Reference:
     """Theorem 1: y1 and derivatives to order 4 -> reference state, accelerations, F0."""
     y2 = flat_output_to_y2(parameters, flat, r1a_branch=r1a_branch)
+    return reference_from_y2(parameters, y2, time=flat.t, phi_branch=phi_branch)
+
+
+def reference_from_y2(parameters: AerialManipulatorParameters, y2: FlatY2, *, time: float,
+                      phi_branch: float | None = None) -> Reference:
+    """Theorem 1's part of the inverse (eqs. (14)-(19)): Proposition 1's y2 at ``time``
+    -> reference state, accelerations, F0."""
     m = parameters.total_mass
     F_d = m * y2.p.differentiate().differentiate()  # eq. (14): F_d = m p_ddot
-    base = base_attitude_from_force(parameters, y2.R0l.truncate(2), F_d, time=flat.t,
+    base = base_attitude_from_force(parameters, y2.R0l.truncate(2), F_d, time=time,
                                     phi_branch=phi_branch)
     r1 = y2.r1a.truncate(2) - base.phi  # eq. (19)
     omega = vee(base.R0.T @ base.R0.differentiate())
     r = np.concatenate([r1.c[:, None], y2.r_rest.c[:3]], axis=1)
     r = Jet(r)
     return Reference(
-        t=flat.t, p_WB=y2.p_WB.value, R_WB=base.R0.value, r=r.value,
+        t=time, p_WB=y2.p_WB.value, R_WB=base.R0.value, r=r.value,
         w_WB_B=omega.value, v_WB_W=y2.p_WB.derivative_value(1), rdot=r.derivative_value(1),
         wdot_WB_B=omega.derivative_value(1), a_WB_W=y2.p_WB.derivative_value(2),
         rddot=r.derivative_value(2),

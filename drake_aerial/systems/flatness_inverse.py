@@ -11,7 +11,8 @@ from drake_aerial.dynamics.feedforward import (
     feedforward_input, reference_q, reference_v, reference_vdot)
 from drake_aerial.model.parameters import AerialManipulatorParameters
 from drake_aerial.model.plant import make_plant
-from drake_aerial.planning.flatness import Reference, flatness_inverse
+from drake_aerial.planning.flatness import (
+    FlatY2, Reference, flat_output_to_y2, r_f_derivatives, reference_from_y2)
 from drake_aerial.planning.trajectories import FLAT_ORDER
 from drake_aerial.systems.caching import object_value_producer
 from drake_aerial.systems.trajectory_source import flat_output_from_ports
@@ -22,11 +23,10 @@ _K = FLAT_ORDER + 1
 BRANCH_UPDATE_PERIOD = 1.0 / 128.0
 
 
-def y2_derivatives(reference: Reference) -> np.ndarray:
+def y2_derivatives(y2: FlatY2) -> np.ndarray:
     """[p (5x3), R0l (5x9, row-major), r_f = (r1a, r2..rn) (5xn)] stacked by order."""
-    return np.concatenate([reference.p_com.derivatives().ravel(),
-                           reference.R0l.derivatives().ravel(),
-                           reference.r_f_derivatives().ravel()])
+    return np.concatenate([y2.p.derivatives().ravel(), y2.R0l.derivatives().ravel(),
+                           r_f_derivatives(y2.r1a, y2.r_rest).ravel()])
 
 
 class FlatnessInverse(LeafSystem):
@@ -53,6 +53,10 @@ class FlatnessInverse(LeafSystem):
     and phi (both defined modulo 2 pi), which follow the reference every
     BRANCH_UPDATE_PERIOD so that the outputs are continuous in time.
 
+    Proposition 1 (y1 -> y2) and Theorem 1 (y2 -> the reference state) are separate cache
+    entries: the controllers read only ``y2_derivatives``, so in the closed loop Theorem 1
+    runs only when the phi branch is updated or another output is read.
+
     The feed-forward torques use ``controller_parameters`` (the controller's own,
     possibly perturbed model); by default the nominal ``parameters``.
     """
@@ -73,6 +77,9 @@ class FlatnessInverse(LeafSystem):
             BRANCH_UPDATE_PERIOD, 0.0, self._update_branches)
         sources = {self.time_ticket(), self.xd_ticket(), self._R.ticket(),
                    self._p.ticket(), self._r.ticket()}
+        self._y2 = self.DeclareCacheEntry(
+            description="y2", value_producer=object_value_producer(self._calc_flat_y2),
+            prerequisites_of_calc=sources)
         self._reference = self.DeclareCacheEntry(
             description="reference", value_producer=object_value_producer(self._calc),
             prerequisites_of_calc=sources)
@@ -93,12 +100,16 @@ class FlatnessInverse(LeafSystem):
         self.DeclareVectorOutputPort("margins", 2, self._calc_margins,
                                      prerequisites_of_calc=sources)
 
-    def _calc(self, context):
+    def _calc_flat_y2(self, context) -> FlatY2:
         flat = flat_output_from_ports(context.get_time(), self._R.Eval(context),
                                       self._p.Eval(context), self._r.Eval(context))
-        r1a_branch, phi_branch = context.get_discrete_state(self._branches).value()
-        return flatness_inverse(self._parameters, flat, r1a_branch=r1a_branch,
-                                phi_branch=phi_branch)
+        r1a_branch = context.get_discrete_state(self._branches).value()[0]
+        return flat_output_to_y2(self._parameters, flat, r1a_branch=r1a_branch)
+
+    def _calc(self, context) -> Reference:
+        phi_branch = context.get_discrete_state(self._branches).value()[1]
+        return reference_from_y2(self._parameters, self._y2.Eval(context),
+                                 time=context.get_time(), phi_branch=phi_branch)
 
     def reference(self, context) -> Reference:
         """The Reference at the context's time (computed once per time and input)."""
@@ -120,7 +131,7 @@ class FlatnessInverse(LeafSystem):
         output.SetFromVector(self._feedforward.Eval(context))
 
     def _calc_y2(self, context, output: BasicVector):
-        output.SetFromVector(y2_derivatives(self.reference(context)))
+        output.SetFromVector(y2_derivatives(self._y2.Eval(context)))
 
     def _calc_margins(self, context, output: BasicVector):
         reference = self.reference(context)

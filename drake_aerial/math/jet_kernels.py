@@ -1,0 +1,179 @@
+"""Compiled inner loops of the jet arithmetic (numba), on raw Taylor coefficients.
+
+A control tick runs a few hundred jet operations on arrays of 5 x 3 x 3 numbers or
+fewer, where numpy's per-call overhead (einsum, gathers, broadcasting) is many times the
+arithmetic. These kernels do the same sums in compiled loops. Each takes coefficient
+arrays c[k] = x^(k) / k! (leading order axis) and returns a new array; `jet.py` keeps the
+semantics, the shapes and the checks. The sums are the textbook recurrences; they agree
+with numpy's (whose summation order differs) to rounding.
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+_OPTIONS = {"cache": True, "nogil": True}
+
+
+@njit(**_OPTIONS)
+def cauchy_matmul(a, b):
+    """out[k] = sum_{i <= k} a[i] @ b[k - i] for a (K, m, p) and b (K, p, q)."""
+    count = min(a.shape[0], b.shape[0])
+    m, p, q = a.shape[1], a.shape[2], b.shape[2]
+    out = np.zeros((count, m, q))
+    for k in range(count):
+        for i in range(k + 1):
+            j = k - i
+            for r in range(m):
+                for s in range(p):
+                    x = a[i, r, s]
+                    for t in range(q):
+                        out[k, r, t] += x * b[j, s, t]
+    return out
+
+
+@njit(**_OPTIONS)
+def cauchy_multiply(a, b):
+    """out[k] = sum_{i <= k} a[i] * b[k - i], elementwise, for a and b (K, N)."""
+    count = min(a.shape[0], b.shape[0])
+    size = a.shape[1]
+    out = np.zeros((count, size))
+    for k in range(count):
+        for i in range(k + 1):
+            j = k - i
+            for e in range(size):
+                out[k, e] += a[i, e] * b[j, e]
+    return out
+
+
+@njit(**_OPTIONS)
+def cauchy_scale(a, b):
+    """out[k] = sum_{i <= k} a[i] b[k - i] for a scalar jet a (K,) and b (K, N)."""
+    count = min(a.shape[0], b.shape[0])
+    size = b.shape[1]
+    out = np.zeros((count, size))
+    for k in range(count):
+        for i in range(k + 1):
+            x = a[i]
+            j = k - i
+            for e in range(size):
+                out[k, e] += x * b[j, e]
+    return out
+
+
+@njit(**_OPTIONS)
+def reciprocal(a):
+    """1 / x for a scalar jet (K,): q_k = -(sum_{i=1..k} a_i q_{k-i}) / a_0."""
+    count = a.shape[0]
+    q = np.zeros(count)
+    q[0] = 1.0 / a[0]
+    for k in range(1, count):
+        s = 0.0
+        for i in range(1, k + 1):
+            s += a[i] * q[k - i]
+        q[k] = -s * q[0]
+    return q
+
+
+@njit(**_OPTIONS)
+def square_root(a):
+    """sqrt(x) for a scalar jet (K,) with a_0 > 0: 2 r_0 r_k = a_k - sum_{i=1..k-1} r_i r_{k-i}."""
+    count = a.shape[0]
+    r = np.zeros(count)
+    r[0] = math.sqrt(a[0])
+    for k in range(1, count):
+        s = 0.0
+        for i in range(1, k):
+            s += r[i] * r[k - i]
+        r[k] = (a[k] - s) / (2.0 * r[0])
+    return r
+
+
+@njit(**_OPTIONS)
+def sine_cosine(u):
+    """(sin x, cos x) of a scalar jet (K,): k s_k = sum j u_j c_{k-j}, k c_k = -sum j u_j s_{k-j}."""
+    count = u.shape[0]
+    s = np.zeros(count)
+    c = np.zeros(count)
+    s[0] = math.sin(u[0])
+    c[0] = math.cos(u[0])
+    for k in range(1, count):
+        ss = 0.0
+        cc = 0.0
+        for j in range(1, k + 1):
+            ss += j * u[j] * c[k - j]
+            cc += j * u[j] * s[k - j]
+        s[k] = ss / k
+        c[k] = -cc / k
+    return s, c
+
+
+@njit(**_OPTIONS)
+def cauchy_cross(a, b):
+    """out[k] = sum_{i <= k} a[i] x b[k - i] for 3-vector jets a and b (K, 3)."""
+    count = min(a.shape[0], b.shape[0])
+    out = np.zeros((count, 3))
+    for k in range(count):
+        for i in range(k + 1):
+            j = k - i
+            out[k, 0] += a[i, 1] * b[j, 2] - a[i, 2] * b[j, 1]
+            out[k, 1] += a[i, 2] * b[j, 0] - a[i, 0] * b[j, 2]
+            out[k, 2] += a[i, 0] * b[j, 1] - a[i, 1] * b[j, 0]
+    return out
+
+
+@njit(**_OPTIONS)
+def atan2_series(y, x, theta0):
+    """atan2(y, x) of scalar jets (K,) with value theta0: the integral of
+    (x y' - y x') / (x^2 + y^2), each product and the division as series."""
+    count = min(x.shape[0], y.shape[0])
+    out = np.zeros(count)
+    out[0] = theta0
+    if count == 1:
+        return out
+    # Series of x y' - y x' and of x^2 + y^2, to order count - 2 (the rate's order).
+    n = count - 1
+    num = np.zeros(n)
+    den = np.zeros(n)
+    for k in range(n):
+        for i in range(k + 1):
+            j = k - i
+            num[k] += x[i] * (j + 1) * y[j + 1] - y[i] * (j + 1) * x[j + 1]
+            den[k] += x[i] * x[j] + y[i] * y[j]
+    rate = np.zeros(n)
+    for k in range(n):
+        s = num[k]
+        for i in range(1, k + 1):
+            s -= den[i] * rate[k - i]
+        rate[k] = s / den[0]
+    for k in range(1, count):
+        out[k] = rate[k - 1] / k
+    return out
+
+
+@njit(**_OPTIONS)
+def rotation_about_axis(axis, angle):
+    """exp(angle hat(axis)) for a unit axis (3,) and a scalar angle jet (K,):
+    I + sin(angle) K + (1 - cos(angle)) K^2 with the sine and cosine as series."""
+    s, c = sine_cosine(angle)
+    K = np.zeros((3, 3))
+    K[0, 1], K[0, 2] = -axis[2], axis[1]
+    K[1, 0], K[1, 2] = axis[2], -axis[0]
+    K[2, 0], K[2, 1] = -axis[1], axis[0]
+    K2 = np.zeros((3, 3))  # K K (numba's @ would need scipy's BLAS)
+    for r in range(3):
+        for t in range(3):
+            for m in range(3):
+                K2[r, t] += K[r, m] * K[m, t]
+    count = angle.shape[0]
+    out = np.zeros((count, 3, 3))
+    for k in range(count):
+        for r in range(3):
+            for t in range(3):
+                out[k, r, t] = s[k] * K[r, t] - c[k] * K2[r, t]
+    for r in range(3):
+        out[0, r, r] += 1.0
+        for t in range(3):
+            out[0, r, t] += K2[r, t]
+    return out
