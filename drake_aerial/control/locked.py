@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from drake_aerial.math.jet import Jet, dot, hat, sqrt
+from drake_aerial.math import jet_kernels
+from drake_aerial.math.jet import Jet, hat
 from drake_aerial.model.parameters import AerialManipulatorParameters
 from drake_aerial.planning.flatness import base_force
 
@@ -37,7 +38,7 @@ def saturate(a: Jet, limit: float) -> Jet:
     """The smooth saturation a / sqrt(1 + |a|^2 / limit^2) of a vector jet (|.| < limit)."""
     if not np.isfinite(limit):
         return a
-    return a * (1.0 / sqrt(1.0 + dot(a, a) / (limit * limit)))
+    return Jet(jet_kernels.smooth_saturation(a.c, float(limit)))  # on the series
 
 
 def locked_force(parameters: AerialManipulatorParameters, *, m: float, kp, kv,

@@ -83,15 +83,13 @@ class DynamicsDecomposition:
 
     def com_state(self, q, v) -> tuple[np.ndarray, np.ndarray]:
         """The system COM position and velocity in the world (the locked system's state)."""
-        self.plant.SetPositions(self.context, q)
-        self.plant.SetVelocities(self.context, v)
+        self.plant.SetPositionsAndVelocities(self.context, np.concatenate([q, v]))
         return (self.plant.CalcCenterOfMassPositionInWorld(self.context),
                 self.plant.CalcCenterOfMassTranslationalVelocityInWorld(self.context))
 
     def evaluate(self, q, v) -> Decomposition:
         plant, context, n = self.plant, self.context, self.n
-        plant.SetPositions(context, q)
-        plant.SetVelocities(context, v)
+        plant.SetPositionsAndVelocities(context, np.concatenate([q, v]))
         R_WB = self.layout.rotation(q)
         p_WB = np.asarray(q[4:7])
         c = R_WB.T @ (plant.CalcCenterOfMassPositionInWorld(context) - p_WB)

@@ -295,6 +295,10 @@ def atan2(y: Jet, x: Jet, value=None) -> Jet:
 def dot(a, b):
     """Inner product over the last axis, for arrays or jets."""
     if isinstance(a, Jet) or isinstance(b, Jet):
+        if not isinstance(b, Jet) and a.c.ndim == 2 and np.ndim(b) == 1:
+            return Jet(a.c @ b)  # vector jet . constant vector
+        if not isinstance(a, Jet) and b.c.ndim == 2 and np.ndim(a) == 1:
+            return Jet(b.c @ a)
         prod = a * b if isinstance(a, Jet) else b * a
         return prod.sum(-1)
     return np.dot(a, b)

@@ -78,7 +78,8 @@ def reciprocal(a):
 
 @njit(**_OPTIONS)
 def square_root(a):
-    """sqrt(x) for a scalar jet (K,) with a_0 > 0: 2 r_0 r_k = a_k - sum_{i=1..k-1} r_i r_{k-i}."""
+    """sqrt(x) for a scalar jet (K,) with a_0 > 0:
+    2 r_0 r_k = a_k - sum_{i=1..k-1} r_i r_{k-i}."""
     count = a.shape[0]
     r = np.zeros(count)
     r[0] = math.sqrt(a[0])
@@ -92,7 +93,8 @@ def square_root(a):
 
 @njit(**_OPTIONS)
 def sine_cosine(u):
-    """(sin x, cos x) of a scalar jet (K,): k s_k = sum j u_j c_{k-j}, k c_k = -sum j u_j s_{k-j}."""
+    """(sin x, cos x) of a scalar jet (K,) by the recurrences
+    k s_k = sum_j j u_j c_{k-j} and k c_k = -sum_j j u_j s_{k-j}."""
     count = u.shape[0]
     s = np.zeros(count)
     c = np.zeros(count)
@@ -177,3 +179,117 @@ def rotation_about_axis(axis, angle):
         for t in range(3):
             out[0, r, t] += K2[r, t]
     return out
+
+
+@njit(**_OPTIONS)
+def cauchy_dot(a, b):
+    """out[k] = sum_{i <= k} <a[i], b[k - i]> for vector jets a and b (K, N)."""
+    count = min(a.shape[0], b.shape[0])
+    out = np.zeros(count)
+    for k in range(count):
+        for i in range(k + 1):
+            j = k - i
+            for e in range(a.shape[1]):
+                out[k] += a[i, e] * b[j, e]
+    return out
+
+
+# ----- composite maps of the control tick (each one call instead of ~10 jet operations) --
+@njit(**_OPTIONS)
+def base_force(R0l, F_d, z1, z1_perp, gravity_force, margin_min):
+    """Eqs. (15)-(16) on series: f = R0l^T (F_d - m g), <F0, z1> = <f, z1>, f_perp = f -
+    <f, z1> z1, <F0, z1_perp> = |f_perp| and F0 = <F0, z1> z1 + |f_perp| z1_perp.
+
+    Returns (f_perp, F0_z1, F0_z1perp, F0_B, margin) with margin = |f_perp(0)| / |f(0)|;
+    when margin < margin_min (Theorem 1 singular) the last three series are zero."""
+    count = min(R0l.shape[0], F_d.shape[0])
+    h = F_d[:count].copy()
+    for r in range(3):
+        h[0, r] -= gravity_force[r]
+    f = np.zeros((count, 3))
+    for k in range(count):
+        for i in range(k + 1):
+            j = k - i
+            for r in range(3):
+                for s in range(3):
+                    f[k, r] += R0l[i, s, r] * h[j, s]
+    along = np.zeros(count)
+    f_perp = np.zeros((count, 3))
+    for k in range(count):
+        along[k] = f[k, 0] * z1[0] + f[k, 1] * z1[1] + f[k, 2] * z1[2]
+        for r in range(3):
+            f_perp[k, r] = f[k, r] - along[k] * z1[r]
+    norm_f = math.sqrt(f[0, 0] ** 2 + f[0, 1] ** 2 + f[0, 2] ** 2)
+    perp = math.sqrt(f_perp[0, 0] ** 2 + f_perp[0, 1] ** 2 + f_perp[0, 2] ** 2)
+    margin = perp / norm_f if norm_f > 0.0 else 0.0
+    F0_z1perp = np.zeros(count)
+    F0_B = np.zeros((count, 3))
+    if margin < margin_min:
+        return f_perp, along, F0_z1perp, F0_B, margin
+    F0_z1perp = square_root(cauchy_dot(f_perp, f_perp))
+    for k in range(count):
+        for r in range(3):
+            F0_B[k, r] = along[k] * z1[r] + F0_z1perp[k] * z1_perp[r]
+    return f_perp, along, F0_z1perp, F0_B, margin
+
+
+@njit(**_OPTIONS)
+def smooth_saturation(a, limit):
+    """a / sqrt(1 + |a|^2 / limit^2) for a vector jet a (K, N), on series."""
+    d = cauchy_dot(a, a) / (limit * limit)
+    d[0] += 1.0
+    return cauchy_scale(reciprocal(square_root(d)), a)
+
+
+@njit(**_OPTIONS)
+def lemma1_parts(R, z, x, y, margin_min):
+    """Lemma 1 (eqs. (6)-(7)) on series: R_l = I + W + W^2 / (1 + z^T R z) with
+    W = hat(z x R z), R_p = R_l^T R; returns (R_l, <y, R_p x>, <x, R_p x>, 1 + z^T R z
+    at the value), x, y a fixed orthonormal pair perpendicular to z. When the margin is
+    below margin_min (R z = -z, singular) the series are zero."""
+    count = R.shape[0]
+    Rz = np.zeros((count, 3))
+    for k in range(count):
+        for r in range(3):
+            Rz[k, r] = R[k, r, 0] * z[0] + R[k, r, 1] * z[1] + R[k, r, 2] * z[2]
+    denominator = np.zeros(count)
+    for k in range(count):
+        denominator[k] = z[0] * Rz[k, 0] + z[1] * Rz[k, 1] + z[2] * Rz[k, 2]
+    denominator[0] += 1.0
+    margin = denominator[0]
+    R_l = np.zeros((count, 3, 3))
+    sin_theta = np.zeros(count)
+    cos_theta = np.zeros(count)
+    if margin < margin_min:
+        return R_l, sin_theta, cos_theta, margin
+    W = np.zeros((count, 3, 3))
+    for k in range(count):
+        c0 = z[1] * Rz[k, 2] - z[2] * Rz[k, 1]
+        c1 = z[2] * Rz[k, 0] - z[0] * Rz[k, 2]
+        c2 = z[0] * Rz[k, 1] - z[1] * Rz[k, 0]
+        W[k, 0, 1], W[k, 0, 2] = -c2, c1
+        W[k, 1, 0], W[k, 1, 2] = c2, -c0
+        W[k, 2, 0], W[k, 2, 1] = -c1, c0
+    WW = cauchy_matmul(W, W)
+    quotient = cauchy_scale(reciprocal(denominator), WW.reshape(count, 9)).reshape(count, 3, 3)
+    for k in range(count):
+        for r in range(3):
+            for t in range(3):
+                R_l[k, r, t] = W[k, r, t] + quotient[k, r, t]
+    for r in range(3):
+        R_l[0, r, r] += 1.0
+    R_p = np.zeros((count, 3, 3))
+    for k in range(count):
+        for i in range(k + 1):
+            j = k - i
+            for r in range(3):
+                for s in range(3):
+                    x_sr = R_l[i, s, r]
+                    for t in range(3):
+                        R_p[k, r, t] += x_sr * R[j, s, t]
+    for k in range(count):
+        for r in range(3):
+            v = R_p[k, r, 0] * x[0] + R_p[k, r, 1] * x[1] + R_p[k, r, 2] * x[2]
+            sin_theta[k] += y[r] * v
+            cos_theta[k] += x[r] * v
+    return R_l, sin_theta, cos_theta, margin

@@ -12,7 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drake_aerial.math.jet import Jet, atan2, cross, dot, rotation_about_axis, sqrt, vee
+from drake_aerial.math import jet_kernels
+from drake_aerial.math.jet import Jet, atan2, cross, dot, rotation_about_axis, vee
 from drake_aerial.math.so3 import SingularConfigurationError, lemma1_decompose, tilt_margin
 from drake_aerial.model.parameters import AerialManipulatorParameters
 from drake_aerial.planning.trajectories import FlatOutput
@@ -92,22 +93,18 @@ class BaseForce:
 def base_force(parameters: AerialManipulatorParameters, R0l: Jet, F_d: Jet, *,
                time=None) -> BaseForce:
     """Eqs. (15)-(16) alone (no attitude): F0 takes the positive root along z1_perp."""
-    z1 = parameters.z1
-    z1_perp = np.asarray(parameters.z1_perp, float)
+    # f = R0l^T (F_d - m g) = exp(phi z1^) F0 (eq. (15)), split along z1 and normal to it;
+    # one compiled call on the series (jet_kernels.base_force).
     gravity_force = np.array([0.0, 0.0, -parameters.total_mass * parameters.gravity])
-    f = R0l.T @ (F_d - gravity_force)  # eq. (15): exp(phi z1^) F0
-    along = dot(f, z1)
-    f_perp = f - along * z1
-    norm_f = float(np.linalg.norm(f.value))
-    perp = float(np.linalg.norm(f_perp.value))
-    margin = perp / norm_f if norm_f > 0 else 0.0
+    f_perp, along, F0_z1perp, F0_B, margin = jet_kernels.base_force(
+        R0l.c, F_d.c, parameters.z1, np.asarray(parameters.z1_perp, float), gravity_force,
+        FORCE_MARGIN_MIN)
     if margin < FORCE_MARGIN_MIN:
         raise SingularConfigurationError(
             f"Theorem 1 is singular{_at(time)}: (F_d - m g) is parallel to R0 z1 "
             f"(margin_force = {margin:.3g})")
-    F0_z1perp = sqrt(dot(f_perp, f_perp))
-    return BaseForce(f_perp=f_perp, F0_z1=along, F0_z1perp=F0_z1perp,
-                     F0_B=along * z1 + F0_z1perp * z1_perp, margin_force=margin)
+    return BaseForce(f_perp=Jet(f_perp), F0_z1=Jet(along), F0_z1perp=Jet(F0_z1perp),
+                     F0_B=Jet(F0_B), margin_force=float(margin))
 
 
 @dataclass

@@ -1,0 +1,93 @@
+"""The locked law's building blocks on jets: the smooth saturation and the base force of
+eqs. (15)-(16), against closed forms, finite differences and Theorem 1's identity."""
+
+import math
+
+import numpy as np
+import pytest
+
+from drake_aerial.control.locked import saturate
+from drake_aerial.math.jet import Jet, rotation_about_axis
+from drake_aerial.model.parameters import paper_parameters
+from drake_aerial.planning.flatness import base_attitude_from_force, base_force
+
+T0 = 0.3
+ORDER = 4
+RNG = np.random.default_rng(7)
+A_POLY = RNG.standard_normal((4, 3)) * 3.0                    # a(t), cubic
+F_POLY = RNG.standard_normal((4, 3)) + np.array([[0.0, 0.0, 25.0]] + [[0.0, 0.0, 0.0]] * 3)
+AXIS = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
+ANGLE_POLY = [0.4, 1.3, -0.7, 0.2]
+PARAMETERS = paper_parameters()
+
+
+def poly_jet(coefficients, t0, order):
+    """The jet at t0 of sum_j coefficients[j] t^j (exact)."""
+    coefficients = np.asarray(coefficients, dtype=float)
+    c = np.zeros((order + 1,) + coefficients.shape[1:])
+    for j, a in enumerate(coefficients):
+        for k in range(min(j, order) + 1):
+            c[k] += math.comb(j, k) * t0 ** (j - k) * a
+    return Jet(c)
+
+
+def poly(coefficients, t):
+    return sum(np.asarray(a, float) * t**j for j, a in enumerate(coefficients))
+
+
+def central_differences(f, t, h=1e-3):
+    """(f', f'') at t by sixth-order central differences."""
+    w1 = np.array([-1, 9, -45, 0, 45, -9, 1]) / 60.0
+    w2 = np.array([2, -27, 270, -490, 270, -27, 2]) / 180.0
+    values = np.array([f(t + k * h) for k in range(-3, 4)])
+    return np.tensordot(w1, values, 1) / h, np.tensordot(w2, values, 1) / h**2
+
+
+@pytest.mark.parametrize("limit", [2.0, 8.0, 50.0])
+def test_saturation_matches_its_closed_form_and_finite_differences(limit):
+    def closed_form(t):
+        a = poly(A_POLY, t)
+        return a / math.sqrt(1.0 + float(a @ a) / limit**2)
+
+    got = saturate(poly_jet(A_POLY, T0, ORDER), limit)
+    assert got.shape == (3,) and got.order == ORDER
+    np.testing.assert_allclose(got.value, closed_form(T0), rtol=1e-14)
+    assert float(np.linalg.norm(got.value)) < limit
+    d1, d2 = central_differences(closed_form, T0)
+    np.testing.assert_allclose(got.derivative_value(1), d1, rtol=1e-7, atol=1e-9)
+    np.testing.assert_allclose(got.derivative_value(2), d2, rtol=1e-6, atol=1e-7)
+
+
+def test_saturation_with_infinite_limit_is_the_identity():
+    a = poly_jet(A_POLY, T0, ORDER)
+    assert saturate(a, math.inf) is a
+
+
+def _R0l_jet(order):
+    return rotation_about_axis(AXIS, poly_jet(ANGLE_POLY, T0, order))
+
+
+def test_base_force_realises_F_d_minus_m_g_to_every_order():
+    # Theorem 1: R0 F0 = F_d - m g, with R0 = R0l exp(phi hat(z1)); as series, order 2.
+    F_d = poly_jet(F_POLY, T0, 2)
+    base = base_attitude_from_force(PARAMETERS, _R0l_jet(2), F_d)
+    gravity_force = np.array([0.0, 0.0, -PARAMETERS.total_mass * PARAMETERS.gravity])
+    realised = base.R0 @ base.F0_B
+    np.testing.assert_allclose(realised.c, (F_d - gravity_force).c, rtol=0, atol=1e-11)
+    # F0 lies in span(z1, z1_perp), with the positive root along z1_perp.
+    z1, z1_perp = PARAMETERS.z1, np.asarray(PARAMETERS.z1_perp, float)
+    normal = np.cross(z1, z1_perp)
+    np.testing.assert_allclose(base.F0_B.c @ normal, 0.0, atol=1e-12)
+    assert float(base.F0_z1perp.value) > 0.0
+
+
+def test_base_force_derivatives_match_finite_differences():
+    def F0_B(t):
+        R0l = rotation_about_axis(AXIS, Jet.constant(poly(ANGLE_POLY, t), 0))
+        return base_force(PARAMETERS, R0l, Jet.constant(poly(F_POLY, t), 0)).F0_B.value
+
+    got = base_force(PARAMETERS, _R0l_jet(ORDER), poly_jet(F_POLY, T0, ORDER))
+    np.testing.assert_allclose(got.F0_B.value, F0_B(T0), rtol=1e-14)
+    d1, d2 = central_differences(F0_B, T0)
+    np.testing.assert_allclose(got.F0_B.derivative_value(1), d1, rtol=1e-7, atol=1e-8)
+    np.testing.assert_allclose(got.F0_B.derivative_value(2), d2, rtol=1e-6, atol=1e-6)
