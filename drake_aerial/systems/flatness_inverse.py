@@ -73,7 +73,9 @@ class FlatnessInverse(LeafSystem):
         self._p = self.DeclareVectorInputPort("p_WE_derivatives", 3 * _K)
         self._r = self.DeclareVectorInputPort("r_rest_derivatives", (n - 1) * _K)
         self._branches = self.DeclareDiscreteState(np.array([initial_r1a, initial_phi]))
-        self.DeclarePeriodicDiscreteUpdateEvent(
+        # Unrestricted, like the controllers' ticks: computed from the same context as
+        # theirs (sharing the cached y2) before any update is applied.
+        self.DeclarePeriodicUnrestrictedUpdateEvent(
             BRANCH_UPDATE_PERIOD, 0.0, self._update_branches)
         sources = {self.time_ticket(), self.xd_ticket(), self._R.ticket(),
                    self._p.ticket(), self._r.ticket()}
@@ -115,10 +117,10 @@ class FlatnessInverse(LeafSystem):
         """The Reference at the context's time (computed once per time and input)."""
         return self._reference.Eval(context)
 
-    def _update_branches(self, context, discrete_state):
+    def _update_branches(self, context, state):
         reference = self.reference(context)
-        discrete_state.set_value(
-            self._branches, [float(reference.r1a.value), float(reference.phi.value)])
+        state.get_mutable_discrete_state(self._branches).set_value(
+            [float(reference.r1a.value), float(reference.phi.value)])
 
     def _calc_state(self, context, output: BasicVector):
         reference = self.reference(context)

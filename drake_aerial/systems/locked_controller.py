@@ -67,12 +67,19 @@ class LockedController(ControllerSystem):
         if self._sampled:
             self._integral = self.DeclareDiscreteState(3)
             if np.any(np.asarray(config.ki) > 0):
-                self.DeclarePeriodicDiscreteUpdateEvent(
+                # Unrestricted, like the shape law's tick: every block's update at a tick
+                # is computed from the same context (and shares its cached values)
+                # before any is applied.
+                self.DeclarePeriodicUnrestrictedUpdateEvent(
                     config.control_period, 0.0, self._integrate)
         else:
             self.DeclareContinuousState(3)  # the integral of p_e
         sources = {self.time_ticket(), self._state.ticket(), self._y2.ticket(),
                    self.xd_ticket(), self.xc_ticket()}
+        # The COM error is read by the law and by the integral's update at the same tick.
+        self._error = self.DeclareCacheEntry(
+            description="com_error", value_producer=object_value_producer(self._calc_error),
+            prerequisites_of_calc={self._state.ticket(), self._y2.ticket()})
         self._force = self.DeclareCacheEntry(
             description="F_d", value_producer=object_value_producer(self._calc),
             prerequisites_of_calc=sources)
@@ -80,6 +87,10 @@ class LockedController(ControllerSystem):
                                      prerequisites_of_calc=sources)
 
     def _com_error(self, context):
+        """(q, v, p, p_dot, p_d, R0l_d) at the context's inputs (cached)."""
+        return self._error.Eval(context)
+
+    def _calc_error(self, context):
         x = self._state.Eval(context)
         n = self._n
         q, v = x[: 7 + n], x[7 + n:]
@@ -112,14 +123,14 @@ class LockedController(ControllerSystem):
             self._integral_value(context), p - p_d[0], np.asarray(config.ki, float),
             config.integral_limit, config.integral_zone))
 
-    def _integrate(self, context, discrete_state):
+    def _integrate(self, context, state):
         _, _, p, _, p_d, _ = self._com_error(context)
         config = self._config
         integral = context.get_discrete_state(self._integral).value()
         ki = np.asarray(config.ki, float)
         rate = integral_rate(integral, p - p_d[0], ki, config.integral_limit,
                              config.integral_zone)
-        discrete_state.set_value(self._integral, clamp_integral(
+        state.get_mutable_discrete_state(self._integral).set_value(clamp_integral(
             integral + config.control_period * rate, ki, config.integral_limit))
 
     def force(self, context) -> Jet:
