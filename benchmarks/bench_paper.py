@@ -159,8 +159,8 @@ def _arm(n: int) -> AerialManipulatorParameters:
     return AerialManipulatorParameters(base=base.base, links=links).validate()
 
 
-def control_tick_cost(n: int, ticks: int = 400) -> float:
-    """Median seconds of one control tick's Python work for an n-joint arm: the
+def _tick_timer(n: int):
+    """A function timing one control tick's Python work for an n-joint arm: the
     trajectory source, the flatness inverse, the locked and the shape law, as the
     simulator runs them (a new time invalidates every cache)."""
     scenario = load_scenario(scenario_name="paper")
@@ -182,13 +182,30 @@ def control_tick_cost(n: int, ticks: int = 400) -> float:
     shape = closed_loop.controller.shape
     shape_context = shape.GetMyContextFromRoot(context)
     period = scenario.controller.control_period
-    times = []
-    for k in range(ticks):
-        context.SetTime(k * period)
+    tick = [0]
+
+    def one_tick() -> float:
+        tick[0] += 1
+        context.SetTime(tick[0] * period)
         start = time.perf_counter()
         shape.Evaluate(shape_context)
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
+        return time.perf_counter() - start
+
+    return one_tick
+
+
+def control_tick_costs(arms=range(1, 7), rounds: int = 5, ticks: int = 100) -> dict:
+    """Median seconds of one control tick per arm size n. The arms are timed in
+    interleaved rounds, so that the machine's drifting load falls on all of them alike."""
+    timers = {n: _tick_timer(n) for n in arms}
+    for timer in timers.values():
+        for _ in range(20):  # warm-up (compiles the kernels for this arm's shapes)
+            timer()
+    samples = {n: [] for n in arms}
+    for _ in range(rounds):
+        for n, timer in timers.items():
+            samples[n].extend(timer() for _ in range(ticks))
+    return {n: statistics.median(values) for n, values in samples.items()}
 
 
 class _EmptyTick(LeafSystem):
@@ -238,7 +255,7 @@ def main():
     for name in ("floor", "floor_paper_steps"):
         results[f"ratio_wall_paper_over_{name}"] = (results["paper"]["wall_median_s"]
                                                     / results[name]["wall_median_s"])
-    results["control_tick_cost_s"] = {n: control_tick_cost(n) for n in range(1, 7)}
+    results["control_tick_cost_s"] = control_tick_costs()
     results["control_rate_hz"] = 1.0 / scenario.controller.control_period
     results["four_empty_python_systems_s"] = empty_python_systems_cost(
         scenario.controller.control_period, args.duration)

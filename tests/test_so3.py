@@ -10,7 +10,7 @@ from pydrake.math import RotationMatrix
 from drake_aerial.math.jet import Jet
 from drake_aerial.math.so3 import (
     J_a, SingularConfigurationError, exp_so3, f_Rl, f_theta_dot, hat, lemma1_decompose,
-    log_so3)
+    log_so3, rotation_from_quaternion)
 
 PI = math.pi
 
@@ -78,6 +78,13 @@ def test_exp_matches_pydrake_angle_axis():
     for angle, axis in zip(angles, unit_vectors(rng, len(angles))):
         expected = RotationMatrix(AngleAxis(angle, axis)).matrix()
         np.testing.assert_allclose(exp_so3(angle * axis), expected, rtol=0, atol=1e-13)
+
+
+def test_rotation_from_quaternion_matches_pydrake_for_any_scale():
+    rng = np.random.default_rng(11)
+    for q in rng.standard_normal((500, 4)) * rng.uniform(0.1, 10.0, (500, 1)):
+        expected = RotationMatrix(Quaternion(q / np.linalg.norm(q))).matrix()
+        np.testing.assert_allclose(rotation_from_quaternion(q), expected, rtol=0, atol=2e-15)
 
 
 def test_log_matches_pydrake_to_angle_axis():

@@ -14,6 +14,7 @@ With P = I (phi_dot = 0) it reduces to the printed (27).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -50,7 +51,7 @@ def limit_rates(desired: DesiredAttitude, rate_limit: float,
     """The safeguard of ControllerConfig.desired_rate_limit: omega0,d and its rate scaled
     down to the given norms (unchanged when below them)."""
     def capped(vector, limit):
-        norm = float(np.linalg.norm(vector))
+        norm = math.sqrt(float(vector @ vector))
         return vector if norm <= limit else vector * (limit / norm)
 
     return DesiredAttitude(R0_d=desired.R0_d, w0_d=capped(desired.w0_d, rate_limit),
@@ -65,6 +66,19 @@ def shape_velocity_map(R0: np.ndarray, z1, n: int) -> tuple[np.ndarray, np.ndarr
     P[3, 0:3] = -a
     P_inv[3, 0:3] = a
     return P, P_inv
+
+
+@dataclass(frozen=True)
+class ShapeGains:
+    """The gain matrices of eq. (27) for an n-joint arm (built once per controller)."""
+    k_gamma: np.ndarray
+    k_mu: np.ndarray
+    k_i_r: np.ndarray
+
+    @staticmethod
+    def of(config: ControllerConfig, n: int) -> "ShapeGains":
+        return ShapeGains(k_gamma=config.k_gamma(n), k_mu=config.k_mu(n),
+                          k_i_r=config.k_i_r(n))
 
 
 @dataclass
@@ -87,11 +101,13 @@ class ShapeLaw:
 def shape_law(parameters: AerialManipulatorParameters, config: ControllerConfig,
               d: Decomposition, *, r: np.ndarray, rdot: np.ndarray, phi: float,
               q_e: np.ndarray, desired: DesiredAttitude, r_f_d: np.ndarray,
-              F0_B: np.ndarray, joint_integral=None) -> ShapeLaw:
+              F0_B: np.ndarray, joint_integral=None, gains: ShapeGains | None = None
+              ) -> ShapeLaw:
     """Eq. (27) corrected for mu = P mu_f; ``q_e`` is the lifted quaternion of
     R_e = R0,d^T R0 (its sign is the hybrid branch), ``r_f_d`` the derivatives 0..2 of
-    r_f,d (3 x n), F0_B the commanded base force."""
+    r_f,d (3 x n), F0_B the commanded base force; ``gains`` are ``config``'s, prebuilt."""
     n = parameters.n
+    gains = gains or ShapeGains.of(config, n)
     z1 = parameters.z1
     R0 = d.R_WB
     w0 = d.mu[:3]
@@ -110,9 +126,9 @@ def shape_law(parameters: AerialManipulatorParameters, config: ControllerConfig,
     w = np.concatenate([hat(w0) @ R_e.T @ desired.w0_d - R_e.T @ desired.w0_d_dot,
                         -r_f_d[2]])
     M_f = P.T @ d.M @ P
-    feedback = -config.k_gamma(n) @ gamma_e - config.k_mu(n) @ mu_f_e - M_f @ w
+    feedback = -gains.k_gamma @ gamma_e - gains.k_mu @ mu_f_e - M_f @ w
     if joint_integral is not None:
-        feedback[3:] -= config.k_i_r(n) * joint_integral
+        feedback[3:] -= gains.k_i_r * joint_integral
     tau_E = P_inv.T @ feedback + d.M @ P_dot_mu_f + d.C_mu   # eq. (27), corrected
     torques = tau_E - d.S_E.T @ F0_B                           # tau_E = S_E^T F0 + tau
     return ShapeLaw(tau0=torques[:3], tau_r=torques[3:], tau_E=tau_E, xi_e=xi_e,

@@ -21,6 +21,12 @@ def _factorials(count: int) -> np.ndarray:
 
 
 @lru_cache(maxsize=None)
+def _inverse_factorials(count: int, ndim: int) -> np.ndarray:
+    """1 / k! for k < count, shaped to scale coefficient arrays of ``ndim`` dimensions."""
+    return (1.0 / _factorials(count)).reshape((-1,) + (1,) * (ndim - 1))
+
+
+@lru_cache(maxsize=None)
 def _shift(count: int) -> tuple[np.ndarray, np.ndarray]:
     """(index, mask) with index[k, i] = k - i where i <= k: b[index] * mask holds
     b[k - i] at (k, i), so a Cauchy product is one contraction over i."""
@@ -48,8 +54,7 @@ class Jet:
     def from_derivatives(derivatives) -> "Jet":
         """Builds a jet from [x, x', x'', ...] (each an array of one shape)."""
         d = np.asarray(derivatives, dtype=float)
-        scale = 1.0 / _factorials(d.shape[0])
-        return Jet(d * scale.reshape((-1,) + (1,) * (d.ndim - 1)))
+        return Jet(d * _inverse_factorials(d.shape[0], d.ndim))
 
     @staticmethod
     def constant(value, order: int) -> "Jet":

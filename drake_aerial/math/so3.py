@@ -17,7 +17,8 @@ from drake_aerial.math.jet import Jet, cross, dot, hat, vee
 
 __all__ = [
     "SingularConfigurationError", "hat", "vee", "exp_so3", "log_so3", "f_Rl",
-    "lemma1_decompose", "f_theta_dot", "J_a", "unit_perpendicular", "lemma1_rate_gradient", "quaternion_wxyz",
+    "lemma1_decompose", "f_theta_dot", "J_a", "unit_perpendicular", "lemma1_rate_gradient",
+    "quaternion_wxyz", "rotation_from_quaternion",
     "lemma1_rate_gradient_dot",
 ]
 
@@ -63,6 +64,16 @@ def quaternion_wxyz(R: np.ndarray) -> np.ndarray:
         q[j] = (R[b, a] + R[a, b]) / (4 * s)
         q[k] = (R[c, a] + R[a, c]) / (4 * s)
     return q if q[0] >= 0.0 else -q
+
+
+def rotation_from_quaternion(wxyz) -> np.ndarray:
+    """The rotation of the quaternion (w, x, y, z), normalised (it need not be a unit)."""
+    w, x, y, z = (float(value) for value in wxyz)
+    s = 2.0 / (w * w + x * x + y * y + z * z)
+    return np.array([
+        [1.0 - s * (y * y + z * z), s * (x * y - w * z), s * (x * z + w * y)],
+        [s * (x * y + w * z), 1.0 - s * (x * x + z * z), s * (y * z - w * x)],
+        [s * (x * z - w * y), s * (y * z + w * x), 1.0 - s * (x * x + y * y)]])
 
 
 def log_so3(R) -> np.ndarray:

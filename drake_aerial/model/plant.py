@@ -9,11 +9,11 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.common.eigen_geometry import Quaternion
 from pydrake.multibody.parsing import PackageMap, Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
 
+from drake_aerial.math.so3 import rotation_from_quaternion
 from drake_aerial.model import sdf
 from drake_aerial.model.parameters import SHIPPED_MODELS, AerialManipulatorParameters
 
@@ -83,8 +83,8 @@ class StateLayout:
                                np.asarray(rdot, float)])
 
     def rotation(self, q) -> np.ndarray:
-        wxyz = np.asarray(q[0:4], float)
-        return RotationMatrix(Quaternion(wxyz / np.linalg.norm(wxyz))).matrix()
+        """R_WB of the (normalised) base quaternion, as Drake's RotationMatrix gives it."""
+        return rotation_from_quaternion(q[0:4])
 
 
 def check_layout(plant: MultibodyPlant, n: int) -> StateLayout:

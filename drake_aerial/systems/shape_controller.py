@@ -12,7 +12,7 @@ from pydrake.systems.framework import UnrestrictedUpdateEvent, WitnessFunctionDi
 from drake_aerial.control import hybrid
 from drake_aerial.control.config import ControllerConfig
 from drake_aerial.control.shape import (
-    DesiredAttitude, ShapeLaw, desired_attitude, limit_rates, shape_law)
+    DesiredAttitude, ShapeGains, ShapeLaw, desired_attitude, limit_rates, shape_law)
 from drake_aerial.math.jet import Jet
 from drake_aerial.math.so3 import lemma1_decompose
 from drake_aerial.model.parameters import AerialManipulatorParameters
@@ -72,6 +72,7 @@ class ShapeController(ControllerSystem):
                  config: ControllerConfig, initial_phi: float = 0.0):
         super().__init__(controller_parameters=controller_parameters, config=config)
         n = self._n
+        self._gains = ShapeGains.of(self._config, n)
         self._force = self.DeclareVectorInputPort("F_d_derivatives", 9)
         self._command = self.DeclareDiscreteState(5 + n)
         self._quaternion = self.DeclareDiscreteState(np.array([1.0, 0.0, 0.0, 0.0]))
@@ -127,11 +128,11 @@ class ShapeController(ControllerSystem):
         q_e = hybrid.lifted_quaternion(desired.R0_d.T @ d.R_WB, quaternion_reference)
         base = desired.base
         integral = None
-        if np.any(self._config.k_i_r(n) > 0):
+        if np.any(self._gains.k_i_r > 0):
             integral = context.get_discrete_state(self._joint_integral).value()
         law = shape_law(self._parameters, self._config, d, r=x[7: 7 + n], rdot=x[13 + n:],
                         phi=phi, q_e=q_e, desired=desired, r_f_d=r_f_d[:3], F0_B=base.F0_B.value,
-                        joint_integral=integral)
+                        joint_integral=integral, gains=self._gains)
         command = np.concatenate([[float(base.F0_z1.value), float(base.F0_z1perp.value)],
                                   law.tau0, law.tau_r])
         return ShapeEvaluation(law=law, desired=desired, q_e=q_e, phi=phi, command=command)
@@ -161,7 +162,7 @@ class ShapeController(ControllerSystem):
         evaluation = (self.Evaluate(context) if self._config.control_period > 0
                       else self._evaluation.Eval(context))
         self._store(context, state, evaluation)
-        k_i_r = self._config.k_i_r(self._n)
+        k_i_r = self._gains.k_i_r
         if np.any(k_i_r > 0):
             integral = context.get_discrete_state(self._joint_integral).value()
             integral = integral + self._config.control_period * evaluation.law.gamma_e[3:]
