@@ -91,3 +91,65 @@ def test_base_force_derivatives_match_finite_differences():
     d1, d2 = central_differences(F0_B, T0)
     np.testing.assert_allclose(got.F0_B.derivative_value(1), d1, rtol=1e-7, atol=1e-8)
     np.testing.assert_allclose(got.F0_B.derivative_value(2), d2, rtol=1e-6, atol=1e-6)
+
+
+# ----- eq. (39)'s derivatives along the closed loop ---------------------------------------
+P_D_POLY = np.array([[0.2, -0.1, 1.0], [0.5, 0.3, -0.2], [-0.4, 0.2, 0.1], [0.05, -0.1, 0.02],
+                     [0.01, 0.02, -0.03]])
+KP, KV, KI = np.array([36.0, 30.0, 25.0]), np.array([12.0, 11.0, 10.0]), np.array([20, 15, 10.0])
+W_BODY = np.array([0.4, -0.7, 0.9])   # the base's constant body rate
+R_START = rotation_about_axis([0.0, 0.6, 0.8], Jet.constant(0.3, 0)).value
+
+
+def _locked(t, p, p_dot, integral, limit):
+    from drake_aerial.control.locked import locked_force
+    R_WB = R_START @ rotation_about_axis(W_BODY / np.linalg.norm(W_BODY),
+                                         Jet.constant(np.linalg.norm(W_BODY) * t, 0)).value
+    p_d = poly_jet(P_D_POLY, t, ORDER).derivatives()
+    R0l_d = rotation_about_axis(AXIS, poly_jet(ANGLE_POLY, t, 2))
+    F_d = locked_force(PARAMETERS, m=PARAMETERS.total_mass, kp=KP, kv=KV, p=p, p_dot=p_dot,
+                       R_WB=R_WB, w_WB_B=W_BODY, p_d=p_d, R0l_d=R0l_d, ki=KI,
+                       integral=integral, acceleration_limit=limit, time=t)
+    return F_d, R_WB, p_d
+
+
+def _closed_loop_rate(t, x, limit):
+    """d/dt (p, p_dot, integral) when the commanded F0 acts: m p_ddot = R0 F0 + m g."""
+    p, p_dot, integral = x[0:3], x[3:6], x[6:9]
+    F_d, R_WB, p_d = _locked(t, p, p_dot, integral, limit)
+    R0l_d = rotation_about_axis(AXIS, Jet.constant(poly(ANGLE_POLY, t), 0))
+    F0_B = base_force(PARAMETERS, R0l_d, F_d.truncate(0)).F0_B.value
+    p_ddot = R_WB @ F0_B / PARAMETERS.total_mass + [0.0, 0.0, -PARAMETERS.gravity]
+    return np.concatenate([p_dot, p_ddot, p - p_d[0]])
+
+
+def _flow(t0, x0, t1, limit, steps=40):
+    """x(t1) from x(t0) by classical RK4 (steps of (t1 - t0) / steps)."""
+    x, t, h = np.array(x0, float), t0, (t1 - t0) / steps
+    for _ in range(steps):
+        k1 = _closed_loop_rate(t, x, limit)
+        k2 = _closed_loop_rate(t + h / 2, x + h / 2 * k1, limit)
+        k3 = _closed_loop_rate(t + h / 2, x + h / 2 * k2, limit)
+        k4 = _closed_loop_rate(t + h, x + h * k3, limit)
+        x, t = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4), t + h
+    return x
+
+
+@pytest.mark.parametrize("limit", [8.0, math.inf])
+def test_locked_force_derivatives_follow_the_closed_loop(limit):
+    # F_d's jet predicts F_d_dot and F_d_ddot along m p_ddot = R0 F0 + m g (eq. 3) with the
+    # commanded F0 of eq. (16): check them against F_d on the integrated closed loop.
+    x0 = np.concatenate([[0.5, -0.3, 1.2], [0.4, 0.1, -0.6], [0.02, -0.01, 0.03]])
+    h = 2e-3
+    states = {k: _flow(T0, x0, T0 + k * h, limit) if k else x0 for k in range(-3, 4)}
+
+    def F_d_along(t):
+        k = int(round((t - T0) / h))
+        x = states[k]
+        return _locked(t, x[0:3], x[3:6], x[6:9], limit)[0].value
+
+    got = _locked(T0, x0[0:3], x0[3:6], x0[6:9], limit)[0]
+    assert got.order == 2
+    d1, d2 = central_differences(F_d_along, T0, h)
+    np.testing.assert_allclose(got.derivative_value(1), d1, rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(got.derivative_value(2), d2, rtol=1e-5, atol=1e-4)
