@@ -11,14 +11,9 @@ from __future__ import annotations
 import numpy as np
 
 from drake_aerial.math import jet_kernels
-from drake_aerial.math.jet import Jet, hat
+from drake_aerial.math.jet import Jet
 from drake_aerial.model.parameters import AerialManipulatorParameters
-from drake_aerial.planning.flatness import base_force
-
-
-def commanded_force_B(parameters, R0l_d: Jet, F_d: Jet, *, time=None) -> Jet:
-    """F0 of eq. (16) as a base-frame 3-vector jet, for the desired (R0l,d, F_d)."""
-    return base_force(parameters, R0l_d, F_d, time=time).F0_B
+from drake_aerial.planning.flatness import FORCE_MARGIN_MIN, theorem1_singular
 
 
 def integral_rate(integral, p_e, ki, limit, zone=np.inf) -> np.ndarray:
@@ -57,20 +52,16 @@ def locked_force(parameters: AerialManipulatorParameters, *, m: float, kp, kv,
     """
     kp, kv, ki = np.asarray(kp, float), np.asarray(kv, float), np.asarray(ki, float)
     integral = np.asarray(integral, float)
-    g_W = np.array([0.0, 0.0, -parameters.gravity])
     p_e, p_e_dot = p - p_d[0], p_dot - p_d[1]
     z_dot = integral_rate(integral, p_e, ki, integral_limit, integral_zone)
     z_ddot = np.where(z_dot == 0.0, 0.0, p_e_dot)
-    feedback = [-kp * p_e - kv * p_e_dot - ki * integral]
-
-    def force(order: int) -> Jet:
-        a = saturate(Jet.from_derivatives(feedback), acceleration_limit)
-        return m * (a + Jet.from_derivatives(p_d[2:3 + order]))
-
-    F0 = commanded_force_B(parameters, R0l_d.truncate(0), force(0), time=time)
-    p_ddot = R_WB @ F0.value / m + g_W
-    feedback.append(-kp * p_e_dot - kv * (p_ddot - p_d[2]) - ki * z_dot)
-    F0 = commanded_force_B(parameters, R0l_d.truncate(1), force(1), time=time)
-    p_dddot = R_WB @ (hat(w_WB_B) @ F0.value + F0.derivative_value(1)) / m
-    feedback.append(-kp * (p_ddot - p_d[2]) - kv * (p_dddot - p_d[3]) - ki * z_ddot)
-    return force(2)
+    # One compiled call (jet_kernels.locked_force) on the series of R0l,d and p_d.
+    F_d, margin = jet_kernels.locked_force(
+        float(m), kp, kv, ki, p_e, p_e_dot, integral, z_dot, z_ddot, np.asarray(p_d, float),
+        R0l_d.c, np.asarray(R_WB, float), np.asarray(w_WB_B, float), float(acceleration_limit),
+        parameters.z1, np.asarray(parameters.z1_perp, float),
+        np.array([0.0, 0.0, -parameters.total_mass * parameters.gravity]),
+        np.array([0.0, 0.0, -parameters.gravity]), FORCE_MARGIN_MIN)
+    if margin < FORCE_MARGIN_MIN:
+        raise theorem1_singular(margin, time)
+    return Jet(F_d)

@@ -293,3 +293,75 @@ def lemma1_parts(R, z, x, y, margin_min):
             sin_theta[k] += y[r] * v
             cos_theta[k] += x[r] * v
     return R_l, sin_theta, cos_theta, margin
+
+
+@njit(**_OPTIONS)
+def _rotate(R, x):
+    """R x for a 3 x 3 matrix and a 3-vector (numba's @ would need scipy's BLAS)."""
+    out = np.zeros(3)
+    for r in range(3):
+        out[r] = R[r, 0] * x[0] + R[r, 1] * x[1] + R[r, 2] * x[2]
+    return out
+
+
+@njit(**_OPTIONS)
+def _mass_times_acceleration(m, feedback, count, p_d, limit):
+    """The series of m (sat(a) + p_d_ddot) from the derivatives 0..count-1 of the
+    feedback acceleration a and of p_d_ddot (rows 2.. of p_d)."""
+    a = np.zeros((count, 3))
+    factorial = 1.0
+    for k in range(count):
+        if k > 0:
+            factorial *= k
+        for r in range(3):
+            a[k, r] = feedback[k, r] / factorial
+    if math.isfinite(limit):
+        a = smooth_saturation(a, limit)
+    out = np.zeros((count, 3))
+    factorial = 1.0
+    for k in range(count):
+        if k > 0:
+            factorial *= k
+        for r in range(3):
+            out[k, r] = m * (a[k, r] + p_d[2 + k, r] / factorial)
+    return out
+
+
+@njit(**_OPTIONS)
+def locked_force(m, kp, kv, ki, p_e, p_e_dot, integral, z_dot, z_ddot, p_d, R0l_d, R_WB,
+                 w_WB_B, acceleration_limit, z1, z1_perp, gravity_force, g_W, margin_min):
+    """Eq. (39), F_d = m (sat(-k_p p_e - k_v p_e_dot - k_i z) + p_d_ddot), with its first
+    two derivatives along the closed loop, order by order: the COM acceleration
+    m p_ddot = R0 F0 + m g needs F0 (eq. 16, `base_force`) of F_d one order lower.
+
+    Returns (the series of F_d to order 2, the smaller of the two base-force margins);
+    when a margin is below margin_min (Theorem 1 singular) the series is zero.
+    gravity_force is the model's weight vector (for eq. 15), g_W the gravity vector."""
+    feedback = np.zeros((3, 3))   # derivatives 0..2 of the feedback acceleration
+    for r in range(3):
+        feedback[0, r] = -kp[r] * p_e[r] - kv[r] * p_e_dot[r] - ki[r] * integral[r]
+    F = _mass_times_acceleration(m, feedback, 1, p_d, acceleration_limit)
+    result = base_force(R0l_d[:1], F, z1, z1_perp, gravity_force, margin_min)
+    F0_B, margin = result[3], result[4]
+    if margin < margin_min:
+        return np.zeros((3, 3)), margin
+    p_ddot = _rotate(R_WB, F0_B[0]) / m + g_W
+    for r in range(3):
+        feedback[1, r] = (-kp[r] * p_e_dot[r] - kv[r] * (p_ddot[r] - p_d[2, r])
+                          - ki[r] * z_dot[r])
+    F = _mass_times_acceleration(m, feedback, 2, p_d, acceleration_limit)
+    result = base_force(R0l_d[:2], F, z1, z1_perp, gravity_force, margin_min)
+    F0_B, margin1 = result[3], result[4]
+    if margin1 < margin_min:
+        return np.zeros((3, 3)), margin1
+    # d/dt (R0 F0) = R0 (w x F0 + F0_dot), w the base's body rate.
+    F0, F0_dot = F0_B[0], F0_B[1]
+    spin = np.array([w_WB_B[1] * F0[2] - w_WB_B[2] * F0[1],
+                     w_WB_B[2] * F0[0] - w_WB_B[0] * F0[2],
+                     w_WB_B[0] * F0[1] - w_WB_B[1] * F0[0]])
+    p_dddot = _rotate(R_WB, spin + F0_dot) / m
+    for r in range(3):
+        feedback[2, r] = (-kp[r] * (p_ddot[r] - p_d[2, r]) - kv[r] * (p_dddot[r] - p_d[3, r])
+                          - ki[r] * z_ddot[r])
+    F_d = _mass_times_acceleration(m, feedback, 3, p_d, acceleration_limit)
+    return F_d, min(margin, margin1)

@@ -80,6 +80,13 @@ def end_effector_from_y2(parameters: AerialManipulatorParameters, p, R0l, r1a, r
     return R1 @ geometry.Q[-1], p_WB + R1 @ geometry.p_ee
 
 
+def theorem1_singular(margin: float, time=None) -> SingularConfigurationError:
+    """The one-line error of a base force below FORCE_MARGIN_MIN."""
+    return SingularConfigurationError(
+        f"Theorem 1 is singular{_at(time)}: (F_d - m g) is parallel to R0 z1 "
+        f"(margin_force = {margin:.3g})")
+
+
 @dataclass
 class BaseForce:
     """Eqs. (15)-(16): the base force F0 that realises F_d, given R0l (jets)."""
@@ -100,9 +107,7 @@ def base_force(parameters: AerialManipulatorParameters, R0l: Jet, F_d: Jet, *,
         R0l.c, F_d.c, parameters.z1, np.asarray(parameters.z1_perp, float), gravity_force,
         FORCE_MARGIN_MIN)
     if margin < FORCE_MARGIN_MIN:
-        raise SingularConfigurationError(
-            f"Theorem 1 is singular{_at(time)}: (F_d - m g) is parallel to R0 z1 "
-            f"(margin_force = {margin:.3g})")
+        raise theorem1_singular(margin, time)
     return BaseForce(f_perp=Jet(f_perp), F0_z1=Jet(along), F0_z1perp=Jet(F0_z1perp),
                      F0_B=Jet(F0_B), margin_force=float(margin))
 
