@@ -33,12 +33,13 @@ def random_flat_output(rng, n: int, t: float = 0.0) -> FlatOutput:
 
 @pytest.mark.parametrize("model", sorted(MODELS))
 def test_round_trip_through_plant_forward_kinematics(model):
-    """FK of the recovered state (by MultibodyPlant) reproduces y1 to 1e-9."""
+    """FK of the recovered state (by MultibodyPlant) reproduces y1 to 1e-9, and the
+    plant's COM there is y2's p."""
     parameters = MODELS[model]()
     plant = make_plant(parameters)
     context = plant.CreateDefaultContext()
     rng = np.random.default_rng(1)
-    worst_p = worst_R = worst_r = 0.0
+    worst_p = worst_R = worst_r = worst_com = 0.0
     done = 0
     while done < 1000:
         flat = random_flat_output(rng, parameters.n)
@@ -52,7 +53,9 @@ def test_round_trip_through_plant_forward_kinematics(model):
         worst_p = max(worst_p, np.abs(X_WE.translation() - flat.p_t.value).max())
         worst_R = max(worst_R, np.abs(X_WE.rotation().matrix() - flat.R_t.value).max())
         worst_r = max(worst_r, np.abs(ref.r[1:] - flat.r_rest.value).max(initial=0.0))
-    assert worst_p <= 1e-9 and worst_R <= 1e-9 and worst_r <= 1e-12
+        worst_com = max(worst_com, np.abs(plant.CalcCenterOfMassPositionInWorld(context)
+                                          - ref.p_com.value).max())
+    assert worst_p <= 1e-9 and worst_R <= 1e-9 and worst_r <= 1e-12 and worst_com <= 1e-9
 
 
 @pytest.mark.parametrize("model", sorted(MODELS))

@@ -365,3 +365,29 @@ def locked_force(m, kp, kv, ki, p_e, p_e_dot, integral, z_dot, z_ddot, p_d, R0l_
                           - ki[r] * z_ddot[r])
     F_d = _mass_times_acceleration(m, feedback, 3, p_d, acceleration_limit)
     return F_d, min(margin, margin1)
+
+
+@njit(**_OPTIONS)
+def arm_geometry(r_rest, axes, lengths, masses, total_mass):
+    """Eq. (12) and the positions behind eq. (13) on series: Q_i = Q_{i-1} exp(r_i
+    hat(axis_i)) (link i relative to link 1), the end effector and the system COM from
+    joint 1, for joint angles r2..rn as series r_rest (K, n - 1) and n links (axes (n, 3),
+    lengths, masses). Returns (Q (n, K, 3, 3), p_ee (K, 3), p_com (K, 3))."""
+    count = r_rest.shape[0]
+    n = axes.shape[0]
+    Q = np.zeros((n, count, 3, 3))
+    for r in range(3):
+        Q[0, 0, r, r] = 1.0
+    joint = np.zeros((count, 3))
+    weighted = np.zeros((count, 3))
+    for i in range(n):
+        if i > 0:
+            Q[i] = cauchy_matmul(Q[i - 1], rotation_about_axis(axes[i], r_rest[:, i - 1]))
+        for k in range(count):
+            for r in range(3):
+                # Q_i [L/2, 0, 0] is the link's COM and Q_i [L, 0, 0] its tip, from its joint.
+                weighted[k, r] += masses[i] * (joint[k, r] + 0.5 * lengths[i] * Q[i, k, r, 0])
+        for k in range(count):
+            for r in range(3):
+                joint[k, r] += lengths[i] * Q[i, k, r, 0]
+    return Q, joint, weighted / total_mass

@@ -37,9 +37,13 @@ class ArmGeometry:
 def arm_geometry(parameters: AerialManipulatorParameters, r_rest) -> ArmGeometry:
     """Eq. (12) and the positions behind eq. (13), relative to link 1."""
     links = parameters.links
-    order = r_rest.order if isinstance(r_rest, Jet) else None
-    eye = np.eye(3) if order is None else Jet.constant(np.eye(3), order)
-    Q = [eye]
+    if isinstance(r_rest, Jet):  # on series: one compiled call
+        Q, p_ee, p_com = jet_kernels.arm_geometry(
+            r_rest.c, np.array([link.joint_axis for link in links], float),
+            np.array([link.length for link in links], float),
+            np.array([link.mass for link in links], float), float(parameters.total_mass))
+        return ArmGeometry(Q=[Jet(Q_i) for Q_i in Q], p_ee=Jet(p_ee), p_com=Jet(p_com))
+    Q = [np.eye(3)]
     for j in range(1, parameters.n):
         Q.append(Q[-1] @ rotation_about_axis(links[j].joint_axis, r_rest[j - 1]))
     joint = np.zeros(3)
