@@ -22,7 +22,7 @@ import numpy as np
 from drake_aerial.control.config import ControllerConfig
 from drake_aerial.control.hybrid import exponential_coordinates
 from drake_aerial.dynamics.decomposition import Decomposition
-from drake_aerial.math.jet import Jet, hat, vee
+from drake_aerial.math.jet import Jet, hat
 from drake_aerial.math.so3 import lemma1_rate_gradient, lemma1_rate_gradient_dot
 from drake_aerial.model.parameters import AerialManipulatorParameters
 from drake_aerial.planning.flatness import BaseAttitude, base_attitude_from_force
@@ -41,7 +41,7 @@ def desired_attitude(parameters: AerialManipulatorParameters, R0l_d: Jet, F_d: J
     """R0,d from (R0l,d, F_d) by eq. (18), and its exact rates from the jets."""
     base = base_attitude_from_force(parameters, R0l_d.truncate(2), F_d.truncate(2),
                                     time=time)
-    omega = vee(base.R0.T @ base.R0.differentiate())
+    omega = base.omega
     return DesiredAttitude(R0_d=base.R0.value, w0_d=omega.value,
                            w0_d_dot=omega.derivative_value(1), base=base)
 

@@ -391,3 +391,38 @@ def arm_geometry(r_rest, axes, lengths, masses, total_mass):
             for r in range(3):
                 joint[k, r] += lengths[i] * Q[i, k, r, 0]
     return Q, joint, weighted / total_mass
+
+
+@njit(**_OPTIONS)
+def base_attitude(R0l, f_perp, z1, z1_perp, phi0):
+    """Eqs. (17)-(18) on series: phi = atan2(<z1, z1_perp x f_perp>, <z1_perp, f_perp>)
+    with value phi0 (its branch), R0 = R0l exp(phi hat(z1)) and the body rate
+    omega0 = vee(R0^T R0_dot). Returns (R0, phi, omega0), omega0 one order lower."""
+    count = min(R0l.shape[0], f_perp.shape[0])
+    # <z1, z1_perp x f> = <f, z1 x z1_perp>
+    normal = np.array([z1[1] * z1_perp[2] - z1[2] * z1_perp[1],
+                       z1[2] * z1_perp[0] - z1[0] * z1_perp[2],
+                       z1[0] * z1_perp[1] - z1[1] * z1_perp[0]])
+    sine = np.zeros(count)
+    cosine = np.zeros(count)
+    for k in range(count):
+        for r in range(3):
+            sine[k] += f_perp[k, r] * normal[r]
+            cosine[k] += f_perp[k, r] * z1_perp[r]
+    phi = atan2_series(sine, cosine, phi0)
+    R0 = cauchy_matmul(R0l[:count], rotation_about_axis(z1, phi))
+    omega = np.zeros((max(count - 1, 0), 3))
+    if count > 1:
+        R0_T = np.zeros((count - 1, 3, 3))
+        R0_dot = np.zeros((count - 1, 3, 3))
+        for k in range(count - 1):
+            for r in range(3):
+                for t in range(3):
+                    R0_T[k, r, t] = R0[k, t, r]
+                    R0_dot[k, r, t] = (k + 1) * R0[k + 1, r, t]
+        W = cauchy_matmul(R0_T, R0_dot)
+        for k in range(count - 1):   # vee of the antisymmetric part
+            omega[k, 0] = 0.5 * (W[k, 2, 1] - W[k, 1, 2])
+            omega[k, 1] = 0.5 * (W[k, 0, 2] - W[k, 2, 0])
+            omega[k, 2] = 0.5 * (W[k, 1, 0] - W[k, 0, 1])
+    return R0, phi, omega

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from drake_aerial.math import jet_kernels
-from drake_aerial.math.jet import Jet, atan2, cross, dot, rotation_about_axis, vee
+from drake_aerial.math.jet import Jet, cross, dot, rotation_about_axis
 from drake_aerial.math.so3 import SingularConfigurationError, lemma1_decompose, tilt_margin
 from drake_aerial.model.parameters import AerialManipulatorParameters
 from drake_aerial.planning.trajectories import FlatOutput
@@ -121,6 +121,7 @@ class BaseAttitude:
     """Theorem 1's solution for the base given (R0l, F_d): eqs. (15)-(19)."""
     R0: Jet
     phi: Jet
+    omega: Jet       # the body rate of R0: vee(R0^T R0_dot), one order lower
     F0_z1: Jet       # <F0, z1>, eq. (16)
     F0_z1perp: Jet   # <F0, z1_perp> >= 0, eq. (16)
     F0_B: Jet        # F0 as a base-frame 3-vector
@@ -142,10 +143,11 @@ def base_attitude_from_force(parameters: AerialManipulatorParameters, R0l: Jet, 
                             float(dot(z1_perp, f_perp.value))))
     if phi_branch is not None:
         phi0 += 2.0 * np.pi * round((phi_branch - phi0) / (2.0 * np.pi))
-    phi = atan2(dot(z1, cross(z1_perp, f_perp)), dot(z1_perp, f_perp), value=phi0)
-    R0 = R0l @ rotation_about_axis(z1, phi)  # eq. (18)
-    return BaseAttitude(R0=R0, phi=phi, F0_z1=force.F0_z1, F0_z1perp=force.F0_z1perp,
-                        F0_B=force.F0_B, margin_force=force.margin_force)
+    # phi (eq. 17) on that branch, R0 = R0l exp(phi hat(z1)) (eq. 18) and its body rate.
+    R0, phi, omega = jet_kernels.base_attitude(R0l.c, f_perp.c, z1, z1_perp, phi0)
+    return BaseAttitude(R0=Jet(R0), phi=Jet(phi), omega=Jet(omega), F0_z1=force.F0_z1,
+                        F0_z1perp=force.F0_z1perp, F0_B=force.F0_B,
+                        margin_force=force.margin_force)
 
 
 @dataclass
@@ -206,7 +208,7 @@ def reference_from_y2(parameters: AerialManipulatorParameters, y2: FlatY2, *, ti
     base = base_attitude_from_force(parameters, y2.R0l.truncate(2), F_d, time=time,
                                     phi_branch=phi_branch)
     r1 = y2.r1a.truncate(2) - base.phi  # eq. (19)
-    omega = vee(base.R0.T @ base.R0.differentiate())
+    omega = base.omega
     r = np.concatenate([r1.c[:, None], y2.r_rest.c[:3]], axis=1)
     r = Jet(r)
     return Reference(
