@@ -29,3 +29,4 @@ test: setup
 
 clean:
 	rm -rf $(VENV) $(OUT)
+	find drake_aerial -name '*.nbi' -delete -o -name '*.nbc' -delete  # numba's kernel cache
