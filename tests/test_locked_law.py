@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from drake_aerial.control.locked import saturate
+from drake_aerial.control.locked import locked_force, saturate
 from drake_aerial.math.jet import Jet, rotation_about_axis
 from drake_aerial.model.parameters import paper_parameters
 from drake_aerial.planning.flatness import base_attitude_from_force, base_force
@@ -102,7 +102,6 @@ R_START = rotation_about_axis([0.0, 0.6, 0.8], Jet.constant(0.3, 0)).value
 
 
 def _locked(t, p, p_dot, integral, limit):
-    from drake_aerial.control.locked import locked_force
     R_WB = R_START @ rotation_about_axis(W_BODY / np.linalg.norm(W_BODY),
                                          Jet.constant(np.linalg.norm(W_BODY) * t, 0)).value
     p_d = poly_jet(P_D_POLY, t, ORDER).derivatives()
