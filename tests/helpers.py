@@ -1,10 +1,13 @@
-"""Shared test fixtures: models and random states."""
+"""Shared test fixtures: models, random states and polynomial jets."""
+
+import math
 
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 
+from drake_aerial.math.jet import Jet
 from drake_aerial.math.so3 import exp_so3
 from drake_aerial.model.parameters import paper_parameters, three_joint_parameters
 
@@ -30,3 +33,17 @@ def plant_acceleration(plant, context, R_WB, F0_B, tau0, tau_r):
         context, AbstractValue.Make([applied]))
     plant.get_actuation_input_port().FixValue(context, tau_r)
     return plant.get_generalized_acceleration_output_port().Eval(context)
+
+
+def poly_jet(coefficients, t0, order):
+    """Jet at t0 of the array polynomial sum_j coefficients[j] t^j (exact Taylor shift)."""
+    coefficients = np.asarray(coefficients, dtype=float)
+    c = np.zeros((order + 1,) + coefficients.shape[1:])
+    for j, a in enumerate(coefficients):
+        for k in range(min(j, order) + 1):
+            c[k] += math.comb(j, k) * t0 ** (j - k) * a
+    return Jet(c)
+
+
+def poly_value(coefficients, t):
+    return sum(a * t**j for j, a in enumerate(np.asarray(coefficients, dtype=float)))

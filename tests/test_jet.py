@@ -7,6 +7,7 @@ import pytest
 
 from drake_aerial.math.jet import Jet, atan2, cross, hat, rotation_about_axis, sin_cos, sqrt
 from drake_aerial.math.so3 import exp_so3
+from helpers import poly_jet, poly_value
 
 ORDER = 4
 T0 = 0.37
@@ -37,20 +38,6 @@ def exp_sin_derivatives(a, b, t=T0):
     """d^k/dt^k e^{at} sin(bt) = r^k e^{at} sin(bt + k phi), r = |(a, b)|, phi = atan2(b, a)."""
     r, phi = math.hypot(a, b), math.atan2(b, a)
     return [r**k * math.exp(a * t) * math.sin(b * t + k * phi) for k in range(ORDER + 1)]
-
-
-def poly_jet(coefficients, t0, order):
-    """Jet at t0 of the array polynomial sum_j coefficients[j] t^j (exact Taylor shift)."""
-    coefficients = np.asarray(coefficients, dtype=float)
-    c = np.zeros((order + 1,) + coefficients.shape[1:])
-    for j, a in enumerate(coefficients):
-        for k in range(min(j, order) + 1):
-            c[k] += math.comb(j, k) * t0 ** (j - k) * a
-    return Jet(c)
-
-
-def poly_value(coefficients, t):
-    return sum(a * t**j for j, a in enumerate(np.asarray(coefficients, dtype=float)))
 
 
 def evaluate(jet, h):

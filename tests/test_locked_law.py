@@ -10,6 +10,7 @@ from drake_aerial.control.locked import locked_force, saturate
 from drake_aerial.math.jet import Jet, rotation_about_axis
 from drake_aerial.model.parameters import paper_parameters
 from drake_aerial.planning.flatness import base_attitude_from_force, base_force
+from helpers import poly_jet, poly_value
 
 T0 = 0.3
 ORDER = 4
@@ -19,20 +20,6 @@ F_POLY = RNG.standard_normal((4, 3)) + np.array([[0.0, 0.0, 25.0]] + [[0.0, 0.0,
 AXIS = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
 ANGLE_POLY = [0.4, 1.3, -0.7, 0.2]
 PARAMETERS = paper_parameters()
-
-
-def poly_jet(coefficients, t0, order):
-    """The jet at t0 of sum_j coefficients[j] t^j (exact)."""
-    coefficients = np.asarray(coefficients, dtype=float)
-    c = np.zeros((order + 1,) + coefficients.shape[1:])
-    for j, a in enumerate(coefficients):
-        for k in range(min(j, order) + 1):
-            c[k] += math.comb(j, k) * t0 ** (j - k) * a
-    return Jet(c)
-
-
-def poly(coefficients, t):
-    return sum(np.asarray(a, float) * t**j for j, a in enumerate(coefficients))
 
 
 def central_differences(f, t, h=1e-3):
@@ -46,7 +33,7 @@ def central_differences(f, t, h=1e-3):
 @pytest.mark.parametrize("limit", [2.0, 8.0, 50.0])
 def test_saturation_matches_its_closed_form_and_finite_differences(limit):
     def closed_form(t):
-        a = poly(A_POLY, t)
+        a = poly_value(A_POLY, t)
         return a / math.sqrt(1.0 + float(a @ a) / limit**2)
 
     got = saturate(poly_jet(A_POLY, T0, ORDER), limit)
@@ -83,8 +70,8 @@ def test_base_force_realises_F_d_minus_m_g_to_every_order():
 
 def test_base_force_derivatives_match_finite_differences():
     def F0_B(t):
-        R0l = rotation_about_axis(AXIS, Jet.constant(poly(ANGLE_POLY, t), 0))
-        return base_force(PARAMETERS, R0l, Jet.constant(poly(F_POLY, t), 0)).F0_B.value
+        R0l = rotation_about_axis(AXIS, Jet.constant(poly_value(ANGLE_POLY, t), 0))
+        return base_force(PARAMETERS, R0l, Jet.constant(poly_value(F_POLY, t), 0)).F0_B.value
 
     got = base_force(PARAMETERS, _R0l_jet(ORDER), poly_jet(F_POLY, T0, ORDER))
     np.testing.assert_allclose(got.F0_B.value, F0_B(T0), rtol=1e-14)
@@ -116,7 +103,7 @@ def _closed_loop_rate(t, x, limit):
     """d/dt (p, p_dot, integral) when the commanded F0 acts: m p_ddot = R0 F0 + m g."""
     p, p_dot, integral = x[0:3], x[3:6], x[6:9]
     F_d, R_WB, p_d = _locked(t, p, p_dot, integral, limit)
-    R0l_d = rotation_about_axis(AXIS, Jet.constant(poly(ANGLE_POLY, t), 0))
+    R0l_d = rotation_about_axis(AXIS, Jet.constant(poly_value(ANGLE_POLY, t), 0))
     F0_B = base_force(PARAMETERS, R0l_d, F_d.truncate(0)).F0_B.value
     p_ddot = R_WB @ F0_B / PARAMETERS.total_mass + [0.0, 0.0, -PARAMETERS.gravity]
     return np.concatenate([p_dot, p_ddot, p - p_d[0]])

@@ -203,12 +203,6 @@ def _lift(c: np.ndarray, ndim: int) -> np.ndarray:
     return c.reshape((c.shape[0],) + (1,) * missing + c.shape[1:])
 
 
-#: einsum subscripts of out[k] = sum_i a[i] @ b[k - i] by (a, b) value dimensions, with
-#: b already shifted to (k, i, ...).
-_MATMUL = {(1, 1): "ia,kia->k", (2, 1): "iab,kib->ka", (1, 2): "ia,kiab->kb",
-           (2, 2): "iab,kibc->kac"}
-
-
 def _as_matrices(c: np.ndarray, left: bool) -> np.ndarray:
     """Vector jets as (K, 1, n) rows on the left of a product, (K, n, 1) columns on the
     right; matrix jets unchanged."""
@@ -220,10 +214,13 @@ def _as_matrices(c: np.ndarray, left: bool) -> np.ndarray:
 def _cauchy(a: Jet, b: Jet, op) -> Jet:
     """out[k] = sum_{i <= k} op(a[i], b[k - i]): compiled for the shapes the flatness
     maps use (any matrix/vector product; elementwise products of equal shapes or with a
-    scalar jet), one numpy gather and contraction otherwise."""
+    scalar jet), one numpy gather and contraction for other elementwise broadcasts."""
     count = min(a.c.shape[0], b.c.shape[0])
     A, B = a.c[:count], b.c[:count]
-    if op is np.matmul and A.ndim in (2, 3) and B.ndim in (2, 3):
+    if op is np.matmul:
+        if not (A.ndim in (2, 3) and B.ndim in (2, 3)):
+            raise ValueError(f"Jet @ Jet needs vector or matrix values, got shapes "
+                             f"{A.shape[1:]} and {B.shape[1:]}")
         out = jet_kernels.cauchy_matmul(_as_matrices(A, True), _as_matrices(B, False))
         shape = A.shape[1:-1] + B.shape[2:]   # drops the axes a vector does not have
         return Jet(out.reshape((count,) + shape))
@@ -232,13 +229,12 @@ def _cauchy(a: Jet, b: Jet, op) -> Jet:
             out = jet_kernels.cauchy_multiply(A.reshape(count, -1), B.reshape(count, -1))
             return Jet(out.reshape(A.shape))
         if A.ndim == 1:
-            return Jet(jet_kernels.cauchy_scale(A, B.reshape(count, -1)).reshape(B.shape))
+            return Jet(jet_kernels.cauchy_multiply(A.reshape(count, 1), B.reshape(count, -1))
+                       .reshape(B.shape))
         if B.ndim == 1:
-            return Jet(jet_kernels.cauchy_scale(B, A.reshape(count, -1)).reshape(A.shape))
+            return Jet(jet_kernels.cauchy_multiply(B.reshape(count, 1), A.reshape(count, -1))
+                       .reshape(A.shape))
     index, mask = _shift(count)
-    if op is np.matmul:
-        shifted = B[index] * mask.reshape(mask.shape + (1,) * (B.ndim - 1))
-        return Jet(np.einsum(_MATMUL[(A.ndim - 1, B.ndim - 1)], A, shifted))
     ndim = max(A.ndim, B.ndim) - 1
     A, B = _lift(A, ndim), _lift(B, ndim)
     shifted = B[index] * mask.reshape(mask.shape + (1,) * ndim)

@@ -35,31 +35,24 @@ def cauchy_matmul(a, b):
 
 @njit(**_OPTIONS)
 def cauchy_multiply(a, b):
-    """out[k] = sum_{i <= k} a[i] * b[k - i], elementwise, for a and b (K, N)."""
+    """out[k] = sum_{i <= k} a[i] * b[k - i], elementwise, for b (K, N) and a (K, N), or
+    a (K, 1): a scalar jet scaling every entry of b."""
     count = min(a.shape[0], b.shape[0])
-    size = a.shape[1]
+    size = b.shape[1]
+    stride = 1 if a.shape[1] == size else 0
     out = np.zeros((count, size))
     for k in range(count):
         for i in range(k + 1):
             j = k - i
             for e in range(size):
-                out[k, e] += a[i, e] * b[j, e]
+                out[k, e] += a[i, e * stride] * b[j, e]
     return out
 
 
 @njit(**_OPTIONS)
-def cauchy_scale(a, b):
-    """out[k] = sum_{i <= k} a[i] b[k - i] for a scalar jet a (K,) and b (K, N)."""
-    count = min(a.shape[0], b.shape[0])
-    size = b.shape[1]
-    out = np.zeros((count, size))
-    for k in range(count):
-        for i in range(k + 1):
-            x = a[i]
-            j = k - i
-            for e in range(size):
-                out[k, e] += x * b[j, e]
-    return out
+def _scale(a, b):
+    """The scalar jet a (K,) times b (K, N), as series."""
+    return cauchy_multiply(a.reshape(a.shape[0], 1), b)
 
 
 @njit(**_OPTIONS)
@@ -184,14 +177,13 @@ def rotation_about_axis(axis, angle):
 @njit(**_OPTIONS)
 def cauchy_dot(a, b):
     """out[k] = sum_{i <= k} <a[i], b[k - i]> for vector jets a and b (K, N)."""
-    count = min(a.shape[0], b.shape[0])
-    out = np.zeros(count)
-    for k in range(count):
-        for i in range(k + 1):
-            j = k - i
-            for e in range(a.shape[1]):
-                out[k] += a[i, e] * b[j, e]
-    return out
+    return cauchy_multiply(a, b).sum(axis=1)
+
+
+@njit(**_OPTIONS)
+def _transpose(a):
+    """The transpose of every coefficient of a matrix jet (K, m, p)."""
+    return np.transpose(a, (0, 2, 1))
 
 
 # ----- composite maps of the control tick (each one call instead of ~10 jet operations) --
@@ -206,13 +198,7 @@ def base_force(R0l, F_d, z1, z1_perp, gravity_force, margin_min):
     h = F_d[:count].copy()
     for r in range(3):
         h[0, r] -= gravity_force[r]
-    f = np.zeros((count, 3))
-    for k in range(count):
-        for i in range(k + 1):
-            j = k - i
-            for r in range(3):
-                for s in range(3):
-                    f[k, r] += R0l[i, s, r] * h[j, s]
+    f = cauchy_matmul(_transpose(R0l[:count]), h.reshape(count, 3, 1)).reshape(count, 3)
     along = np.zeros(count)
     f_perp = np.zeros((count, 3))
     for k in range(count):
@@ -238,7 +224,7 @@ def smooth_saturation(a, limit):
     """a / sqrt(1 + |a|^2 / limit^2) for a vector jet a (K, N), on series."""
     d = cauchy_dot(a, a) / (limit * limit)
     d[0] += 1.0
-    return cauchy_scale(reciprocal(square_root(d)), a)
+    return _scale(reciprocal(square_root(d)), a)
 
 
 @njit(**_OPTIONS)
@@ -271,22 +257,14 @@ def lemma1_parts(R, z, x, y, margin_min):
         W[k, 1, 0], W[k, 1, 2] = c2, -c0
         W[k, 2, 0], W[k, 2, 1] = -c1, c0
     WW = cauchy_matmul(W, W)
-    quotient = cauchy_scale(reciprocal(denominator), WW.reshape(count, 9)).reshape(count, 3, 3)
+    quotient = _scale(reciprocal(denominator), WW.reshape(count, 9)).reshape(count, 3, 3)
     for k in range(count):
         for r in range(3):
             for t in range(3):
                 R_l[k, r, t] = W[k, r, t] + quotient[k, r, t]
     for r in range(3):
         R_l[0, r, r] += 1.0
-    R_p = np.zeros((count, 3, 3))
-    for k in range(count):
-        for i in range(k + 1):
-            j = k - i
-            for r in range(3):
-                for s in range(3):
-                    x_sr = R_l[i, s, r]
-                    for t in range(3):
-                        R_p[k, r, t] += x_sr * R[j, s, t]
+    R_p = cauchy_matmul(_transpose(R_l), R)
     for k in range(count):
         for r in range(3):
             v = R_p[k, r, 0] * x[0] + R_p[k, r, 1] * x[1] + R_p[k, r, 2] * x[2]
@@ -413,14 +391,8 @@ def base_attitude(R0l, f_perp, z1, z1_perp, phi0):
     R0 = cauchy_matmul(R0l[:count], rotation_about_axis(z1, phi))
     omega = np.zeros((max(count - 1, 0), 3))
     if count > 1:
-        R0_T = np.zeros((count - 1, 3, 3))
-        R0_dot = np.zeros((count - 1, 3, 3))
-        for k in range(count - 1):
-            for r in range(3):
-                for t in range(3):
-                    R0_T[k, r, t] = R0[k, t, r]
-                    R0_dot[k, r, t] = (k + 1) * R0[k + 1, r, t]
-        W = cauchy_matmul(R0_T, R0_dot)
+        R0_dot = R0[1:] * np.arange(1.0, count).reshape(count - 1, 1, 1)
+        W = cauchy_matmul(_transpose(R0[:count - 1]), R0_dot)
         for k in range(count - 1):   # vee of the antisymmetric part
             omega[k, 0] = 0.5 * (W[k, 2, 1] - W[k, 1, 2])
             omega[k, 1] = 0.5 * (W[k, 0, 2] - W[k, 2, 0])

@@ -27,6 +27,7 @@ class ShapeEvaluation:
     q_e: np.ndarray
     phi: float
     command: np.ndarray   # (<F0, z1>, <F0, z1_perp>, tau0, tau_r)
+    r_f_d: np.ndarray     # r_f,d at the evaluation's time
 
 
 def diagnostics_size(n: int) -> int:
@@ -101,7 +102,7 @@ class ShapeController(ControllerSystem):
                     self._evaluation.Eval(context).command), prerequisites_of_calc=sources)
             self.DeclareVectorOutputPort(
                 "attitude_error", diagnostics_size(n), lambda context, output:
-                output.SetFromVector(self._diagnostics_of(context, self._evaluation.Eval(
+                output.SetFromVector(self._diagnostics_of(self._evaluation.Eval(
                     context))), prerequisites_of_calc=sources)
             self.DeclarePerStepUnrestrictedUpdateEvent(self._tick)
         self._witness = self.MakeWitnessFunction(
@@ -135,22 +136,22 @@ class ShapeController(ControllerSystem):
                         joint_integral=integral, gains=self._gains)
         command = np.concatenate([[float(base.F0_z1.value), float(base.F0_z1perp.value)],
                                   law.tau0, law.tau_r])
-        return ShapeEvaluation(law=law, desired=desired, q_e=q_e, phi=phi, command=command)
+        return ShapeEvaluation(law=law, desired=desired, q_e=q_e, phi=phi, command=command,
+                               r_f_d=r_f_d[0])
 
-    def _diagnostics_of(self, context, evaluation: ShapeEvaluation) -> np.ndarray:
+    def _diagnostics_of(self, evaluation: ShapeEvaluation) -> np.ndarray:
         law = evaluation.law
-        r_f_d = split_y2_derivatives(self._y2.Eval(context), self._n)[2][0]
         return np.concatenate([
             law.xi_e, [float(hybrid.is_extended(evaluation.q_e)),
                        evaluation.desired.base.margin_force,
-                       float(np.linalg.norm(law.mu_f_e[:3]))], law.r_f, r_f_d])
+                       float(np.linalg.norm(law.mu_f_e[:3]))], law.r_f, evaluation.r_f_d])
 
     def _store(self, context, state, evaluation: ShapeEvaluation) -> None:
         state.get_mutable_discrete_state(self._command).set_value(evaluation.command)
         state.get_mutable_discrete_state(self._quaternion).set_value(evaluation.q_e)
         state.get_mutable_discrete_state(self._phi).set_value([evaluation.phi])
         state.get_mutable_discrete_state(self._diagnostics).set_value(
-            self._diagnostics_of(context, evaluation))
+            self._diagnostics_of(evaluation))
 
     # ----- events ----------------------------------------------------------------------
     def _initialize(self, context, state):
