@@ -10,7 +10,8 @@ import pytest
 from drake_aerial.scenario import load_scenario
 from drake_aerial.simulation.diagram import build_diagram
 from drake_aerial.simulation.outputs import metrics, time_series
-from drake_aerial.simulation.run import initial_plant_state, simulate, trim_input
+from drake_aerial.simulation.diagram import hover_trim, initial_plant_state
+from drake_aerial.simulation.run import simulate
 
 FIGURES = ["fig4_snapshots.png", "fig5_rf_tracking.png", "fig6_joints.png",
            "fig7_ee_position.png", "fig8_ee_attitude_error.png", "fig9_base_force.png"]
@@ -46,7 +47,7 @@ def test_same_seed_same_metrics_other_seed_other_disturbance():
     np.testing.assert_array_equal(a_series["disturbance"], b_series["disturbance"])
     assert not np.allclose(a_series["disturbance"], c_series["disturbance"])
     assert a["inertia_factors"] != c["inertia_factors"]
-    bound = np.asarray(a_result.closed_loop.scenario.disturbance.amplitude)
+    bound = [2.0, 2.0, 2.0, 0.2, 0.2, 0.2, 0.1, 0.1]  # the paper's, base then joints
     assert np.all(np.abs(a_series["disturbance"]) <= bound)
     assert np.all(np.abs(np.asarray(a["inertia_factors"]) - 1) <= 0.2)
 
@@ -56,8 +57,9 @@ def test_actuators_start_at_trim():
     closed_loop = build_diagram(scenario)
     result = simulate(scenario, closed_loop=closed_loop)
     _, applied = result.logs["applied"]
-    np.testing.assert_allclose(applied[0], trim_input(closed_loop, *initial_plant_state(
-        scenario)), atol=1e-12)
+    q0, _ = initial_plant_state(scenario)
+    np.testing.assert_allclose(applied[0], hover_trim(closed_loop.controller_parameters, q0),
+                               atol=1e-12)
     # Hover trim: F0 carries the weight of the controller's model.
     m = closed_loop.controller_parameters.total_mass
     assert applied[0][1] == pytest.approx(m * 9.81)
@@ -85,7 +87,7 @@ def test_simulate_writes_metrics_log_figures_and_graph(tmp_path):
 @pytest.mark.parametrize("text, message", [
     ("{controller: {delta: 0.0}}", "controller.delta=0.0 must be in (0, pi)"),
     ("{controller: {k_r: [1, 2, 3]}}", "controller.k_r"),
-    ("{disturbance: {amplitude: [1, 2]}}", "disturbance.amplitude needs 6 + n = 8"),
+    ("{disturbance: {amplitude: [1, 2]}}", "disturbance.amplitude=[1.0, 2.0] needs 6 + n = 8"),
     ("{uncertainty: {range: 1.5}}", "uncertainty.range=1.5"),
     ("{controller: {control_period: 0.0, ki_r: [0.0]}}", "actuators.delay_enabled needs"),
     ("{controller: {control_period: 0.0}}", "controller.ki_r needs"),

@@ -5,6 +5,13 @@
       -> plant -> feedback
 
 The lag compensator is there only when ``controller.lag_compensation_lead`` > 0.
+
+The diagram's default context is the scenario's start: the plant's default positions are
+the initial configuration, the compensator and actuator states default to the hover trim,
+and the disturbance is drawn from the scenario's seed when the diagram is built. Drake's
+MultibodyPlant has no default velocities, so a nonzero initial velocity
+(``initial_base_angular_velocity``) is set by ``set_initial_velocities``, which
+``simulate`` and ``make_simulator`` call.
 """
 
 from __future__ import annotations
@@ -15,8 +22,9 @@ import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
+from drake_aerial.dynamics.decomposition import DynamicsDecomposition
 from drake_aerial.model.parameters import AerialManipulatorParameters
-from drake_aerial.model.plant import make_plant
+from drake_aerial.model.plant import StateLayout, make_plant
 from drake_aerial.model.uncertainty import inertial_factors
 from drake_aerial.planning.flatness import initial_branches
 from drake_aerial.scenario import Scenario
@@ -67,6 +75,30 @@ class CascadeController(Diagram):
         self.set_name("controller")
 
 
+def initial_plant_state(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """The plant's (q, v) at t = 0: base pose and joints at rest, but for the base's
+    initial angular velocity."""
+    R_WB = scenario.initial_rotation()
+    q = StateLayout.make_q(R_WB, scenario.initial_base_position, scenario.initial_joints)
+    n = len(scenario.initial_joints)
+    v = StateLayout.make_v(R_WB @ np.asarray(scenario.initial_base_angular_velocity, float),
+                           np.zeros(3), np.zeros(n))
+    return q, v
+
+
+def hover_trim(controller_parameters: AerialManipulatorParameters, q) -> np.ndarray:
+    """Hover trim at configuration q on the controller's model: F0 = the in-plane part of
+    R0^T (m g e_z), and the torques that leave the shape at rest under it (eq. 3)."""
+    p = controller_parameters
+    decomposition = DynamicsDecomposition(make_plant(p), p.n)
+    d = decomposition.evaluate(q, np.zeros(6 + p.n))
+    weight_B = d.R_WB.T @ np.array([0.0, 0.0, d.m * p.gravity])
+    F0 = np.array([weight_B @ p.z1, weight_B @ np.asarray(p.z1_perp)])
+    F0_B = F0[0] * p.z1 + F0[1] * np.asarray(p.z1_perp)
+    torques = d.shape_torques(np.zeros(3 + p.n), F0_B)
+    return np.concatenate([F0, torques])
+
+
 @dataclass
 class Actuation:
     """Everything between the commanded u and the plant's input ports."""
@@ -83,23 +115,27 @@ class Actuation:
 
 
 def add_actuation(builder: DiagramBuilder, scenario: Scenario, plant, parameters,
-                  command) -> Actuation:
+                  command, trim: np.ndarray | None = None) -> Actuation:
     """command -> [lag_compensator] -> actuators -> input_mapping (+ disturbance) -> plant.
 
-    Shared by the closed loop and the benchmark's floor, which must be the same diagram."""
+    The compensator and actuator states default to ``trim`` when given. Shared by the
+    closed loop and the benchmark's floor, which must be the same diagram."""
     n = parameters.n
     config = scenario.controller
     compensator = None
     if config.lag_compensation_lead > 0:
         compensator = builder.AddNamedSystem("lag_compensator", lag_compensator(
             lead=config.lag_compensation_lead, pole=config.lag_compensation_pole,
-            size=5 + n))
+            size=5 + n, trim=trim))
         builder.Connect(command, compensator.get_input_port())
         command = compensator.get_output_port()
     actuators = builder.AddSystem(Actuators(
-        config=scenario.actuators, size=5 + n, control_period=config.control_period))
+        config=scenario.actuators, size=5 + n, control_period=config.control_period,
+        trim=trim))
     if scenario.disturbance.enabled:
-        disturbance = builder.AddSystem(DisturbanceSource(config=scenario.disturbance, n=n))
+        disturbance = builder.AddSystem(DisturbanceSource(
+            config=scenario.disturbance, n=n, seed=scenario.random_seed,
+            duration=scenario.duration))
     else:
         disturbance = builder.AddNamedSystem("disturbance", ConstantVectorSource(np.zeros(6 + n)))
     mapping = builder.AddNamedSystem("input_mapping",
@@ -129,10 +165,22 @@ class ClosedLoop:
     controller: CascadeController
     actuation: "Actuation"
     loggers: dict
+    initial_state: tuple  # the plant's (q, v) at t = 0
+    trim: np.ndarray      # the command the actuators start at
+
+    def set_initial_velocities(self, root_context) -> None:
+        """Sets the plant's velocities of ``root_context`` to the scenario's initial ones
+        (MultibodyPlant keeps no default velocities)."""
+        self.plant.SetVelocities(self.plant.GetMyMutableContextFromRoot(root_context),
+                                 self.initial_state[1])
 
 
 def build_diagram(scenario: Scenario) -> ClosedLoop:
-    """One runner, hardware_sim style: every block named, a continuous plant."""
+    """One runner, hardware_sim style: every block named, a continuous plant, and a
+    default context at the scenario's start."""
+    if not isinstance(scenario, Scenario):
+        raise TypeError(f"build_diagram needs a Scenario (see load_scenario), got "
+                        f"{type(scenario).__name__}")
     scenario.validate()
     parameters = scenario.parameters()
     # The controller's model: every mass and principal inertia scaled (seeded).
@@ -140,6 +188,9 @@ def build_diagram(scenario: Scenario) -> ClosedLoop:
     controller_parameters = parameters.scaled(factors)
     builder = DiagramBuilder()
     plant = builder.AddNamedSystem("plant", make_plant(parameters, url=scenario.model_url()))
+    q0, v0 = initial_plant_state(scenario)
+    plant.SetDefaultPositions(q0)
+    trim = hover_trim(controller_parameters, q0)
     source = builder.AddNamedSystem("flat_output_trajectory", FlatOutputTrajectorySource(
         pose_trajectory=scenario.trajectory, joint_references=scenario.joint_references))
     # r1a,d and phi start on the branches nearest the actual configuration.
@@ -157,7 +208,7 @@ def build_diagram(scenario: Scenario) -> ClosedLoop:
     builder.Connect(inverse.GetOutputPort("y2_derivatives"),
                     controller.GetInputPort("y2_derivatives"))
     actuation = add_actuation(builder, scenario, plant, parameters,
-                              controller.GetOutputPort("u"))
+                              controller.GetOutputPort("u"), trim=trim)
     # Loggers of everything the figures and metrics need.
     period = scenario.log_period
     logged = {
@@ -180,4 +231,4 @@ def build_diagram(scenario: Scenario) -> ClosedLoop:
         diagram=diagram, scenario=scenario, parameters=parameters,
         controller_parameters=controller_parameters, inertia_factors=factors, plant=plant,
         source=source, inverse=inverse, controller=controller, actuation=actuation,
-        loggers=loggers)
+        loggers=loggers, initial_state=(q0, v0), trim=trim)

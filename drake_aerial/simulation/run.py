@@ -1,4 +1,5 @@
-"""simulate(scenario): build, initialise, run Drake's Simulator, and collect the logs."""
+"""simulate(scenario): build, run Drake's Simulator from the diagram's default context, and
+collect the logs."""
 
 from __future__ import annotations
 
@@ -6,40 +7,17 @@ import time as wallclock
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.common import RandomGenerator
+from pydrake.common.yaml import yaml_dump_typed
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import EventStatus
 
-from drake_aerial.dynamics.decomposition import DynamicsDecomposition
-from drake_aerial.model.plant import StateLayout, make_plant
 from drake_aerial.scenario import Scenario
-from drake_aerial.simulation.diagram import ClosedLoop, build_diagram
+from drake_aerial.simulation.diagram import (  # noqa: F401 - initial_plant_state: public
+    ClosedLoop, build_diagram, initial_plant_state)
 
 #: A run with a continuous state entry beyond this (m, rad/s, N, ...) is stopped as
 #: diverged (the paper's trajectory stays within about 10 m and 50 N).
 DIVERGENCE_STATE_BOUND = 1e3
-
-
-def initial_plant_state(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
-    R_WB = scenario.initial_rotation()
-    q = StateLayout.make_q(R_WB, scenario.initial_base_position, scenario.initial_joints)
-    n = len(scenario.initial_joints)
-    v = StateLayout.make_v(R_WB @ np.asarray(scenario.initial_base_angular_velocity, float),
-                           np.zeros(3), np.zeros(n))
-    return q, v
-
-
-def trim_input(closed_loop: ClosedLoop, q, v) -> np.ndarray:
-    """Hover trim at the initial state on the controller's model: F0 = the in-plane part of
-    R0^T (m g e_z), and the torques that leave the shape at rest under it (eq. 3)."""
-    p = closed_loop.controller_parameters
-    decomposition = DynamicsDecomposition(make_plant(p), p.n)
-    d = decomposition.evaluate(q, np.zeros_like(v))
-    weight_B = d.R_WB.T @ np.array([0.0, 0.0, d.m * p.gravity])
-    F0 = np.array([weight_B @ p.z1, weight_B @ np.asarray(p.z1_perp)])
-    F0_B = F0[0] * p.z1 + F0[1] * np.asarray(p.z1_perp)
-    torques = d.shape_torques(np.zeros(3 + p.n), F0_B)
-    return np.concatenate([F0, torques])
 
 
 @dataclass
@@ -53,33 +31,57 @@ class SimulationResult:
     simulator: Simulator  # holds the final context, for inspection
 
 
-def simulate(scenario: Scenario, *, closed_loop: ClosedLoop | None = None) -> SimulationResult:
-    """Runs the scenario to its duration (or until it diverges)."""
-    closed_loop = closed_loop or build_diagram(scenario)
-    diagram = closed_loop.diagram
-    simulator = Simulator(diagram)
-    ApplySimulatorConfig(scenario.simulator_config, simulator)
-    context = simulator.get_mutable_context()
-    # Seed every random source first: SetRandomContext also resets the other states.
-    diagram.SetRandomContext(context, RandomGenerator(scenario.random_seed))
-    plant = closed_loop.plant
-    plant_context = plant.GetMyMutableContextFromRoot(context)
-    q0, v0 = initial_plant_state(scenario)
-    plant.SetPositions(plant_context, q0)
-    plant.SetVelocities(plant_context, v0)
-    closed_loop.actuation.set_trim(context, trim_input(closed_loop, q0, v0))
-    # Witness isolation follows the context's accuracy (the integrator is error-controlled).
-    context.SetAccuracy(scenario.simulator_config.accuracy)
-    diverged = [False]
+class DivergenceMonitor:
+    """A simulator monitor: stops the run when the continuous state is non-finite or
+    beyond DIVERGENCE_STATE_BOUND; ``diverged`` tells whether it did."""
 
-    def monitor(root_context):
+    def __init__(self, diagram):
+        self._diagram = diagram
+        self.diverged = False
+
+    def __call__(self, root_context):
         # Cheap, every step: a non-finite or runaway state means the loop has diverged.
         x = root_context.get_continuous_state_vector().CopyToVector()
-        diverged[0] = not np.all(np.isfinite(x)) or np.abs(x).max() > DIVERGENCE_STATE_BOUND
-        return (EventStatus.ReachedTermination(diagram, "diverged") if diverged[0]
+        self.diverged = not np.all(np.isfinite(x)) or np.abs(x).max() > DIVERGENCE_STATE_BOUND
+        return (EventStatus.ReachedTermination(self._diagram, "diverged") if self.diverged
                 else EventStatus.Succeeded())
 
+
+def make_simulator(closed_loop: ClosedLoop) -> tuple[Simulator, DivergenceMonitor]:
+    """Drake's Simulator on the diagram, configured as ``simulate`` runs it: the
+    scenario's SimulatorConfig, the context's accuracy (witness isolation follows it), the
+    initial velocities and the divergence monitor."""
+    scenario = closed_loop.scenario
+    simulator = Simulator(closed_loop.diagram)
+    ApplySimulatorConfig(scenario.simulator_config, simulator)
+    context = simulator.get_mutable_context()
+    closed_loop.set_initial_velocities(context)
+    context.SetAccuracy(scenario.simulator_config.accuracy)
+    monitor = DivergenceMonitor(closed_loop.diagram)
     simulator.set_monitor(monitor)
+    return simulator, monitor
+
+
+def _same_scenario(a: Scenario, b: Scenario) -> bool:
+    return a is b or yaml_dump_typed(a) == yaml_dump_typed(b)
+
+
+def simulate(scenario: Scenario, *, closed_loop: ClosedLoop | None = None) -> SimulationResult:
+    """Runs the scenario to its duration (or until it diverges); ``closed_loop``, when
+    given, must have been built from this scenario."""
+    if not isinstance(scenario, Scenario):
+        raise TypeError(f"simulate needs a Scenario (see load_scenario), got "
+                        f"{type(scenario).__name__}")
+    if closed_loop is None:
+        closed_loop = build_diagram(scenario)
+    elif not isinstance(closed_loop, ClosedLoop):
+        raise TypeError(f"closed_loop must be a ClosedLoop from build_diagram, got "
+                        f"{type(closed_loop).__name__}")
+    elif not _same_scenario(closed_loop.scenario, scenario):
+        raise ValueError("closed_loop was built from another scenario; build it with "
+                         "build_diagram(scenario)")
+    simulator, monitor = make_simulator(closed_loop)
+    context = simulator.get_mutable_context()
     start = wallclock.perf_counter()
     simulator.Initialize()
     simulator.AdvanceTo(scenario.duration)
@@ -91,5 +93,5 @@ def simulate(scenario: Scenario, *, closed_loop: ClosedLoop | None = None) -> Si
     shape = closed_loop.controller.shape
     jumps = shape.jumps(shape.GetMyContextFromRoot(context))
     return SimulationResult(closed_loop=closed_loop, logs=logs, jumps=jumps,
-                            diverged=diverged[0], sim_time=context.get_time(), wall_time=wall,
-                            simulator=simulator)
+                            diverged=monitor.diverged, sim_time=context.get_time(),
+                            wall_time=wall, simulator=simulator)

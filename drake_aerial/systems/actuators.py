@@ -1,12 +1,13 @@
-"""Actuators: G(s) = e^{-T s} / (1 + tau s) on every commanded channel, from Drake's
-DiscreteTimeDelay and FirstOrderLowPassFilter, started at a trim input."""
+"""Actuators: G(s) = e^{-T s} / (1 + tau s) on every commanded channel, as Drake's C++
+LinearSystem blocks (a discrete shift register for the delay, a first-order lag), whose
+default state is the trim input: a default context starts with nothing to drop at t = 0."""
 
 
 from dataclasses import dataclass
 
 import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import DiscreteTimeDelay, FirstOrderLowPassFilter, PassThrough
+from pydrake.systems.primitives import LinearSystem, PassThrough
 
 
 @dataclass
@@ -15,23 +16,42 @@ class ActuatorConfig:
     lag_time_constant: float = 0.041
     lag_enabled: bool = True
     # Pure delay (s) and whether it is simulated. The command is sampled and held at the
-    # control period h; the delay is realised as N whole periods of a DiscreteTimeDelay,
-    # N chosen so that N h + h/2 (the hold's own average delay) is nearest to it.
+    # control period h; the delay is realised as N whole periods of a discrete shift
+    # register, N chosen so that N h + h/2 (the hold's own average delay) is nearest to it.
     delay: float = 0.0015
     delay_enabled: bool = True
 
     def validate(self) -> "ActuatorConfig":
-        if self.lag_enabled and not self.lag_time_constant > 0:
+        if self.lag_enabled and not (0 < self.lag_time_constant < np.inf):
             raise ValueError(f"actuators.lag_time_constant={self.lag_time_constant!r} "
-                             "must be positive")
-        if self.delay_enabled and not self.delay > 0:
-            raise ValueError(f"actuators.delay={self.delay!r} must be positive")
+                             "must be positive and finite")
+        if self.delay_enabled and not (0 < self.delay < np.inf):
+            raise ValueError(f"actuators.delay={self.delay!r} must be positive and finite")
         return self
 
 
 def delay_steps(delay: float, period: float) -> int:
     """N >= 1 with N h + h/2 nearest to ``delay``."""
     return max(1, int(round(delay / period - 0.5)))
+
+
+def delay_line(*, steps: int, size: int, period: float) -> LinearSystem:
+    """x[k+1] = (u, x_1..x_{N-1}),  y = x_N: the input N periods ago (DiscreteTimeDelay's
+    semantics, as a LinearSystem so that its default state can be set)."""
+    total = steps * size
+    A = np.eye(total, k=-size)
+    B = np.zeros((total, size))
+    B[:size] = np.eye(size)
+    C = np.zeros((size, total))
+    C[:, total - size:] = np.eye(size)
+    return LinearSystem(A=A, B=B, C=C, D=np.zeros((size, size)), time_period=period)
+
+
+def first_order_lag(*, time_constant: float, size: int) -> LinearSystem:
+    """x_dot = (u - x) / tau,  y = x (FirstOrderLowPassFilter's dynamics)."""
+    eye = np.eye(size)
+    return LinearSystem(A=-eye / time_constant, B=eye / time_constant, C=eye,
+                        D=np.zeros((size, size)))
 
 
 class Actuators(Diagram):
@@ -44,9 +64,12 @@ class Actuators(Diagram):
         - command
         output_ports:
         - applied
+
+    With ``trim`` given, every actuator state defaults to it (at rest at the trim).
     """
 
-    def __init__(self, *, config: ActuatorConfig, size: int, control_period: float):
+    def __init__(self, *, config: ActuatorConfig, size: int, control_period: float,
+                 trim: np.ndarray | None = None):
         super().__init__()
         config.validate()
         builder = DiagramBuilder()
@@ -54,12 +77,12 @@ class Actuators(Diagram):
         chain = []
         if config.delay_enabled:
             self.delay_steps = delay_steps(config.delay, control_period)
-            self.delay = builder.AddNamedSystem("delay", DiscreteTimeDelay(
-                control_period, self.delay_steps, size))
+            self.delay = builder.AddNamedSystem("delay", delay_line(
+                steps=self.delay_steps, size=size, period=control_period))
             chain.append(self.delay)
         if config.lag_enabled:
-            self.lag = builder.AddNamedSystem(
-                "lag", FirstOrderLowPassFilter(config.lag_time_constant, size))
+            self.lag = builder.AddNamedSystem("lag", first_order_lag(
+                time_constant=config.lag_time_constant, size=size))
             chain.append(self.lag)
         if not chain:
             chain.append(builder.AddNamedSystem("pass_through", PassThrough(size)))
@@ -69,14 +92,22 @@ class Actuators(Diagram):
         builder.ExportOutput(chain[-1].get_output_port(), "applied")
         builder.BuildInto(self)
         self.set_name("actuators")
+        if trim is not None:
+            for system, state in self._trim_states(trim):
+                system.configure_default_state(state)
 
-    def SetTrim(self, root_context, trim: np.ndarray) -> None:
-        """Starts every actuator state at ``trim`` (so nothing drops at t = 0)."""
+    def _trim_states(self, trim):
         trim = np.asarray(trim, dtype=float)
         if self.delay is not None:
-            context = self.delay.GetMyMutableContextFromRoot(root_context)
-            size = context.get_discrete_state_vector().size()
-            context.SetDiscreteState(np.tile(trim, size // trim.size))
+            yield self.delay, np.tile(trim, self.delay_steps)
         if self.lag is not None:
-            self.lag.set_initial_output_value(
-                self.lag.GetMyMutableContextFromRoot(root_context), trim)
+            yield self.lag, trim
+
+    def SetTrim(self, root_context, trim: np.ndarray) -> None:
+        """Sets every actuator state of ``root_context`` to ``trim``."""
+        for system, state in self._trim_states(trim):
+            context = system.GetMyMutableContextFromRoot(root_context)
+            if system is self.delay:
+                context.SetDiscreteState(state)
+            else:
+                context.SetContinuousState(state)

@@ -1,39 +1,63 @@
-"""DisturbanceSource: uniform random forces and torques on Drake's RandomSource."""
+"""DisturbanceSource: uniform random forces and torques, drawn from the scenario's seed
+when the diagram is built and replayed by Drake's C++ blocks (a trajectory source and a
+zero-order hold), so that every context of the diagram holds the same draw."""
 
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.common import RandomDistribution
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import AffineSystem, RandomSource
+from pydrake.systems.primitives import TrajectorySource, ZeroOrderHold
+from pydrake.trajectories import PiecewisePolynomial
+
+#: Separates the disturbance's random stream from the model-error factors' (same seed).
+DISTURBANCE_STREAM = 1
 
 
 @dataclass
 class DisturbanceConfig:
     enabled: bool = True
     # Bound |d_i| <= amplitude_i of (force on the base incl. the unactuated direction (N),
-    # torque on the base (N m), joint torques (N m)), base frame; one entry per channel.
+    # torque on the base (N m), joint torques (N m)), base frame: one entry per channel
+    # (6 + n), or 7 entries, the last one for every joint.
     amplitude: list[float] = field(
-        default_factory=lambda: [2.0, 2.0, 2.0, 0.2, 0.2, 0.2, 0.1, 0.1])
+        default_factory=lambda: [2.0, 2.0, 2.0, 0.2, 0.2, 0.2, 0.1])
     # Each sample is held this long (s).
     sample_interval: float = 0.01
 
+    def amplitudes(self, n: int) -> np.ndarray:
+        """The 6 + n channel bounds."""
+        amplitude = np.asarray(self.amplitude, dtype=float)
+        if amplitude.shape == (7,) and n != 1:
+            amplitude = np.concatenate([amplitude[:6], np.full(n, amplitude[6])])
+        return amplitude
+
     def validate(self, n: int) -> "DisturbanceConfig":
         amplitude = np.asarray(self.amplitude, dtype=float)
-        if amplitude.shape != (6 + n,) or np.any(amplitude < 0):
-            raise ValueError(f"disturbance.amplitude needs 6 + n = {6 + n} non-negative "
-                             f"entries, got {self.amplitude!r}")
-        if not self.sample_interval > 0:
+        if amplitude.shape not in ((6 + n,), (7,)) or np.any(~(amplitude >= 0)) \
+                or not np.all(np.isfinite(amplitude)):
+            raise ValueError(f"disturbance.amplitude={self.amplitude!r} needs 6 + n = "
+                             f"{6 + n} (or 7) finite non-negative entries")
+        if not (0 < self.sample_interval < math.inf):
             raise ValueError(f"disturbance.sample_interval={self.sample_interval!r} "
-                             "must be positive")
+                             "must be positive and finite")
         return self
 
 
+def disturbance_samples(config: DisturbanceConfig, n: int, seed: int,
+                        duration: float) -> np.ndarray:
+    """d_k = amplitude * U_k, U_k ~ uniform[-1, 1)^(6+n), one row per sample interval
+    covering [0, duration] (a function of the seed only)."""
+    amplitude = config.amplitudes(n)
+    count = int(math.floor(duration / config.sample_interval)) + 2
+    rng = np.random.default_rng([int(seed), DISTURBANCE_STREAM])
+    return amplitude * rng.uniform(-1.0, 1.0, size=(count, 6 + n))
+
+
 class DisturbanceSource(Diagram):
-    """d = amplitude * (2 U - 1), U ~ uniform[0, 1) from a RandomSource, held for
-    ``sample_interval``. Seed it with ``diagram.SetRandomContext(context,
-    RandomGenerator(seed))``.
+    """The samples of ``disturbance_samples``, each held for ``sample_interval``
+    (sample k over [k h, (k + 1) h)); after ``duration`` the last sample is held.
 
     .. pydrake_system::
 
@@ -42,18 +66,20 @@ class DisturbanceSource(Diagram):
         - disturbance
     """
 
-    def __init__(self, *, config: DisturbanceConfig, n: int):
+    def __init__(self, *, config: DisturbanceConfig, n: int, seed: int, duration: float):
         super().__init__()
         config.validate(n)
-        size = 6 + n
-        amplitude = np.asarray(config.amplitude, dtype=float)
+        samples = disturbance_samples(config, n, seed, duration)
+        h = config.sample_interval
+        # Breaks half an interval early, so the hold samples each value mid-segment.
+        breaks = h * (np.arange(len(samples) + 1) - 0.5)
+        trajectory = PiecewisePolynomial.ZeroOrderHold(
+            breaks, np.vstack([samples, samples[-1:]]).T)
         builder = DiagramBuilder()
-        uniform = builder.AddNamedSystem("uniform", RandomSource(
-            RandomDistribution.kUniform, size, config.sample_interval))
-        scale = builder.AddNamedSystem("scale", AffineSystem(
-            A=np.zeros((0, 0)), B=np.zeros((0, size)), f0=np.zeros(0),
-            C=np.zeros((size, 0)), D=np.diag(2.0 * amplitude), y0=-amplitude))
-        builder.Connect(uniform.get_output_port(), scale.get_input_port())
-        builder.ExportOutput(scale.get_output_port(), "disturbance")
+        source = builder.AddNamedSystem("samples", TrajectorySource(trajectory))
+        hold = builder.AddNamedSystem("hold", ZeroOrderHold(h, 6 + n))
+        builder.Connect(source.get_output_port(), hold.get_input_port())
+        builder.ExportOutput(hold.get_output_port(), "disturbance")
         builder.BuildInto(self)
         self.set_name("disturbance")
+        self.samples = samples

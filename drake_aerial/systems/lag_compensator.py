@@ -7,16 +7,20 @@ import numpy as np
 from pydrake.systems.primitives import LinearSystem
 
 
-def lag_compensator(*, lead: float, pole: float, size: int) -> LinearSystem:
+def lag_compensator(*, lead: float, pole: float, size: int,
+                    trim: np.ndarray | None = None) -> LinearSystem:
     """x_dot = (u - x) / T_pole,  y = (1 - r) x + r u,  r = T_lead / T_pole.
 
-    At rest (x = u) the output equals the input: a compensator started at the trim
-    (``set_trim``) adds nothing at t = 0."""
+    At rest (x = u) the output equals the input: a compensator started at the trim (its
+    default state when ``trim`` is given, or ``set_trim``) adds nothing at t = 0."""
     if not (lead > 0 and pole > 0):
         raise ValueError(f"lag compensator needs lead={lead!r} > 0 and pole={pole!r} > 0")
     ratio = lead / pole
     eye = np.eye(size)
-    return LinearSystem(A=-eye / pole, B=eye / pole, C=(1.0 - ratio) * eye, D=ratio * eye)
+    system = LinearSystem(A=-eye / pole, B=eye / pole, C=(1.0 - ratio) * eye, D=ratio * eye)
+    if trim is not None:
+        system.configure_default_state(np.asarray(trim, dtype=float))
+    return system
 
 
 def set_trim(system: LinearSystem, root_context, trim: np.ndarray) -> None:
