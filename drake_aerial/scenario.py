@@ -17,9 +17,9 @@ from pathlib import Path
 import numpy as np
 from pydrake.common.yaml import yaml_load, yaml_load_typed
 from pydrake.math import RollPitchYaw
-from pydrake.systems.analysis import SimulatorConfig
+from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
-from drake_aerial.control.config import ControllerConfig
+from drake_aerial.control.config import INFINITE_OK, ControllerConfig
 from drake_aerial.model.parameters import SHIPPED_MODELS, AerialManipulatorParameters
 from drake_aerial.model.plant import shipped_model_url
 from drake_aerial.model.uncertainty import UncertaintyConfig
@@ -27,9 +27,14 @@ from drake_aerial.systems.actuators import ActuatorConfig
 from drake_aerial.systems.disturbance import DisturbanceConfig
 from drake_aerial.planning.trajectories import (
     JointReference, ScrewTrajectory, WaypointTrajectory)
+from drake_aerial.validation import check_fields, check_positive
 
 SCENARIOS_FILE = Path(__file__).resolve().parent / "scenarios" / "scenarios.yaml"
 DEFAULT_SCENARIO_NAME = "paper"
+#: Seeds are unsigned 32-bit integers, as Drake's RandomGenerator takes them.
+MAX_SEED = 2**32 - 1
+#: More disturbance samples than this (duration / sample_interval) is surely a typo.
+MAX_DISTURBANCE_SAMPLES = 10**7
 
 
 @dataclass
@@ -41,7 +46,7 @@ class Scenario:
     # The desired end-effector pose h_t,d(t): !ScrewTrajectory or !WaypointTrajectory.
     trajectory: typing.Union[ScrewTrajectory, WaypointTrajectory] = field(
         default_factory=ScrewTrajectory)
-    # References r2,d..rn,d (rad), one per joint after the first.
+    # References r2,d..rn,d (rad): one per joint after the first, or one for all of them.
     joint_references: list[JointReference] = field(
         default_factory=lambda: [JointReference(value=0.2)])
     # Initial base origin p_WB (m) and attitude as roll-pitch-yaw (rad), paper section IV.
@@ -93,15 +98,30 @@ class Scenario:
     def initial_rotation(self) -> np.ndarray:
         return RollPitchYaw(self.initial_base_rpy).ToRotationMatrix().matrix()
 
+    def joint_reference_list(self, n: int) -> list[JointReference]:
+        """The n - 1 references of joints 2..n (a single entry serves every joint)."""
+        if len(self.joint_references) == 1:
+            return list(self.joint_references) * (n - 1)
+        return list(self.joint_references)
+
     def validate(self) -> "Scenario":
-        """Raises ValueError naming the first bad field."""
+        """Raises ValueError naming the first bad field; numpy scalars and arrays are
+        converted in place to the Python numbers and lists of the schema."""
+        check_fields(self, infinite_ok=INFINITE_OK)
+        _check_simulator_config(self.simulator_config)
         n = self.parameters().n
         self.trajectory.validate()
-        _positive("duration", self.duration)
-        _positive("plan_time_step", self.plan_time_step)
-        if len(self.joint_references) != n - 1:
+        check_positive("duration", self.duration)
+        check_positive("plan_time_step", self.plan_time_step)
+        check_positive("log_period", self.log_period)
+        if not self.metrics_window_start >= 0:
+            raise ValueError(f"metrics_window_start={self.metrics_window_start!r} must be "
+                             ">= 0")
+        if not 0 <= self.random_seed <= MAX_SEED:
+            raise ValueError(f"random_seed={self.random_seed!r} must be in [0, 2^32 - 1]")
+        if len(self.joint_references) not in (n - 1, 1):
             raise ValueError(f"joint_references has {len(self.joint_references)} entries; "
-                             f"model {self.model!r} needs n - 1 = {n - 1}")
+                             f"model {self.model!r} needs n - 1 = {n - 1} (or one for all)")
         if len(self.initial_joints) != n:
             raise ValueError(f"initial_joints has {len(self.initial_joints)} entries; "
                              f"model {self.model!r} needs n = {n}")
@@ -111,19 +131,34 @@ class Scenario:
             raise ValueError("actuators.delay_enabled needs controller.control_period > 0 "
                              "(the delay is whole control periods)")
         self.disturbance.validate(n)
+        if self.disturbance.enabled and (self.duration / self.disturbance.sample_interval
+                                         > MAX_DISTURBANCE_SAMPLES):
+            raise ValueError(f"duration={self.duration!r} over disturbance.sample_interval="
+                             f"{self.disturbance.sample_interval!r} needs more than "
+                             f"{MAX_DISTURBANCE_SAMPLES:.0e} disturbance samples")
         self.uncertainty.validate(n)
-        _positive("log_period", self.log_period)
         for name in ("initial_base_position", "initial_base_rpy",
                      "initial_base_angular_velocity"):
-            value = np.asarray(getattr(self, name), dtype=float)
-            if value.shape != (3,) or not np.all(np.isfinite(value)):
-                raise ValueError(f"{name}={getattr(self, name)!r} must be a finite 3-vector")
+            if len(getattr(self, name)) != 3:
+                raise ValueError(f"{name}={getattr(self, name)!r} must be a 3-vector")
         return self
 
 
-def _positive(name: str, value) -> None:
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-        raise ValueError(f"{name}={value!r} must be positive")
+def _check_simulator_config(config: SimulatorConfig) -> None:
+    """Drake asserts on (or hangs at) these; name them first."""
+    if not isinstance(config, SimulatorConfig):
+        raise ValueError(f"simulator_config must be a SimulatorConfig, got "
+                         f"{type(config).__name__}")
+    schemes = GetIntegrationSchemes()
+    if config.integration_scheme not in schemes:
+        raise ValueError(f"simulator_config.integration_scheme="
+                         f"{config.integration_scheme!r} is not one of {', '.join(schemes)}")
+    check_positive("simulator_config.accuracy", config.accuracy)
+    check_positive("simulator_config.max_step_size", config.max_step_size)
+    rate = config.target_realtime_rate
+    if not (math.isfinite(rate) and rate >= 0):
+        raise ValueError(f"simulator_config.target_realtime_rate={rate!r} must be a finite "
+                         "value >= 0 (0: as fast as possible)")
 
 
 def load_scenario(*, filename: str | Path | None = None, scenario_name: str | None = None,

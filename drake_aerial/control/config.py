@@ -5,6 +5,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from drake_aerial.validation import check_fields
+
+#: Settings where +inf means "off" (the paper's law), as dotted scenario paths.
+INFINITE_OK = frozenset({"controller.acceleration_limit", "controller.desired_rate_limit",
+                         "controller.desired_acceleration_limit"})
+
 
 @dataclass
 class ControllerConfig:
@@ -57,6 +63,10 @@ class ControllerConfig:
     control_period: float = 1.0 / 1024.0
 
     def validate(self, n: int) -> "ControllerConfig":
+        check_fields(self, "controller.", infinite_ok=INFINITE_OK)
+        if not self.control_period >= 0:
+            raise ValueError(f"controller.control_period={self.control_period!r} must be "
+                             ">= 0 (0: continuous)")
         for name in ("kp", "kv"):
             value = np.asarray(getattr(self, name), dtype=float)
             if value.shape != (3,) or np.any(value <= 0):
@@ -88,9 +98,6 @@ class ControllerConfig:
         for name in ("k_xi", "k_omega"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"controller.{name}={getattr(self, name)!r} must be positive")
-        if not self.control_period >= 0:
-            raise ValueError(f"controller.control_period={self.control_period!r} must be "
-                             ">= 0 (0: continuous)")
         if not self.lag_compensation_lead >= 0:
             raise ValueError(f"controller.lag_compensation_lead="
                              f"{self.lag_compensation_lead!r} must be >= 0 (0: off)")

@@ -11,6 +11,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from drake_aerial.validation import check_positive
+
 #: How far joint 1 may sit from the base COM (m) before the model is rejected.
 JOINT1_OFFSET_TOLERANCE = 1e-12
 #: How far from 1 the norm of an axis may be.
@@ -77,21 +79,21 @@ class AerialManipulatorParameters:
         bodies = [("base", self.base)] + [
             (f"links[{i}]", link) for i, link in enumerate(self.links)]
         for name, body in bodies:
-            _check_positive(f"{name}.mass", body.mass)
+            check_positive(f"{name}.mass", body.mass)
             _check_inertia(f"{name}.inertia", body.inertia)
         com = _vector3("base.com", self.base.com)
         if np.linalg.norm(com) > JOINT1_OFFSET_TOLERANCE:
             raise ValueError(
                 f"joint 1 must sit at the base COM, but base.com={com.tolist()} m")
         for i, link in enumerate(self.links):
-            _check_positive(f"links[{i}].length", link.length)
+            check_positive(f"links[{i}].length", link.length)
             _unit_vector(f"links[{i}].joint_axis", link.joint_axis)
         z1_perp = _unit_vector("z1_perp", self.z1_perp)
         if abs(float(z1_perp @ self.z1)) > AXIS_NORM_TOLERANCE:
             raise ValueError(
                 f"z1_perp={list(self.z1_perp)} must be perpendicular to joint 1's axis "
                 f"z1={list(self.links[0].joint_axis)}")
-        _check_positive("gravity", self.gravity)
+        check_positive("gravity", self.gravity)
         return self
 
     def scaled(self, factors) -> "AerialManipulatorParameters":
@@ -111,11 +113,6 @@ class AerialManipulatorParameters:
             body.mass = body.mass * f[0]
             body.inertia = [i * s for i, s in zip(body.inertia, f[1:])]
         return copy.validate()
-
-
-def _check_positive(name: str, value) -> None:
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-        raise ValueError(f"{name}={value!r} must be positive (and finite)")
 
 
 def _vector3(name: str, value) -> np.ndarray:

@@ -20,6 +20,9 @@ from drake_aerial.planning.trajectories import FlatOutput
 
 #: Below this value of |(F_d - m g) x R0 z1| / |F_d - m g|, Theorem 1 is singular.
 FORCE_MARGIN_MIN = 1e-6
+#: Below this fraction of the weight m |g|, the net force F_d - m g is taken as zero: the
+#: base attitude it fixes (eqs. 15-18) is undefined there and flips by 180 deg across it.
+NET_FORCE_MIN_FRACTION = 1e-3
 
 
 def _at(time) -> str:
@@ -84,6 +87,13 @@ def end_effector_from_y2(parameters: AerialManipulatorParameters, p, R0l, r1a, r
     return R1 @ geometry.Q[-1], p_WB + R1 @ geometry.p_ee
 
 
+def zero_net_force(norm: float, time=None) -> SingularConfigurationError:
+    """The one-line error of a vanishing net force F_d - m g."""
+    return SingularConfigurationError(
+        f"the net force F_d - m g vanishes{_at(time)} (|F_d - m g| = {norm:.3g} N): the "
+        "base attitude is undefined there (a fall at or faster than gravity)")
+
+
 def theorem1_singular(margin: float, time=None) -> SingularConfigurationError:
     """The one-line error of a base force below FORCE_MARGIN_MIN."""
     return SingularConfigurationError(
@@ -110,6 +120,9 @@ def base_force(parameters: AerialManipulatorParameters, R0l: Jet, F_d: Jet, *,
     f_perp, along, F0_z1perp, F0_B, margin = jet_kernels.base_force(
         R0l.c, F_d.c, parameters.z1, np.asarray(parameters.z1_perp, float), gravity_force,
         FORCE_MARGIN_MIN)
+    net_force = float(np.linalg.norm(F_d.value - gravity_force))
+    if not net_force >= NET_FORCE_MIN_FRACTION * parameters.total_mass * parameters.gravity:
+        raise zero_net_force(net_force, time)
     if margin < FORCE_MARGIN_MIN:
         raise theorem1_singular(margin, time)
     return BaseForce(f_perp=Jet(f_perp), F0_z1=Jet(along), F0_z1perp=Jet(F0_z1perp),

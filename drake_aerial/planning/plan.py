@@ -13,6 +13,7 @@ from drake_aerial.atomic import atomic_path
 from drake_aerial.dynamics.decomposition import DynamicsDecomposition
 from drake_aerial.dynamics.feedforward import feedforward_input
 from drake_aerial.model.plant import make_plant
+from drake_aerial.math.so3 import SingularConfigurationError
 from drake_aerial.planning.flatness import flatness_inverse, initial_branches
 from drake_aerial.planning.trajectories import evaluate_flat_output
 from drake_aerial.scenario import Scenario
@@ -58,13 +59,20 @@ def compute_plan(scenario: Scenario, *, time_step: float | None = None) -> Plan:
     decomposition = DynamicsDecomposition(plant, n)
     r1a_branch, phi_branch = initial_branches(
         parameters, scenario.initial_rotation(), scenario.initial_joints)
-    rows, previous_quaternion = [], None
+    rows, previous_quaternion, previous_net_force = [], None, None
+    references = scenario.joint_reference_list(n)
     for t in times:
-        flat = evaluate_flat_output(scenario.trajectory, scenario.joint_references, t)
+        flat = evaluate_flat_output(scenario.trajectory, references, t)
         reference = flatness_inverse(parameters, flat, r1a_branch=r1a_branch,
                                      phi_branch=phi_branch)
         r1a_branch, phi_branch = float(reference.r1a.value), float(reference.phi.value)
         F0, tau0, tau_r = feedforward_input(decomposition, reference)
+        net_force = reference.R_WB @ reference.F0_B  # = F_d - m g
+        if previous_net_force is not None and float(net_force @ previous_net_force) < 0:
+            raise SingularConfigurationError(
+                f"the net force F_d - m g passes through zero between t={times[len(rows) - 1]:.6g}"
+                f" and t={t:.6g} s (it reverses): the base attitude would flip by 180 deg")
+        previous_net_force = net_force
         quaternion = _quaternion_wxyz(reference.R_WB, previous_quaternion)
         previous_quaternion = quaternion
         rows.append(np.concatenate([
@@ -90,6 +98,9 @@ def summary_lines(plan: Plan) -> list[str]:
     for name in ("margin_tilt", "margin_force"):
         i = int(np.argmin(plan.column(name)))
         lines.append(f"  min {name:<13} {plan.column(name)[i]:10.4g}   at t = {t[i]:.3f} s")
+    net_force = np.hypot(plan.column("F0_z1"), plan.column("F0_z1perp"))  # |F_d - m g|
+    i = int(np.argmin(net_force))
+    lines.append(f"  min |F_d - m g|   {net_force[i]:10.4g} N at t = {t[i]:.3f} s")
     for name in plan.columns:
         if name.startswith(("F0_", "tau0_", "tau_r_")):
             i = int(np.argmax(np.abs(plan.column(name))))

@@ -51,9 +51,10 @@ class ScrewTrajectory:
     def validate(self) -> "ScrewTrajectory":
         axis = np.asarray(self.attitude_axis, dtype=float)
         if axis.shape != (3,) or not np.linalg.norm(axis) > 1e-12:
-            raise ValueError(f"attitude_axis={self.attitude_axis!r} must be a nonzero 3-vector")
+            raise ValueError(f"trajectory.attitude_axis={self.attitude_axis!r} must be a "
+                             "nonzero 3-vector")
         if self.handedness not in (1.0, -1.0):
-            raise ValueError(f"handedness={self.handedness!r} must be +1 or -1")
+            raise ValueError(f"trajectory.handedness={self.handedness!r} must be +1 or -1")
         return self
 
     def pose(self, t: float, order: int = FLAT_ORDER) -> tuple[Jet, Jet]:
@@ -106,11 +107,12 @@ class WaypointTrajectory:
     def validate(self) -> "WaypointTrajectory":
         times = np.asarray(self.times, dtype=float)
         if times.ndim != 1 or times.size < 2 or np.any(np.diff(times) <= 0):
-            raise ValueError(f"times={self.times!r} must be >= 2 strictly increasing values")
+            raise ValueError(f"trajectory.times={self.times!r} must be >= 2 strictly "
+                             "increasing values")
         for name in ("positions", "rpy"):
             value = np.asarray(getattr(self, name), dtype=float)
             if value.shape != (times.size, 3) or not np.all(np.isfinite(value)):
-                raise ValueError(f"{name} must hold one finite 3-vector per time "
+                raise ValueError(f"trajectory.{name} must hold one finite 3-vector per time "
                                  f"({times.size}), got shape {value.shape}")
         return self
 

@@ -192,7 +192,7 @@ def build_diagram(scenario: Scenario) -> ClosedLoop:
     plant.SetDefaultPositions(q0)
     trim = hover_trim(controller_parameters, q0)
     source = builder.AddNamedSystem("flat_output_trajectory", FlatOutputTrajectorySource(
-        pose_trajectory=scenario.trajectory, joint_references=scenario.joint_references))
+        pose_trajectory=scenario.trajectory, joint_references=scenario.joint_reference_list(parameters.n)))
     # r1a,d and phi start on the branches nearest the actual configuration.
     r1a0, phi0 = initial_branches(parameters, scenario.initial_rotation(),
                                   scenario.initial_joints)

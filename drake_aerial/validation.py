@@ -1,0 +1,89 @@
+"""Checks shared by the typed configurations: one-line ValueErrors that name the field.
+
+``check_fields`` walks a dataclass tree against its type hints before any field-specific
+check runs, so that a NaN is reported as a NaN in the field that holds it, a string where
+a number belongs as such, and numpy scalars and arrays are accepted (converted in place to
+the Python floats, ints and lists the YAML schema declares).
+"""
+
+import dataclasses
+import math
+import numbers
+import types
+import typing
+
+import numpy as np
+
+
+def check_positive(name: str, value) -> None:
+    """A finite number > 0 (bools are not numbers here)."""
+    if not (_is_real(value) and math.isfinite(value) and value > 0):
+        raise ValueError(f"{name}={value!r} must be positive and finite")
+
+
+def _is_real(value) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+
+
+def check_fields(obj, path: str = "", *, infinite_ok: frozenset = frozenset()):
+    """Type, NaN and infinity checks of every field of the dataclass ``obj`` (recursive).
+
+    ``infinite_ok`` holds the dotted paths of the fields where +inf means "off"."""
+    hints = typing.get_type_hints(type(obj))
+    for f in dataclasses.fields(obj):
+        name = f"{path}{f.name}"
+        value = _checked(getattr(obj, f.name), hints[f.name], name, infinite_ok)
+        setattr(obj, f.name, value)
+    return obj
+
+
+def _checked(value, hint, name: str, infinite_ok):
+    origin = typing.get_origin(hint)
+    if origin in (typing.Union, types.UnionType):
+        options = typing.get_args(hint)
+        if value is None and type(None) in options:
+            return None
+        for option in options:
+            if isinstance(option, type) and dataclasses.is_dataclass(option) \
+                    and isinstance(value, option):
+                return check_fields(value, f"{name}.", infinite_ok=infinite_ok)
+        names = ", ".join(getattr(o, "__name__", str(o)) for o in options)
+        raise ValueError(f"{name} must be one of {names}, got {type(value).__name__}")
+    if origin is list:
+        if isinstance(value, np.ndarray):
+            value = value.tolist()
+        if not isinstance(value, (list, tuple)):
+            raise ValueError(f"{name}={value!r} must be a list")
+        (item,) = typing.get_args(hint)
+        return [_checked(v, item, f"{name}[{i}]", infinite_ok) for i, v in enumerate(value)]
+    if hint is float:
+        if not _is_real(value):
+            raise ValueError(f"{name}={value!r} must be a number")
+        value = float(value)
+        if math.isnan(value):
+            raise ValueError(f"{name} is NaN")
+        if math.isinf(value) and not (value > 0 and _root(name) in infinite_ok):
+            raise ValueError(f"{name}={value!r} must be finite")
+        return value
+    if hint is int:
+        if not (isinstance(value, numbers.Integral) and not isinstance(value, (bool, np.bool_))):
+            raise ValueError(f"{name}={value!r} must be an integer")
+        return int(value)
+    if hint is bool:
+        if not isinstance(value, (bool, np.bool_)):
+            raise ValueError(f"{name}={value!r} must be true or false")
+        return bool(value)
+    if hint is str:
+        if not isinstance(value, str):
+            raise ValueError(f"{name}={value!r} must be a string")
+        return value
+    if isinstance(hint, type) and dataclasses.is_dataclass(hint):
+        if not isinstance(value, hint):
+            raise ValueError(f"{name} must be a {hint.__name__}, got {type(value).__name__}")
+        return check_fields(value, f"{name}.", infinite_ok=infinite_ok)
+    return value  # other (Drake) types are checked by their owners
+
+
+def _root(name: str) -> str:
+    """'a.b[2]' -> 'a.b' (an infinite entry of a list is judged by the list's name)."""
+    return name.split("[")[0]
