@@ -101,3 +101,31 @@ def test_bad_closed_loop_input_exits_2(tmp_path, text, message):
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0], result.stderr
     assert not out.exists()
+
+
+def test_default_context_is_the_scenarios_start():
+    """A plain Simulator needs no set-up: the default context holds the initial
+    configuration, the trim in every actuator state and the seeded disturbance."""
+    from pydrake.systems.analysis import Simulator
+    from drake_aerial.systems.disturbance import disturbance_samples
+    scenario = load_scenario(scenario_text="{duration: 0.05, random_seed: 5}")
+    closed_loop = build_diagram(scenario)
+    build_diagram(scenario)  # another diagram in the process changes nothing
+    simulator = Simulator(closed_loop.diagram)
+    simulator.Initialize()
+    context = simulator.get_context()
+    plant = closed_loop.plant
+    q0, v0 = initial_plant_state(scenario)
+    np.testing.assert_array_equal(plant.GetPositions(plant.GetMyContextFromRoot(context)), q0)
+    actuators = closed_loop.actuation.actuators
+    applied = actuators.GetOutputPort("applied").Eval(
+        actuators.GetMyContextFromRoot(context))
+    np.testing.assert_allclose(applied, hover_trim(closed_loop.controller_parameters, q0),
+                               rtol=1e-14)
+    disturbance = closed_loop.actuation.disturbance
+    first = disturbance.get_output_port().Eval(disturbance.GetMyContextFromRoot(context))
+    expected = disturbance_samples(scenario.disturbance, 2, 5, scenario.duration)
+    np.testing.assert_array_equal(first, expected[0])
+    simulator.AdvanceTo(0.025)
+    np.testing.assert_array_equal(disturbance.get_output_port().Eval(
+        disturbance.GetMyContextFromRoot(context)), expected[2])

@@ -141,7 +141,7 @@ def _check_inertia(name: str, inertia) -> None:
 
 
 def paper_parameters() -> AerialManipulatorParameters:
-    """DESIGN.md section 4: the paper's two-joint example in Drake's z-up frames."""
+    """The paper's two-joint example in Drake's z-up frames (docs/design.md §3)."""
     axis = [0.0, -1.0, 0.0]
     return AerialManipulatorParameters(
         base=BaseParameters(),

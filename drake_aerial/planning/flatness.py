@@ -167,7 +167,7 @@ def base_attitude_from_force(parameters: AerialManipulatorParameters, R0l: Jet, 
 class Reference:
     """The reference at one time: state, accelerations and base force (SI, z-up world).
 
-    Velocities follow DESIGN.md: base angular velocity in the base frame, base-origin
+    Velocities as in docs/design.md §2: base angular velocity in the base frame, base-origin
     velocity in the world.
     """
     t: float

@@ -32,7 +32,7 @@ class ScrewTrajectory:
     """p_t = offset + (radius cos(w t), handedness radius sin(w t), climb_rate t),
     R_t = exp((attitude_rate t + attitude_phase) hat(a)), a = attitude_axis / |.|.
 
-    The defaults are the paper's example in Drake's z-up world (DESIGN.md section 3).
+    The defaults are the paper's example in Drake's z-up world (docs/design.md §2).
     """
     # Circle radius (m) and angular rate (rad/s).
     radius: float = 2.0

@@ -1,7 +1,7 @@
 # Shipped scenarios. Each top-level key is a scenario name for --scenario_name; fields
 # left out take the defaults of drake_aerial.scenario.Scenario (the paper's example).
 
-# The paper's numerical example (section IV, DESIGN.md section 4), in Drake's z-up frames,
+# The paper's numerical example (section IV; docs/design.md §3), in Drake's z-up frames,
 # with everything on: 41 ms lag, 1.5 ms delay, random disturbances, 20 % model error.
 # Gains: see README "Gains".
 paper:
@@ -21,9 +21,25 @@ paper:
     lag_compensation_lead: 0.041
     lag_compensation_pole: 0.01
 
-# The three-joint arm (joints 2 and 3 with non-parallel axes) on the paper's screw.
+# The three-joint arm (joints 2 and 3 with non-parallel axes) on the paper's screw, with
+# the paper's perturbations and the paper's gains; the third joint channel is damped less
+# (lighter link). Stiffer joint gains (k_r 3) lose the attitude under the lag.
 three_joint:
   model: three_joint
+  controller:
+    kp: [36.0, 36.0, 36.0]
+    kv: [12.0, 12.0, 12.0]
+    ki: [20.0, 20.0, 20.0]
+    k_xi: 20.0
+    k_omega: 3.0
+    k_r: [2.0]
+    k_rdot: [0.12, 0.08, 0.06]
+    ki_r: [2.0]
+    acceleration_limit: 8.0
+    desired_rate_limit: 10.0
+    desired_acceleration_limit: 100.0
+    lag_compensation_lead: 0.041
+    lag_compensation_pole: 0.01
   joint_references:
     - {value: 0.3, amplitude: 0.2, frequency: 0.25}
     - {value: -0.2}

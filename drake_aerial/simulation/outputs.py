@@ -134,8 +134,9 @@ def metrics(result: SimulationResult, series: dict) -> dict:
         },
         "condition_28": condition_28(result, series),
         "sim_time_s": float(result.sim_time),
-        "wall_time_s": float(result.wall_time),
-        "realtime_factor": float(result.sim_time / result.wall_time),
+        "wall_time_s": None if result.wall_time is None else float(result.wall_time),
+        "realtime_factor": (None if not result.wall_time
+                            else float(result.sim_time / result.wall_time)),
     }
 
 

@@ -27,8 +27,8 @@ class SimulationResult:
     jumps: tuple          # ((time, |xi_e| before), ...)
     diverged: bool
     sim_time: float
-    wall_time: float
-    simulator: Simulator  # holds the final context, for inspection
+    wall_time: float | None  # None when the caller ran the simulator itself
+    simulator: Simulator     # holds the final context, for inspection
 
 
 class DivergenceMonitor:
@@ -81,11 +81,17 @@ def simulate(scenario: Scenario, *, closed_loop: ClosedLoop | None = None) -> Si
         raise ValueError("closed_loop was built from another scenario; build it with "
                          "build_diagram(scenario)")
     simulator, monitor = make_simulator(closed_loop)
-    context = simulator.get_mutable_context()
     start = wallclock.perf_counter()
     simulator.Initialize()
     simulator.AdvanceTo(scenario.duration)
     wall = wallclock.perf_counter() - start
+    return collect_result(closed_loop, simulator, wall_time=wall, diverged=monitor.diverged)
+
+
+def collect_result(closed_loop: ClosedLoop, simulator: Simulator, *,
+                   wall_time: float | None = None, diverged: bool = False) -> SimulationResult:
+    """The logs and jumps of a simulator that has run ``closed_loop.diagram``."""
+    context = simulator.get_context()
     logs = {}
     for name, logger in closed_loop.loggers.items():
         log = logger.FindLog(context)
@@ -93,5 +99,5 @@ def simulate(scenario: Scenario, *, closed_loop: ClosedLoop | None = None) -> Si
     shape = closed_loop.controller.shape
     jumps = shape.jumps(shape.GetMyContextFromRoot(context))
     return SimulationResult(closed_loop=closed_loop, logs=logs, jumps=jumps,
-                            diverged=monitor.diverged, sim_time=context.get_time(),
-                            wall_time=wall, simulator=simulator)
+                            diverged=diverged, sim_time=context.get_time(),
+                            wall_time=wall_time, simulator=simulator)

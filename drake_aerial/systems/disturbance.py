@@ -1,6 +1,7 @@
 """DisturbanceSource: uniform random forces and torques, drawn from the scenario's seed
 when the diagram is built and replayed by Drake's C++ blocks (a trajectory source and a
-zero-order hold), so that every context of the diagram holds the same draw."""
+sample-and-hold), so that every context of the diagram, default ones included, holds the
+same draw."""
 
 
 import math
@@ -8,8 +9,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import TrajectorySource, ZeroOrderHold
+from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
+
+from drake_aerial.systems.actuators import delay_line
 
 #: Separates the disturbance's random stream from the model-error factors' (same seed).
 DISTURBANCE_STREAM = 1
@@ -77,7 +80,9 @@ class DisturbanceSource(Diagram):
             breaks, np.vstack([samples, samples[-1:]]).T)
         builder = DiagramBuilder()
         source = builder.AddNamedSystem("samples", TrajectorySource(trajectory))
-        hold = builder.AddNamedSystem("hold", ZeroOrderHold(h, 6 + n))
+        # A one-period delay line is a zero-order hold whose default state can be set.
+        hold = builder.AddNamedSystem("hold", delay_line(steps=1, size=6 + n, period=h))
+        hold.configure_default_state(samples[0])
         builder.Connect(source.get_output_port(), hold.get_input_port())
         builder.ExportOutput(hold.get_output_port(), "disturbance")
         builder.BuildInto(self)
