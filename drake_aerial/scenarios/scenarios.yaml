@@ -22,8 +22,9 @@ paper:
     lag_compensation_pole: 0.01
 
 # The three-joint arm (joints 2 and 3 with non-parallel axes) on the paper's screw, with
-# the paper's perturbations and the paper's gains; the third joint channel is damped less
-# (lighter link). Stiffer joint gains (k_r 3) lose the attitude under the lag.
+# the paper's perturbations and the paper's gains but for the third, lighter joint channel
+# (softer, less damped: seed 0 1.8 cm / 2.3 deg against 2.7 cm / 4.2 deg with the paper's
+# k_r = 2 there). Stiffer joint gains (k_r = 3) lose the attitude under the lag.
 three_joint:
   model: three_joint
   controller:
@@ -32,8 +33,8 @@ three_joint:
     ki: [20.0, 20.0, 20.0]
     k_xi: 20.0
     k_omega: 3.0
-    k_r: [2.0]
-    k_rdot: [0.12, 0.08, 0.06]
+    k_r: [2.0, 2.0, 1.0]
+    k_rdot: [0.12, 0.08, 0.04]
     ki_r: [2.0]
     acceleration_limit: 8.0
     desired_rate_limit: 10.0
