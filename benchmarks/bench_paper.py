@@ -278,7 +278,7 @@ def main():
     for n, cost in results["control_tick_cost_s"].items():
         print(f"control tick, n = {n}: {cost * 1e3:.3f} ms")
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(results, indent=2) + "\n")
+    args.out.write_text(json.dumps(results, indent=2, allow_nan=False) + "\n")
     print(f"wrote {args.out}")
     assert math.isfinite(results["ratio_wall_paper_over_floor"])
 

@@ -1,101 +1,185 @@
 """The `drake-aerial` command: `plan` a reference along a scenario's trajectory,
-`simulate` the closed loop, or export the `diagram` graphs.
+`simulate` the closed loop, export the `diagram` graphs, or `sweep` a scenario over seeds.
 
 Scenarios are read as in Drake's hardware_sim: the named scenario from a YAML file (by
-default the shipped one), then --scenario_text on top. Errors print one line and exit 2.
+default the shipped one), then --scenario_text on top.
+
+Every command publishes its files in --out as one set: after a kill at any moment the
+folder holds the previous complete set or the new one, never a mix and never a temporary
+file (the new set is written into a staging folder beside it, then swapped in with one
+rename; see drake_aerial/atomic.py). Files of the folder that the command does not write
+are kept. A second run into a folder in use is refused.
+
+Exit status:
+  0    the run went to the end
+  2    bad input, or an unusable --out (not creatable, not writable, a file in the way,
+       or in use by another run): one line naming the flag or field and the value;
+       nothing is written
+  3    the run diverged (simulate, or any seed of a sweep): the outputs are written and
+       say so ("diverged": true)
+  130  interrupted by SIGINT (Ctrl-C), 143 by SIGTERM: one line; sweep workers are
+       ended; the folder keeps its previous set
 """
 
 import argparse
+import signal
 import sys
 from pathlib import Path
 
-from drake_aerial.scenario import SCENARIOS_FILE, load_scenario
+from drake_aerial.atomic import Staging, atomic_path, check_output_file, publish
+
+EXIT_OK, EXIT_BAD_INPUT, EXIT_DIVERGED = 0, 2, 3  # and 128 + the signal's number
+#: Drake's RandomGenerator takes a 32-bit unsigned seed.
+MAX_SEED = 2**32 - 1
+
+
+class _Interrupted(BaseException):
+    """Raised by the SIGINT/SIGTERM handler, so that every cleanup runs on the way out."""
+
+
+#: The interrupting signals received. A library (numba, pybind11) may wrap the handler's
+#: exception in one of its own, so the interruption is read from here, not its type.
+_received: list[int] = []
+
+
+def _on_signal(signum, frame):
+    _received.append(signum)
+    if len(_received) == 1:  # a second signal lets the first one's cleanup finish
+        raise _Interrupted(signum)
+
+
+def _catch_interrupts() -> dict:
+    """Installs the handler for SIGTERM and SIGINT (unless SIGINT is ignored, as for a
+    background job); returns the handlers it replaced."""
+    _received.clear()
+    previous = {signal.SIGTERM: signal.signal(signal.SIGTERM, _on_signal)}
+    if signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:
+        previous[signal.SIGINT] = signal.signal(signal.SIGINT, _on_signal)
+    return previous
 
 
 def _add_scenario_flags(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--scenario_file", default=str(SCENARIOS_FILE),
+    parser.add_argument("--scenario_file", default=None,
                         help="YAML file of named scenarios (default: the shipped one)")
     parser.add_argument("--scenario_name", default="paper",
                         help="scenario to read from --scenario_file (default: paper)")
     parser.add_argument("--scenario_text", default="{}",
                         help="YAML overrides applied on top of the named scenario")
-    parser.add_argument("--out", type=Path, required=True, help="output directory")
+    parser.add_argument("--out", type=Path, required=True,
+                        help="output folder (its set of files is replaced as a whole)")
 
 
 def _load(args):
+    from drake_aerial.scenario import load_scenario
     return load_scenario(filename=args.scenario_file, scenario_name=args.scenario_name,
                          scenario_text=args.scenario_text)
+
+
+def _wrote(staging: Staging, paths) -> str:
+    return ", ".join(str(staging.final(p)) for p in paths)
 
 
 def run_plan(args) -> int:
     from drake_aerial.planning.plan import compute_plan, summary_lines, write_plan
     scenario = _load(args)
-    plan = compute_plan(scenario, time_step=args.time_step)
-    csv_path, png_path = write_plan(plan, args.out)
+    with publish(args.out, owned={"plan.csv", "plan.png"}) as staging:
+        plan = compute_plan(scenario, time_step=args.time_step)
+        paths = write_plan(plan, staging.folder)
     model = "custom" if scenario.custom_model is not None else scenario.model
     print(f"planned {len(plan.data)} samples of scenario {args.scenario_name!r} "
           f"(model {model!r}, {scenario.duration:g} s)")
     print("\n".join(summary_lines(plan)))
-    print(f"wrote {csv_path} and {png_path}")
-    return 0
+    print(f"wrote {_wrote(staging, paths)}")
+    return EXIT_OK
 
 
 def run_simulate(args) -> int:
     from drake_aerial.simulation.diagram import build_diagram
+    from drake_aerial.simulation.figures import write_figures
+    from drake_aerial.simulation.graphs import diagram_dot
     from drake_aerial.simulation.outputs import (
         metrics, summary_table, time_series, write_outputs)
     from drake_aerial.simulation.run import simulate
     scenario = _load(args)
-    closed_loop = build_diagram(scenario)
-    if args.graphviz is not None:
-        from drake_aerial.simulation.graphs import write_graph
-        write_graph(closed_loop.diagram, args.graphviz)
-    result = simulate(scenario, closed_loop=closed_loop)
-    series = time_series(result)
-    values = metrics(result, series)
-    paths = write_outputs(series, values, args.out)
-    try:
-        from drake_aerial.simulation.figures import write_figures
-    except ImportError:  # figures not available in this build
-        figures = []
-    else:
-        figures = write_figures(series, args.out / "figures")
+    graphviz = None if args.graphviz is None else check_output_file(args.graphviz,
+                                                                    "--graphviz")
+    with publish(args.out, owned={"metrics.json", "log.npz", "figures"}) as staging:
+        closed_loop = build_diagram(scenario)
+        result = simulate(scenario, closed_loop=closed_loop)
+        series = time_series(result)
+        values = metrics(result, series)
+        paths = write_outputs(series, values, staging.folder)
+        figures = write_figures(series, staging.folder / "figures")
+        if graphviz is not None:  # in the set if inside --out, else replaced on its own
+            with atomic_path(staging.place(graphviz)) as tmp:
+                Path(tmp).write_text(diagram_dot(closed_loop.diagram))
     print(f"simulated scenario {args.scenario_name!r} for {values['sim_time_s']:g} s")
     print(summary_table(values))
-    print(f"wrote {', '.join(str(p) for p in paths)} and {len(figures)} figures in "
-          f"{args.out / 'figures'}")
-    return 0
+    print(f"wrote {_wrote(staging, paths)} and {len(figures)} figures in "
+          f"{staging.final(staging.folder / 'figures')}")
+    if result.diverged:
+        print(f"the run diverged at t = {result.sim_time:g} s", file=sys.stderr)
+        return EXIT_DIVERGED
+    return EXIT_OK
+
+
+DIAGRAM_FILES = {f"{stem}.{ext}" for stem in ("paper_closed_loop", "paper_controller")
+                 for ext in ("dot", "svg")}
 
 
 def run_diagram(args) -> int:
     from drake_aerial.simulation.diagram import build_diagram
     from drake_aerial.simulation.graphs import write_paper_graphs
-    closed_loop = build_diagram(_load(args))
-    written = write_paper_graphs(closed_loop, args.out, svg=not args.no_svg)
-    print("wrote " + ", ".join(str(p) for p in written))
-    return 0
+    scenario = _load(args)
+    with publish(args.out, owned=DIAGRAM_FILES) as staging:
+        written = write_paper_graphs(build_diagram(scenario), staging.folder,
+                                     svg=not args.no_svg)
+    print(f"wrote {_wrote(staging, written)}")
+    return EXIT_OK
 
 
 def _seeds(text: str) -> list[int]:
-    """'0..9' or '0,3,5'."""
-    if ".." in text:
-        first, last = text.split("..")
-        return list(range(int(first), int(last) + 1))
-    return [int(part) for part in text.split(",")]
+    """'0..9' or '0,3,5': integers in Drake's seed range, at least one."""
+    try:
+        if ".." in text:
+            first, last = text.split("..")
+            seeds = list(range(int(first), int(last) + 1))
+        else:
+            seeds = [int(part) for part in text.split(",")]
+    except ValueError:
+        raise ValueError(f"--seeds={text!r} must be 'FIRST..LAST' or 'A,B,C' of integers") \
+            from None
+    if not seeds:
+        raise ValueError(f"--seeds={text!r} is an empty range (FIRST > LAST)")
+    bad = [seed for seed in seeds if not 0 <= seed <= MAX_SEED]
+    if bad:
+        raise ValueError(f"--seeds={text!r}: seed {bad[0]} is outside [0, {MAX_SEED}]")
+    return seeds
 
 
 def run_sweep(args) -> int:
     from drake_aerial.simulation.sweep import run_sweep as sweep, sweep_table, write_sweep
     _load(args)  # bad input fails here, before any worker starts
-    rows = sweep(filename=args.scenario_file, scenario_name=args.scenario_name,
-                 scenario_text=args.scenario_text, seeds=_seeds(args.seeds), jobs=args.jobs)
+    seeds = _seeds(args.seeds)
+    if args.jobs < 1:
+        raise ValueError(f"--jobs={args.jobs} must be at least 1")
+    with publish(args.out, owned={"sweep.json"}) as staging:
+        rows = sweep(filename=args.scenario_file, scenario_name=args.scenario_name,
+                     scenario_text=args.scenario_text, seeds=seeds,
+                     jobs=min(args.jobs, len(seeds)))
+        path = write_sweep(rows, staging.folder / "sweep.json")
     print(sweep_table(rows))
-    print(f"wrote {write_sweep(rows, args.out / 'sweep.json')}")
-    return 0
+    print(f"wrote {staging.final(path)}")
+    diverged = [row["seed"] for row in rows if row["diverged"]]
+    if diverged:
+        print(f"diverged: seeds {diverged}", file=sys.stderr)
+        return EXIT_DIVERGED
+    return EXIT_OK
 
 
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="drake-aerial", description=__doc__)
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="drake-aerial", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
     commands = parser.add_subparsers(dest="command", required=True)
     plan = commands.add_parser("plan", help="reference state and feed-forward input")
     _add_scenario_flags(plan)
@@ -112,17 +196,34 @@ def main(argv=None) -> int:
     _add_scenario_flags(diagram)
     diagram.add_argument("--no_svg", action="store_true", help="write DOT only")
     diagram.set_defaults(run=run_diagram)
-    sweep = commands.add_parser("sweep", help="one scenario over many seeds (robustness)")
+    sweep = commands.add_parser("sweep", help="one scenario over many seeds (robustness); "
+                                              "exit 3 if any seed diverged")
     _add_scenario_flags(sweep)
-    sweep.add_argument("--seeds", default="0..9", help="'0..9' or '0,3,5' (default 0..9)")
-    sweep.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
+    sweep.add_argument("--seeds", default="0..9",
+                       help=f"'0..9' or '0,3,5', each in [0, {MAX_SEED}] (default 0..9)")
+    sweep.add_argument("--jobs", type=int, default=2,
+                       help="worker processes, at most one per seed (default 2)")
     sweep.set_defaults(run=run_sweep)
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
+    previous = _catch_interrupts()
     try:
         return args.run(args)
-    except (ValueError, OSError) as e:  # SingularConfigurationError is a ValueError
-        print(f"drake-aerial {args.command}: error: {e}", file=sys.stderr)
-        return 2
+    except BaseException as e:
+        if _received:
+            name = signal.Signals(_received[0]).name
+            print(f"drake-aerial {args.command}: interrupted ({name})", file=sys.stderr)
+            return 128 + _received[0]
+        if isinstance(e, (ValueError, OSError)):  # SingularConfigurationError: ValueError
+            print(f"drake-aerial {args.command}: error: {e}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        raise
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
 
 
 if __name__ == "__main__":

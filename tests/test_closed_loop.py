@@ -32,7 +32,9 @@ def test_paper_nominal_converges_to_1e_4():
     assert values["ee_position_error_final_m"] <= 1e-4
     assert values["ee_attitude_error_final_rad"] <= 1e-4
     condition = values["condition_28"]
-    assert condition["holds"] == (condition["k_mu_min"] > condition["half_max_eig_M_f_dot"])
+    # The window is part of the run, so its bound is no larger.
+    assert condition["half_max_eig_M_f_dot_window"] <= condition["half_max_eig_M_f_dot"]
+    assert values["unavailable"] == {}
 
 
 def test_same_seed_same_metrics_other_seed_other_disturbance():
@@ -79,7 +81,7 @@ def test_simulate_writes_metrics_log_figures_and_graph(tmp_path):
         assert key in log.files, key
     for name in FIGURES:
         assert (out / "figures" / name).read_bytes()[:4] == b"\x89PNG"
-    assert "name=shape_controller" in dot.read_text() or "controller" in dot.read_text()
+    assert "name=shape_controller" in dot.read_text()
 
 
 @pytest.mark.parametrize("text, message", [

@@ -41,13 +41,6 @@ def diagram_dot(diagram: Diagram, *, max_depth: int | None = None) -> str:
     return normalized_dot(diagram.GetGraphvizString(options=GRAPHVIZ_OPTIONS, **kwargs))
 
 
-def write_graph(diagram: Diagram, path: Path, *, max_depth: int | None = None) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(diagram_dot(diagram, max_depth=max_depth))
-    return path
-
-
 def paper_graphs(closed_loop) -> dict[str, str]:
     """{file stem: DOT}: the closed loop at top level, and the controller expanded."""
     return {

@@ -69,28 +69,41 @@ def time_series(result: SimulationResult) -> dict:
 def condition_28(result: SimulationResult, series: dict) -> dict:
     """Theorem 2's gain condition k_mu > lambda_max(M_f_dot) / 2 along the run, with
     M_f = P^T M P of the controller's model and M_f_dot by central differences of the
-    logged samples (a diagnostic, not a control input)."""
+    logged samples (a diagnostic, not a control input). Its numbers are None (and
+    "unavailable" says why) when the run or the window has too few samples."""
     closed_loop = result.closed_loop
     p = closed_loop.controller_parameters
     n = p.n
-    decomposition = DynamicsDecomposition(make_plant(p), n)
+    k_mu = float(np.diag(closed_loop.scenario.controller.k_mu(n)).min())
+    values = {"k_mu_min": k_mu, "half_max_eig_M_f_dot": None,
+              "half_max_eig_M_f_dot_window": None, "holds": None, "holds_in_window": None}
     t = series["t"]
-    x = result_states(result)
+    if len(t) < 2:  # a run that diverged within one log period
+        values["unavailable"] = f"{len(t)} logged sample(s): too few to differentiate M_f"
+        return values
+    decomposition = DynamicsDecomposition(make_plant(p), n)
     M_f = []
-    for row in x:
+    for row in result_states(result):
         d = decomposition.evaluate(row[: 7 + n], row[7 + n:])
         P, _ = shape_velocity_map(d.R_WB, p.z1, n)
         M_f.append(P.T @ d.M @ P)
-    M_f = np.array(M_f)
-    M_f_dot = np.gradient(M_f, t, axis=0)
+    M_f_dot = np.gradient(np.array(M_f), t, axis=0)
     half_eig = 0.5 * np.array([np.linalg.eigvalsh(0.5 * (m + m.T)).max() for m in M_f_dot])
-    window = t >= closed_loop.scenario.metrics_window_start - 1e-12
-    k_mu = float(np.diag(closed_loop.scenario.controller.k_mu(n)).min())
     half_max = float(half_eig.max())
-    half_max_window = float(half_eig[window].max()) if window.any() else math.nan
-    return {"k_mu_min": k_mu, "half_max_eig_M_f_dot": half_max,
-            "half_max_eig_M_f_dot_window": half_max_window, "holds": bool(k_mu > half_max),
-            "holds_in_window": bool(k_mu > half_max_window)}
+    values.update(half_max_eig_M_f_dot=half_max, holds=bool(k_mu > half_max))
+    window = t >= closed_loop.scenario.metrics_window_start - 1e-12
+    if window.any():
+        half_max_window = float(half_eig[window].max())
+        values.update(half_max_eig_M_f_dot_window=half_max_window,
+                      holds_in_window=bool(k_mu > half_max_window))
+    else:
+        values["unavailable"] = _empty_window(result)
+    return values
+
+
+def _empty_window(result: SimulationResult) -> str:
+    start = result.closed_loop.scenario.metrics_window_start
+    return f"metrics window [{start:g}, {result.sim_time:g}] s is empty"
 
 
 def result_states(result: SimulationResult) -> np.ndarray:
@@ -98,21 +111,23 @@ def result_states(result: SimulationResult) -> np.ndarray:
 
 
 def metrics(result: SimulationResult, series: dict) -> dict:
-    """The metrics.json content (SI units); the window is [metrics_window_start, end]."""
+    """The metrics.json content (SI units); the window is [metrics_window_start, end].
+    A number that cannot be computed is None (JSON null), and "unavailable" maps its key
+    to the reason (an empty window; non-finite values of a diverged run)."""
     scenario = result.closed_loop.scenario
     t = series["t"]
     window = t >= scenario.metrics_window_start - 1e-12
     e_p, e_R = series["ee_position_error"], series["ee_attitude_error"]
 
     def rms(values):
-        return float(np.sqrt(np.mean(values[window] ** 2))) if window.any() else math.nan
+        return float(np.sqrt(np.mean(values[window] ** 2))) if window.any() else None
 
     def peak(values):
-        return float(np.max(values[window])) if window.any() else math.nan
+        return float(np.max(values[window])) if window.any() else None
 
     command = series["command"]
     n = result.closed_loop.parameters.n
-    return {
+    values = {
         "ee_position_error_rms_m": rms(e_p),
         "ee_attitude_error_rms_rad": rms(e_R),
         "ee_position_error_max_m": peak(e_p),
@@ -137,28 +152,72 @@ def metrics(result: SimulationResult, series: dict) -> dict:
         "wall_time_s": float(result.wall_time),
         "realtime_factor": float(result.sim_time / result.wall_time),
     }
+    unavailable = {} if window.any() else {key: _empty_window(result) for key in WINDOW_KEYS}
+    if "unavailable" in values["condition_28"]:
+        unavailable["condition_28"] = values["condition_28"].pop("unavailable")
+    values = _finite(values, unavailable)
+    values["unavailable"] = unavailable
+    return values
+
+
+#: The metrics over the window (None when it holds no sample).
+WINDOW_KEYS = ("ee_position_error_rms_m", "ee_attitude_error_rms_rad",
+               "ee_position_error_max_m", "ee_attitude_error_max_rad")
+
+
+def _finite(value, unavailable: dict, key: str = ""):
+    """``value`` with every non-finite float replaced by None, noted in ``unavailable``
+    under its top-level key (JSON has no NaN or infinity)."""
+    if isinstance(value, dict):
+        return {k: _finite(v, unavailable, key or k) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_finite(v, unavailable, key) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        unavailable.setdefault(key, f"not finite ({value}): the run diverged")
+        return None
+    return value
+
+
+def _number(value, spec: str) -> str:
+    return "n/a" if value is None else format(value, spec)
 
 
 def summary_table(values: dict) -> str:
+    """The printed summary; a missing value reads "n/a: <why>"."""
+    unavailable = values.get("unavailable", {})
+
+    def shown(key: str, text) -> str:
+        if values[key] is None:
+            return f"n/a: {unavailable.get(key, 'not computed')}"
+        return text(values[key]) + (f" ({unavailable[key]})" if key in unavailable else "")
+
+    peak = values["peak_command"]
+
+    def bound(value, holds) -> str:
+        return "n/a" if value is None else f"{value:.3g} {holds}"
     rows = [
-        ("EE position error RMS (window)", f"{values['ee_position_error_rms_m']:.4g} m"),
-        ("EE attitude error RMS (window)",
-         f"{values['ee_attitude_error_rms_rad']:.4g} rad "
-         f"({math.degrees(values['ee_attitude_error_rms_rad']):.3g} deg)"),
-        ("EE position error max (window)", f"{values['ee_position_error_max_m']:.4g} m"),
-        ("EE attitude error max (window)", f"{values['ee_attitude_error_max_rad']:.4g} rad"),
-        ("EE position error final", f"{values['ee_position_error_final_m']:.4g} m"),
-        ("EE attitude error final", f"{values['ee_attitude_error_final_rad']:.4g} rad"),
+        ("EE position error RMS (window)", shown("ee_position_error_rms_m",
+                                                 lambda v: f"{v:.4g} m")),
+        ("EE attitude error RMS (window)", shown(
+            "ee_attitude_error_rms_rad", lambda v: f"{v:.4g} rad ({math.degrees(v):.3g} deg)")),
+        ("EE position error max (window)", shown("ee_position_error_max_m",
+                                                 lambda v: f"{v:.4g} m")),
+        ("EE attitude error max (window)", shown("ee_attitude_error_max_rad",
+                                                 lambda v: f"{v:.4g} rad")),
+        ("EE position error final", shown("ee_position_error_final_m",
+                                          lambda v: f"{v:.4g} m")),
+        ("EE attitude error final", shown("ee_attitude_error_final_rad",
+                                          lambda v: f"{v:.4g} rad")),
         ("hybrid jumps", f"{values['hybrid_jumps']} at {values['jump_times_s']} s"),
         ("diverged", str(values["diverged"])),
         ("seed", str(values["seed"])),
-        ("peak |F0| command", f"{values['peak_command']['F0_z1_N']:.3g}, "
-                              f"{values['peak_command']['F0_z1perp_N']:.3g} N"),
-        ("peak |tau0| command", f"{values['peak_command']['tau0_Nm']:.3g} N m"),
-        ("condition (28)", "min k_mu {k_mu_min:.3g} > max lambda(M_f_dot)/2: whole run "
-                           "{half_max_eig_M_f_dot:.3g} {holds}, window "
-                           "{half_max_eig_M_f_dot_window:.3g} {holds_in_window}".format(
-                               **values["condition_28"])),
+        ("peak |F0| command", shown("peak_command", lambda v: (
+            f"{_number(v['F0_z1_N'], '.3g')}, {_number(v['F0_z1perp_N'], '.3g')} N"))),
+        ("peak |tau0| command", f"{_number(peak['tau0_Nm'], '.3g')} N m"),
+        ("condition (28)", shown("condition_28", lambda v: (
+            f"min k_mu {v['k_mu_min']:.3g} > max lambda(M_f_dot)/2: whole run "
+            f"{bound(v['half_max_eig_M_f_dot'], v['holds'])}, window "
+            f"{bound(v['half_max_eig_M_f_dot_window'], v['holds_in_window'])}"))),
         ("sim / wall time", f"{values['sim_time_s']:.3g} s / {values['wall_time_s']:.3g} s "
                             f"(x{values['realtime_factor']:.2f})"),
     ]
@@ -167,13 +226,12 @@ def summary_table(values: dict) -> str:
 
 
 def write_outputs(series: dict, values: dict, out_dir: Path) -> list[Path]:
-    """metrics.json and log.npz, each written atomically."""
+    """metrics.json (strict JSON: a NaN raises rather than being written) and log.npz."""
     out_dir.mkdir(parents=True, exist_ok=True)
     metrics_path, log_path = out_dir / "metrics.json", out_dir / "log.npz"
-
-    with atomic_path(metrics_path) as tmp, open(tmp, "w") as f:
-        json.dump(values, f, indent=2, sort_keys=True)
-        f.write("\n")
+    text = json.dumps(values, indent=2, sort_keys=True, allow_nan=False) + "\n"
+    with atomic_path(metrics_path) as tmp:
+        Path(tmp).write_text(text)
     with atomic_path(log_path) as tmp, open(tmp, "wb") as f:
         np.savez_compressed(f, **series)
     return [metrics_path, log_path]

@@ -1,0 +1,179 @@
+"""Exit codes and strict JSON: a diverging run exits 3 with its outputs written, metrics
+that cannot be computed are null with the reason printed, and the sweep's seeds and jobs
+are checked (exit 2) and its interruption is quiet (exit 130)."""
+
+import glob
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from drake_aerial.cli import main
+from drake_aerial.scenario import load_scenario
+from drake_aerial.simulation import sweep
+from drake_aerial.simulation.outputs import metrics, summary_table, time_series, write_outputs
+from drake_aerial.simulation.run import simulate
+
+CLI = [sys.executable, "-m", "drake_aerial.cli"]
+# k_omega = 1e4 against the 1024 Hz sampled attitude loop: the base spins up past the
+# divergence bound within 2 ms, inside the first log period (one logged sample).
+DIVERGING = "{duration: 0.3, controller: {k_omega: 10000.0}}"
+
+
+def _strict(text: str):
+    """json.loads that rejects NaN and Infinity tokens."""
+    def reject(token):
+        raise ValueError(f"non-strict JSON token {token}")
+    return json.loads(text, parse_constant=reject)
+
+
+def test_a_diverging_run_exits_3_and_its_outputs_say_so(tmp_path):
+    out = tmp_path / "out"
+    result = subprocess.run([*CLI, "simulate", "--out", str(out), "--scenario_text",
+                             DIVERGING], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 3, result.stderr
+    assert "Traceback" not in result.stderr
+    assert result.stderr.strip().startswith("the run diverged at t = ")
+    values = _strict((out / "metrics.json").read_text())
+    assert values["diverged"] is True and values["sim_time_s"] < 0.01
+    # One logged sample: condition (28) cannot be differentiated, and says why.
+    assert values["condition_28"]["half_max_eig_M_f_dot"] is None
+    assert "too few to differentiate" in values["unavailable"]["condition_28"]
+    assert "too few to differentiate" in result.stdout
+    assert len(list((out / "figures").iterdir())) == 6 and (out / "log.npz").exists()
+
+
+def test_an_empty_metrics_window_gives_null_metrics_and_strict_json(tmp_path):
+    # hybrid_demo's window starts at 4 s; the run ends before it.
+    result = simulate(load_scenario(scenario_name="hybrid_demo",
+                                    scenario_text="{duration: 0.2}"))
+    series = time_series(result)
+    values = metrics(result, series)
+    write_outputs(series, values, tmp_path)
+    written = _strict((tmp_path / "metrics.json").read_text())
+    reason = "metrics window [4, 0.2] s is empty"
+    for key in ("ee_position_error_rms_m", "ee_attitude_error_rms_rad",
+                "ee_position_error_max_m", "ee_attitude_error_max_rad"):
+        assert written[key] is None and written["unavailable"][key] == reason
+    assert written["condition_28"]["half_max_eig_M_f_dot_window"] is None
+    assert math.isfinite(written["condition_28"]["half_max_eig_M_f_dot"])
+    assert written["ee_position_error_final_m"] == values["ee_position_error_final_m"]
+    table = summary_table(values)
+    assert table.count(f"n/a: {reason}") == 4 and "nan" not in table.lower()
+
+
+def test_no_nan_slips_into_metrics_json(tmp_path):
+    with pytest.raises(ValueError, match="Out of range float values"):
+        write_outputs({"t": np.zeros(1)}, {"x": math.nan}, tmp_path)
+    assert not (tmp_path / "metrics.json").exists()
+
+
+@pytest.mark.parametrize("seeds, message", [
+    ("5..1", "--seeds='5..1' is an empty range"),
+    ("0,x", "--seeds='0,x' must be 'FIRST..LAST' or 'A,B,C' of integers"),
+    ("0.5", "--seeds='0.5' must be"),
+    ("0,4294967296", "seed 4294967296 is outside [0, 4294967295]"),
+    ("=-1..1", "seed -1 is outside"),
+])
+def test_bad_seeds_exit_2_with_one_line(tmp_path, capsys, seeds, message):
+    flag = f"--seeds{seeds}" if seeds.startswith("=") else None
+    args = ["sweep", "--out", str(tmp_path / "out")]
+    args += [flag] if flag else ["--seeds", seeds]
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("drake-aerial sweep: error: ") \
+        and message in err[0], err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_jobs_must_be_positive(tmp_path, capsys):
+    assert main(["sweep", "--out", str(tmp_path / "out"), "--jobs", "0"]) == 2
+    assert capsys.readouterr().err.strip() == ("drake-aerial sweep: error: "
+                                               "--jobs=0 must be at least 1")
+
+
+def test_jobs_are_capped_at_the_number_of_seeds(monkeypatch):
+    pools = []
+
+    class FakePool:
+        def __init__(self, processes, initializer=None):
+            pools.append(processes)
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            return False
+
+        def map(self, function, work):
+            return [function(job) for job in work]
+
+    class FakeContext:
+        Pool = FakePool
+
+    monkeypatch.setattr(sweep, "_run_one", lambda job: {"seed": job[-1]})
+    monkeypatch.setattr(sweep.multiprocessing, "get_context", lambda method: FakeContext)
+    run = dict(filename=None, scenario_name="paper")
+    assert sweep.run_sweep(**run, seeds=[7], jobs=40) == [{"seed": 7}]
+    assert pools == []  # one seed: no worker process at all
+    assert sweep.run_sweep(**run, seeds=[1, 2, 3], jobs=40) == [{"seed": s} for s in (1, 2, 3)]
+    assert pools == [3]
+
+
+def test_a_sweep_with_a_diverging_seed_writes_its_table_and_exits_3(tmp_path):
+    out = tmp_path / "out"
+    result = subprocess.run([*CLI, "sweep", "--out", str(out), "--seeds", "4", "--jobs",
+                             "3", "--scenario_text", DIVERGING],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 3, result.stderr
+    assert result.stderr.strip() == "diverged: seeds [4]"
+    (row,) = _strict((out / "sweep.json").read_text())
+    assert row["seed"] == 4 and row["diverged"] is True
+    assert row["ee_position_error_rms_m"] is None and "n/a" in result.stdout
+
+
+@pytest.mark.parametrize("signum, group, status", [
+    (signal.SIGINT, True, 130),  # Ctrl-C: the whole process group
+    (signal.SIGTERM, False, 143),  # kill PID: the parent only
+])
+def test_an_interrupted_sweep_ends_its_workers_quietly(tmp_path, signum, group, status):
+    out = tmp_path / "out"
+    process = subprocess.Popen(
+        [*CLI, "sweep", "--out", str(out), "--seeds", "0..1", "--jobs", "2",
+         "--scenario_text", "{duration: 60.0}"], stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.monotonic() + 60
+    while not any(p.name.startswith(".out.new-") for p in tmp_path.iterdir()):
+        assert process.poll() is None and time.monotonic() < deadline
+        time.sleep(0.05)
+    time.sleep(3.0)  # the workers are started and simulating
+    os.killpg(process.pid, signum) if group else process.send_signal(signum)
+    _, stderr = process.communicate(timeout=30)  # also waits for the workers' stderr
+    assert process.returncode == status
+    # No worker traceback, no leaked-semaphore warning.
+    assert stderr.splitlines() == [
+        f"drake-aerial sweep: interrupted ({signal.Signals(signum).name})"], stderr
+    assert list(tmp_path.iterdir()) == []
+    deadline = time.monotonic() + 10  # multiprocessing's resource tracker exits last
+    while _live_processes_in_group(process.pid):
+        assert time.monotonic() < deadline, _live_processes_in_group(process.pid)
+        time.sleep(0.1)
+
+
+def _live_processes_in_group(group: int) -> list[str]:
+    """The processes of a process group that are neither gone nor zombies (Linux)."""
+    live = []
+    for stat in glob.glob("/proc/[0-9]*/stat"):
+        try:
+            fields = open(stat).read().rsplit(")", 1)[1].split()
+        except OSError:  # gone meanwhile
+            continue
+        if int(fields[2]) == group and fields[0] != "Z":
+            live.append(stat)
+    return live
