@@ -177,33 +177,39 @@ def run_sweep(args) -> int:
     return EXIT_OK
 
 
+EXIT_STATUS = __doc__[__doc__.index("Exit status:"):]
+
+
+def _command(commands, name: str, help: str, run) -> argparse.ArgumentParser:
+    """A subcommand with the scenario flags, whose --help ends in the exit codes."""
+    parser = commands.add_parser(name, help=help, epilog=EXIT_STATUS,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    _add_scenario_flags(parser)
+    parser.set_defaults(run=run)
+    return parser
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="drake-aerial", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     commands = parser.add_subparsers(dest="command", required=True)
-    plan = commands.add_parser("plan", help="reference state and feed-forward input")
-    _add_scenario_flags(plan)
+    plan = _command(commands, "plan", "reference state and feed-forward input", run_plan)
     plan.add_argument("--time_step", type=float, default=None,
                       help="sample interval (s); default: the scenario's plan_time_step "
                            "(0.01)")
-    plan.set_defaults(run=run_plan)
-    simulate = commands.add_parser("simulate", help="closed-loop simulation, metrics, figures")
-    _add_scenario_flags(simulate)
+    simulate = _command(commands, "simulate", "closed-loop simulation, metrics, figures",
+                        run_simulate)
     simulate.add_argument("--graphviz", type=Path, default=None,
                           help="also write the diagram's Graphviz DOT to this file")
-    simulate.set_defaults(run=run_simulate)
-    diagram = commands.add_parser("diagram", help="DOT and SVG graphs of the paper diagram")
-    _add_scenario_flags(diagram)
+    diagram = _command(commands, "diagram", "DOT and SVG graphs of the paper diagram",
+                       run_diagram)
     diagram.add_argument("--no_svg", action="store_true", help="write DOT only")
-    diagram.set_defaults(run=run_diagram)
-    sweep = commands.add_parser("sweep", help="one scenario over many seeds (robustness); "
-                                              "exit 3 if any seed diverged")
-    _add_scenario_flags(sweep)
+    sweep = _command(commands, "sweep", "one scenario over many seeds (robustness); exit 3 "
+                                        "if any seed diverged", run_sweep)
     sweep.add_argument("--seeds", default="0..9",
                        help=f"'0..9' or '0,3,5', each in [0, {MAX_SEED}] (default 0..9)")
     sweep.add_argument("--jobs", type=int, default=2,
                        help="worker processes, at most one per seed (default 2)")
-    sweep.set_defaults(run=run_sweep)
     return parser
 
 

@@ -10,10 +10,12 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from drake_aerial import cli
 from drake_aerial.cli import main
 from drake_aerial.scenario import load_scenario
 from drake_aerial.simulation import sweep
@@ -153,6 +155,11 @@ def test_an_interrupted_sweep_ends_its_workers_quietly(tmp_path, signum, group, 
         assert process.poll() is None and time.monotonic() < deadline
         time.sleep(0.05)
     time.sleep(3.0)  # the workers are started and simulating
+    if group:  # the workers may see Ctrl-C first: they leave it to the parent
+        for pid in _live_processes_in_group(process.pid, "spawn_main"):
+            os.kill(pid, signum)
+        time.sleep(1.0)
+        assert process.poll() is None
     os.killpg(process.pid, signum) if group else process.send_signal(signum)
     _, stderr = process.communicate(timeout=30)  # also waits for the workers' stderr
     assert process.returncode == status
@@ -166,14 +173,31 @@ def test_an_interrupted_sweep_ends_its_workers_quietly(tmp_path, signum, group, 
         time.sleep(0.1)
 
 
-def _live_processes_in_group(group: int) -> list[str]:
-    """The processes of a process group that are neither gone nor zombies (Linux)."""
+def _live_processes_in_group(group: int, command: str = "") -> list[int]:
+    """The processes of a process group that are neither gone nor zombies, and whose
+    command line holds ``command`` (Linux)."""
     live = []
-    for stat in glob.glob("/proc/[0-9]*/stat"):
+    for folder in glob.glob("/proc/[0-9]*"):
         try:
-            fields = open(stat).read().rsplit(")", 1)[1].split()
+            fields = Path(folder, "stat").read_text().rsplit(")", 1)[1].split()
+            command_line = Path(folder, "cmdline").read_bytes().decode(errors="replace")
         except OSError:  # gone meanwhile
             continue
-        if int(fields[2]) == group and fields[0] != "Z":
-            live.append(stat)
+        if int(fields[2]) == group and fields[0] != "Z" and command in command_line:
+            live.append(int(Path(folder).name))
     return live
+
+
+def test_an_interrupt_wrapped_by_a_library_still_exits_130_or_143(tmp_path, monkeypatch,
+                                                                  capsys):
+    """numba (and other C extensions) may turn the handler's exception into their own."""
+    def run_wrapped(args):
+        try:
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(5)
+        except BaseException as e:
+            raise SystemError("returned a result with an exception set") from e
+
+    monkeypatch.setattr(cli, "run_plan", run_wrapped)
+    assert cli.main(["plan", "--out", str(tmp_path)]) == 143
+    assert capsys.readouterr().err == "drake-aerial plan: interrupted (SIGTERM)\n"
