@@ -1,0 +1,134 @@
+"""Bad input, across the four subcommands and the Python API: one line naming the cause,
+exit 2, no traceback, nothing written."""
+
+import math
+
+import numpy as np
+import pytest
+
+from drake_aerial.cli import main
+from drake_aerial.scenario import Scenario, load_scenario
+from drake_aerial.simulation.diagram import build_diagram
+from drake_aerial.simulation.run import simulate
+
+DROP = ("{trajectory: !WaypointTrajectory {times: [0, 1], positions: [[0.35, 0, 0], "
+        "[0.35, 0, -3]], rpy: [[0, 0, 0], [0, 0, 0]]}, initial_base_position: [0, 0, 0], "
+        "initial_joints: [-0.2, 0.2], duration: 1.0}")
+# The end effector rolled by pi with r2 = 0: link 1's axis points along -z1 (Lemma 1).
+TILT = ("{trajectory: !WaypointTrajectory {times: [0, 1], positions: [[0.35, 0, 0], "
+        "[0.35, 0, 0]], rpy: [[3.141592653589793, 0, 0], [3.141592653589793, 0, 0]]}, "
+        "joint_references: [{value: 0.0}], initial_base_position: [0, 0, 0], duration: 1.0}")
+
+SCENARIO_TEXT = [
+    ("{simulator_config: {max_step_size: 0}}", "simulator_config.max_step_size=0.0"),
+    ("{simulator_config: {max_step_size: -1}}", "simulator_config.max_step_size=-1.0"),
+    ("{simulator_config: {integration_scheme: bogus}}", "integration_scheme='bogus'"),
+    ("{simulator_config: {accuracy: -1}}", "simulator_config.accuracy=-1.0"),
+    ("{simulator_config: {target_realtime_rate: -1}}", "target_realtime_rate=-1.0"),
+    ("{actuators: {delay: .inf}}", "actuators.delay=inf must be finite"),
+    ("{actuators: {lag_time_constant: 0}}", "actuators.lag_time_constant=0.0"),
+    ("{disturbance: {amplitude: [.nan, 2, 2, .2, .2, .2, .1]}}",
+     "disturbance.amplitude[0] is NaN"),
+    ("{disturbance: {amplitude: [1, 2]}}", "disturbance.amplitude=[1.0, 2.0] needs 6 + n"),
+    ("{disturbance: {sample_interval: 0}}", "disturbance.sample_interval=0.0"),
+    ("{initial_joints: [.nan, 0.5]}", "initial_joints[0] is NaN"),
+    ("{initial_joints: [0.5]}", "initial_joints has 1 entries"),
+    ("{initial_base_rpy: [0, 0]}", "initial_base_rpy=[0.0, 0.0] must be a 3-vector"),
+    ("{random_seed: 4294967296}", "random_seed=4294967296 must be in [0, 2^32 - 1]"),
+    ("{random_seed: -1}", "random_seed=-1"),
+    ("{random_seed: 1.5}", "random_seed"),
+    ("{controller: {kp: [.nan, 1, 1]}}", "controller.kp[0] is NaN"),
+    ("{controller: {kv: [1, 1]}}", "controller.kv=[1.0, 1.0] must be 3 positive gains"),
+    ("{controller: {kp: abc}}", "could not convert string to float"),
+    ("{controller: {k_xi: .nan}}", "controller.k_xi is NaN"),
+    ("{controller: {control_period: -0.001}}", "controller.control_period=-0.001"),
+    ("{controller: {delta: 4}}", "controller.delta=4.0 must be in (0, pi)"),
+    ("{controller: {k_r: [1, 2, 3]}}", "controller.k_r"),
+    ("{controller: {control_period: 0.0}}", "controller.ki_r needs controller.control_period"),
+    ("{controller: {control_period: 0.0, ki_r: [0.0]}}", "actuators.delay_enabled needs"),
+    ("{trajectory: !ScrewTrajectory {radius: .nan}}", "trajectory.radius is NaN"),
+    ("{trajectory: !WaypointTrajectory {times: [0, 0]}}", "trajectory.times=[0.0, 0.0]"),
+    ("{joint_references: [{value: .nan}]}", "joint_references[0].value is NaN"),
+    ("{duration: .inf}", "duration=inf must be finite"),
+    ("{duration: 0}", "duration=0.0 must be positive"),
+    ("{duration: 1e9}", "disturbance samples"),
+    ("{log_period: -1}", "log_period=-1.0"),
+    ("{metrics_window_start: -1}", "metrics_window_start=-1.0"),
+    ("{uncertainty: {factors: [1, 2]}}", "uncertainty.factors needs 4 (n + 1) = 12"),
+    ("{uncertainty: {range: .nan}}", "uncertainty.range is NaN"),
+    ("{model: nope}", "model='nope' is not a shipped model"),
+    ("{bogus_key: 1}", "bogus_key"),
+]
+
+
+def _fails(capsys, argv, message, out):
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1, captured.err
+    assert message in lines[0] and "Traceback" not in captured.err, lines[0]
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("text, message", SCENARIO_TEXT)
+def test_bad_scenario_field_in_simulate(tmp_path, capsys, text, message):
+    out = tmp_path / "out"
+    _fails(capsys, ["simulate", "--out", str(out), "--scenario_text", text], message, out)
+
+
+@pytest.mark.parametrize("command", ["plan", "diagram", "sweep"])
+@pytest.mark.parametrize("text, message", [
+    ("{controller: {kp: [.nan, 1, 1]}}", "controller.kp[0] is NaN"),
+    ("{simulator_config: {max_step_size: 0}}", "simulator_config.max_step_size=0.0"),
+    ("{random_seed: 4294967296}", "random_seed=4294967296"),
+])
+def test_bad_scenario_field_in_other_commands(tmp_path, capsys, command, text, message):
+    out = tmp_path / "out"
+    _fails(capsys, [command, "--out", str(out), "--scenario_text", text], message, out)
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["plan", "--time_step", "-1"], "time_step=-1.0"),
+    (["plan", "--time_step", "nan"], "time_step=nan"),
+    (["plan", "--scenario_text", DROP], "the net force F_d - m g"),
+    (["plan", "--scenario_text", TILT], "Lemma 1"),
+    (["simulate", "--scenario_name", "nope"], "no scenario 'nope'"),
+    (["simulate", "--scenario_file", "/nonexistent.yaml"], "/nonexistent.yaml"),
+    (["sweep", "--seeds", "5..1"], "--seeds"),
+    (["sweep", "--seeds", "a..b"], "--seeds"),
+    (["sweep", "--seeds", "4294967296"], "4294967296"),
+    (["sweep", "--seeds", "0..3", "--jobs", "0"], "--jobs"),
+])
+def test_bad_flags(tmp_path, capsys, argv, message):
+    out = tmp_path / "out"
+    _fails(capsys, argv + ["--out", str(out)], message, out)
+
+
+@pytest.mark.parametrize("command", ["simulate", "plan", "diagram", "sweep"])
+def test_unusable_output_folder(tmp_path, capsys, command):
+    blocker = tmp_path / "file"
+    blocker.write_text("in the way")
+    assert main([command, "--out", str(blocker / "out"), "--scenario_text",
+                 "{duration: 0.05}"]) == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
+    assert blocker.read_text() == "in the way"
+
+
+def test_python_api_rejects_what_is_not_a_scenario():
+    with pytest.raises(TypeError, match="build_diagram needs a Scenario.*got str"):
+        build_diagram("paper")
+    with pytest.raises(TypeError, match="simulate needs a Scenario"):
+        simulate({"duration": 1.0})
+    with pytest.raises(ValueError, match="duration is NaN"):
+        build_diagram(Scenario(duration=math.nan))
+    with pytest.raises(ValueError, match=r"initial_joints\[1\] is NaN"):
+        build_diagram(Scenario(initial_joints=np.array([0.1, np.nan])))
+
+
+def test_simulate_rejects_a_closed_loop_of_another_scenario():
+    scenario = load_scenario(scenario_text="{duration: 0.01}")
+    other = build_diagram(load_scenario(scenario_text="{duration: 0.01, random_seed: 3}"))
+    with pytest.raises(ValueError, match="closed_loop was built from another scenario"):
+        simulate(scenario, closed_loop=other)
+    with pytest.raises(TypeError, match="closed_loop must be a ClosedLoop"):
+        simulate(scenario, closed_loop=other.diagram)
