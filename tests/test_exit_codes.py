@@ -154,9 +154,12 @@ def test_an_interrupted_sweep_ends_its_workers_quietly(tmp_path, signum, group, 
     while not any(p.name.startswith(".out.new-") for p in tmp_path.iterdir()):
         assert process.poll() is None and time.monotonic() < deadline
         time.sleep(0.05)
-    time.sleep(3.0)  # the workers are started and simulating
+    while len(workers := _live_processes_in_group(process.pid, "spawn_main")) < 2:
+        assert process.poll() is None and time.monotonic() < deadline
+        time.sleep(0.05)
+    time.sleep(2.0)  # the workers are simulating
     if group:  # the workers may see Ctrl-C first: they leave it to the parent
-        for pid in _live_processes_in_group(process.pid, "spawn_main"):
+        for pid in workers:
             os.kill(pid, signum)
         time.sleep(1.0)
         assert process.poll() is None

@@ -235,3 +235,23 @@ def test_without_the_exchange_two_renames_and_a_kill_between_them_are_recovered(
         (staging.folder / "b.txt").write_text("b")
     assert _tree(out) == {"a.txt": b"new", "b.txt": b"b"}
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+def test_a_file_placed_inside_the_folder_joins_the_set_and_a_symlinked_folder_stays(
+        tmp_path):
+    real = tmp_path / "real"
+    real.mkdir()
+    (real / "old.txt").write_text("kept")
+    link = tmp_path / "link"
+    link.symlink_to(real)
+    outside = tmp_path / "graph.dot"
+    with atomic.publish(link, owned={"x"}) as staging:
+        (staging.folder / "x").write_text("1")
+        inside = staging.place(link / "sub" / "graph.dot")
+        assert staging.folder in inside.parents  # written with the set, not before it
+        inside.write_text("g")
+        assert staging.place(outside) == outside
+    assert link.is_symlink() and link.resolve() == real
+    assert _tree(real) == {"old.txt": b"kept", "sub": None, "sub/graph.dot": b"g",
+                           "x": b"1"}
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["link", "real"]
