@@ -34,7 +34,7 @@ import time
 from pathlib import Path
 
 # Test hook: DRAKE_AERIAL_TEST_PAUSE names a point of `publish` ("staged", "written",
-# "exchanged"); on reaching it the run creates the file DRAKE_AERIAL_TEST_PAUSE_MARKER and
+# "exchanged", or "renamed" between the fallback's two renames); on reaching it the run creates the file DRAKE_AERIAL_TEST_PAUSE_MARKER and
 # waits (up to 60 s) until that file is removed, so that a test can kill it exactly there.
 _PAUSE_POINT, _PAUSE_MARKER = "DRAKE_AERIAL_TEST_PAUSE", "DRAKE_AERIAL_TEST_PAUSE_MARKER"
 _RENAME_EXCHANGE, _AT_FDCWD = 2, -100
@@ -189,6 +189,7 @@ def _swap_in(staging: Path, out_dir: Path) -> None:
             raise
         old = staging.with_name(staging.name.replace(".new-", ".old-"))
         os.rename(out_dir, old)
+        pause_point("renamed")  # (publish defers SIGINT/SIGTERM until the next rename)
         os.rename(staging, out_dir)
         os.rename(old, staging)
 

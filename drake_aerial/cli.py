@@ -99,7 +99,7 @@ def run_simulate(args) -> int:
     from drake_aerial.simulation.graphs import diagram_dot
     from drake_aerial.simulation.outputs import (
         metrics, summary_table, time_series, write_outputs)
-    from drake_aerial.simulation.run import simulate
+    from drake_aerial.simulation.run import DIVERGENCE_STATE_BOUND, simulate
     scenario = _load(args)
     graphviz = None if args.graphviz is None else check_output_file(args.graphviz,
                                                                     "--graphviz")
@@ -118,7 +118,8 @@ def run_simulate(args) -> int:
     print(f"wrote {_wrote(staging, paths)} and {len(figures)} figures in "
           f"{staging.final(staging.folder / 'figures')}")
     if result.diverged:
-        print(f"the run diverged at t = {result.sim_time:g} s", file=sys.stderr)
+        print(f"the run diverged at t = {result.sim_time:g} s (a state entry went "
+              f"non-finite or beyond {DIVERGENCE_STATE_BOUND:g})", file=sys.stderr)
         return EXIT_DIVERGED
     return EXIT_OK
 

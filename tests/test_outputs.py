@@ -23,7 +23,11 @@ from drake_aerial import atomic
 def stop(signum, frame):
     raise KeyboardInterrupt
 signal.signal(signal.SIGTERM, stop)
-out, tag = sys.argv[1:]
+out, tag, *options = sys.argv[1:]
+if "no-exchange" in options:  # a file system without RENAME_EXCHANGE
+    def unsupported(a, b):
+        raise OSError(22, "not supported")
+    atomic._exchange = unsupported
 with atomic.publish(Path(out), owned={"a.txt", "b.txt", "sub"}) as staging:
     (staging.folder / "a.txt").write_text(tag)
     atomic.pause_point("between")
@@ -61,8 +65,8 @@ def _tree(folder: Path) -> dict:
             for p in sorted(folder.rglob("*"))}
 
 
-def _write(out: Path, tag: str, **kwargs) -> subprocess.Popen:
-    return _start([sys.executable, "-c", WRITER, str(out), tag], **kwargs)
+def _write(out: Path, tag: str, *options, **kwargs) -> subprocess.Popen:
+    return _start([sys.executable, "-c", WRITER, str(out), tag, *options], **kwargs)
 
 
 def _set(tag: str) -> dict:
@@ -255,3 +259,18 @@ def test_a_file_placed_inside_the_folder_joins_the_set_and_a_symlinked_folder_st
     assert _tree(real) == {"old.txt": b"kept", "sub": None, "sub/graph.dot": b"g",
                            "x": b"1"}
     assert sorted(p.name for p in tmp_path.iterdir()) == ["link", "real"]
+
+
+def test_an_interrupt_between_the_fallbacks_renames_waits_for_the_second(tmp_path):
+    out, marker = tmp_path / "out", tmp_path / "marker"
+    assert _write(out, "old").wait(timeout=30) == 0
+    process = _write(out, "new", "no-exchange", point="renamed", marker=marker)
+    _wait_for(marker, process)
+    assert not out.exists()  # between the renames
+    process.send_signal(signal.SIGINT)
+    time.sleep(0.3)
+    marker.unlink()
+    process.communicate(timeout=30)
+    assert process.returncode != 0  # interrupted, but after the set was in place
+    assert _tree(out) == {k: v for k, v in _set("new").items() if k != "user.txt"}
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
