@@ -23,7 +23,11 @@ from drake_aerial import atomic
 def stop(signum, frame):
     raise KeyboardInterrupt
 signal.signal(signal.SIGTERM, stop)
-out, tag = sys.argv[1:]
+out, tag, *options = sys.argv[1:]
+if "no-exchange" in options:  # a file system without RENAME_EXCHANGE
+    def unsupported(a, b):
+        raise OSError(22, "not supported")
+    atomic._exchange = unsupported
 with atomic.publish(Path(out), owned={"a.txt", "b.txt", "sub"}) as staging:
     (staging.folder / "a.txt").write_text(tag)
     atomic.pause_point("between")
@@ -61,8 +65,8 @@ def _tree(folder: Path) -> dict:
             for p in sorted(folder.rglob("*"))}
 
 
-def _write(out: Path, tag: str, **kwargs) -> subprocess.Popen:
-    return _start([sys.executable, "-c", WRITER, str(out), tag], **kwargs)
+def _write(out: Path, tag: str, *options, **kwargs) -> subprocess.Popen:
+    return _start([sys.executable, "-c", WRITER, str(out), tag, *options], **kwargs)
 
 
 def _set(tag: str) -> dict:
@@ -234,4 +238,39 @@ def test_without_the_exchange_two_renames_and_a_kill_between_them_are_recovered(
     with atomic.publish(out, owned={"b.txt"}) as staging:
         (staging.folder / "b.txt").write_text("b")
     assert _tree(out) == {"a.txt": b"new", "b.txt": b"b"}
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+def test_a_file_placed_inside_the_folder_joins_the_set_and_a_symlinked_folder_stays(
+        tmp_path):
+    real = tmp_path / "real"
+    real.mkdir()
+    (real / "old.txt").write_text("kept")
+    link = tmp_path / "link"
+    link.symlink_to(real)
+    outside = tmp_path / "graph.dot"
+    with atomic.publish(link, owned={"x"}) as staging:
+        (staging.folder / "x").write_text("1")
+        inside = staging.place(link / "sub" / "graph.dot")
+        assert staging.folder in inside.parents  # written with the set, not before it
+        inside.write_text("g")
+        assert staging.place(outside) == outside
+    assert link.is_symlink() and link.resolve() == real
+    assert _tree(real) == {"old.txt": b"kept", "sub": None, "sub/graph.dot": b"g",
+                           "x": b"1"}
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["link", "real"]
+
+
+def test_an_interrupt_between_the_fallbacks_renames_waits_for_the_second(tmp_path):
+    out, marker = tmp_path / "out", tmp_path / "marker"
+    assert _write(out, "old").wait(timeout=30) == 0
+    process = _write(out, "new", "no-exchange", point="renamed", marker=marker)
+    _wait_for(marker, process)
+    assert not out.exists()  # between the renames
+    process.send_signal(signal.SIGINT)
+    time.sleep(0.3)
+    marker.unlink()
+    process.communicate(timeout=30)
+    assert process.returncode != 0  # interrupted, but after the set was in place
+    assert _tree(out) == {k: v for k, v in _set("new").items() if k != "user.txt"}
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
