@@ -248,12 +248,21 @@ def _new_staging(parent: Path, name: str, out_dir: Path) -> Path:
     return folder
 
 
+class LockedFolder:
+    """An output folder whose lock this process holds (see ``locked_folder``)."""
+
+    def __init__(self, user_out_dir: Path, out_dir: Path):
+        #: the folder as the user named it, and its real path
+        self.user_out_dir, self.out_dir = user_out_dir, out_dir
+
+
 @contextlib.contextmanager
-def publish(out_dir: Path, *, owned):
-    """Yields a Staging folder; on a normal exit its contents become ``out_dir`` in one
-    rename, together with the old entries whose names are not in ``owned`` (the top-level
-    names the command may write). On an exception ``out_dir`` is left as it was, and the
-    folders it created for it are removed."""
+def locked_folder(out_dir: Path):
+    """Checks ``out_dir`` (OutputFolderError before any work), creates its missing
+    parents and holds its lock for the block; yields a LockedFolder. Leftovers of killed
+    runs are recovered first. Parents it created are removed again if the folder does not
+    exist at the end. A command that publishes more than once (a sweep: its records, then
+    its summary) holds the lock across all of them."""
     user_out_dir = Path(out_dir)
     out_dir = check_output_folder(user_out_dir)
     parent, name = out_dir.parent, out_dir.name
@@ -264,12 +273,35 @@ def publish(out_dir: Path, *, owned):
     except BaseException:
         _remove_empty(created)
         raise
-    folder, published = None, False
     try:
         _recover(parent, name, out_dir)
+        yield LockedFolder(user_out_dir, out_dir)
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(lock_path)
+        os.close(fd)
+        if not out_dir.exists():
+            _remove_empty(created)
+
+
+@contextlib.contextmanager
+def publish(out_dir: Path, *, owned, lock: LockedFolder | None = None):
+    """Yields a Staging folder; on a normal exit its contents become ``out_dir`` in one
+    rename, together with the old entries whose names are not in ``owned`` (the top-level
+    names the command may write). On an exception ``out_dir`` is left as it was, and the
+    folders it created for it are removed. ``lock``: the folder's lock, when the caller
+    holds it already (``locked_folder``); else it is taken for the block."""
+    if lock is None:
+        with locked_folder(out_dir) as held, publish(out_dir, owned=owned,
+                                                     lock=held) as staging:
+            yield staging
+        return
+    out_dir, parent, name = lock.out_dir, lock.out_dir.parent, lock.out_dir.name
+    folder = None
+    try:
         folder = _new_staging(parent, name, out_dir)
         pause_point("staged")
-        yield Staging(folder, user_out_dir, out_dir)
+        yield Staging(folder, lock.user_out_dir, out_dir)
         if out_dir.exists():
             _carry_over(out_dir, folder, frozenset(owned))
         pause_point("written")
@@ -277,15 +309,9 @@ def publish(out_dir: Path, *, owned):
         blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
         try:
             _swap_in(folder, out_dir)
-            published = True
         finally:
             signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
         pause_point("exchanged")
     finally:
         if folder is not None:  # the unpublished set, or the old one
             shutil.rmtree(folder, ignore_errors=True)
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(lock_path)
-        os.close(fd)
-        if not published:
-            _remove_empty(created)

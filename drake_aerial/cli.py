@@ -158,24 +158,84 @@ def _seeds(text: str) -> list[int]:
     return seeds
 
 
+def _sweep_samples(args, scenario):
+    from drake_aerial.simulation.sampling import draw_samples, load_sweep, seed_samples
+    if args.samples is not None:
+        if args.seeds is not None:
+            raise ValueError("--seeds and --samples exclude each other (--samples draws "
+                             "the seeds from the sweep description)")
+        if args.samples < 1:
+            raise ValueError(f"--samples={args.samples} must be at least 1")
+        sweep = load_sweep(filename=args.sweep_file, sweep_name=args.sweep_name,
+                           sweep_text=args.sweep_text)
+        return draw_samples(scenario, sweep, args.samples)
+    return seed_samples(scenario, _seeds(args.seeds or "0..9"))
+
+
+def _where(args):
+    from drake_aerial.simulation.executors import Where, local_cores
+    flag, workers = ("--jobs", args.jobs) if args.jobs is not None else ("--workers",
+                                                                        args.workers)
+    if args.jobs is not None and args.workers is not None:
+        raise ValueError("--jobs is --workers: give one of them")
+    if workers is not None and workers < 1:
+        raise ValueError(f"{flag}={workers} must be at least 1")
+    dask = [(name, value) for name, value in (("--dask-local", args.dask_local),
+                                              ("--dask-scheduler", args.dask_scheduler))
+            if value is not None]
+    if len(dask) > 1 or (dask and workers is not None):
+        given = [name for name, _ in dask] + ([flag] if workers is not None else [])
+        raise ValueError(f"{' and '.join(given)} exclude each other (one place to run)")
+    if args.dask_local is not None and args.dask_local < 1:
+        raise ValueError(f"--dask-local={args.dask_local} must be at least 1")
+    return Where(workers=local_cores() if workers is None else workers,
+                 dask_local=args.dask_local, dask_scheduler=args.dask_scheduler)
+
+
 def run_sweep(args) -> int:
-    from drake_aerial.simulation.sweep import run_sweep as sweep, sweep_table, write_sweep
-    _load(args)  # bad input fails here, before any worker starts
-    seeds = _seeds(args.seeds)
-    if args.jobs < 1:
-        raise ValueError(f"--jobs={args.jobs} must be at least 1")
-    with publish(args.out, owned={"sweep.json"}) as staging:
-        rows = sweep(filename=args.scenario_file, scenario_name=args.scenario_name,
-                     scenario_text=args.scenario_text, seeds=seeds,
-                     jobs=min(args.jobs, len(seeds)))
-        path = write_sweep(rows, staging.folder / "sweep.json")
-    print(sweep_table(rows))
-    print(f"wrote {staging.final(path)}")
-    diverged = [row["seed"] for row in rows if row["diverged"]]
+    import time
+
+    from drake_aerial.atomic import locked_folder
+    from drake_aerial.simulation import sweep as engine
+    from drake_aerial.simulation.sweep_summary import (
+        summarize, summary_lines, sweep_table, write_summary)
+    samples = _sweep_samples(args, _load(args))  # bad input fails here, before any work
+    where = _where(args)
+    with locked_folder(args.out) as lock:
+        start = time.perf_counter()
+        try:
+            records = engine.run_samples(lock, samples, where, resume=args.resume)
+        except BaseException:
+            if _received:  # keep the one-line contract: the kept records, then the cause
+                print(f"drake-aerial sweep: {engine.recorded(lock.out_dir)} of "
+                      f"{len(samples)} samples are recorded in "
+                      f"{args.out / engine.RECORDS}; --resume continues", file=sys.stderr)
+            raise
+        summary = summarize(records, out_dir=args.out, where=where.describe(),
+                            wall_time_s=time.perf_counter() - start)
+        with publish(args.out, owned=engine.SUMMARY_FILES, lock=lock) as staging:
+            paths = write_summary(records, summary, staging.folder, lock.out_dir)
+    if len(records) <= 20:
+        print(sweep_table(records))
+    print("\n".join(summary_lines(summary)))
+    print(f"wrote {_wrote(staging, paths[:2])}, {len(paths) - 2} figures, and the "
+          f"records in {args.out / engine.RECORDS}")
+    return _sweep_status(args, records)
+
+
+def _sweep_status(args, records) -> int:
+    """Exit 3 (with one line per kind) when a sample diverged or failed."""
+    diverged = [r for r in records if r["status"] == "diverged"]
+    failed = [r["name"] for r in records if r["status"] == "failed"]
     if diverged:
-        print(f"diverged: seeds {diverged}", file=sys.stderr)
-        return EXIT_DIVERGED
-    return EXIT_OK
+        if args.samples is None:  # --seeds
+            seeds = [r["parameters"]["random_seed"] for r in diverged]
+            print(f"diverged: seeds {seeds}", file=sys.stderr)
+        else:
+            print(f"diverged: {', '.join(r['name'] for r in diverged)}", file=sys.stderr)
+    if failed:
+        print(f"failed: {', '.join(failed)}", file=sys.stderr)
+    return EXIT_DIVERGED if diverged or failed else EXIT_OK
 
 
 EXIT_STATUS = __doc__[__doc__.index("Exit status:"):]
@@ -205,12 +265,33 @@ def _parser() -> argparse.ArgumentParser:
     diagram = _command(commands, "diagram", "DOT and SVG graphs of the paper diagram",
                        run_diagram)
     diagram.add_argument("--no_svg", action="store_true", help="write DOT only")
-    sweep = _command(commands, "sweep", "one scenario over many seeds (robustness); exit 3 "
-                                        "if any seed diverged", run_sweep)
-    sweep.add_argument("--seeds", default="0..9",
-                       help=f"'0..9' or '0,3,5', each in [0, {MAX_SEED}] (default 0..9)")
-    sweep.add_argument("--jobs", type=int, default=2,
-                       help="worker processes, at most one per seed (default 2)")
+    sweep = _command(commands, "sweep", "Monte Carlo robustness: one scenario over many "
+                                        "samples or seeds; exit 3 if any sample diverged "
+                                        "or failed", run_sweep)
+    sweep.add_argument("--samples", type=int, default=None,
+                       help="draw this many samples from the sweep description "
+                            "(--sweep_file/--sweep_name/--sweep_text)")
+    sweep.add_argument("--seeds", default=None,
+                       help=f"instead of --samples: the scenario once per seed, '0..9' or "
+                            f"'0,3,5', each in [0, {MAX_SEED}] (the default: 0..9)")
+    sweep.add_argument("--sweep_file", default=None,
+                       help="YAML file of named sweeps (default: the shipped sweeps.yaml)")
+    sweep.add_argument("--sweep_name", default=None,
+                       help="sweep to read from --sweep_file (default: perturbed)")
+    sweep.add_argument("--sweep_text", default="{}",
+                       help="YAML overrides applied on top of the named sweep")
+    sweep.add_argument("--workers", type=int, default=None,
+                       help="local worker processes (default: the number of cores; never "
+                            "more than the samples left; 1 runs in this process)")
+    sweep.add_argument("--jobs", type=int, default=None, help="the same as --workers")
+    sweep.add_argument("--dask-local", dest="dask_local", type=int, default=None,
+                       metavar="K", help="run on a dask LocalCluster of K worker processes "
+                                         "(pip install 'drake-aerial[dask]')")
+    sweep.add_argument("--dask-scheduler", dest="dask_scheduler", default=None,
+                       metavar="ADDRESS", help="run on the running dask cluster at ADDRESS")
+    sweep.add_argument("--resume", action="store_true",
+                       help="keep the samples recorded in --out's records.jsonl and run "
+                            "the others")
     return parser
 
 

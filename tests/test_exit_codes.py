@@ -2,6 +2,7 @@
 that cannot be computed are null with the reason printed, and the sweep's seeds and jobs
 are checked (exit 2) and its interruption is quiet (exit 130)."""
 
+import contextlib
 import glob
 import json
 import math
@@ -15,10 +16,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drake_aerial import cli
+from drake_aerial import atomic, cli
 from drake_aerial.cli import main
 from drake_aerial.scenario import load_scenario
-from drake_aerial.simulation import sweep
+from drake_aerial.simulation import executors, sweep
+from drake_aerial.simulation.sampling import seed_samples
 from drake_aerial.simulation.outputs import metrics, summary_table, time_series, write_outputs
 from drake_aerial.simulation.run import simulate
 
@@ -100,32 +102,35 @@ def test_jobs_must_be_positive(tmp_path, capsys):
                                                "--jobs=0 must be at least 1")
 
 
-def test_jobs_are_capped_at_the_number_of_seeds(monkeypatch):
-    pools = []
+def test_workers_are_capped_at_the_samples_left(monkeypatch, tmp_path):
+    """--jobs/--workers 40 on 1 or 3 seeds asks the executor for 1 or 3 workers (1: no
+    worker process at all), and a resumed sweep only for the samples it has left."""
+    asked = []
 
-    class FakePool:
-        def __init__(self, processes, initializer=None):
-            pools.append(processes)
+    @contextlib.contextmanager
+    def fake_executor(where):
+        asked.append(where.workers)
+        yield executors.InlineExecutor(), where.workers
 
-        def __enter__(self):
-            return self
+    def fake_run(name, scenario_yaml):
+        return {"status": "ok", "error": None, "traceback": None, "metrics": {},
+                "series": None, "wall_time_s": 0.0}
 
-        def __exit__(self, *exc):
-            return False
-
-        def map(self, function, work):
-            return [function(job) for job in work]
-
-    class FakeContext:
-        Pool = FakePool
-
-    monkeypatch.setattr(sweep, "_run_one", lambda job: {"seed": job[-1]})
-    monkeypatch.setattr(sweep.multiprocessing, "get_context", lambda method: FakeContext)
-    run = dict(filename=None, scenario_name="paper")
-    assert sweep.run_sweep(**run, seeds=[7], jobs=40) == [{"seed": 7}]
-    assert pools == []  # one seed: no worker process at all
-    assert sweep.run_sweep(**run, seeds=[1, 2, 3], jobs=40) == [{"seed": s} for s in (1, 2, 3)]
-    assert pools == [3]
+    monkeypatch.setattr(sweep, "open_executor", fake_executor)
+    monkeypatch.setattr(sweep, "run_sample", fake_run)
+    monkeypatch.setattr(cli, "write_summary", lambda *args: [Path("a"), Path("b")],
+                        raising=False)
+    out = tmp_path / "out"
+    where = executors.Where(workers=40)
+    scenario = load_scenario()
+    with atomic.locked_folder(out) as lock:
+        records = sweep.run_samples(lock, seed_samples(scenario, [7]), where)
+        assert [r["parameters"]["random_seed"] for r in records] == [7]
+        (out / "summary.json").write_text("{}")  # finished: a new sweep may replace it
+        sweep.run_samples(lock, seed_samples(scenario, [1, 2, 3]), where)
+        (out / "summary.json").write_text("{}")  # finished
+        sweep.run_samples(lock, seed_samples(scenario, [1, 2, 3, 4]), where, resume=True)
+    assert asked == [1, 3, 1]
 
 
 def test_a_sweep_with_a_diverging_seed_writes_its_table_and_exits_3(tmp_path):
@@ -136,8 +141,9 @@ def test_a_sweep_with_a_diverging_seed_writes_its_table_and_exits_3(tmp_path):
     assert result.returncode == 3, result.stderr
     assert result.stderr.strip() == "diverged: seeds [4]"
     (row,) = _strict((out / "sweep.json").read_text())
-    assert row["seed"] == 4 and row["diverged"] is True
-    assert row["ee_position_error_rms_m"] is None and "n/a" in result.stdout
+    assert row["parameters"]["random_seed"] == 4 and row["status"] == "diverged"
+    assert row["metrics"]["diverged"] is True
+    assert row["metrics"]["ee_position_error_rms_m"] is None and "n/a" in result.stdout
 
 
 @pytest.mark.parametrize("signum, group, status", [
@@ -151,7 +157,7 @@ def test_an_interrupted_sweep_ends_its_workers_quietly(tmp_path, signum, group, 
          "--scenario_text", "{duration: 60.0}"], stdout=subprocess.PIPE,
         stderr=subprocess.PIPE, text=True, start_new_session=True)
     deadline = time.monotonic() + 60
-    while not any(p.name.startswith(".out.new-") for p in tmp_path.iterdir()):
+    while not (out / "records.jsonl").exists():  # the sweep's start set is in place
         assert process.poll() is None and time.monotonic() < deadline
         time.sleep(0.05)
     while len(workers := _live_processes_in_group(process.pid, "spawn_main")) < 2:
@@ -166,10 +172,15 @@ def test_an_interrupted_sweep_ends_its_workers_quietly(tmp_path, signum, group, 
     os.killpg(process.pid, signum) if group else process.send_signal(signum)
     _, stderr = process.communicate(timeout=30)  # also waits for the workers' stderr
     assert process.returncode == status
-    # No worker traceback, no leaked-semaphore warning.
+    # No worker traceback, no leaked-semaphore warning; the folder holds the sweep in
+    # progress (no sample finished: no record) and nothing half-written.
     assert stderr.splitlines() == [
+        f"drake-aerial sweep: 0 of 2 samples are recorded in {out}/records.jsonl; "
+        "--resume continues",
         f"drake-aerial sweep: interrupted ({signal.Signals(signum).name})"], stderr
-    assert list(tmp_path.iterdir()) == []
+    assert list(tmp_path.iterdir()) == [out]
+    assert sorted(p.name for p in out.iterdir()) == ["records.jsonl", "samples", "series"]
+    assert (out / "records.jsonl").read_text() == ""
     deadline = time.monotonic() + 10  # multiprocessing's resource tracker exits last
     while _live_processes_in_group(process.pid):
         assert time.monotonic() < deadline, _live_processes_in_group(process.pid)

@@ -1,0 +1,227 @@
+"""What a Monte Carlo sweep samples: the typed ``Sweep`` description (YAML, read like a
+scenario) and the samples drawn from it, each a full Scenario written out as YAML.
+
+(No `from __future__ import annotations`: Drake's yaml_load_typed reads field types at
+run time.)
+
+Sample i draws from numpy's ``default_rng([sweep.seed, i, stream])``, one stream per kind
+of quantity, so a sample does not depend on how many are drawn (a sweep can be extended
+with ``--resume``) nor on which other kinds are sampled. Everything drawn is written into
+the sample's Scenario explicitly (``random_seed``, ``uncertainty.factors``, the initial
+state, the gains), so that the YAML file reruns the sample exactly.
+"""
+
+import copy
+import dataclasses
+import hashlib
+import itertools
+import math
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+
+from drake_aerial.model.uncertainty import inertial_factors
+from drake_aerial.scenario import MAX_SEED, Scenario, _one_line_errors
+from drake_aerial.validation import check_fields
+
+SWEEPS_FILE = Path(__file__).resolve().parent.parent / "scenarios" / "sweeps.yaml"
+DEFAULT_SWEEP_NAME = "perturbed"
+#: The random streams of a sample (the third entry of its numpy seed).
+_SEED_STREAM, _INERTIA_STREAM, _STATE_STREAM, _GAIN_STREAM = range(4)
+
+
+@dataclass
+class GainSampling:
+    # A gain of the controller (a ControllerConfig field: kp, k_xi, k_r, ...); a list
+    # gain takes the sampled value in every entry.
+    name: str = ""
+    # Drawn uniformly from [low, high] for every sample ...
+    low: float = 0.0
+    high: float = 0.0
+    # ... or, when given, a grid: sample i takes entry i mod G of the product of the
+    # grids of all gains that have values (G points).
+    values: list[float] = field(default_factory=list)
+
+
+@dataclass
+class Sweep:
+    # Seed of the sweep's draws (sample i draws from default_rng([seed, i, stream])).
+    seed: int = 0
+    # Each sample draws its own random_seed (the disturbance); else the scenario's.
+    disturbance_seeds: bool = True
+    # Each sample draws the controller-model inertia factors in the scenario's
+    # uncertainty.range (as the scenario's own draw does); else the scenario's factors.
+    inertia_factors: bool = True
+    # Initial-state perturbations about the scenario's start, uniform in [-a, a] for each
+    # component: base position (m, per axis), base roll-pitch-yaw (rad, per angle),
+    # joints (rad, per joint).
+    base_position: float = 0.0
+    base_rpy: float = 0.0
+    joints: float = 0.0
+    # Controller gains to sample (ranges or grids).
+    gains: list[GainSampling] = field(default_factory=list)
+
+    def validate(self) -> "Sweep":
+        check_fields(self, "sweep.")
+        if not 0 <= self.seed <= MAX_SEED:
+            raise ValueError(f"sweep.seed={self.seed!r} must be in [0, 2^32 - 1]")
+        for name in ("base_position", "base_rpy", "joints"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"sweep.{name}={getattr(self, name)!r} must be >= 0")
+        gain_names = {f.name for f in dataclasses.fields(_controller_type())}
+        for i, gain in enumerate(self.gains):
+            if gain.name not in gain_names:
+                raise ValueError(f"sweep.gains[{i}].name={gain.name!r} is not a controller "
+                                 f"setting ({', '.join(sorted(gain_names))})")
+            if not gain.values and not gain.low <= gain.high:
+                raise ValueError(f"sweep.gains[{i}] ({gain.name}): low={gain.low!r} must be "
+                                 f"<= high={gain.high!r}")
+        return self
+
+
+def _controller_type():
+    return typing.get_type_hints(Scenario)["controller"]
+
+
+def load_sweep(*, filename=None, sweep_name=None, sweep_text: str = "{}") -> Sweep:
+    """The named sweep of a YAML file (default: the shipped sweeps.yaml), then
+    ``sweep_text`` on top; errors are one-line ValueErrors."""
+    filename = SWEEPS_FILE if filename is None else Path(filename)
+    sweep_name = sweep_name or DEFAULT_SWEEP_NAME
+    if not filename.is_file():
+        raise ValueError(f"sweep file {str(filename)!r} does not exist")
+    with _one_line_errors(f"sweep {sweep_name!r} of {filename.name}"):
+        result = yaml_load_typed(schema=Sweep, filename=str(filename),
+                                 child_name=sweep_name, defaults=Sweep())
+    with _one_line_errors("sweep_text"):
+        result = yaml_load_typed(schema=Sweep, data=sweep_text, defaults=result)
+    return result.validate()
+
+
+@dataclass
+class Sample:
+    """One run of a sweep: its full scenario (as the YAML text written out) and what was
+    sampled for it."""
+    index: int
+    name: str
+    scenario_yaml: str  # {name: scenario}, loadable with --scenario_name name
+    parameters: dict    # the sampled quantities (JSON)
+
+    @property
+    def digest(self) -> str:
+        """Identifies the sample's scenario: a resumed sweep checks it."""
+        return hashlib.sha256(self.scenario_yaml.encode()).hexdigest()[:16]
+
+
+def _sample(index: int, name: str, scenario: Scenario, parameters: dict) -> Sample:
+    with _one_line_errors(f"sample {name!r}"):
+        scenario.validate()
+    return Sample(index=index, name=name, parameters=parameters,
+                  scenario_yaml=yaml_dump_typed(scenario, child_name=name))
+
+
+def _factors(scenario: Scenario, seed: int) -> list[float]:
+    """The scenario's model-error factors for ``seed``, written explicitly (an empty list,
+    the scenario's own rule, when the model error is off)."""
+    if not scenario.uncertainty.enabled:
+        return []
+    return inertial_factors(scenario.uncertainty, scenario.parameters(), seed)
+
+
+def seed_samples(scenario: Scenario, seeds: list[int]) -> list[Sample]:
+    """``--seeds``: the scenario once per seed, exactly as ``random_seed: SEED`` runs it
+    (its factors drawn from the seed, written out)."""
+    samples = []
+    for index, seed in enumerate(seeds):
+        run = copy.deepcopy(scenario)
+        run.random_seed = int(seed)
+        run.uncertainty.factors = _factors(run, run.random_seed)
+        samples.append(_sample(index, f"seed_{seed}", run, {
+            "random_seed": run.random_seed,
+            "inertia_factors": list(run.uncertainty.factors)}))
+    return samples
+
+
+def _gain_grid(sweep: Sweep) -> list[dict]:
+    gridded = [g for g in sweep.gains if g.values]
+    return [dict(zip((g.name for g in gridded), point))
+            for point in itertools.product(*(g.values for g in gridded))]
+
+
+def _set_gain(scenario: Scenario, name: str, value: float) -> None:
+    current = getattr(scenario.controller, name)
+    setattr(scenario.controller, name,
+            [float(value)] * len(current) if isinstance(current, list) else value)
+
+
+def draw_samples(scenario: Scenario, sweep: Sweep, count: int) -> list[Sample]:
+    """``--samples N``: samples 0..count-1 of ``sweep`` about ``scenario``."""
+    sweep.validate()
+    grid = _gain_grid(sweep)
+    samples = []
+    for index in range(count):
+        def rng(stream):
+            return np.random.default_rng([sweep.seed, index, stream])
+        run = copy.deepcopy(scenario)
+        if sweep.disturbance_seeds:
+            run.random_seed = int(rng(_SEED_STREAM).integers(0, MAX_SEED + 1))
+        if sweep.inertia_factors:
+            run.uncertainty.factors = []  # drawn anew in the scenario's range
+            run.uncertainty.factors = _factors(
+                run, int(rng(_INERTIA_STREAM).integers(0, MAX_SEED + 1)))
+        else:
+            run.uncertainty.factors = _factors(run, run.random_seed)
+        state = rng(_STATE_STREAM)
+        n = len(run.initial_joints)
+        offsets = {
+            "base_position_offset_m": state.uniform(-1, 1, 3) * sweep.base_position + 0.0,
+            "base_rpy_offset_rad": state.uniform(-1, 1, 3) * sweep.base_rpy + 0.0,
+            "joint_offsets_rad": state.uniform(-1, 1, n) * sweep.joints + 0.0}
+        run.initial_base_position = list(np.add(run.initial_base_position,
+                                                offsets["base_position_offset_m"]))
+        run.initial_base_rpy = list(np.add(run.initial_base_rpy,
+                                           offsets["base_rpy_offset_rad"]))
+        run.initial_joints = list(np.add(run.initial_joints, offsets["joint_offsets_rad"]))
+        gains = dict(grid[index % len(grid)]) if grid else {}
+        draws = rng(_GAIN_STREAM)
+        for gain in sweep.gains:
+            if not gain.values:
+                gains[gain.name] = float(draws.uniform(gain.low, gain.high))
+        for name, value in gains.items():
+            _set_gain(run, name, value)
+        parameters = {"random_seed": run.random_seed,
+                      "inertia_factors": list(run.uncertainty.factors),
+                      **{key: [float(v) for v in value] for key, value in offsets.items()},
+                      "gains": gains}
+        samples.append(_sample(index, f"sample_{index:04d}", run, parameters))
+    return samples
+
+
+def factor_columns(samples_parameters: list[dict]) -> dict:
+    """The sampled quantities as named columns (one value per sample), for plots: each
+    inertia factor ('link1 Ixx'), offset component and gain that varies across samples."""
+    def column(key, i):
+        return [p[key][i] if i < len(p.get(key) or []) else math.nan
+                for p in samples_parameters]
+
+    def width(key):
+        return max((len(p.get(key) or []) for p in samples_parameters), default=0)
+
+    bodies = ["base"] + [f"link{i}" for i in range(1, width("inertia_factors") // 4)]
+    columns = {f"{body} {what} factor": column("inertia_factors", 4 * b + k)
+               for b, body in enumerate(bodies)
+               for k, what in enumerate(("mass", "Ixx", "Iyy", "Izz"))}
+    for key, names in (("base_position_offset_m", [f"base {a} offset (m)" for a in "xyz"]),
+                       ("base_rpy_offset_rad", [f"base {a} offset (rad)"
+                                                for a in ("roll", "pitch", "yaw")]),
+                       ("joint_offsets_rad", [f"joint {i + 1} offset (rad)"
+                                              for i in range(width("joint_offsets_rad"))])):
+        columns.update({name: column(key, i) for i, name in enumerate(names)})
+    for name in sorted({g for p in samples_parameters for g in p.get("gains") or {}}):
+        columns[f"gain {name}"] = [(p.get("gains") or {}).get(name, math.nan)
+                                   for p in samples_parameters]
+    return {label: values for label, values in columns.items()
+            if len({v for v in values if not math.isnan(v)}) > 1}
