@@ -12,6 +12,8 @@ are kept. A second run into a folder in use is refused.
 
 Exit status:
   0    the run went to the end
+  1    the simulation failed (Drake could not go on, e.g. the integrator could not take
+       a step): one line; nothing is written
   2    bad input, or an unusable --out (not creatable, not writable, a file in the way,
        or in use by another run): one line naming the flag or field and the value;
        nothing is written
@@ -28,9 +30,8 @@ from pathlib import Path
 
 from drake_aerial.atomic import Staging, atomic_path, check_output_file, publish
 
-EXIT_OK, EXIT_BAD_INPUT, EXIT_DIVERGED = 0, 2, 3  # and 128 + the signal's number
-#: Drake's RandomGenerator takes a 32-bit unsigned seed.
-MAX_SEED = 2**32 - 1
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_DIVERGED = 0, 1, 2, 3  # 128 + signal: interrupted
+MAX_SEED = 2**32 - 1  # = drake_aerial.scenario.MAX_SEED (not imported: --help stays fast)
 
 
 class _Interrupted(BaseException):
@@ -227,6 +228,10 @@ def main(argv=None) -> int:
         if isinstance(e, (ValueError, OSError)):  # SingularConfigurationError: ValueError
             print(f"drake-aerial {args.command}: error: {e}", file=sys.stderr)
             return EXIT_BAD_INPUT
+        if isinstance(e, RuntimeError):  # Drake's own failures mid-run
+            message = " ".join(str(e).split())
+            print(f"drake-aerial {args.command}: failed: {message}", file=sys.stderr)
+            return EXIT_FAILED
         raise
     finally:
         for signum, handler in previous.items():

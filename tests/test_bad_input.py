@@ -132,3 +132,23 @@ def test_simulate_rejects_a_closed_loop_of_another_scenario():
         simulate(scenario, closed_loop=other)
     with pytest.raises(TypeError, match="closed_loop must be a ClosedLoop"):
         simulate(scenario, closed_loop=other.diagram)
+
+
+def test_one_seed_range():
+    from drake_aerial import cli, scenario
+    assert cli.MAX_SEED == scenario.MAX_SEED
+
+
+def test_a_drake_failure_mid_run_is_one_line(tmp_path, capsys, monkeypatch):
+    from drake_aerial.simulation import run
+
+    def fail(*args, **kwargs):
+        raise RuntimeError("Integrator failed to take a step\n of the minimum size")
+
+    monkeypatch.setattr(run, "simulate", fail)
+    out = tmp_path / "out"
+    assert main(["simulate", "--out", str(out), "--scenario_text", "{duration: 0.05}"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["drake-aerial simulate: failed: Integrator failed to take a step of the "
+                   "minimum size"]
+    assert not out.exists()
