@@ -70,10 +70,14 @@ class Scenario:
     duration: float = 10.0
     # Sample interval of `drake-aerial plan` (s).
     plan_time_step: float = 0.01
-    # Drake's simulator settings (integrator, accuracy, real-time rate).
+    # Drake's simulator settings (integrator, accuracy, real-time rate). By default
+    # fixed-step RK3, one step per 1024 Hz control tick (cut at the other events): within
+    # 1e-4 relative of an RK3 run at accuracy 1e-8 on every metric (tests/test_accuracy.py).
+    # `accuracy` then only sets the witness functions' isolation window.
     simulator_config: SimulatorConfig = field(default_factory=lambda: SimulatorConfig(
-        integration_scheme="runge_kutta5", accuracy=1e-6, max_step_size=0.01,
-        target_realtime_rate=0.0, publish_every_time_step=False))
+        integration_scheme="runge_kutta3", use_error_control=False,
+        max_step_size=1.0 / 1024.0, accuracy=1e-6, target_realtime_rate=0.0,
+        publish_every_time_step=False))
     # Seed of every random quantity of a run.
     random_seed: int = 0
 

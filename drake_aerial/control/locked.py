@@ -4,16 +4,17 @@ F_d along the closed loop that the shape controller needs for omega_0,d and its 
 Along the closed loop the COM obeys m p_ddot = R0 F0 + m g (eq. 3) with F0 the commanded
 force of eq. (16); so p_ddot and p_dddot follow from the state, F_d and F_d_dot, and the
 derivatives of F_d need no numerical differentiation.
+
+These are the definitions; `locked_kernel` compiles the law for the control tick.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from drake_aerial.math import jet_kernels
-from drake_aerial.math.jet import Jet
+from drake_aerial.math.jet import Jet, dot, hat, sqrt
 from drake_aerial.model.parameters import AerialManipulatorParameters
-from drake_aerial.planning.flatness import FORCE_MARGIN_MIN, theorem1_singular
+from drake_aerial.planning.flatness import base_force
 
 
 def integral_rate(integral, p_e, ki, limit, zone=np.inf) -> np.ndarray:
@@ -33,7 +34,7 @@ def saturate(a: Jet, limit: float) -> Jet:
     """The smooth saturation a / sqrt(1 + |a|^2 / limit^2) of a vector jet (|.| < limit)."""
     if not np.isfinite(limit):
         return a
-    return Jet(jet_kernels.smooth_saturation(a.c, float(limit)))  # on the series
+    return a * (1.0 / sqrt(1.0 + dot(a, a) / (limit * limit)))
 
 
 def locked_force(parameters: AerialManipulatorParameters, *, m: float, kp, kv,
@@ -55,13 +56,20 @@ def locked_force(parameters: AerialManipulatorParameters, *, m: float, kp, kv,
     p_e, p_e_dot = p - p_d[0], p_dot - p_d[1]
     z_dot = integral_rate(integral, p_e, ki, integral_limit, integral_zone)
     z_ddot = np.where(z_dot == 0.0, 0.0, p_e_dot)
-    # One compiled call (jet_kernels.locked_force) on the series of R0l,d and p_d.
-    F_d, margin = jet_kernels.locked_force(
-        float(m), kp, kv, ki, p_e, p_e_dot, integral, z_dot, z_ddot, np.asarray(p_d, float),
-        R0l_d.c, np.asarray(R_WB, float), np.asarray(w_WB_B, float), float(acceleration_limit),
-        parameters.z1, np.asarray(parameters.z1_perp, float),
-        np.array([0.0, 0.0, -parameters.total_mass * parameters.gravity]),
-        np.array([0.0, 0.0, -parameters.gravity]), FORCE_MARGIN_MIN)
-    if margin < FORCE_MARGIN_MIN:
-        raise theorem1_singular(margin, time)
-    return Jet(F_d)
+    g_W = np.array([0.0, 0.0, -parameters.gravity])
+    feedback = [-kp * p_e - kv * p_e_dot - ki * integral]
+
+    def force(order: int) -> Jet:
+        a = saturate(Jet.from_derivatives(feedback), acceleration_limit)
+        return m * (a + Jet.from_derivatives(p_d[2:3 + order]))
+
+    def commanded_F0_B(order: int) -> Jet:   # eq. (16) for F_d of this order
+        return base_force(parameters, R0l_d.truncate(order), force(order), time=time).F0_B
+
+    F0 = commanded_F0_B(0)
+    p_ddot = R_WB @ F0.value / m + g_W
+    feedback.append(-kp * p_e_dot - kv * (p_ddot - p_d[2]) - ki * z_dot)
+    F0 = commanded_F0_B(1)
+    p_dddot = R_WB @ (hat(w_WB_B) @ F0.value + F0.derivative_value(1)) / m
+    feedback.append(-kp * (p_ddot - p_d[2]) - kv * (p_dddot - p_d[3]) - ki * z_ddot)
+    return force(2)

@@ -17,7 +17,7 @@ import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 
-from drake_aerial.math.jet import cross, hat
+from drake_aerial.math.jet import hat
 from drake_aerial.model import sdf
 from drake_aerial.model.plant import check_layout
 
@@ -87,31 +87,36 @@ class DynamicsDecomposition:
         return (self.plant.CalcCenterOfMassPositionInWorld(self.context),
                 self.plant.CalcCenterOfMassTranslationalVelocityInWorld(self.context))
 
-    def evaluate(self, q, v) -> Decomposition:
-        plant, context, n = self.plant, self.context, self.n
-        plant.SetPositionsAndVelocities(context, np.concatenate([q, v]))
-        R_WB = self.layout.rotation(q)
-        p_WB = np.asarray(q[4:7])
-        c = R_WB.T @ (plant.CalcCenterOfMassPositionInWorld(context) - p_WB)
+    def plant_terms_of_state(self, x):
+        """What the decomposition needs from the plant at the state x = (q, v), with one
+        state update: the mass matrix and the bias term C(q, v) v in Drake's
+        coordinates, the system COM in the world and its Jacobian with respect to the
+        joint rates (base frame)."""
+        plant, context = self.plant, self.context
+        plant.SetPositionsAndVelocities(context, x)
         B = self.base_frame
         J_c = plant.CalcJacobianCenterOfMassTranslationalVelocity(
             context, JacobianWrtVariable.kV, B, B)[:, 6:]
-        Jdot_c_rdot = plant.CalcBiasCenterOfMassTranslationalAcceleration(
-            context, JacobianWrtVariable.kV, B, B)
+        return (plant.CalcMassMatrix(context), plant.CalcBiasTerm(context),
+                plant.CalcCenterOfMassPositionInWorld(context), J_c)
+
+    def evaluate(self, q, v) -> Decomposition:
+        n = self.n
+        M_drake, bias, p_com_W, J_c = self.plant_terms_of_state(np.concatenate([q, v]))
+        R_WB = self.layout.rotation(q)
+        p_WB = np.asarray(q[4:7])
+        c = R_WB.T @ (p_com_W - p_WB)
         S_E = np.hstack([hat(c), -J_c])
         T = velocity_map(R_WB, n)
-        M_drake = plant.CalcMassMatrix(context)
         M_t = T.T @ M_drake @ T
         Delta = np.vstack([S_E, np.eye(3 + n)])
         M = Delta.T @ M_t @ Delta
-        v0, w0, rdot = paper_velocity_from_drake(R_WB, v)
-        # Drake's vdot while eta = (bp_dot, mu) stays constant, d(T S)/dt eta: only the
-        # base's linear rows move (T's rotation blocks and S_E's dependence on r).
-        dv0 = cross(w0, v0) + cross(J_c @ rdot, w0) - Jdot_c_rdot
-        vdot_bias = np.zeros(6 + n)
-        vdot_bias[3:6] = R_WB @ dv0
-        generalized = (M_drake @ vdot_bias + plant.CalcBiasTerm(context)
-                       - plant.CalcGravityGeneralizedForces(context))
-        C_mu = Delta.T @ (T.T @ generalized)
+        _, w0, rdot = paper_velocity_from_drake(R_WB, v)
+        # The shape system is the projection of the plant's dynamics on Delta. Two terms
+        # of it vanish and are left out: gravity (moving the shape with the COM fixed does
+        # no work against it) and M_t (d/dt Delta) eta, whose only nonzero rows are the
+        # base's linear ones, since Delta^T M_t [I; 0] = 0 (the passive decomposition
+        # decouples the COM). tests/test_decomposition.py checks both against the plant.
+        C_mu = Delta.T @ (T.T @ bias)
         return Decomposition(m=self.m, c=c, S_E=S_E, M_t=M_t, M=M, C_mu=C_mu, R_WB=R_WB,
                              mu=np.concatenate([w0, rdot]))

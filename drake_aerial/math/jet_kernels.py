@@ -1,9 +1,11 @@
 """Compiled inner loops of the jet arithmetic (numba), on raw Taylor coefficients.
 
-A control tick runs a few hundred jet operations on arrays of 5 x 3 x 3 numbers or
-fewer, where numpy's per-call overhead (einsum, gathers, broadcasting) is many times the
-arithmetic. These kernels do the same sums in compiled loops. Each takes coefficient
-arrays c[k] = x^(k) / k! (leading order axis) and returns a new array; `jet.py` keeps the
+Jet operations act on arrays of 5 x 3 x 3 numbers or fewer, where numpy's per-call
+overhead (einsum, gathers, broadcasting) is many times the arithmetic. These kernels do
+the same sums in compiled loops, and are the building blocks of the compiled paper maps
+that live beside their readable versions (`so3_kernels`, `planning/flatness_kernels`,
+`control/locked_kernel`, `control/shape_kernel`). Each takes coefficient arrays
+c[k] = x^(k) / k! (leading order axis) and returns a new array; `jet.py` keeps the
 semantics, the shapes and the checks. The sums are the textbook recurrences; they agree
 with numpy's (whose summation order differs) to rounding.
 """
@@ -50,7 +52,7 @@ def cauchy_multiply(a, b):
 
 
 @njit(**_OPTIONS)
-def _scale(a, b):
+def scale(a, b):
     """The scalar jet a (K,) times b (K, N), as series."""
     return cauchy_multiply(a.reshape(a.shape[0], 1), b)
 
@@ -181,100 +183,13 @@ def cauchy_dot(a, b):
 
 
 @njit(**_OPTIONS)
-def _transpose(a):
+def transpose(a):
     """The transpose of every coefficient of a matrix jet (K, m, p)."""
     return np.transpose(a, (0, 2, 1))
 
 
-# ----- composite maps of the control tick (each one call instead of ~10 jet operations) --
 @njit(**_OPTIONS)
-def base_force(R0l, F_d, z1, z1_perp, gravity_force, margin_min):
-    """Eqs. (15)-(16) on series: f = R0l^T (F_d - m g), <F0, z1> = <f, z1>, f_perp = f -
-    <f, z1> z1, <F0, z1_perp> = |f_perp| and F0 = <F0, z1> z1 + |f_perp| z1_perp.
-
-    Returns (f_perp, F0_z1, F0_z1perp, F0_B, margin) with margin = |f_perp(0)| / |f(0)|;
-    when margin < margin_min (Theorem 1 singular) the last three series are zero."""
-    count = min(R0l.shape[0], F_d.shape[0])
-    h = F_d[:count].copy()
-    for r in range(3):
-        h[0, r] -= gravity_force[r]
-    f = cauchy_matmul(_transpose(R0l[:count]), h.reshape(count, 3, 1)).reshape(count, 3)
-    along = np.zeros(count)
-    f_perp = np.zeros((count, 3))
-    for k in range(count):
-        along[k] = f[k, 0] * z1[0] + f[k, 1] * z1[1] + f[k, 2] * z1[2]
-        for r in range(3):
-            f_perp[k, r] = f[k, r] - along[k] * z1[r]
-    norm_f = math.sqrt(f[0, 0] ** 2 + f[0, 1] ** 2 + f[0, 2] ** 2)
-    perp = math.sqrt(f_perp[0, 0] ** 2 + f_perp[0, 1] ** 2 + f_perp[0, 2] ** 2)
-    margin = perp / norm_f if norm_f > 0.0 else 0.0
-    F0_z1perp = np.zeros(count)
-    F0_B = np.zeros((count, 3))
-    if margin < margin_min:
-        return f_perp, along, F0_z1perp, F0_B, margin
-    F0_z1perp = square_root(cauchy_dot(f_perp, f_perp))
-    for k in range(count):
-        for r in range(3):
-            F0_B[k, r] = along[k] * z1[r] + F0_z1perp[k] * z1_perp[r]
-    return f_perp, along, F0_z1perp, F0_B, margin
-
-
-@njit(**_OPTIONS)
-def smooth_saturation(a, limit):
-    """a / sqrt(1 + |a|^2 / limit^2) for a vector jet a (K, N), on series."""
-    d = cauchy_dot(a, a) / (limit * limit)
-    d[0] += 1.0
-    return _scale(reciprocal(square_root(d)), a)
-
-
-@njit(**_OPTIONS)
-def lemma1_parts(R, z, x, y, margin_min):
-    """Lemma 1 (eqs. (6)-(7)) on series: R_l = I + W + W^2 / (1 + z^T R z) with
-    W = hat(z x R z), R_p = R_l^T R; returns (R_l, <y, R_p x>, <x, R_p x>, 1 + z^T R z
-    at the value), x, y a fixed orthonormal pair perpendicular to z. When the margin is
-    below margin_min (R z = -z, singular) the series are zero."""
-    count = R.shape[0]
-    Rz = np.zeros((count, 3))
-    for k in range(count):
-        for r in range(3):
-            Rz[k, r] = R[k, r, 0] * z[0] + R[k, r, 1] * z[1] + R[k, r, 2] * z[2]
-    denominator = np.zeros(count)
-    for k in range(count):
-        denominator[k] = z[0] * Rz[k, 0] + z[1] * Rz[k, 1] + z[2] * Rz[k, 2]
-    denominator[0] += 1.0
-    margin = denominator[0]
-    R_l = np.zeros((count, 3, 3))
-    sin_theta = np.zeros(count)
-    cos_theta = np.zeros(count)
-    if margin < margin_min:
-        return R_l, sin_theta, cos_theta, margin
-    W = np.zeros((count, 3, 3))
-    for k in range(count):
-        c0 = z[1] * Rz[k, 2] - z[2] * Rz[k, 1]
-        c1 = z[2] * Rz[k, 0] - z[0] * Rz[k, 2]
-        c2 = z[0] * Rz[k, 1] - z[1] * Rz[k, 0]
-        W[k, 0, 1], W[k, 0, 2] = -c2, c1
-        W[k, 1, 0], W[k, 1, 2] = c2, -c0
-        W[k, 2, 0], W[k, 2, 1] = -c1, c0
-    WW = cauchy_matmul(W, W)
-    quotient = _scale(reciprocal(denominator), WW.reshape(count, 9)).reshape(count, 3, 3)
-    for k in range(count):
-        for r in range(3):
-            for t in range(3):
-                R_l[k, r, t] = W[k, r, t] + quotient[k, r, t]
-    for r in range(3):
-        R_l[0, r, r] += 1.0
-    R_p = cauchy_matmul(_transpose(R_l), R)
-    for k in range(count):
-        for r in range(3):
-            v = R_p[k, r, 0] * x[0] + R_p[k, r, 1] * x[1] + R_p[k, r, 2] * x[2]
-            sin_theta[k] += y[r] * v
-            cos_theta[k] += x[r] * v
-    return R_l, sin_theta, cos_theta, margin
-
-
-@njit(**_OPTIONS)
-def _rotate(R, x):
+def rotate(R, x):
     """R x for a 3 x 3 matrix and a 3-vector (numba's @ would need scipy's BLAS)."""
     out = np.zeros(3)
     for r in range(3):
@@ -283,118 +198,57 @@ def _rotate(R, x):
 
 
 @njit(**_OPTIONS)
-def _mass_times_acceleration(m, feedback, count, p_d, limit):
-    """The series of m (sat(a) + p_d_ddot) from the derivatives 0..count-1 of the
-    feedback acceleration a and of p_d_ddot (rows 2.. of p_d)."""
-    a = np.zeros((count, 3))
+def to_coefficients(derivatives):
+    """Taylor coefficients c[k] = x^(k) / k! of stacked derivatives (K, N)."""
+    out = derivatives.copy()
     factorial = 1.0
-    for k in range(count):
-        if k > 0:
-            factorial *= k
-        for r in range(3):
-            a[k, r] = feedback[k, r] / factorial
-    if math.isfinite(limit):
-        a = smooth_saturation(a, limit)
-    out = np.zeros((count, 3))
-    factorial = 1.0
-    for k in range(count):
-        if k > 0:
-            factorial *= k
-        for r in range(3):
-            out[k, r] = m * (a[k, r] + p_d[2 + k, r] / factorial)
+    for k in range(1, out.shape[0]):
+        factorial *= k
+        for e in range(out.shape[1]):
+            out[k, e] /= factorial
     return out
 
 
 @njit(**_OPTIONS)
-def locked_force(m, kp, kv, ki, p_e, p_e_dot, integral, z_dot, z_ddot, p_d, R0l_d, R_WB,
-                 w_WB_B, acceleration_limit, z1, z1_perp, gravity_force, g_W, margin_min):
-    """Eq. (39), F_d = m (sat(-k_p p_e - k_v p_e_dot - k_i z) + p_d_ddot), with its first
-    two derivatives along the closed loop, order by order: the COM acceleration
-    m p_ddot = R0 F0 + m g needs F0 (eq. 16, `base_force`) of F_d one order lower.
-
-    Returns (the series of F_d to order 2, the smaller of the two base-force margins);
-    when a margin is below margin_min (Theorem 1 singular) the series is zero.
-    gravity_force is the model's weight vector (for eq. 15), g_W the gravity vector."""
-    feedback = np.zeros((3, 3))   # derivatives 0..2 of the feedback acceleration
-    for r in range(3):
-        feedback[0, r] = -kp[r] * p_e[r] - kv[r] * p_e_dot[r] - ki[r] * integral[r]
-    F = _mass_times_acceleration(m, feedback, 1, p_d, acceleration_limit)
-    result = base_force(R0l_d[:1], F, z1, z1_perp, gravity_force, margin_min)
-    F0_B, margin = result[3], result[4]
-    if margin < margin_min:
-        return np.zeros((3, 3)), margin
-    p_ddot = _rotate(R_WB, F0_B[0]) / m + g_W
-    for r in range(3):
-        feedback[1, r] = (-kp[r] * p_e_dot[r] - kv[r] * (p_ddot[r] - p_d[2, r])
-                          - ki[r] * z_dot[r])
-    F = _mass_times_acceleration(m, feedback, 2, p_d, acceleration_limit)
-    result = base_force(R0l_d[:2], F, z1, z1_perp, gravity_force, margin_min)
-    F0_B, margin1 = result[3], result[4]
-    if margin1 < margin_min:
-        return np.zeros((3, 3)), margin1
-    # d/dt (R0 F0) = R0 (w x F0 + F0_dot), w the base's body rate.
-    F0, F0_dot = F0_B[0], F0_B[1]
-    spin = np.array([w_WB_B[1] * F0[2] - w_WB_B[2] * F0[1],
-                     w_WB_B[2] * F0[0] - w_WB_B[0] * F0[2],
-                     w_WB_B[0] * F0[1] - w_WB_B[1] * F0[0]])
-    p_dddot = _rotate(R_WB, spin + F0_dot) / m
-    for r in range(3):
-        feedback[2, r] = (-kp[r] * (p_ddot[r] - p_d[2, r]) - kv[r] * (p_dddot[r] - p_d[3, r])
-                          - ki[r] * z_ddot[r])
-    F_d = _mass_times_acceleration(m, feedback, 3, p_d, acceleration_limit)
-    return F_d, min(margin, margin1)
+def to_derivatives(coefficients):
+    """The derivatives x^(k) = k! c[k] of stacked Taylor coefficients (K, N)."""
+    out = coefficients.copy()
+    factorial = 1.0
+    for k in range(1, out.shape[0]):
+        factorial *= k
+        for e in range(out.shape[1]):
+            out[k, e] *= factorial
+    return out
 
 
 @njit(**_OPTIONS)
-def arm_geometry(r_rest, axes, lengths, masses, total_mass):
-    """Eq. (12) and the positions behind eq. (13) on series: Q_i = Q_{i-1} exp(r_i
-    hat(axis_i)) (link i relative to link 1), the end effector and the system COM from
-    joint 1, for joint angles r2..rn as series r_rest (K, n - 1) and n links (axes (n, 3),
-    lengths, masses). Returns (Q (n, K, 3, 3), p_ee (K, 3), p_com (K, 3))."""
-    count = r_rest.shape[0]
-    n = axes.shape[0]
-    Q = np.zeros((n, count, 3, 3))
-    for r in range(3):
-        Q[0, 0, r, r] = 1.0
-    joint = np.zeros((count, 3))
-    weighted = np.zeros((count, 3))
-    for i in range(n):
-        if i > 0:
-            Q[i] = cauchy_matmul(Q[i - 1], rotation_about_axis(axes[i], r_rest[:, i - 1]))
-        for k in range(count):
-            for r in range(3):
-                # Q_i [L/2, 0, 0] is the link's COM and Q_i [L, 0, 0] its tip, from its joint.
-                weighted[k, r] += masses[i] * (joint[k, r] + 0.5 * lengths[i] * Q[i, k, r, 0])
-        for k in range(count):
-            for r in range(3):
-                joint[k, r] += lengths[i] * Q[i, k, r, 0]
-    return Q, joint, weighted / total_mass
+def matmul(A, B):
+    """A @ B for small dense matrices (numba's @ would need scipy's BLAS)."""
+    out = np.zeros((A.shape[0], B.shape[1]))
+    for r in range(A.shape[0]):
+        for e in range(A.shape[1]):
+            x = A[r, e]
+            for t in range(B.shape[1]):
+                out[r, t] += x * B[e, t]
+    return out
 
 
 @njit(**_OPTIONS)
-def base_attitude(R0l, f_perp, z1, z1_perp, phi0):
-    """Eqs. (17)-(18) on series: phi = atan2(<z1, z1_perp x f_perp>, <z1_perp, f_perp>)
-    with value phi0 (its branch), R0 = R0l exp(phi hat(z1)) and the body rate
-    omega0 = vee(R0^T R0_dot). Returns (R0, phi, omega0), omega0 one order lower."""
-    count = min(R0l.shape[0], f_perp.shape[0])
-    # <z1, z1_perp x f> = <f, z1 x z1_perp>
-    normal = np.array([z1[1] * z1_perp[2] - z1[2] * z1_perp[1],
-                       z1[2] * z1_perp[0] - z1[0] * z1_perp[2],
-                       z1[0] * z1_perp[1] - z1[1] * z1_perp[0]])
-    sine = np.zeros(count)
-    cosine = np.zeros(count)
-    for k in range(count):
-        for r in range(3):
-            sine[k] += f_perp[k, r] * normal[r]
-            cosine[k] += f_perp[k, r] * z1_perp[r]
-    phi = atan2_series(sine, cosine, phi0)
-    R0 = cauchy_matmul(R0l[:count], rotation_about_axis(z1, phi))
-    omega = np.zeros((max(count - 1, 0), 3))
-    if count > 1:
-        R0_dot = R0[1:] * np.arange(1.0, count).reshape(count - 1, 1, 1)
-        W = cauchy_matmul(_transpose(R0[:count - 1]), R0_dot)
-        for k in range(count - 1):   # vee of the antisymmetric part
-            omega[k, 0] = 0.5 * (W[k, 2, 1] - W[k, 1, 2])
-            omega[k, 1] = 0.5 * (W[k, 0, 2] - W[k, 2, 0])
-            omega[k, 2] = 0.5 * (W[k, 1, 0] - W[k, 0, 1])
-    return R0, phi, omega
+def matvec(A, x):
+    """A @ x for a small dense matrix and a vector."""
+    out = np.zeros(A.shape[0])
+    for r in range(A.shape[0]):
+        s = 0.0
+        for e in range(A.shape[1]):
+            s += A[r, e] * x[e]
+        out[r] = s
+    return out
+
+
+@njit(**_OPTIONS)
+def inner(a, b):
+    """<a, b> of two vectors."""
+    s = 0.0
+    for e in range(a.shape[0]):
+        s += a[e] * b[e]
+    return s

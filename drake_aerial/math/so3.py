@@ -2,7 +2,8 @@
 the tangent map (10) and the Jacobian J_a of exponential coordinates in (22).
 
 Functions accept floats; `f_Rl`, `lemma1_decompose` and `f_theta_dot` are written once
-and also accept `Jet` rotations, so their time derivatives come out exactly.
+and also accept `Jet` rotations, so their time derivatives come out exactly. These are
+the definitions; `so3_kernels` compiles the ones the control tick needs.
 """
 
 from __future__ import annotations
@@ -12,8 +13,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from drake_aerial.math import jet_kernels
-from drake_aerial.math.jet import Jet, cross, dot, hat, vee
+from drake_aerial.math.jet import Jet, atan2, cross, dot, hat, vee
 
 __all__ = [
     "SingularConfigurationError", "hat", "vee", "exp_so3", "log_so3", "f_Rl",
@@ -108,7 +108,8 @@ def tilt_margin(R, z):
     return 1.0 + dot(z, R @ z)
 
 
-def _check_tilt(margin: float, z, time) -> None:
+def check_tilt(margin: float, z, time=None) -> None:
+    """Raises the one-line Lemma 1 error when the tilt margin is below TILT_MARGIN_MIN."""
     if margin < TILT_MARGIN_MIN:
         where = "" if time is None else f" at t={time:.6g} s"
         raise SingularConfigurationError(
@@ -116,23 +117,13 @@ def _check_tilt(margin: float, z, time) -> None:
             f"(1 + z^T R z = {margin:.3g})")
 
 
-def _lemma1_jet(R: Jet, z: np.ndarray, time):
-    """(R_l, sin theta, cos theta) of eqs. (6)-(7) for a jet R, as one compiled call."""
-    x = unit_perpendicular(z)
-    R_l, sin_theta, cos_theta, margin = jet_kernels.lemma1_parts(
-        R.c, z, x, cross(z, x), TILT_MARGIN_MIN)
-    _check_tilt(float(margin), z, time)
-    return Jet(R_l), sin_theta, cos_theta
-
-
 def f_Rl(R, z, *, time=None):
     """Eq. (6): the rotation of least angle taking z to R z (R may be a jet)."""
     z = np.asarray(z, dtype=float)
-    if isinstance(R, Jet):
-        return _lemma1_jet(R, z, time)[0]
     Rz = R @ z
     denominator = 1.0 + dot(z, Rz)
-    _check_tilt(float(denominator), z, time)
+    margin = float(denominator.value if isinstance(denominator, Jet) else denominator)
+    check_tilt(margin, z, time)
     W = hat(cross(z, Rz))
     return np.eye(3) + W + (W @ W) / denominator
 
@@ -144,16 +135,16 @@ def lemma1_decompose(R, z, *, time=None, theta_branch=None):
     modulo 2 pi); by default theta is in (-pi, pi].
     """
     z = np.asarray(z, dtype=float)
-    if isinstance(R, Jet):
-        R_l, sin_theta, cos_theta = _lemma1_jet(R, z, time)
-        theta0 = _nearest_branch(math.atan2(sin_theta[0], cos_theta[0]), theta_branch)
-        return R_l, Jet(jet_kernels.atan2_series(sin_theta, cos_theta, theta0))
     R_l = f_Rl(R, z, time=time)
     R_p = R_l.T @ R  # eq. (7)
     x = unit_perpendicular(z)
     y = cross(z, x)
     sin_theta = dot(y, R_p @ x)
     cos_theta = dot(x, R_p @ x)
+    if isinstance(R, Jet):
+        theta0 = math.atan2(float(sin_theta.value), float(cos_theta.value))
+        theta0 = _nearest_branch(theta0, theta_branch)
+        return R_l, atan2(sin_theta, cos_theta, value=theta0)
     theta = math.atan2(float(sin_theta), float(cos_theta))
     return R_l, _nearest_branch(theta, theta_branch)
 

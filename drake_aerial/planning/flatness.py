@@ -4,6 +4,7 @@ eqs. (14)-(19)).
 
 Everything is computed on jets, so every derivative is exact (Taylor-mode), never a chain
 rule expanded by hand. These are pure functions of the parameters: no plant is involved.
+They are the definitions; `flatness_kernels` compiles the same maps for the control tick.
 """
 
 from __future__ import annotations
@@ -12,8 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drake_aerial.math import jet_kernels
-from drake_aerial.math.jet import Jet, cross, dot, rotation_about_axis
+from drake_aerial.math.jet import Jet, atan2, cross, dot, rotation_about_axis, sqrt, vee
 from drake_aerial.math.so3 import SingularConfigurationError, lemma1_decompose, tilt_margin
 from drake_aerial.model.parameters import AerialManipulatorParameters
 from drake_aerial.planning.trajectories import FlatOutput
@@ -37,12 +37,6 @@ class ArmGeometry:
 def arm_geometry(parameters: AerialManipulatorParameters, r_rest) -> ArmGeometry:
     """Eq. (12) and the positions behind eq. (13), relative to link 1."""
     links = parameters.links
-    if isinstance(r_rest, Jet):  # on series: one compiled call
-        Q, p_ee, p_com = jet_kernels.arm_geometry(
-            r_rest.c, np.array([link.joint_axis for link in links], float),
-            np.array([link.length for link in links], float),
-            np.array([link.mass for link in links], float), float(parameters.total_mass))
-        return ArmGeometry(Q=[Jet(Q_i) for Q_i in Q], p_ee=Jet(p_ee), p_com=Jet(p_com))
     Q = [np.eye(3)]
     for j in range(1, parameters.n):
         Q.append(Q[-1] @ rotation_about_axis(links[j].joint_axis, r_rest[j - 1]))
@@ -104,16 +98,20 @@ class BaseForce:
 def base_force(parameters: AerialManipulatorParameters, R0l: Jet, F_d: Jet, *,
                time=None) -> BaseForce:
     """Eqs. (15)-(16) alone (no attitude): F0 takes the positive root along z1_perp."""
-    # f = R0l^T (F_d - m g) = exp(phi z1^) F0 (eq. (15)), split along z1 and normal to it;
-    # one compiled call on the series (jet_kernels.base_force).
+    z1 = parameters.z1
+    z1_perp = np.asarray(parameters.z1_perp, float)
     gravity_force = np.array([0.0, 0.0, -parameters.total_mass * parameters.gravity])
-    f_perp, along, F0_z1perp, F0_B, margin = jet_kernels.base_force(
-        R0l.c, F_d.c, parameters.z1, np.asarray(parameters.z1_perp, float), gravity_force,
-        FORCE_MARGIN_MIN)
+    f = R0l.T @ (F_d - gravity_force)  # eq. (15): exp(phi z1^) F0
+    along = dot(f, z1)
+    f_perp = f - along * z1
+    norm_f = float(np.linalg.norm(f.value))
+    perp = float(np.linalg.norm(f_perp.value))
+    margin = perp / norm_f if norm_f > 0 else 0.0
     if margin < FORCE_MARGIN_MIN:
         raise theorem1_singular(margin, time)
-    return BaseForce(f_perp=Jet(f_perp), F0_z1=Jet(along), F0_z1perp=Jet(F0_z1perp),
-                     F0_B=Jet(F0_B), margin_force=float(margin))
+    F0_z1perp = sqrt(dot(f_perp, f_perp))
+    return BaseForce(f_perp=f_perp, F0_z1=along, F0_z1perp=F0_z1perp,
+                     F0_B=along * z1 + F0_z1perp * z1_perp, margin_force=margin)
 
 
 @dataclass
@@ -143,9 +141,10 @@ def base_attitude_from_force(parameters: AerialManipulatorParameters, R0l: Jet, 
                             float(dot(z1_perp, f_perp.value))))
     if phi_branch is not None:
         phi0 += 2.0 * np.pi * round((phi_branch - phi0) / (2.0 * np.pi))
-    # phi (eq. 17) on that branch, R0 = R0l exp(phi hat(z1)) (eq. 18) and its body rate.
-    R0, phi, omega = jet_kernels.base_attitude(R0l.c, f_perp.c, z1, z1_perp, phi0)
-    return BaseAttitude(R0=Jet(R0), phi=Jet(phi), omega=Jet(omega), F0_z1=force.F0_z1,
+    phi = atan2(dot(z1, cross(z1_perp, f_perp)), dot(z1_perp, f_perp), value=phi0)
+    R0 = R0l @ rotation_about_axis(z1, phi)  # eq. (18)
+    omega = vee(R0.T @ R0.differentiate())   # the body rate, one order lower
+    return BaseAttitude(R0=R0, phi=phi, omega=omega, F0_z1=force.F0_z1,
                         F0_z1perp=force.F0_z1perp, F0_B=force.F0_B,
                         margin_force=force.margin_force)
 

@@ -47,7 +47,8 @@ paper_nominal:
   actuators: {lag_enabled: false, delay_enabled: false}
   disturbance: {enabled: false}
   uncertainty: {enabled: false}
-  simulator_config: {integration_scheme: runge_kutta3, accuracy: 3.0e-6}
+  simulator_config: {integration_scheme: runge_kutta3, use_error_control: true,
+                     max_step_size: 0.01, accuracy: 3.0e-6}
 
 # Exercises the hybrid jump: hovering with the end effector level, the base starts
 # pitched by 3.0 rad about joint 1's axis (|xi_e| near pi; about z1, so far from Lemma 1's
@@ -67,3 +68,8 @@ hybrid_demo:
   uncertainty: {enabled: false}
   duration: 5.0
   metrics_window_start: 4.0
+  # The witness isolates the jump to the accuracy of an error-controlled integrator
+  # (4e-9 s from the RK3 1e-8 reference here; fixed-step RK3 is 1.1e-4 off on the final
+  # attitude error).
+  simulator_config: {integration_scheme: runge_kutta5, use_error_control: true,
+                     max_step_size: 0.01, accuracy: 1.0e-6}

@@ -11,11 +11,13 @@ from drake_aerial.dynamics.feedforward import (
     feedforward_input, reference_q, reference_v, reference_vdot)
 from drake_aerial.model.parameters import AerialManipulatorParameters
 from drake_aerial.model.plant import make_plant
+from drake_aerial.math.jet import Jet
+from drake_aerial.math.so3 import TILT_MARGIN_MIN, check_tilt, unit_perpendicular
+from drake_aerial.planning import flatness_kernels
 from drake_aerial.planning.flatness import (
-    FlatY2, Reference, flat_output_to_y2, r_f_derivatives, reference_from_y2)
+    FORCE_MARGIN_MIN, FlatY2, Reference, r_f_derivatives, theorem1_singular)
 from drake_aerial.planning.trajectories import FLAT_ORDER
 from drake_aerial.systems.caching import object_value_producer
-from drake_aerial.systems.trajectory_source import flat_output_from_ports
 
 _K = FLAT_ORDER + 1
 
@@ -54,8 +56,10 @@ class FlatnessInverse(LeafSystem):
     BRANCH_UPDATE_PERIOD so that the outputs are continuous in time.
 
     Proposition 1 (y1 -> y2) and Theorem 1 (y2 -> the reference state) are separate cache
-    entries: the controllers read only ``y2_derivatives``, so in the closed loop Theorem 1
-    runs only when the phi branch is updated or another output is read.
+    entries, each one compiled call (`planning.flatness_kernels`; the readable definitions
+    are `planning.flatness`'s): the controllers read only ``y2_derivatives``, so in the
+    closed loop Theorem 1 runs only when the phi branch is updated or another output is
+    read.
 
     The feed-forward torques use ``controller_parameters`` (the controller's own,
     possibly perturbed model); by default the nominal ``parameters``.
@@ -69,6 +73,16 @@ class FlatnessInverse(LeafSystem):
         n = parameters.n
         model = controller_parameters or parameters
         self._decomposition = DynamicsDecomposition(make_plant(model), n)
+        links = parameters.links
+        x = unit_perpendicular(parameters.z1)
+        # The constant arguments of Proposition 1's kernel.
+        self._arm = (np.array([link.joint_axis for link in links], float),
+                     np.array([link.length for link in links], float),
+                     np.array([link.mass for link in links], float),
+                     float(parameters.total_mass), np.asarray(parameters.z1, float), x,
+                     np.cross(parameters.z1, x))
+        self._z1_perp = np.asarray(parameters.z1_perp, float)
+        self._gravity_force = np.array([0.0, 0.0, -parameters.total_mass * parameters.gravity])
         self._R = self.DeclareVectorInputPort("R_WE_derivatives", 9 * _K)
         self._p = self.DeclareVectorInputPort("p_WE_derivatives", 3 * _K)
         self._r = self.DeclareVectorInputPort("r_rest_derivatives", (n - 1) * _K)
@@ -102,16 +116,43 @@ class FlatnessInverse(LeafSystem):
         self.DeclareVectorOutputPort("margins", 2, self._calc_margins,
                                      prerequisites_of_calc=sources)
 
-    def _calc_flat_y2(self, context) -> FlatY2:
-        flat = flat_output_from_ports(context.get_time(), self._R.Eval(context),
-                                      self._p.Eval(context), self._r.Eval(context))
-        r1a_branch = context.get_discrete_state(self._branches).value()[0]
-        return flat_output_to_y2(self._parameters, flat, r1a_branch=r1a_branch)
+    def _calc_flat_y2(self, context):
+        """Proposition 1 as one compiled call: (y2 port, p_WB series, R1 series, tilt)."""
+        K = _K
+        result = flatness_kernels.proposition1(
+            self._R.Eval(context).reshape(K, 3, 3), self._p.Eval(context).reshape(K, 3),
+            self._r.Eval(context).reshape(K, self._parameters.n - 1), *self._arm,
+            context.get_discrete_state(self._branches).value()[0], TILT_MARGIN_MIN)
+        if result[3] < TILT_MARGIN_MIN:
+            check_tilt(float(result[3]), self._parameters.z1, context.get_time())
+        return result
 
     def _calc(self, context) -> Reference:
+        """Theorem 1 as one compiled call, on Proposition 1's cached y2."""
+        y2, p_WB, R1, margin_tilt = self._y2.Eval(context)
+        parameters = self._parameters
+        n = parameters.n
         phi_branch = context.get_discrete_state(self._branches).value()[1]
-        return reference_from_y2(self._parameters, self._y2.Eval(context),
-                                 time=context.get_time(), phi_branch=phi_branch)
+        R0, phi, omega, F0_z1, F0_z1perp, F0_B, r, margin = flatness_kernels.theorem1(
+            y2, n, parameters.total_mass, parameters.z1, self._z1_perp, self._gravity_force,
+            phi_branch, FORCE_MARGIN_MIN)
+        time = context.get_time()
+        if margin < FORCE_MARGIN_MIN:
+            raise theorem1_singular(float(margin), time)
+        K = _K
+        r_f = y2[12 * K:].reshape(K, n)
+        r = Jet(r)
+        p_WB = Jet(p_WB)
+        omega = Jet(omega)
+        return Reference(
+            t=time, p_WB=p_WB.value, R_WB=R0[0], r=r.value, w_WB_B=omega.value,
+            v_WB_W=p_WB.derivative_value(1), rdot=r.derivative_value(1),
+            wdot_WB_B=omega.derivative_value(1), a_WB_W=p_WB.derivative_value(2),
+            rddot=r.derivative_value(2), F0=np.array([F0_z1[0], F0_z1perp[0]]),
+            F0_B=F0_B[0], p_com=Jet.from_derivatives(y2[: 3 * K].reshape(K, 3)),
+            R0l=Jet.from_derivatives(y2[3 * K: 12 * K].reshape(K, 3, 3)),
+            r1a=Jet.from_derivatives(r_f[:, 0]), r_rest=Jet.from_derivatives(r_f[:, 1:]),
+            phi=Jet(phi), margin_tilt=float(margin_tilt), margin_force=float(margin))
 
     def reference(self, context) -> Reference:
         """The Reference at the context's time (computed once per time and input)."""
@@ -133,7 +174,7 @@ class FlatnessInverse(LeafSystem):
         output.SetFromVector(self._feedforward.Eval(context))
 
     def _calc_y2(self, context, output: BasicVector):
-        output.SetFromVector(y2_derivatives(self._y2.Eval(context)))
+        output.SetFromVector(self._y2.Eval(context)[0])
 
     def _calc_margins(self, context, output: BasicVector):
         reference = self.reference(context)

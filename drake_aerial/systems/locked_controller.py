@@ -3,14 +3,15 @@
 from __future__ import annotations
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import LeafSystem
 
+from drake_aerial.control import locked_kernel
 from drake_aerial.control.config import ControllerConfig
-from drake_aerial.control.locked import clamp_integral, integral_rate, locked_force
 from drake_aerial.dynamics.decomposition import DynamicsDecomposition
 from drake_aerial.math.jet import Jet
 from drake_aerial.model.parameters import AerialManipulatorParameters
 from drake_aerial.model.plant import StateLayout, make_plant
+from drake_aerial.planning.flatness import FORCE_MARGIN_MIN, theorem1_singular
 from drake_aerial.planning.trajectories import FLAT_ORDER
 from drake_aerial.systems.caching import object_value_producer
 
@@ -58,6 +59,8 @@ class LockedController(ControllerSystem):
     ``F_d_derivatives`` is (F_d, F_d_dot, F_d_ddot) in the world frame. The COM and the
     mass m come from the controller's own model (``controller_parameters``). With
     ``config.ki`` > 0 the discrete state integrates p_e every control period (clamped).
+    The law is one compiled call per tick (`control.locked_kernel`; the readable
+    definition is `control.locked.locked_force`).
     """
 
     def __init__(self, *, controller_parameters: AerialManipulatorParameters,
@@ -76,38 +79,37 @@ class LockedController(ControllerSystem):
             self.DeclareContinuousState(3)  # the integral of p_e
         sources = {self.time_ticket(), self._state.ticket(), self._y2.ticket(),
                    self.xd_ticket(), self.xc_ticket()}
-        # The COM error is read by the law and by the integral's update at the same tick.
-        self._error = self.DeclareCacheEntry(
-            description="com_error", value_producer=object_value_producer(self._calc_error),
-            prerequisites_of_calc={self._state.ticket(), self._y2.ticket()})
+        p = controller_parameters
+        config = self._config
+        # The constant arguments of the compiled law (control.locked_kernel.locked_tick).
+        self._gains = (np.asarray(config.kp, float), np.asarray(config.kv, float),
+                       np.asarray(config.ki, float))
+        self._limits = (float(config.integral_limit), float(config.integral_zone),
+                        float(config.acceleration_limit))
+        self._model = (float(self._decomposition.m), np.asarray(p.z1, float),
+                       np.asarray(p.z1_perp, float),
+                       np.array([0.0, 0.0, -p.total_mass * p.gravity]),
+                       np.array([0.0, 0.0, -p.gravity]), FORCE_MARGIN_MIN)
+        # F_d with its derivatives and the integral's rate, read by the output and by the
+        # integral's update at the same tick: one compiled call per tick.
         self._force = self.DeclareCacheEntry(
             description="F_d", value_producer=object_value_producer(self._calc),
             prerequisites_of_calc=sources)
-        self.DeclareVectorOutputPort("F_d_derivatives", 9, self._calc_output,
-                                     prerequisites_of_calc=sources)
+        self.DeclareVectorOutputPort(
+            "F_d_derivatives", 9, lambda context, output: output.SetFromVector(
+                self._force.Eval(context)[0]), prerequisites_of_calc=sources)
 
-    def _com_error(self, context):
-        """(q, v, p, p_dot, p_d, R0l_d) at the context's inputs (cached)."""
-        return self._error.Eval(context)
-
-    def _calc_error(self, context):
+    def _calc(self, context):
+        """(F_d derivatives flattened, the integral's rate) at the context."""
         x = self._state.Eval(context)
         n = self._n
-        q, v = x[: 7 + n], x[7 + n:]
-        p, p_dot = self._decomposition.com_state(q, v)
-        p_d, R0l_d, _ = split_y2_derivatives(self._y2.Eval(context), n)
-        return q, v, p, p_dot, p_d, R0l_d
-
-    def _calc(self, context) -> Jet:
-        q, v, p, p_dot, p_d, R0l_d = self._com_error(context)
-        R_WB = self._layout.rotation(q)
-        config = self._config
-        return locked_force(
-            self._parameters, m=self._decomposition.m, kp=config.kp, kv=config.kv,
-            p=p, p_dot=p_dot, R_WB=R_WB, w_WB_B=R_WB.T @ v[0:3], p_d=p_d, R0l_d=R0l_d,
-            ki=config.ki, integral=self._integral_value(context),
-            integral_limit=config.integral_limit, integral_zone=config.integral_zone,
-            acceleration_limit=config.acceleration_limit, time=context.get_time())
+        p, p_dot = self._decomposition.com_state(x[: 7 + n], x[7 + n:])
+        F_d, margin, z_dot = locked_kernel.locked_tick(
+            x, self._y2.Eval(context), p, p_dot, *self._gains, self._integral_value(context),
+            *self._limits, *self._model)
+        if margin < FORCE_MARGIN_MIN:
+            raise theorem1_singular(float(margin), context.get_time())
+        return F_d.ravel(), z_dot
 
     def _integral_value(self, context) -> np.ndarray:
         if self._sampled:
@@ -117,24 +119,15 @@ class LockedController(ControllerSystem):
     def DoCalcTimeDerivatives(self, context, derivatives):
         if self._sampled:
             return  # no continuous state: the integral is sampled
-        _, _, p, _, p_d, _ = self._com_error(context)
-        config = self._config
-        derivatives.get_mutable_vector().SetFromVector(integral_rate(
-            self._integral_value(context), p - p_d[0], np.asarray(config.ki, float),
-            config.integral_limit, config.integral_zone))
+        derivatives.get_mutable_vector().SetFromVector(self._force.Eval(context)[1])
 
     def _integrate(self, context, state):
-        _, _, p, _, p_d, _ = self._com_error(context)
-        config = self._config
         integral = context.get_discrete_state(self._integral).value()
-        ki = np.asarray(config.ki, float)
-        rate = integral_rate(integral, p - p_d[0], ki, config.integral_limit,
-                             config.integral_zone)
-        state.get_mutable_discrete_state(self._integral).set_value(clamp_integral(
-            integral + config.control_period * rate, ki, config.integral_limit))
+        rate = self._force.Eval(context)[1]
+        state.get_mutable_discrete_state(self._integral).set_value(locked_kernel.clamp_integral(
+            integral + self._config.control_period * rate, self._gains[2],
+            self._limits[0]))
 
     def force(self, context) -> Jet:
-        return self._force.Eval(context)
-
-    def _calc_output(self, context, output: BasicVector):
-        output.SetFromVector(self.force(context).derivatives().ravel())
+        """F_d with its first two derivatives, as a jet."""
+        return Jet.from_derivatives(self._force.Eval(context)[0].reshape(3, 3))

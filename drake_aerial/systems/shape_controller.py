@@ -9,25 +9,29 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import UnrestrictedUpdateEvent, WitnessFunctionDirection
 
-from drake_aerial.control import hybrid
+from drake_aerial.control import hybrid, shape_kernel
 from drake_aerial.control.config import ControllerConfig
-from drake_aerial.control.shape import (
-    DesiredAttitude, ShapeGains, ShapeLaw, desired_attitude, limit_rates, shape_law)
-from drake_aerial.math.jet import Jet
-from drake_aerial.math.so3 import lemma1_decompose
+from drake_aerial.control.shape import ShapeGains
+from drake_aerial.math.so3 import TILT_MARGIN_MIN, check_tilt, unit_perpendicular
 from drake_aerial.model.parameters import AerialManipulatorParameters
+from drake_aerial.planning.flatness import FORCE_MARGIN_MIN, theorem1_singular
 from drake_aerial.systems.caching import object_value_producer
-from drake_aerial.systems.locked_controller import ControllerSystem, split_y2_derivatives
+from drake_aerial.systems.locked_controller import ControllerSystem
 
 
 @dataclass
 class ShapeEvaluation:
-    law: ShapeLaw
-    desired: DesiredAttitude
-    q_e: np.ndarray
+    """One evaluation of the law (control.shape_kernel.shape_tick)."""
+    command: np.ndarray       # (<F0, z1>, <F0, z1_perp>, tau0, tau_r)
+    q_e: np.ndarray           # the lifted quaternion of R_e (its sign is the branch)
     phi: float
-    command: np.ndarray   # (<F0, z1>, <F0, z1_perp>, tau0, tau_r)
-    r_f_d: np.ndarray     # r_f,d at the evaluation's time
+    diagnostics: np.ndarray   # the attitude_error port: (xi_e, branch, margin_force,
+    #                           |omega_e|, r_f, r_f,d)
+    joint_integral: np.ndarray  # the joint integral one control period on
+
+    @property
+    def xi_e(self) -> np.ndarray:
+        return self.diagnostics[:3]
 
 
 def diagnostics_size(n: int) -> int:
@@ -58,15 +62,15 @@ class ShapeController(ControllerSystem):
     R0,d comes from R0l,d and the locked controller's F_d through eq. (18); omega0,d and
     its rate come from the exact derivatives of F_d. The law is evaluated every
     ``config.control_period`` (and at each hybrid jump) and held, or continuously when
-    the period is 0: ``u`` =
-    (<F0, z1>, <F0, z1_perp>, tau0, tau_r), F0 from eq. (16) with the *desired* attitude
+    the period is 0, as one compiled call (`control.shape_kernel`; the readable
+    definitions are `control.shape`'s). ``u`` = (<F0, z1>, <F0, z1_perp>, tau0, tau_r), F0 from eq. (16) with the *desired* attitude
     (so R0,d F0 = F_d - m g). ``attitude_error`` = (xi_e, branch (0 principal,
     1 extended), margin_force, |omega_e|, r_f, r_f,d) at the last evaluation.
 
     State: the held command, the lifted quaternion that carries the branch of xi_e, the
     branch of phi, the diagnostics, and the list of jumps (time, |xi_e| before).
     A witness function fires when |xi_e| reaches pi + delta moving outward; its event
-    applies the jump xi+ = xi- - 2 pi xi-/|xi-| (DESIGN.md section 5).
+    applies the jump xi+ = xi- - 2 pi xi-/|xi-|.
     """
 
     def __init__(self, *, controller_parameters: AerialManipulatorParameters,
@@ -74,6 +78,18 @@ class ShapeController(ControllerSystem):
         super().__init__(controller_parameters=controller_parameters, config=config)
         n = self._n
         self._gains = ShapeGains.of(self._config, n)
+        self._integrating = bool(np.any(self._gains.k_i_r > 0))
+        p = controller_parameters
+        config = self._config
+        x = unit_perpendicular(p.z1)
+        # The constant arguments of the compiled law (control.shape_kernel.shape_tick).
+        self._constants = (
+            self._gains.k_gamma, self._gains.k_mu, self._gains.k_i_r,
+            float(config.control_period), float(config.joint_integral_limit),
+            np.asarray(p.z1, float), np.asarray(p.z1_perp, float), x, np.cross(p.z1, x),
+            np.array([0.0, 0.0, -p.total_mass * p.gravity]),
+            float(config.desired_rate_limit), float(config.desired_acceleration_limit),
+            FORCE_MARGIN_MIN, TILT_MARGIN_MIN)
         self._force = self.DeclareVectorInputPort("F_d_derivatives", 9)
         self._command = self.DeclareDiscreteState(5 + n)
         self._quaternion = self.DeclareDiscreteState(np.array([1.0, 0.0, 0.0, 0.0]))
@@ -102,8 +118,8 @@ class ShapeController(ControllerSystem):
                     self._evaluation.Eval(context).command), prerequisites_of_calc=sources)
             self.DeclareVectorOutputPort(
                 "attitude_error", diagnostics_size(n), lambda context, output:
-                output.SetFromVector(self._diagnostics_of(self._evaluation.Eval(
-                    context))), prerequisites_of_calc=sources)
+                output.SetFromVector(self._evaluation.Eval(context).diagnostics),
+                prerequisites_of_calc=sources)
             self.DeclarePerStepUnrestrictedUpdateEvent(self._tick)
         self._witness = self.MakeWitnessFunction(
             "hybrid_attitude_jump", WitnessFunctionDirection.kNegativeThenNonNegative,
@@ -111,47 +127,33 @@ class ShapeController(ControllerSystem):
 
     # ----- the law ---------------------------------------------------------------------
     def Evaluate(self, context, quaternion_reference=None) -> ShapeEvaluation:
-        """The law at the context's inputs, with the branch of the stored quaternion."""
-        n = self._n
+        """The law at the context's inputs, with the branch of the stored quaternion: one
+        compiled call (control.shape_kernel.shape_tick) on the plant's terms."""
         x = self._state.Eval(context)
-        q, v = x[: 7 + n], x[7 + n:]
-        time = context.get_time()
-        _, R0l_d, r_f_d = split_y2_derivatives(self._y2.Eval(context), n)
-        F_d = Jet.from_derivatives(self._force.Eval(context).reshape(3, 3))
-        config = self._config
-        desired = limit_rates(desired_attitude(self._parameters, R0l_d, F_d, time=time),
-                              config.desired_rate_limit, config.desired_acceleration_limit)
-        d = self._decomposition.evaluate(q, v)
-        phi_branch = context.get_discrete_state(self._phi).value()[0]
-        _, phi = lemma1_decompose(d.R_WB, self._parameters.z1, theta_branch=phi_branch)
+        discrete = context.get_discrete_state()
         if quaternion_reference is None:
-            quaternion_reference = context.get_discrete_state(self._quaternion).value()
-        q_e = hybrid.lifted_quaternion(desired.R0_d.T @ d.R_WB, quaternion_reference)
-        base = desired.base
-        integral = None
-        if np.any(self._gains.k_i_r > 0):
-            integral = context.get_discrete_state(self._joint_integral).value()
-        law = shape_law(self._parameters, self._config, d, r=x[7: 7 + n], rdot=x[13 + n:],
-                        phi=phi, q_e=q_e, desired=desired, r_f_d=r_f_d[:3], F0_B=base.F0_B.value,
-                        joint_integral=integral, gains=self._gains)
-        command = np.concatenate([[float(base.F0_z1.value), float(base.F0_z1perp.value)],
-                                  law.tau0, law.tau_r])
-        return ShapeEvaluation(law=law, desired=desired, q_e=q_e, phi=phi, command=command,
-                               r_f_d=r_f_d[0])
+            quaternion_reference = discrete.value(self._quaternion)
+        status, margin, command, q_e, phi, diagnostics, integral = shape_kernel.shape_tick(
+            x, self._y2.Eval(context), self._force.Eval(context),
+            *self._decomposition.plant_terms_of_state(x),
+            discrete.value(self._phi)[0], quaternion_reference,
+            discrete.value(self._joint_integral), *self._constants)
+        if status != shape_kernel.OK:
+            self._raise_singular(status, margin, context.get_time())
+        return ShapeEvaluation(command=command, q_e=q_e, phi=phi, diagnostics=diagnostics,
+                               joint_integral=integral)
 
-    def _diagnostics_of(self, evaluation: ShapeEvaluation) -> np.ndarray:
-        law = evaluation.law
-        return np.concatenate([
-            law.xi_e, [float(hybrid.is_extended(evaluation.q_e)),
-                       evaluation.desired.base.margin_force,
-                       float(np.linalg.norm(law.mu_f_e[:3]))], law.r_f, evaluation.r_f_d])
+    def _raise_singular(self, status, margin, time):
+        if status == shape_kernel.THEOREM1_SINGULAR:
+            raise theorem1_singular(float(margin), time)
+        check_tilt(float(margin), self._parameters.z1, time)
 
     def _store(self, context, state, evaluation: ShapeEvaluation) -> None:
-        state.get_mutable_discrete_state(self._command).set_value(evaluation.command)
-        state.get_mutable_discrete_state(self._quaternion).set_value(evaluation.q_e)
-        state.get_mutable_discrete_state(self._phi).set_value([evaluation.phi])
-        state.get_mutable_discrete_state(self._diagnostics).set_value(
-            self._diagnostics_of(evaluation))
+        discrete = state.get_mutable_discrete_state()
+        discrete.set_value(self._command, evaluation.command)
+        discrete.set_value(self._quaternion, evaluation.q_e)
+        discrete.set_value(self._phi, [evaluation.phi])
+        discrete.set_value(self._diagnostics, evaluation.diagnostics)
 
     # ----- events ----------------------------------------------------------------------
     def _initialize(self, context, state):
@@ -163,38 +165,39 @@ class ShapeController(ControllerSystem):
         evaluation = (self.Evaluate(context) if self._config.control_period > 0
                       else self._evaluation.Eval(context))
         self._store(context, state, evaluation)
-        k_i_r = self._gains.k_i_r
-        if np.any(k_i_r > 0):
-            integral = context.get_discrete_state(self._joint_integral).value()
-            integral = integral + self._config.control_period * evaluation.law.gamma_e[3:]
-            bound = self._config.joint_integral_limit / np.where(k_i_r > 0, k_i_r, 1.0)
-            state.get_mutable_discrete_state(self._joint_integral).set_value(
-                np.clip(integral, -bound, bound))
+        if self._integrating:
+            state.get_mutable_discrete_state().set_value(self._joint_integral,
+                                                         evaluation.joint_integral)
 
-    def _guard(self, context) -> float:
+    def _near_jump_set(self, context) -> bool:
+        """False when the last tick's |xi_e| is too far from pi + delta to reach it
+        before the next tick (sampled mode); the guard is constant until then."""
         if self._config.control_period <= 0:
-            return hybrid.jump_guard(self._evaluation.Eval(context).law.xi_e,
-                                     self._config.delta)
-        diagnostics = context.get_discrete_state(self._diagnostics).value()
+            return True
+        diagnostics = context.get_discrete_state().value(self._diagnostics)
         last = hybrid.jump_guard(diagnostics[:3], self._config.delta)
         window = (GUARD_WINDOW_TICKS * diagnostics[5] * self._config.control_period
                   + GUARD_WINDOW_MIN)
-        if last < -window:
-            # Far from the jump set: the guard cannot reach zero before the next tick.
-            return last
-        return hybrid.jump_guard(self.Evaluate(context).law.xi_e, self._config.delta)
+        return last >= -window
+
+    def _guard(self, context) -> float:
+        if self._config.control_period <= 0:
+            return hybrid.jump_guard(self._evaluation.Eval(context).xi_e, self._config.delta)
+        return hybrid.jump_guard(self.Evaluate(context).xi_e, self._config.delta)
 
     def _jump(self, context, event, state):
         before = self.Evaluate(context)
         after = self.Evaluate(context, hybrid.jump(before.q_e))
         self._store(context, state, after)
         jumps = context.get_abstract_state(self._jumps).get_value()
-        norm = math.sqrt(float(before.law.xi_e @ before.law.xi_e))
+        norm = math.sqrt(float(before.xi_e @ before.xi_e))
         state.get_mutable_abstract_state(self._jumps).set_value(
             jumps + ((context.get_time(), norm),))
 
     def DoGetWitnessFunctions(self, context):
-        return [self._witness]
+        # Far from the jump set the guard cannot cross zero before the next tick: no
+        # witness to evaluate in this step (the same events, without the guard's cost).
+        return [self._witness] if self._near_jump_set(context) else []
 
     # ----- read-outs -------------------------------------------------------------------
     def jumps(self, context) -> tuple:

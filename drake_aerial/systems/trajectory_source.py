@@ -3,12 +3,17 @@
 from __future__ import annotations
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import LeafSystem
+
+from pydrake.math import RollPitchYaw
 
 from drake_aerial.math.jet import Jet
-from drake_aerial.systems.caching import object_value_producer
+from drake_aerial.math.so3 import log_so3
+from drake_aerial.planning import trajectory_kernels
 from drake_aerial.planning.trajectories import (
-    FLAT_ORDER, FlatOutput, JointReference, evaluate_flat_output)
+    FLAT_ORDER, FlatOutput, JointReference, ScrewTrajectory, WaypointTrajectory,
+    evaluate_flat_output)
+from drake_aerial.systems.caching import object_value_producer
 
 _K = FLAT_ORDER + 1
 
@@ -41,33 +46,57 @@ class FlatOutputTrajectorySource(LeafSystem):
         self._pose = pose_trajectory
         self._joints = list(joint_references)
         n_rest = len(self._joints)
+        self._compiled = compiled_flat_output(pose_trajectory, self._joints)
+        # One compiled call per time; the three ports are slices of its packed result.
         self._flat_cache = self.DeclareCacheEntry(
-            description="flat_output",
-            value_producer=object_value_producer(self._calc_flat),
+            description="flat_output", value_producer=object_value_producer(
+                lambda context: self._compiled(context.get_time())),
             prerequisites_of_calc={self.time_ticket()})
         time_only = {self.time_ticket()}
-        self.DeclareVectorOutputPort(
-            "R_WE_derivatives", 9 * _K, self._calc_R, prerequisites_of_calc=time_only)
-        self.DeclareVectorOutputPort(
-            "p_WE_derivatives", 3 * _K, self._calc_p, prerequisites_of_calc=time_only)
-        self.DeclareVectorOutputPort(
-            "r_rest_derivatives", n_rest * _K, self._calc_r, prerequisites_of_calc=time_only)
+        for name, start, stop in (("R_WE_derivatives", 0, 9 * _K),
+                                  ("p_WE_derivatives", 9 * _K, 12 * _K),
+                                  ("r_rest_derivatives", 12 * _K, (12 + n_rest) * _K)):
+            self.DeclareVectorOutputPort(
+                name, stop - start, lambda context, output, start=start, stop=stop:
+                output.SetFromVector(self._flat_cache.Eval(context)[start:stop]),
+                prerequisites_of_calc=time_only)
 
     def evaluate(self, t: float) -> FlatOutput:
-        """y1,d at time t, without a context."""
+        """y1,d at time t, without a context (the readable definition, on jets)."""
         return evaluate_flat_output(self._pose, self._joints, t)
 
-    def _calc_flat(self, context):
-        return self.evaluate(context.get_time())
 
-    def _flat(self, context) -> FlatOutput:
-        return self._flat_cache.Eval(context)
+def compiled_flat_output(pose_trajectory, joints: list[JointReference]):
+    """t -> the packed ports [R_WE, p_WE, r2..rn] (derivatives 0..FLAT_ORDER) as one
+    compiled call (`trajectory_kernels`) for the given trajectory."""
+    joint_parameters = np.array([[j.value, j.amplitude, j.frequency, j.phase]
+                                 for j in joints], float).reshape(len(joints), 4)
+    if isinstance(pose_trajectory, ScrewTrajectory):
+        screw = pose_trajectory
+        axis = np.asarray(screw.attitude_axis, float)
+        axis = axis / np.linalg.norm(axis)
+        offset = np.asarray(screw.offset, float)
+        return lambda t: trajectory_kernels.screw_flat_output(
+            float(t), float(screw.radius), float(screw.angular_rate),
+            float(screw.handedness), float(screw.climb_rate), offset, axis,
+            float(screw.attitude_rate), float(screw.attitude_phase), joint_parameters, _K)
+    if isinstance(pose_trajectory, WaypointTrajectory):
+        times = np.asarray(pose_trajectory.times, float)
+        rotations = np.array([RollPitchYaw(rpy).ToRotationMatrix().matrix()
+                              for rpy in pose_trajectory.rpy])
+        axes, angles = np.zeros((times.size - 1, 3)), np.zeros(times.size - 1)
+        for i in range(times.size - 1):   # the geodesic of each segment
+            xi = log_so3(rotations[i].T @ rotations[i + 1])
+            angles[i] = float(np.linalg.norm(xi))
+            if angles[i] >= 1e-12:
+                axes[i] = xi / angles[i]
+        positions = np.asarray(pose_trajectory.positions, float)
+        return lambda t: trajectory_kernels.waypoint_flat_output(
+            float(t), times, positions, rotations, axes, angles, joint_parameters, _K)
+    # Another trajectory family: its readable jets, packed as the ports.
+    return lambda t: _packed(evaluate_flat_output(pose_trajectory, joints, t))
 
-    def _calc_R(self, context, output: BasicVector):
-        output.SetFromVector(self._flat(context).R_t.derivatives().ravel())
 
-    def _calc_p(self, context, output: BasicVector):
-        output.SetFromVector(self._flat(context).p_t.derivatives().ravel())
-
-    def _calc_r(self, context, output: BasicVector):
-        output.SetFromVector(self._flat(context).r_rest.derivatives().ravel())
+def _packed(flat: FlatOutput) -> np.ndarray:
+    return np.concatenate([flat.R_t.derivatives().ravel(), flat.p_t.derivatives().ravel(),
+                           flat.r_rest.derivatives().ravel()])

@@ -1,0 +1,129 @@
+"""The locked law (39) with its closed-loop derivatives and its integral, compiled (numba)
+on flat float64 arrays: one call per control tick.
+
+The readable definitions are `locked.py`'s (`locked_force`, `saturate`, `integral_rate`,
+`clamp_integral`); `tests/test_kernels.py` checks this kernel against them.
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+from drake_aerial.math.jet_kernels import (
+    cauchy_dot, reciprocal, rotate, scale, square_root, to_coefficients)
+from drake_aerial.math.so3_kernels import rotation_from_quaternion
+from drake_aerial.planning.flatness_kernels import base_force
+
+_OPTIONS = {"cache": True, "nogil": True}
+
+
+@njit(**_OPTIONS)
+def smooth_saturation(a, limit):
+    """a / sqrt(1 + |a|^2 / limit^2) for a vector jet a (K, N), on series (locked.saturate)."""
+    d = cauchy_dot(a, a) / (limit * limit)
+    d[0] += 1.0
+    return scale(reciprocal(square_root(d)), a)
+
+
+@njit(**_OPTIONS)
+def integral_rate(integral, p_e, ki, limit, zone):
+    """d/dt of the COM-error integral (locked.integral_rate): p_e, except outside the zone
+    or where the anti-windup clamp holds it."""
+    rate = np.zeros(3)
+    for r in range(3):
+        sign_z = (integral[r] > 0.0) - (integral[r] < 0.0)
+        sign_e = (p_e[r] > 0.0) - (p_e[r] < 0.0)
+        held = ((abs(ki[r] * integral[r]) >= limit and sign_z == sign_e)
+                or abs(p_e[r]) >= zone)
+        rate[r] = 0.0 if held else p_e[r]
+    return rate
+
+
+@njit(**_OPTIONS)
+def clamp_integral(integral, ki, limit):
+    """The integral clipped to |ki z| <= limit (zero where ki = 0; locked.clamp_integral)."""
+    out = np.zeros(3)
+    for r in range(3):
+        bound = limit / ki[r] if ki[r] > 0.0 else 0.0
+        out[r] = min(max(integral[r], -bound), bound)
+    return out
+
+
+@njit(**_OPTIONS)
+def _mass_times_acceleration(m, feedback, count, p_d, limit):
+    """The series of m (sat(a) + p_d_ddot) from the derivatives 0..count-1 of the
+    feedback acceleration a and of p_d_ddot (rows 2.. of the derivatives p_d)."""
+    a = to_coefficients(feedback[:count].copy())
+    if math.isfinite(limit):
+        a = smooth_saturation(a, limit)
+    acceleration = to_coefficients(p_d[2: 2 + count].copy())
+    return m * (a + acceleration)
+
+
+@njit(**_OPTIONS)
+def locked_force(m, kp, kv, ki, p, p_dot, p_d, R0l_d, R_WB, w_WB_B, integral,
+                 integral_limit, integral_zone, acceleration_limit, z1, z1_perp,
+                 gravity_force, g_W, margin_min):
+    """Eq. (39), F_d = m (sat(-k_p p_e - k_v p_e_dot - k_i z) + p_d_ddot), with its first
+    two derivatives along the closed loop, order by order: the COM acceleration
+    m p_ddot = R0 F0 + m g needs F0 (eq. 16, `base_force`) of F_d one order lower.
+
+    p_d holds the derivatives 0..4 of p_d (5, 3), R0l_d the series of R0l,d (>= 2, 3, 3).
+    Returns (the derivatives 0..2 of F_d (3, 3), the smaller of the two base-force
+    margins, the integral's rate z_dot); when a margin is below margin_min (Theorem 1
+    singular) F_d is zero. gravity_force is the model's weight vector (eq. 15), g_W the
+    gravity vector."""
+    p_e = p - p_d[0]
+    p_e_dot = p_dot - p_d[1]
+    z_dot = integral_rate(integral, p_e, ki, integral_limit, integral_zone)
+    feedback = np.zeros((3, 3))   # derivatives 0..2 of the feedback acceleration
+    for r in range(3):
+        feedback[0, r] = -kp[r] * p_e[r] - kv[r] * p_e_dot[r] - ki[r] * integral[r]
+    F = _mass_times_acceleration(m, feedback, 1, p_d, acceleration_limit)
+    result = base_force(R0l_d[:1], F, z1, z1_perp, gravity_force, margin_min)
+    F0_B, margin = result[3], result[4]
+    if margin < margin_min:
+        return np.zeros((3, 3)), margin, z_dot
+    p_ddot = rotate(R_WB, F0_B[0]) / m + g_W
+    for r in range(3):
+        feedback[1, r] = (-kp[r] * p_e_dot[r] - kv[r] * (p_ddot[r] - p_d[2, r])
+                          - ki[r] * z_dot[r])
+    F = _mass_times_acceleration(m, feedback, 2, p_d, acceleration_limit)
+    result = base_force(R0l_d[:2], F, z1, z1_perp, gravity_force, margin_min)
+    F0_B, margin1 = result[3], result[4]
+    if margin1 < margin_min:
+        return np.zeros((3, 3)), margin1, z_dot
+    # d/dt (R0 F0) = R0 (w x F0 + F0_dot), w the base's body rate.
+    F0, F0_dot = F0_B[0], F0_B[1]
+    spin = np.array([w_WB_B[1] * F0[2] - w_WB_B[2] * F0[1],
+                     w_WB_B[2] * F0[0] - w_WB_B[0] * F0[2],
+                     w_WB_B[0] * F0[1] - w_WB_B[1] * F0[0]])
+    p_dddot = rotate(R_WB, spin + F0_dot) / m
+    for r in range(3):
+        z_ddot = 0.0 if z_dot[r] == 0.0 else p_e_dot[r]
+        feedback[2, r] = (-kp[r] * (p_ddot[r] - p_d[2, r]) - kv[r] * (p_dddot[r] - p_d[3, r])
+                          - ki[r] * z_ddot)
+    F_d = _mass_times_acceleration(m, feedback, 3, p_d, acceleration_limit)
+    factorial = np.array([1.0, 1.0, 2.0])
+    for k in range(3):
+        for r in range(3):
+            F_d[k, r] *= factorial[k]
+    return F_d, min(margin, margin1), z_dot
+
+
+@njit(**_OPTIONS)
+def locked_tick(x, y2, p, p_dot, kp, kv, ki, integral, integral_limit, integral_zone,
+                acceleration_limit, m, z1, z1_perp, gravity_force, g_W, margin_min):
+    """`locked_force` at the plant state x = (q, v) of an n-joint arm, with the COM state
+    (p, p_dot) and the FlatnessInverse's y2 derivatives (its port's layout)."""
+    n = (x.shape[0] - 13) // 2
+    count = y2.shape[0] // (12 + n)
+    R_WB = rotation_from_quaternion(x[0:4])
+    w_WB_B = rotate(R_WB.T.copy(), x[7 + n: 10 + n].copy())
+    p_d = y2[: 3 * count].copy().reshape(count, 3)
+    # The series of R0l,d to order 1: its coefficients are the derivatives 0 and 1.
+    R0l_d = y2[3 * count: 3 * count + 18].copy().reshape(2, 3, 3)
+    return locked_force(m, kp, kv, ki, p, p_dot, p_d, R0l_d, R_WB, w_WB_B, integral,
+                        integral_limit, integral_zone, acceleration_limit, z1, z1_perp,
+                        gravity_force, g_W, margin_min)
