@@ -1,31 +1,26 @@
-"""Benchmark: the `paper` scenario against the no-Python floor, in one run.
+"""Benchmark: the `paper` scenario against its no-Python floor, with a per-block budget.
 
     .venv/bin/python benchmarks/bench_paper.py [--runs 5] [--duration 10] [--out FILE]
 
-For `paper` and for the floor, it prints the median and min/max wall time of `runs` runs
-after a warm-up, the realtime factor, integrator steps, derivative evaluations and the
-evaluations per simulated second of each Python block (the shape law, the locked law, the
-flatness inverse), then the ratio wall(paper) / wall(floor) and the cost of one control
-tick (trajectory source, flatness inverse, locked and shape controllers) for arms of
-n = 1..6 joints. Results also go to a JSON file.
-
-The floor is the identical diagram (plant, actuators, input mapping, disturbance, the
-same loggers and integrator settings) with every Python system replaced by Drake's C++
-sources: the paper run's logged command is replayed through a zero-order hold at the
-control period, so the integrator meets the same event grid. Open loop the vehicle is
-unstable and the replay drifts off the closed-loop motion, which makes the floor's error
-control work far harder than the paper's; `floor_paper_steps` therefore also runs it on
-the paper run's own step sequence (fixed-step, one step per control period, cut at the
-same events: the paper's error-controlled RK5 takes exactly those steps), which is the
-same integration work with no Python.
+In one process, interleaved (so that the shared machine's load falls on both alike):
+`runs` runs of `paper` as shipped (everything on) and `runs` runs of its floor, the
+identical diagram with every Python system replaced by Drake's C++ sources (the paper
+run's command replayed through a zero-order hold at the control period) on the same
+integrator and the same step sequence (fixed-step RK3 cut at the same events: the step
+counts are printed and must match). Then one instrumented run of `paper` times each
+Python block's callbacks (exclusive of the blocks they call through ports) and gives
+the per-tick budget: trajectory source, flatness inverse, locked law, shape law, the
+witness guard, the step monitor, the integration (the floor) and the framework (what is
+left of the median wall time: events, port evaluations across systems, state copies,
+loggers). Last, the cost of one control tick for arms of n = 1..6 joints and of four
+empty Python systems at the control rate. Results also go to a JSON file.
 """
 
 import argparse
-import contextlib
+import collections
 import copy
-import importlib
+import functools
 import json
-import math
 import statistics
 import time
 from pathlib import Path
@@ -43,56 +38,86 @@ from drake_aerial.model.parameters import (
 from drake_aerial.model.plant import make_plant
 from drake_aerial.planning.trajectories import JointReference
 from drake_aerial.scenario import load_scenario
+from drake_aerial.simulation import run as run_module
 from drake_aerial.simulation.diagram import add_actuation, build_diagram
 from drake_aerial.simulation.run import initial_plant_state, simulate
+from drake_aerial.systems.flatness_inverse import FlatnessInverse
+from drake_aerial.systems.locked_controller import LockedController
+from drake_aerial.systems.shape_controller import ShapeController
+from drake_aerial.systems.trajectory_source import FlatOutputTrajectorySource
 
-#: The Python blocks' per-tick work, counted: (name, module, function it calls).
-COUNTED = (("shape_law", "drake_aerial.systems.shape_controller", "shape_law"),
-           ("locked_law", "drake_aerial.systems.locked_controller", "locked_force"),
-           ("flatness_inverse", "drake_aerial.systems.flatness_inverse", "flat_output_to_y2"),
-           ("theorem1_reference", "drake_aerial.systems.flatness_inverse",
-            "reference_from_y2"))
+#: The Python callbacks of each block, as the systems declare them.
+BLOCKS = {
+    "trajectory_source": (FlatOutputTrajectorySource, ("_calc_port",)),
+    "flatness_inverse": (FlatnessInverse, ("_calc_y2", "_calc_theorem1", "_calc",
+                                           "_update_branches")),
+    "locked_law": (LockedController, ("_calc", "_calc_output", "_integrate")),
+    "shape_law": (ShapeController, ("_tick", "_initialize", "_jump")),
+    "guard": (ShapeController, ("_guard", "DoGetWitnessFunctions")),
+}
 
 
-@contextlib.contextmanager
-def _counting(counts: dict):
-    """Counts the calls of each COUNTED function (as the systems look it up)."""
+class _Timers:
+    """Exclusive wall time and call counts per block: a callback's time minus the time of
+    the callbacks it triggers (through port evaluations) in other blocks."""
+
+    def __init__(self):
+        self.seconds = collections.Counter()
+        self.calls = collections.Counter()
+        self._stack = []
+
+    def wrap(self, block, function):
+        @functools.wraps(function)
+        def timed(*args, **kwargs):
+            start = time.perf_counter()
+            self._stack.append(0.0)
+            try:
+                return function(*args, **kwargs)
+            finally:
+                elapsed = time.perf_counter() - start
+                children = self._stack.pop()
+                self.seconds[block] += elapsed - children
+                self.calls[block] += 1
+                if self._stack:
+                    self._stack[-1] += elapsed
+        return timed
+
+
+def _instrumented_paper_run(scenario):
+    """One `paper` run with every block's callbacks (and the monitor) timed."""
+    timers = _Timers()
     originals = []
-    for name, module_name, function in COUNTED:
-        module = importlib.import_module(module_name)
-        original = getattr(module, function)
-        originals.append((module, function, original))
+    for block, (cls, names) in BLOCKS.items():
+        for name in names:
+            original = cls.__dict__[name]
+            originals.append((cls, name, original))
+            setattr(cls, name, timers.wrap(block, original))
 
-        def counted(*args, _original=original, _name=name, **kwargs):
-            counts[_name] += 1
-            return _original(*args, **kwargs)
+    class TimedSimulator(Simulator):
+        def set_monitor(self, monitor):
+            super().set_monitor(timers.wrap("monitor", monitor))
 
-        setattr(module, function, counted)
+    run_module.Simulator = TimedSimulator
     try:
-        yield
+        result = simulate(scenario)
     finally:
-        for module, function, original in originals:
-            setattr(module, function, original)
+        run_module.Simulator = Simulator
+        for cls, name, original in originals:
+            setattr(cls, name, original)
+    return result, timers
 
 
 def _paper_run(scenario):
-    counts = {name: 0 for name, _, _ in COUNTED}
-    closed_loop = build_diagram(scenario)
-    with _counting(counts):
-        result = simulate(scenario, closed_loop=closed_loop)
+    result = simulate(scenario)
     integrator = result.simulator.get_integrator()
     return {"wall": result.wall_time, "steps": integrator.get_num_steps_taken(),
             "derivatives": integrator.get_num_derivative_evaluations(),
-            "evaluations": counts, "sim": result.sim_time, "result": result}
+            "sim": result.sim_time, "result": result}
 
 
-def _floor_run(scenario, paper_result, *, paper_steps: bool = False):
-    """The paper diagram with every Python system replaced by C++ sources.
-
-    With ``paper_steps`` the integrator takes the paper run's step sequence (fixed-step,
-    one step per control period, cut at the same events) instead of its error control:
-    open loop the vehicle is unstable, and the drifting replay makes error control work
-    far harder than in the closed loop."""
+def _floor_run(scenario, paper_result):
+    """The paper diagram with every Python system replaced by C++ sources, on the paper's
+    integrator settings (and so, with fixed steps, on its step sequence)."""
     parameters = scenario.parameters()
     n = parameters.n
     t, command_samples = paper_result.logs["command"]
@@ -117,11 +142,7 @@ def _floor_run(scenario, paper_result, *, paper_steps: bool = False):
         LogVectorOutput(port, builder, scenario.log_period)
     diagram = builder.Build()
     simulator = Simulator(diagram)
-    config = copy.copy(scenario.simulator_config)
-    if paper_steps:
-        config.use_error_control = False
-        config.max_step_size = period
-    ApplySimulatorConfig(config, simulator)
+    ApplySimulatorConfig(copy.copy(scenario.simulator_config), simulator)
     context = simulator.get_mutable_context()
     diagram.SetRandomContext(context, RandomGenerator(scenario.random_seed))
     plant_context = plant.GetMyMutableContextFromRoot(context)
@@ -136,19 +157,24 @@ def _floor_run(scenario, paper_result, *, paper_steps: bool = False):
     integrator = simulator.get_integrator()
     return {"wall": wall, "steps": integrator.get_num_steps_taken(),
             "derivatives": integrator.get_num_derivative_evaluations(),
-            "evaluations": {name: 0 for name, _, _ in COUNTED}, "sim": context.get_time()}
+            "sim": context.get_time()}
 
 
 def _summary(runs):
     walls = [r["wall"] for r in runs]
-    sim = runs[0]["sim"]
     median = statistics.median(walls)
     return {"wall_median_s": median, "wall_min_s": min(walls), "wall_max_s": max(walls),
-            "realtime_factor": sim / median, "steps": runs[0]["steps"],
-            "derivative_evaluations": runs[0]["derivatives"],
-            "evaluations_per_sim_s": {name: count / sim
-                                      for name, count in runs[0]["evaluations"].items()},
-            "sim_time_s": sim}
+            "realtime_factor": runs[0]["sim"] / median, "steps": runs[0]["steps"],
+            "derivative_evaluations": runs[0]["derivatives"], "sim_time_s": runs[0]["sim"]}
+
+
+def budget(paper_wall, floor_wall, timers, ticks):
+    """µs per control tick of each part; the framework is what the parts leave of the
+    wall time, so that they add up to it."""
+    parts = {block: timers.seconds[block] for block in (*BLOCKS, "monitor")}
+    parts["integration (floor)"] = floor_wall
+    parts["framework"] = paper_wall - sum(parts.values())
+    return {name: seconds / ticks * 1e6 for name, seconds in parts.items()}
 
 
 def _arm(n: int) -> AerialManipulatorParameters:
@@ -195,11 +221,10 @@ def _tick_timer(n: int):
 
 
 def control_tick_costs(arms=range(1, 7), rounds: int = 5, ticks: int = 100) -> dict:
-    """Median seconds of one control tick per arm size n. The arms are timed in
-    interleaved rounds, so that the machine's drifting load falls on all of them alike."""
+    """Median seconds of one control tick per arm size n, timed in interleaved rounds."""
     timers = {n: _tick_timer(n) for n in arms}
     for timer in timers.values():
-        for _ in range(20):  # warm-up (compiles the kernels for this arm's shapes)
+        for _ in range(20):  # warm-up (loads the kernels for this arm's shapes)
             timer()
     samples = {n: [] for n in arms}
     for _ in range(rounds):
@@ -244,43 +269,58 @@ def main():
         args.out = Path(f"benchmarks/results_{args.duration:g}s.json")
     scenario = load_scenario(scenario_text=f"{{duration: {args.duration}}}")
     _paper_run(load_scenario(scenario_text="{duration: 0.2}"))  # warm-up
-    paper_runs = [_paper_run(scenario) for _ in range(args.runs)]
-    reference = paper_runs[0]["result"]
-    _floor_run(scenario, reference)  # warm-up
-    floor_runs = [_floor_run(scenario, reference) for _ in range(args.runs)]
-    same_step_runs = [_floor_run(scenario, reference, paper_steps=True)
-                      for _ in range(args.runs)]
-    results = {"paper": _summary(paper_runs), "floor": _summary(floor_runs),
-               "floor_paper_steps": _summary(same_step_runs)}
-    for name in ("floor", "floor_paper_steps"):
-        results[f"ratio_wall_paper_over_{name}"] = (results["paper"]["wall_median_s"]
-                                                    / results[name]["wall_median_s"])
+    reference = _paper_run(scenario)
+    _floor_run(scenario, reference["result"])  # warm-up
+    paper_runs, floor_runs = [], []
+    for _ in range(args.runs):  # interleaved
+        paper_runs.append(_paper_run(scenario))
+        floor_runs.append(_floor_run(scenario, reference["result"]))
+    results = {"paper": _summary(paper_runs), "floor": _summary(floor_runs)}
+    paper_wall = results["paper"]["wall_median_s"]
+    floor_wall = results["floor"]["wall_median_s"]
+    results["ratio_wall_paper_over_floor"] = paper_wall / floor_wall
+    period = scenario.controller.control_period
+    ticks = round(args.duration / period)
+    instrumented, timers = _instrumented_paper_run(scenario)
+    results["budget_us_per_tick"] = budget(paper_wall, floor_wall, timers, ticks)
+    results["instrumented_wall_s"] = instrumented.wall_time
+    results["python_callbacks_per_tick"] = {block: timers.calls[block] / ticks
+                                            for block in (*BLOCKS, "monitor")}
     results["control_tick_cost_s"] = control_tick_costs()
-    results["control_rate_hz"] = 1.0 / scenario.controller.control_period
-    results["four_empty_python_systems_s"] = empty_python_systems_cost(
-        scenario.controller.control_period, args.duration)
-    results["integrator"] = {"scheme": scenario.simulator_config.integration_scheme,
-                             "accuracy": scenario.simulator_config.accuracy}
-    for name in ("paper", "floor", "floor_paper_steps"):
-        r = results[name]
-        rates = ", ".join(f"{key} {value:.0f}/s"
-                          for key, value in r["evaluations_per_sim_s"].items())
-        print(f"{name:17s} wall median {r['wall_median_s']:.3f} s (min {r['wall_min_s']:.3f}, "
-              f"max {r['wall_max_s']:.3f}), realtime x{r['realtime_factor']:.2f}, "
-              f"steps {r['steps']}, derivative evaluations {r['derivative_evaluations']}, "
-              f"evaluations: {rates}")
-    print(f"ratio wall(paper)/wall(floor) = {results['ratio_wall_paper_over_floor']:.2f}, "
-          f"/wall(floor_paper_steps) = "
-          f"{results['ratio_wall_paper_over_floor_paper_steps']:.2f}; "
-          f"control rate {results['control_rate_hz']:.0f} Hz")
-    print(f"four empty Python systems at the control rate: "
-          f"{results['four_empty_python_systems_s']:.3f} s")
-    for n, cost in results["control_tick_cost_s"].items():
-        print(f"control tick, n = {n}: {cost * 1e3:.3f} ms")
+    results["control_rate_hz"] = 1.0 / period
+    results["four_empty_python_systems_s"] = empty_python_systems_cost(period, args.duration)
+    config = scenario.simulator_config
+    results["integrator"] = {"scheme": config.integration_scheme,
+                             "error_control": config.use_error_control,
+                             "max_step_size": config.max_step_size}
+    _print(results)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(results, indent=2) + "\n")
     print(f"wrote {args.out}")
-    assert math.isfinite(results["ratio_wall_paper_over_floor"])
+
+
+def _print(results):
+    integrator = results["integrator"]
+    print(f"integrator {integrator['scheme']}, error control {integrator['error_control']}, "
+          f"max step {integrator['max_step_size']:.6g} s; control rate "
+          f"{results['control_rate_hz']:.0f} Hz")
+    for name in ("paper", "floor"):
+        r = results[name]
+        print(f"{name:6s} wall median {r['wall_median_s']:.3f} s (min {r['wall_min_s']:.3f}, "
+              f"max {r['wall_max_s']:.3f}), realtime x{r['realtime_factor']:.2f}, "
+              f"steps {r['steps']}, derivative evaluations {r['derivative_evaluations']}")
+    print(f"ratio wall(paper) / wall(floor) = {results['ratio_wall_paper_over_floor']:.2f}")
+    print("budget, us per control tick (adds up to the paper median):")
+    for name, us in results["budget_us_per_tick"].items():
+        calls = results["python_callbacks_per_tick"].get(name)
+        extra = f"   ({calls:.2f} Python calls per tick)" if calls is not None else ""
+        print(f"  {name:22s} {us:7.1f}{extra}")
+    print(f"  {'total':22s} {sum(results['budget_us_per_tick'].values()):7.1f}")
+    print(f"instrumented run: {results['instrumented_wall_s']:.3f} s")
+    print(f"four empty Python systems at the control rate: "
+          f"{results['four_empty_python_systems_s']:.3f} s")
+    for n, cost in results["control_tick_cost_s"].items():
+        print(f"control tick, n = {n}: {cost * 1e6:.0f} us")
 
 
 if __name__ == "__main__":

@@ -9,7 +9,9 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 
 from drake_aerial.math.jet import Jet
 from drake_aerial.math.so3 import exp_so3
-from drake_aerial.model.parameters import paper_parameters, three_joint_parameters
+from drake_aerial.math.jet import hat
+from drake_aerial.model.parameters import (
+    AerialManipulatorParameters, LinkParameters, paper_parameters, three_joint_parameters)
 
 MODELS = {"paper": paper_parameters, "three_joint": three_joint_parameters}
 
@@ -20,6 +22,28 @@ def random_rotation(rng) -> np.ndarray:
 
 def _unit(v):
     return v / np.linalg.norm(v)
+
+
+def random_rotation_jet(rng, order=2):
+    """R exp(hat(w(t))) with w(0) = 0, a valid rotation jet (series of the exponential)."""
+    w = Jet.from_derivatives(np.vstack([np.zeros(3), rng.normal(size=(order, 3))]))
+    E = term = Jet.constant(np.eye(3), order)
+    for k in range(1, order + 1):
+        term = term @ hat(w) / k
+        E = E + term
+    return random_rotation(rng) @ E
+
+
+def random_arm(rng, n: int) -> AerialManipulatorParameters:
+    """An n-joint arm on the paper's base with random link masses, lengths and joint axes
+    (joint 1 about the paper's z1)."""
+    links = []
+    for i in range(n):
+        axis = [0.0, -1.0, 0.0] if i == 0 else _unit(rng.normal(size=3)).tolist()
+        links.append(LinkParameters(mass=float(rng.uniform(0.05, 0.3)),
+                                    inertia=[2e-5, 2.2e-4, 2.2e-4],
+                                    length=float(rng.uniform(0.1, 0.3)), joint_axis=axis))
+    return AerialManipulatorParameters(base=paper_parameters().base, links=links).validate()
 
 
 def plant_acceleration(plant, context, R_WB, F0_B, tau0, tau_r):

@@ -79,3 +79,23 @@ def test_velocity_conversions_round_trip_and_preserve_power():
         zeta = np.concatenate([v0, w0, rdot])
         np.testing.assert_allclose(T @ zeta, v, atol=1e-14)
         assert (T.T @ tau_drake) @ zeta == pytest.approx(tau_drake @ v, rel=1e-12)
+
+
+@pytest.mark.parametrize("model", sorted(MODELS))
+def test_the_terms_the_projection_leaves_out_vanish(model):
+    """The shape system leaves out two terms of the projected dynamics because they are
+    zero: gravity (Delta^T T^T g = 0: moving the shape with the COM fixed does no work)
+    and the base-linear acceleration bias (Delta^T M_t [I; 0] = 0). Both from the plant."""
+    parameters = MODELS[model]()
+    n = parameters.n
+    plant = make_plant(parameters)
+    decomposition = DynamicsDecomposition(plant, n)
+    rng = np.random.default_rng(6)
+    for _ in range(20):
+        q, v = _random_state(rng, n)
+        d = decomposition.evaluate(q, v)
+        Delta = np.vstack([d.S_E, np.eye(3 + n)])
+        gravity = plant.CalcGravityGeneralizedForces(decomposition.context)
+        T = velocity_map(d.R_WB, n)
+        assert np.abs(Delta.T @ T.T @ gravity).max() <= 1e-12 * np.abs(gravity).max()
+        assert np.abs(Delta.T @ d.M_t[:, 0:3]).max() <= 1e-12 * np.abs(d.M_t).max()

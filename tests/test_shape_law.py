@@ -1,67 +1,136 @@
-"""The shape law (27): the closed-loop identity (29) against MultibodyPlant's forward
-dynamics, and its ingredients (P from the tangent map (10), the rate of omega_e)."""
+"""The shape law (27), readable and compiled: the closed-loop identity (29) against
+MultibodyPlant's forward dynamics and finite differences along the motion, and its
+ingredient P (the tangent map (10))."""
 
 import numpy as np
 import pytest
 
 from drake_aerial.control import hybrid
 from drake_aerial.control.config import ControllerConfig
-from drake_aerial.control.shape import desired_attitude, shape_law
+from drake_aerial.control.shape import desired_attitude, shape_law, shape_velocity_map
 from drake_aerial.dynamics.decomposition import DynamicsDecomposition
 from drake_aerial.math.jet import Jet, hat
 from drake_aerial.math.so3 import (
     exp_so3, f_theta_dot, lemma1_decompose, lemma1_rate_gradient,
     lemma1_rate_gradient_dot)
 from drake_aerial.model.plant import StateLayout, make_plant
-from helpers import MODELS, plant_acceleration, random_rotation
+from drake_aerial.systems.shape_controller import ShapeController
+from helpers import MODELS, plant_acceleration, poly_jet, random_rotation
 
 
-def _random_rotation_jet(rng, order=2):
-    """R exp(hat(w(t))) with w(0) = 0, a valid rotation jet (series of the exponential)."""
-    w = Jet.from_derivatives(np.vstack([np.zeros(3), rng.normal(size=(order, 3))]))
-    E = term = Jet.constant(np.eye(3), order)
+def _rotation_jet(R, w, order=2):
+    """The jet in tau of R exp(tau hat(w)) (exact: the exponential's series)."""
+    W = hat(w)
+    c, term = [np.eye(3)], np.eye(3)
     for k in range(1, order + 1):
-        term = term @ hat(w) / k
-        E = E + term
-    return random_rotation(rng) @ E
+        term = term @ W / k
+        c.append(term)
+    return Jet(np.array([R @ term_k for term_k in c]))
 
 
+class _Desired:
+    """Smooth desired inputs of the law as functions of time: R0l,d(t) = R_a exp(t hat(w_a)),
+    F_d(t) and r_f,d(t) cubic polynomials."""
+
+    def __init__(self, rng, n):
+        self.R_a, self.w_a = random_rotation(rng), rng.normal(size=3)
+        self.F = rng.normal(size=(4, 3)) * 3 + np.array([0.0, 0.0, 20.0])
+        self.r = rng.normal(size=(4, n))
+
+    def at(self, t):
+        """(R0l,d jet, F_d jet, r_f,d derivatives 0..2) at t."""
+        return (_rotation_jet(self.R_a @ exp_so3(t * self.w_a), self.w_a),
+                poly_jet(self.F, t, 2), poly_jet(self.r, t, 2).derivatives())
+
+    def y2(self, n):
+        """The FlatnessInverse's y2 port at t = 0 (the COM and orders 3, 4 are not read)."""
+        R0l, _, r_f_d = self.at(0.0)
+        return np.concatenate([np.zeros(15), R0l.derivatives().ravel(), np.zeros(18),
+                               r_f_d.ravel(), np.zeros(2 * n)])
+
+
+def _law_outputs(implementation, parameters, config, decomposition, q, v, desired, rng):
+    """(F0_B, tau0, tau_r, q_e, phi) of the law at t = 0, computed by the readable law or
+    by the ShapeController (its compiled tick)."""
+    n = parameters.n
+    R_WB = StateLayout(n).rotation(q)
+    _, phi = lemma1_decompose(R_WB, parameters.z1)
+    reference = rng.normal(size=4)   # either hybrid branch
+    R0l, F_d, r_f_d = desired.at(0.0)
+    if implementation == "readable":
+        attitude = desired_attitude(parameters, R0l, F_d)
+        q_e = hybrid.lifted_quaternion(attitude.R0_d.T @ R_WB, reference)
+        F0_B = attitude.base.F0_B.value
+        law = shape_law(parameters, config, decomposition.evaluate(q, v), r=q[7:],
+                        rdot=v[6:], phi=phi, q_e=q_e, desired=attitude, r_f_d=r_f_d,
+                        F0_B=F0_B)
+        return F0_B, law.tau0, law.tau_r, q_e, phi
+    shape = ShapeController(controller_parameters=parameters, config=config)
+    context = shape.CreateDefaultContext()
+    context.get_mutable_discrete_state().set_value(
+        2, np.concatenate([reference, [phi], np.zeros(n)]))
+    shape.GetInputPort("plant_state").FixValue(context, np.concatenate([q, v]))
+    shape.GetInputPort("y2_derivatives").FixValue(context, desired.y2(n))
+    shape.GetInputPort("F_d_derivatives").FixValue(context, F_d.derivatives().ravel())
+    evaluation = shape.Evaluate(context)
+    command = evaluation.command
+    F0_B = command[0] * parameters.z1 + command[1] * np.asarray(parameters.z1_perp)
+    return F0_B, command[2:5], command[5:], evaluation.q_e, phi
+
+
+@pytest.mark.parametrize("implementation", ["readable", "compiled"])
 @pytest.mark.parametrize("model", sorted(MODELS))
-def test_closed_loop_identity_29(model):
-    """M_f mu_f_e_dot = -k_gamma gamma_e - k_mu mu_f_e, mu_dot from the plant."""
+def test_closed_loop_identity_29(model, implementation):
+    """M_f mu_f_e_dot = -k_gamma gamma_e - k_mu mu_f_e, where mu_f_e_dot comes from the
+    plant, not from the law: MultibodyPlant's accelerations under the law's command give
+    the motion's first-order Taylor curve, along which omega_e = w0 - R_e^T w0,d and the
+    joint-rate errors (with R0,d(t), w0,d(t) of the desired inputs at each time) are
+    differentiated by central differences."""
     parameters = MODELS[model]()
     n = parameters.n
-    config = ControllerConfig(k_r=[1.0 + i for i in range(n)],
+    z1 = parameters.z1
+    config = ControllerConfig(k_xi=5.0, k_omega=1.5, k_r=[1.0 + i for i in range(n)],
                               k_rdot=[0.1 * (i + 1) for i in range(n)])
     plant = make_plant(parameters)
     decomposition = DynamicsDecomposition(plant, n)
     context = plant.CreateDefaultContext()
     rng = np.random.default_rng(7)
+    h = 1e-4
     worst = 0.0
-    for _ in range(100):
+    for _ in range(15):
         R_WB = random_rotation(rng)
         q = StateLayout.make_q(R_WB, rng.normal(size=3), rng.normal(size=n))
         v = rng.normal(size=6 + n)
-        d = decomposition.evaluate(q, v)
-        F_d = Jet.from_derivatives(rng.normal(size=(3, 3)) * 5 + [0, 0, 20])
-        desired = desired_attitude(parameters, _random_rotation_jet(rng), F_d)
-        _, phi = lemma1_decompose(R_WB, parameters.z1)
-        q_e = hybrid.lifted_quaternion(desired.R0_d.T @ R_WB, rng.normal(size=4))
-        base = desired.base
-        F0_B = (float(base.F0_z1.value) * parameters.z1
-                + float(base.F0_z1perp.value) * np.asarray(parameters.z1_perp))
-        law = shape_law(parameters, config, d, r=q[7:], rdot=v[6:], phi=phi, q_e=q_e,
-                        desired=desired, r_f_d=rng.normal(size=(3, n)), F0_B=F0_B)
+        desired = _Desired(rng, n)
+        F0_B, tau0, tau_r, q_e, phi = _law_outputs(implementation, parameters, config,
+                                                    decomposition, q, v, desired, rng)
         plant.SetPositions(context, q)
         plant.SetVelocities(context, v)
-        vdot = plant_acceleration(plant, context, R_WB, F0_B, law.tau0, law.tau_r)
-        mu_dot = np.concatenate([R_WB.T @ vdot[0:3], vdot[6:]])
-        mu_f_dot = np.linalg.solve(law.P, mu_dot - law.P_dot_mu_f)
-        mu_f_e_dot = mu_f_dot + law.feedforward_rate
-        right = -config.k_gamma(n) @ law.gamma_e - config.k_mu(n) @ law.mu_f_e
-        residual = law.M_f @ mu_f_e_dot - right
+        vdot = plant_acceleration(plant, context, R_WB, F0_B, tau0, tau_r)
+        w0, w0_dot = R_WB.T @ v[0:3], R_WB.T @ vdot[0:3]
+        rdot, rddot = v[6:], vdot[6:]
+
+        def mu_f_e(t):
+            R0 = R_WB @ exp_so3(t * w0)
+            w = w0 + t * w0_dot
+            R0l, F_d, r_f_d = desired.at(t)
+            attitude = desired_attitude(parameters, R0l, F_d)
+            w_e = w - (attitude.R0_d.T @ R0).T @ attitude.w0_d
+            joint_rates = rdot + t * rddot
+            joint_rates[0] += lemma1_rate_gradient(R0, z1) @ w   # r1a_dot = rdot1 + phi_dot
+            return np.concatenate([w_e, joint_rates - r_f_d[1]])
+
+        mu_f_e_dot = (mu_f_e(h) - mu_f_e(-h)) / (2 * h)
+        r_f = q[7:].copy()
+        r_f[0] += phi
+        gamma_e = np.concatenate([hybrid.exponential_coordinates(q_e),
+                                  r_f - desired.at(0.0)[2][0]])
+        d = decomposition.evaluate(q, v)
+        P, _ = shape_velocity_map(R_WB, z1, n)
+        right = -config.k_gamma(n) @ gamma_e - config.k_mu(n) @ mu_f_e(0.0)
+        residual = P.T @ d.M @ P @ mu_f_e_dot - right
         worst = max(worst, np.abs(residual).max() / max(1.0, np.abs(right).max()))
-    assert worst <= 1e-9
+    assert worst <= 1e-6
 
 
 def test_P_is_the_tangent_map_10_and_its_rate():
@@ -77,29 +146,3 @@ def test_P_is_the_tangent_map_10_and_its_rate():
               - lemma1_rate_gradient(R @ exp_so3(-h * w), z)) / (2 * h)
         np.testing.assert_allclose(lemma1_rate_gradient_dot(R, w, z), fd, rtol=1e-6,
                                    atol=1e-8)
-
-
-def test_feedforward_rate_is_the_derivative_of_omega_e():
-    """w_e = w0 - R_e^T w0_d has rate mu_f_dot[:3] + w (the w of eq. 27): FD along
-    smooth R0(t), R0,d(t)."""
-    rng = np.random.default_rng(9)
-    for _ in range(20):
-        R0, Rd = random_rotation(rng), random_rotation(rng)
-        w0, w0_dot, wd, wd_dot = rng.normal(size=(4, 3))
-
-        def at(t):
-            R0_t = R0 @ exp_so3(t * w0 + 0.5 * t * t * w0_dot)
-            Rd_t = Rd @ exp_so3(t * wd + 0.5 * t * t * wd_dot)
-            w0_t = w0 + t * w0_dot  # body rates of these curves to first order in t
-            wd_t = wd + t * wd_dot
-            return R0_t, Rd_t, w0_t, wd_t
-
-        def omega_e(t):
-            R0_t, Rd_t, w0_t, wd_t = at(t)
-            return w0_t - (Rd_t.T @ R0_t).T @ wd_t
-
-        h = 1e-5
-        numeric = (omega_e(h) - omega_e(-h)) / (2 * h)
-        R_e = Rd.T @ R0
-        exact = w0_dot + hat(w0) @ R_e.T @ wd - R_e.T @ wd_dot
-        np.testing.assert_allclose(numeric, exact, rtol=1e-6, atol=1e-7)

@@ -13,7 +13,7 @@ from numba import njit
 from drake_aerial.math.jet_kernels import (
     cauchy_dot, reciprocal, rotate, scale, square_root, to_coefficients)
 from drake_aerial.math.so3_kernels import rotation_from_quaternion
-from drake_aerial.planning.flatness_kernels import base_force
+from drake_aerial.planning.flatness_kernels import base_force, com_state
 
 _OPTIONS = {"cache": True, "nogil": True}
 
@@ -112,18 +112,41 @@ def locked_force(m, kp, kv, ki, p, p_dot, p_d, R0l_d, R_WB, w_WB_B, integral,
     return F_d, min(margin, margin1), z_dot
 
 
+def locked_constants(kp, kv, ki, integral_limit, integral_zone, acceleration_limit, m,
+                     z1, z1_perp, gravity_force, g_W, margin_min) -> np.ndarray:
+    """The constant arguments of `locked_tick` as one float64 array."""
+    return np.concatenate([kp, kv, ki, [integral_limit, integral_zone, acceleration_limit,
+                                        m], z1, z1_perp, gravity_force, g_W,
+                           [margin_min]]).astype(float)
+
+
 @njit(**_OPTIONS)
-def locked_tick(x, y2, p, p_dot, kp, kv, ki, integral, integral_limit, integral_zone,
-                acceleration_limit, m, z1, z1_perp, gravity_force, g_W, margin_min):
-    """`locked_force` at the plant state x = (q, v) of an n-joint arm, with the COM state
-    (p, p_dot) and the FlatnessInverse's y2 derivatives (its port's layout)."""
+def locked_tick(x, y2, integral, constants, geometry):
+    """`locked_force` at the plant state x = (q, v) of an n-joint arm, with the
+    FlatnessInverse's y2 derivatives (its port's layout) and the integral; ``constants``
+    are `locked_constants`', ``geometry`` the model's `proposition1_constants` (for the
+    COM). Returns (F_d derivatives (3, 3), margin, z_dot) as `locked_force`."""
     n = (x.shape[0] - 13) // 2
     count = y2.shape[0] // (12 + n)
+    c = constants
+    p, p_dot = com_state(x, geometry)
     R_WB = rotation_from_quaternion(x[0:4])
     w_WB_B = rotate(R_WB.T.copy(), x[7 + n: 10 + n].copy())
     p_d = y2[: 3 * count].copy().reshape(count, 3)
     # The series of R0l,d to order 1: its coefficients are the derivatives 0 and 1.
     R0l_d = y2[3 * count: 3 * count + 18].copy().reshape(2, 3, 3)
-    return locked_force(m, kp, kv, ki, p, p_dot, p_d, R0l_d, R_WB, w_WB_B, integral,
-                        integral_limit, integral_zone, acceleration_limit, z1, z1_perp,
-                        gravity_force, g_W, margin_min)
+    return locked_force(c[12], c[0:3], c[3:6], c[6:9], p, p_dot, p_d, R0l_d, R_WB, w_WB_B,
+                        integral, c[9], c[10], c[11], c[13:16], c[16:19], c[19:22],
+                        c[22:25], c[25])
+
+
+@njit(**_OPTIONS)
+def integral_step(x, y2, integral, constants, geometry, period):
+    """(the integral's rate, the integral one control period on, clamped) at the state x:
+    the integral of the locked law (locked.integral_rate, clamp_integral)."""
+    n = (x.shape[0] - 13) // 2
+    p, _ = com_state(x, geometry)
+    p_e = p - y2[0:3]
+    c = constants
+    rate = integral_rate(integral, p_e, c[6:9], c[9], c[10])
+    return rate, clamp_integral(integral + period * rate, c[6:9], c[9])

@@ -10,6 +10,8 @@ needs, and the law below makes the closed loop exactly (29) with M_f:
     M_f mu_f_e_dot = -k_gamma gamma_e - k_mu mu_f_e.
 
 With P = I (phi_dot = 0) it reduces to the printed (27).
+
+These are the definitions; `shape_kernel` compiles one evaluation for the control tick.
 """
 
 from __future__ import annotations
@@ -20,10 +22,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from drake_aerial.control.config import ControllerConfig
-from drake_aerial.control.hybrid import exponential_coordinates
+from drake_aerial.control.hybrid import exponential_coordinates, is_extended, lifted_quaternion
 from drake_aerial.dynamics.decomposition import Decomposition
 from drake_aerial.math.jet import Jet, hat
-from drake_aerial.math.so3 import lemma1_rate_gradient, lemma1_rate_gradient_dot
+from drake_aerial.math.so3 import (
+    lemma1_decompose, lemma1_rate_gradient, lemma1_rate_gradient_dot)
 from drake_aerial.model.parameters import AerialManipulatorParameters
 from drake_aerial.planning.flatness import BaseAttitude, base_attitude_from_force
 
@@ -134,3 +137,42 @@ def shape_law(parameters: AerialManipulatorParameters, config: ControllerConfig,
     return ShapeLaw(tau0=torques[:3], tau_r=torques[3:], tau_E=tau_E, xi_e=xi_e,
                     gamma_e=gamma_e, mu_f_e=mu_f_e, mu_f=mu_f, r_f=r_f, P=P,
                     P_dot_mu_f=P_dot_mu_f, M_f=M_f, feedforward_rate=w)
+
+
+def shape_evaluation(parameters: AerialManipulatorParameters, config: ControllerConfig,
+                     decomposition, x: np.ndarray, y2: np.ndarray, F_d: np.ndarray,
+                     memory: np.ndarray, *, integrate: bool,
+                     gains: ShapeGains | None = None):
+    """One evaluation of the shape controller, readably: the definition of what
+    `shape_kernel.shape_tick` computes in one call. At the plant state x = (q, v), the
+    FlatnessInverse's y2 derivatives, F_d's derivatives (9,) and the law's memory
+    (q_ref (4), the branch of phi, the joint integral), on ``decomposition`` (a
+    DynamicsDecomposition of the controller's model). Returns (command, diagnostics,
+    next memory) as the kernel does."""
+    n = parameters.n
+    gains = gains or ShapeGains.of(config, n)
+    count = y2.size // (12 + n)
+    q, v = x[: 7 + n], x[7 + n:]
+    R0l_d = Jet.from_derivatives(y2[3 * count: 12 * count].reshape(count, 3, 3))
+    r_f_d = y2[12 * count:].reshape(count, n)
+    F = Jet.from_derivatives(np.reshape(F_d, (3, 3)))
+    desired = limit_rates(desired_attitude(parameters, R0l_d, F),
+                          config.desired_rate_limit, config.desired_acceleration_limit)
+    d = decomposition.evaluate(q, v)
+    _, phi = lemma1_decompose(d.R_WB, parameters.z1, theta_branch=memory[4])
+    q_e = lifted_quaternion(desired.R0_d.T @ d.R_WB, memory[0:4])
+    integral = memory[5:]
+    integrating = bool(np.any(gains.k_i_r > 0))
+    base = desired.base
+    law = shape_law(parameters, config, d, r=q[7:], rdot=v[6:], phi=phi, q_e=q_e,
+                    desired=desired, r_f_d=r_f_d[:3], F0_B=base.F0_B.value,
+                    joint_integral=integral if integrating else None, gains=gains)
+    command = np.concatenate([[float(base.F0_z1.value), float(base.F0_z1perp.value)],
+                              law.tau0, law.tau_r])
+    diagnostics = np.concatenate([law.xi_e, [float(is_extended(q_e)), base.margin_force,
+                                             float(np.linalg.norm(law.mu_f_e[:3]))],
+                                  law.r_f, r_f_d[0]])
+    if integrate and integrating:
+        bound = config.joint_integral_limit / np.where(gains.k_i_r > 0, gains.k_i_r, 1.0)
+        integral = np.clip(integral + config.control_period * law.gamma_e[3:], -bound, bound)
+    return command, diagnostics, np.concatenate([q_e, [phi], integral])

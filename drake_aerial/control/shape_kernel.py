@@ -47,23 +47,48 @@ def desired_attitude(R0l_d, F_d, z1, z1_perp, gravity_force, rate_limit,
             _capped(omega[1].copy(), acceleration_limit), force, F0_B[0].copy(), margin)
 
 
+def shape_constants(k_gamma, k_mu, k_i_r, period, joint_integral_limit, z1, z1_perp,
+                    perp_x, perp_y, gravity_force, rate_limit, acceleration_limit,
+                    force_margin_min, tilt_margin_min) -> np.ndarray:
+    """The constant arguments of `shape_tick` as one float64 array (each array argument
+    of a compiled call costs its dispatch about as much as the arithmetic of a map)."""
+    return np.concatenate([
+        np.ravel(k_gamma), np.ravel(k_mu), np.ravel(k_i_r),
+        [period, joint_integral_limit], z1, z1_perp, perp_x, perp_y, gravity_force,
+        [rate_limit, acceleration_limit, force_margin_min, tilt_margin_min]]).astype(float)
+
+
 @njit(**_OPTIONS)
-def shape_tick(x, y2, F_d, M_drake, bias, p_com_W, J_c, phi_branch, q_reference,
-               joint_integral, k_gamma, k_mu, k_i_r, period, joint_integral_limit, z1,
-               z1_perp, perp_x, perp_y, gravity_force, rate_limit, acceleration_limit,
-               force_margin_min, tilt_margin_min):
+def shape_tick(x, y2, F_d, M_drake, bias, p_com_W, J_c, memory, integrate, constants):
     """One evaluation of the shape law at the plant state x = (q, v), the FlatnessInverse's
     y2 derivatives, the locked law's F_d derivatives (9,) and the plant terms of
-    `DynamicsDecomposition.plant_terms`; with the stored branch of phi, the stored
-    quaternion (the hybrid branch) and the joint integral (used where k_i_r > 0).
+    `DynamicsDecomposition.plant_terms_of_state`, with the law's memory (q_ref (4), the
+    branch of phi, the joint integral (n)): q_ref is the stored quaternion that carries
+    the hybrid branch; the joint integral acts where k_i_r > 0 and, when ``integrate``,
+    moves on one period (clamped at |k_i_r integral| <= joint_integral_limit).
+    ``constants`` are `shape_constants`'.
 
-    Returns (status, margin, command, q_e, phi, diagnostics, next_integral): status OK,
-    or THEOREM1_SINGULAR / LEMMA1_SINGULAR with the offending margin; command =
+    Returns (status, margin, command, diagnostics, next_memory): status OK, or
+    THEOREM1_SINGULAR / LEMMA1_SINGULAR with the offending margin; command =
     (<F0, z1>, <F0, z1_perp>, tau0, tau_r); diagnostics = (xi_e, branch, margin_force,
-    |omega_e|, r_f, r_f,d) as ShapeController's attitude_error port; next_integral the
-    joint integral after one period, clamped at |k_i_r integral| <= joint_integral_limit.
-    """
+    |omega_e|, r_f, r_f,d) as ShapeController's attitude_error port; next_memory =
+    (q_e, phi, joint integral)."""
     n = J_c.shape[1]
+    size = 3 + n
+    k_gamma = constants[: size * size].reshape(size, size)
+    k_mu = constants[size * size: 2 * size * size].reshape(size, size)
+    at = 2 * size * size
+    k_i_r = constants[at: at + n]
+    period, joint_integral_limit = constants[at + n], constants[at + n + 1]
+    at += n + 2
+    z1, z1_perp = constants[at: at + 3], constants[at + 3: at + 6]
+    perp_x, perp_y = constants[at + 6: at + 9], constants[at + 9: at + 12]
+    gravity_force = constants[at + 12: at + 15]
+    rate_limit, acceleration_limit = constants[at + 15], constants[at + 16]
+    force_margin_min, tilt_margin_min = constants[at + 17], constants[at + 18]
+    q_reference = memory[0:4]
+    phi_branch = memory[4]
+    joint_integral = memory[5:]
     count = y2.shape[0] // (12 + n)
     # ----- the desired attitude, eqs. (15)-(18), from R0l,d and F_d (order 2)
     R0l_d = to_coefficients(y2[3 * count: 3 * count + 27].copy().reshape(3, 9))
@@ -72,18 +97,17 @@ def shape_tick(x, y2, F_d, M_drake, bias, p_com_W, J_c, phi_branch, q_reference,
         R0l_d.reshape(3, 3, 3), to_coefficients(F_d.reshape(3, 3)), z1, z1_perp,
         gravity_force, rate_limit, acceleration_limit, force_margin_min)
     command = np.zeros(5 + n)
-    q_e = np.zeros(4)
     diagnostics = np.zeros(6 + 2 * n)
     gamma_e = np.zeros(3 + n)
     if margin_force < force_margin_min:
-        return THEOREM1_SINGULAR, margin_force, command, q_e, 0.0, diagnostics, joint_integral
+        return THEOREM1_SINGULAR, margin_force, command, diagnostics, memory
     # ----- the decomposition (2)-(3) and the actual phi (Lemma 1 of R0 about z1)
     q, v = x[: 7 + n], x[7 + n:]
     R0 = rotation_from_quaternion(q[0:4])
     c, S_E, M, C_mu, mu = project(R0, q[4:7], v, M_drake, bias, p_com_W, J_c)
     phi, tilt = lemma1_angle(R0, z1, perp_x, perp_y, phi_branch, tilt_margin_min)
     if tilt < tilt_margin_min:
-        return LEMMA1_SINGULAR, tilt, command, q_e, 0.0, diagnostics, joint_integral
+        return LEMMA1_SINGULAR, tilt, command, diagnostics, memory
     # ----- the hybrid error (22)-(26): R_e = R0,d^T R0 as a lifted quaternion
     R_e = matmul(R0_d.T, R0)
     q_e = lifted_quaternion(R_e, q_reference)
@@ -96,7 +120,6 @@ def shape_tick(x, y2, F_d, M_drake, bias, p_com_W, J_c, phi_branch, q_reference,
     u_dot = np.array([u[1] * w0[2] - u[2] * w0[1], u[2] * w0[0] - u[0] * w0[2],
                       u[0] * w0[1] - u[1] * w0[0]])
     a_dot = u_dot / denominator - (z1 + u) * inner(z1, u_dot) / denominator ** 2
-    size = 3 + n
     P = np.eye(size)
     P_inv = np.eye(size)
     for r in range(3):
@@ -142,9 +165,12 @@ def shape_tick(x, y2, F_d, M_drake, bias, p_com_W, J_c, phi_branch, q_reference,
     diagnostics[5] = math.sqrt(w_e[0] ** 2 + w_e[1] ** 2 + w_e[2] ** 2)
     diagnostics[6: 6 + n] = r_f
     diagnostics[6 + n:] = r_f_d[0]
-    next_integral = np.zeros(n)
-    for j in range(n):
-        bound = joint_integral_limit / (k_i_r[j] if k_i_r[j] > 0.0 else 1.0)
-        value = joint_integral[j] + period * gamma_e[3 + j]
-        next_integral[j] = min(max(value, -bound), bound)
-    return OK, margin_force, command, q_e, phi, diagnostics, next_integral
+    next_memory = memory.copy()
+    next_memory[0:4] = q_e
+    next_memory[4] = phi
+    if integrate:
+        for j in range(n):
+            bound = joint_integral_limit / (k_i_r[j] if k_i_r[j] > 0.0 else 1.0)
+            value = joint_integral[j] + period * gamma_e[3 + j]
+            next_memory[5 + j] = min(max(value, -bound), bound)
+    return OK, margin_force, command, diagnostics, next_memory

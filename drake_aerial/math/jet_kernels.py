@@ -23,15 +23,16 @@ def cauchy_matmul(a, b):
     """out[k] = sum_{i <= k} a[i] @ b[k - i] for a (K, m, p) and b (K, p, q)."""
     count = min(a.shape[0], b.shape[0])
     m, p, q = a.shape[1], a.shape[2], b.shape[2]
-    out = np.zeros((count, m, q))
+    out = np.empty((count, m, q))
     for k in range(count):
-        for i in range(k + 1):
-            j = k - i
-            for r in range(m):
-                for s in range(p):
-                    x = a[i, r, s]
-                    for t in range(q):
-                        out[k, r, t] += x * b[j, s, t]
+        for r in range(m):
+            for t in range(q):
+                total = 0.0
+                for i in range(k + 1):
+                    j = k - i
+                    for s in range(p):
+                        total += a[i, r, s] * b[j, s, t]
+                out[k, r, t] = total
     return out
 
 
@@ -184,8 +185,15 @@ def cauchy_dot(a, b):
 
 @njit(**_OPTIONS)
 def transpose(a):
-    """The transpose of every coefficient of a matrix jet (K, m, p)."""
-    return np.transpose(a, (0, 2, 1))
+    """The transpose of every coefficient of a matrix jet (K, m, p), contiguous (the
+    products' loops run several times faster on contiguous arrays than on views)."""
+    count, m, p = a.shape
+    out = np.empty((count, p, m))
+    for k in range(count):
+        for r in range(m):
+            for t in range(p):
+                out[k, t, r] = a[k, r, t]
+    return out
 
 
 @njit(**_OPTIONS)

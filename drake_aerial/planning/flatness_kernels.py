@@ -15,7 +15,8 @@ from numba import njit
 from drake_aerial.math.jet_kernels import (
     atan2_series, cauchy_dot, cauchy_matmul, rotation_about_axis, square_root,
     to_coefficients, to_derivatives, transpose)
-from drake_aerial.math.so3_kernels import lemma1_parts, nearest_branch
+from drake_aerial.math.so3_kernels import (
+    lemma1_parts, nearest_branch, rotation_from_quaternion)
 
 _OPTIONS = {"cache": True, "nogil": True}
 
@@ -53,17 +54,37 @@ def _matvec_series(A, b):
     return cauchy_matmul(A[:count], b[:count].copy().reshape(count, 3, 1)).reshape(count, 3)
 
 
+def proposition1_constants(parameters, margin_min) -> np.ndarray:
+    """The model's constants for `proposition1`, as one float64 array: the joint axes,
+    link lengths and masses, the total mass, z1 and a fixed orthonormal pair x, y
+    perpendicular to it (so3.unit_perpendicular), the singularity margin."""
+    from drake_aerial.math.so3 import unit_perpendicular  # (plain Python)
+    links = parameters.links
+    z1 = np.asarray(parameters.z1, float)
+    x = unit_perpendicular(z1)
+    return np.concatenate([np.ravel([link.joint_axis for link in links]),
+                           [link.length for link in links], [link.mass for link in links],
+                           [parameters.total_mass], z1, x, np.cross(z1, x),
+                           [margin_min]]).astype(float)
+
+
 @njit(**_OPTIONS)
-def proposition1(R_t, p_t, r_rest, axes, lengths, masses, total_mass, z1, x, y,
-                 r1a_branch, margin_min):
+def proposition1(R_t, p_t, r_rest, constants, r1a_branch):
     """Proposition 1 (flatness.flat_output_to_y2) from the derivatives of y1: R_t
-    (K, 3, 3), p_t (K, 3), r_rest (K, n - 1). Returns (y2, p_WB, R1, margin_tilt): y2 the
-    derivatives [p (K x 3), R0l (K x 9), r_f = (r1a, r2..rn) (K x n)] flattened (the
-    FlatnessInverse's port), p_WB the base origin's series (K, 3), R1 link 1's attitude
-    series; r1a on the branch nearest r1a_branch. When margin_tilt < margin_min (Lemma 1
-    singular) the series are zero."""
+    (K, 3, 3), p_t (K, 3), r_rest (K, n - 1), with `proposition1_constants`. Returns
+    (y2, p_WB, R1, margin_tilt): y2 the derivatives [p (K x 3), R0l (K x 9),
+    r_f = (r1a, r2..rn) (K x n)] flattened (the FlatnessInverse's port), p_WB the base
+    origin's series (K, 3), R1 link 1's attitude series; r1a on the branch nearest
+    r1a_branch. When margin_tilt is below the constants' margin (Lemma 1 singular) the
+    series are zero."""
     count = R_t.shape[0]
-    n = axes.shape[0]
+    n = r_rest.shape[1] + 1
+    axes = constants[: 3 * n].reshape(n, 3)
+    lengths, masses = constants[3 * n: 4 * n], constants[4 * n: 5 * n]
+    total_mass = constants[5 * n]
+    z1, x, y = (constants[5 * n + 1: 5 * n + 4], constants[5 * n + 4: 5 * n + 7],
+                constants[5 * n + 7: 5 * n + 10])
+    margin_min = constants[5 * n + 10]
     R_c = to_coefficients(R_t.reshape(count, 9)).reshape(count, 3, 3)
     p_c = to_coefficients(p_t)
     r_c = to_coefficients(r_rest)
@@ -183,3 +204,40 @@ def theorem1(y2, n, m, z1, z1_perp, gravity_force, phi_branch, margin_min):
         for j in range(1, n):
             r[k, j] = r_f[k, j]
     return R0, phi, omega, along, F0_z1perp, F0_B, r, margin
+
+
+@njit(**_OPTIONS)
+def com_state(x, constants):
+    """The system COM and its velocity in the world at the plant state x = (q, v) (Drake's
+    layout: base quaternion, base origin, joints; w_WB_W, v_WB_W, joint rates), from the
+    arm geometry of eq. (13) with `proposition1_constants`: p = p_WB + R1 p_com(r2..rn),
+    R1 = R_WB exp(r1 hat(z1)) (the base COM is at joint 1). Checked against
+    MultibodyPlant in tests/test_kernels.py."""
+    n = (x.shape[0] - 13) // 2
+    axes = constants[: 3 * n].reshape(n, 3)
+    lengths, masses = constants[3 * n: 4 * n], constants[4 * n: 5 * n]
+    total_mass = constants[5 * n]
+    z1 = constants[5 * n + 1: 5 * n + 4]
+    q, v = x[: 7 + n], x[7 + n:]
+    R_WB = rotation_from_quaternion(q[0:4])
+    r_rest = np.zeros((2, n - 1))   # the series of r2..rn to order 1
+    for j in range(n - 1):
+        r_rest[0, j] = q[8 + j]
+        r_rest[1, j] = v[7 + j]
+    _, _, p_com = arm_geometry(r_rest, axes, lengths, masses, total_mass)
+    R_W = np.zeros((2, 3, 3))       # R_WB and its rate hat(w_WB_W) R_WB
+    w = v[0:3]
+    for t in range(3):
+        for r in range(3):
+            R_W[0, r, t] = R_WB[r, t]
+        R_W[1, 0, t] = w[1] * R_WB[2, t] - w[2] * R_WB[1, t]
+        R_W[1, 1, t] = w[2] * R_WB[0, t] - w[0] * R_WB[2, t]
+        R_W[1, 2, t] = w[0] * R_WB[1, t] - w[1] * R_WB[0, t]
+    angle = np.array([q[7], v[6]])
+    offset = _matvec_series(cauchy_matmul(R_W, rotation_about_axis(z1, angle)), p_com)
+    p = np.zeros(3)
+    p_dot = np.zeros(3)
+    for r in range(3):
+        p[r] = q[4 + r] + offset[0, r]
+        p_dot[r] = v[3 + r] + offset[1, r]
+    return p, p_dot

@@ -72,12 +72,17 @@ def simulate(scenario: Scenario, *, closed_loop: ClosedLoop | None = None) -> Si
     context.SetAccuracy(scenario.simulator_config.accuracy)
     diverged = [False]
 
+    succeeded = EventStatus.Succeeded()
+    state = context.get_continuous_state_vector()  # the monitor is given this context
+
     def monitor(root_context):
-        # Cheap, every step: a non-finite or runaway state means the loop has diverged.
-        x = root_context.get_continuous_state_vector().CopyToVector()
-        diverged[0] = not np.all(np.isfinite(x)) or np.abs(x).max() > DIVERGENCE_STATE_BOUND
-        return (EventStatus.ReachedTermination(diagram, "diverged") if diverged[0]
-                else EventStatus.Succeeded())
+        # Every step, so as few calls as can be: a non-finite or runaway state means the
+        # loop has diverged (a NaN fails both comparisons).
+        x = state.CopyToVector()
+        if x.max() <= DIVERGENCE_STATE_BOUND and x.min() >= -DIVERGENCE_STATE_BOUND:
+            return succeeded
+        diverged[0] = True
+        return EventStatus.ReachedTermination(diagram, "diverged")
 
     simulator.set_monitor(monitor)
     start = wallclock.perf_counter()

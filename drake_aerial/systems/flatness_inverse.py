@@ -12,7 +12,7 @@ from drake_aerial.dynamics.feedforward import (
 from drake_aerial.model.parameters import AerialManipulatorParameters
 from drake_aerial.model.plant import make_plant
 from drake_aerial.math.jet import Jet
-from drake_aerial.math.so3 import TILT_MARGIN_MIN, check_tilt, unit_perpendicular
+from drake_aerial.math.so3 import TILT_MARGIN_MIN, check_tilt
 from drake_aerial.planning import flatness_kernels
 from drake_aerial.planning.flatness import (
     FORCE_MARGIN_MIN, FlatY2, Reference, r_f_derivatives, theorem1_singular)
@@ -73,14 +73,8 @@ class FlatnessInverse(LeafSystem):
         n = parameters.n
         model = controller_parameters or parameters
         self._decomposition = DynamicsDecomposition(make_plant(model), n)
-        links = parameters.links
-        x = unit_perpendicular(parameters.z1)
-        # The constant arguments of Proposition 1's kernel.
-        self._arm = (np.array([link.joint_axis for link in links], float),
-                     np.array([link.length for link in links], float),
-                     np.array([link.mass for link in links], float),
-                     float(parameters.total_mass), np.asarray(parameters.z1, float), x,
-                     np.cross(parameters.z1, x))
+        self._constants = flatness_kernels.proposition1_constants(parameters, TILT_MARGIN_MIN)
+        self._z1 = np.asarray(parameters.z1, float)
         self._z1_perp = np.asarray(parameters.z1_perp, float)
         self._gravity_force = np.array([0.0, 0.0, -parameters.total_mass * parameters.gravity])
         self._R = self.DeclareVectorInputPort("R_WE_derivatives", 9 * _K)
@@ -93,8 +87,10 @@ class FlatnessInverse(LeafSystem):
             BRANCH_UPDATE_PERIOD, 0.0, self._update_branches)
         sources = {self.time_ticket(), self.xd_ticket(), self._R.ticket(),
                    self._p.ticket(), self._r.ticket()}
-        self._y2 = self.DeclareCacheEntry(
-            description="y2", value_producer=object_value_producer(self._calc_flat_y2),
+        # Theorem 1's raw series (the branch update reads phi) and the Reference built from
+        # them (for the reference outputs); y2 lives in its output port's own cache.
+        self._theorem1 = self.DeclareCacheEntry(
+            description="theorem1", value_producer=object_value_producer(self._calc_theorem1),
             prerequisites_of_calc=sources)
         self._reference = self.DeclareCacheEntry(
             description="reference", value_producer=object_value_producer(self._calc),
@@ -111,42 +107,46 @@ class FlatnessInverse(LeafSystem):
                                      prerequisites_of_calc=sources)
         self.DeclareVectorOutputPort("feedforward_input", 5 + n, self._calc_feedforward,
                                      prerequisites_of_calc=sources)
-        self.DeclareVectorOutputPort("y2_derivatives", (12 + n) * _K,
-                                     self._calc_y2, prerequisites_of_calc=sources)
+        self._y2_port = self.DeclareVectorOutputPort(
+            "y2_derivatives", (12 + n) * _K, self._calc_y2, prerequisites_of_calc=sources)
         self.DeclareVectorOutputPort("margins", 2, self._calc_margins,
                                      prerequisites_of_calc=sources)
 
-    def _calc_flat_y2(self, context):
+    def _proposition1(self, context):
         """Proposition 1 as one compiled call: (y2 port, p_WB series, R1 series, tilt)."""
         K = _K
         result = flatness_kernels.proposition1(
             self._R.Eval(context).reshape(K, 3, 3), self._p.Eval(context).reshape(K, 3),
-            self._r.Eval(context).reshape(K, self._parameters.n - 1), *self._arm,
-            context.get_discrete_state(self._branches).value()[0], TILT_MARGIN_MIN)
+            self._r.Eval(context).reshape(K, self._parameters.n - 1), self._constants,
+            context.get_discrete_state().value(self._branches)[0])
         if result[3] < TILT_MARGIN_MIN:
             check_tilt(float(result[3]), self._parameters.z1, context.get_time())
         return result
 
-    def _calc(self, context) -> Reference:
-        """Theorem 1 as one compiled call, on Proposition 1's cached y2."""
-        y2, p_WB, R1, margin_tilt = self._y2.Eval(context)
+    def _calc_theorem1(self, context):
+        """Theorem 1 as one compiled call, on Proposition 1's y2 (its port's cache)."""
         parameters = self._parameters
-        n = parameters.n
-        phi_branch = context.get_discrete_state(self._branches).value()[1]
-        R0, phi, omega, F0_z1, F0_z1perp, F0_B, r, margin = flatness_kernels.theorem1(
-            y2, n, parameters.total_mass, parameters.z1, self._z1_perp, self._gravity_force,
-            phi_branch, FORCE_MARGIN_MIN)
-        time = context.get_time()
-        if margin < FORCE_MARGIN_MIN:
-            raise theorem1_singular(float(margin), time)
+        result = flatness_kernels.theorem1(
+            self._y2_port.Eval(context), parameters.n, parameters.total_mass,
+            self._z1, self._z1_perp, self._gravity_force,
+            context.get_discrete_state().value(self._branches)[1], FORCE_MARGIN_MIN)
+        if result[-1] < FORCE_MARGIN_MIN:
+            raise theorem1_singular(float(result[-1]), context.get_time())
+        return result
+
+    def _calc(self, context) -> Reference:
+        """The Reference from Theorem 1's series (and Proposition 1's base origin)."""
+        R0, phi, omega, F0_z1, F0_z1perp, F0_B, r, margin = self._theorem1.Eval(context)
+        y2, p_WB, _, margin_tilt = self._proposition1(context)
+        n = self._parameters.n
         K = _K
         r_f = y2[12 * K:].reshape(K, n)
         r = Jet(r)
         p_WB = Jet(p_WB)
         omega = Jet(omega)
         return Reference(
-            t=time, p_WB=p_WB.value, R_WB=R0[0], r=r.value, w_WB_B=omega.value,
-            v_WB_W=p_WB.derivative_value(1), rdot=r.derivative_value(1),
+            t=context.get_time(), p_WB=p_WB.value, R_WB=R0[0], r=r.value,
+            w_WB_B=omega.value, v_WB_W=p_WB.derivative_value(1), rdot=r.derivative_value(1),
             wdot_WB_B=omega.derivative_value(1), a_WB_W=p_WB.derivative_value(2),
             rddot=r.derivative_value(2), F0=np.array([F0_z1[0], F0_z1perp[0]]),
             F0_B=F0_B[0], p_com=Jet.from_derivatives(y2[: 3 * K].reshape(K, 3)),
@@ -159,9 +159,9 @@ class FlatnessInverse(LeafSystem):
         return self._reference.Eval(context)
 
     def _update_branches(self, context, state):
-        reference = self.reference(context)
-        state.get_mutable_discrete_state(self._branches).set_value(
-            [float(reference.r1a.value), float(reference.phi.value)])
+        r1a = self._y2_port.Eval(context)[12 * _K]
+        phi = self._theorem1.Eval(context)[1][0]
+        state.get_mutable_discrete_state().set_value(self._branches, [r1a, phi])
 
     def _calc_state(self, context, output: BasicVector):
         reference = self.reference(context)
@@ -174,7 +174,7 @@ class FlatnessInverse(LeafSystem):
         output.SetFromVector(self._feedforward.Eval(context))
 
     def _calc_y2(self, context, output: BasicVector):
-        output.SetFromVector(self._y2.Eval(context)[0])
+        output.SetFromVector(self._proposition1(context)[0])
 
     def _calc_margins(self, context, output: BasicVector):
         reference = self.reference(context)

@@ -11,9 +11,10 @@ from drake_aerial.dynamics.decomposition import DynamicsDecomposition
 from drake_aerial.math.jet import Jet
 from drake_aerial.model.parameters import AerialManipulatorParameters
 from drake_aerial.model.plant import StateLayout, make_plant
+from drake_aerial.math.so3 import TILT_MARGIN_MIN
 from drake_aerial.planning.flatness import FORCE_MARGIN_MIN, theorem1_singular
+from drake_aerial.planning.flatness_kernels import proposition1_constants
 from drake_aerial.planning.trajectories import FLAT_ORDER
-from drake_aerial.systems.caching import object_value_producer
 
 _K = FLAT_ORDER + 1
 
@@ -63,6 +64,14 @@ class LockedController(ControllerSystem):
     definition is `control.locked.locked_force`).
     """
 
+    def __new__(cls, *, controller_parameters=None, config=None):
+        # With a continuous integral the system has time derivatives; only then does it
+        # override DoCalcTimeDerivatives, which the simulator would otherwise call (in
+        # Python) at every derivative evaluation.
+        if cls is LockedController and config is not None and config.control_period <= 0:
+            cls = _ContinuousLockedController
+        return super().__new__(cls)
+
     def __init__(self, *, controller_parameters: AerialManipulatorParameters,
                  config: ControllerConfig):
         super().__init__(controller_parameters=controller_parameters, config=config)
@@ -82,52 +91,53 @@ class LockedController(ControllerSystem):
         p = controller_parameters
         config = self._config
         # The constant arguments of the compiled law (control.locked_kernel.locked_tick).
-        self._gains = (np.asarray(config.kp, float), np.asarray(config.kv, float),
-                       np.asarray(config.ki, float))
-        self._limits = (float(config.integral_limit), float(config.integral_zone),
-                        float(config.acceleration_limit))
-        self._model = (float(self._decomposition.m), np.asarray(p.z1, float),
-                       np.asarray(p.z1_perp, float),
-                       np.array([0.0, 0.0, -p.total_mass * p.gravity]),
-                       np.array([0.0, 0.0, -p.gravity]), FORCE_MARGIN_MIN)
-        # F_d with its derivatives and the integral's rate, read by the output and by the
-        # integral's update at the same tick: one compiled call per tick.
-        self._force = self.DeclareCacheEntry(
-            description="F_d", value_producer=object_value_producer(self._calc),
-            prerequisites_of_calc=sources)
-        self.DeclareVectorOutputPort(
-            "F_d_derivatives", 9, lambda context, output: output.SetFromVector(
-                self._force.Eval(context)[0]), prerequisites_of_calc=sources)
+        self._ki = np.asarray(config.ki, float)
+        self._constants = locked_kernel.locked_constants(
+            config.kp, config.kv, self._ki, config.integral_limit, config.integral_zone,
+            config.acceleration_limit, self._decomposition.m, p.z1, p.z1_perp,
+            [0.0, 0.0, -p.total_mass * p.gravity], [0.0, 0.0, -p.gravity], FORCE_MARGIN_MIN)
+        self._geometry = proposition1_constants(p, TILT_MARGIN_MIN)
+        # F_d with its derivatives and the integral's rate: one compiled call per tick,
+        # held in the output port's own cache.
+        self.DeclareVectorOutputPort("F_d_derivatives", 9, self._calc_output,
+                                     prerequisites_of_calc=sources)
 
     def _calc(self, context):
-        """(F_d derivatives flattened, the integral's rate) at the context."""
-        x = self._state.Eval(context)
-        n = self._n
-        p, p_dot = self._decomposition.com_state(x[: 7 + n], x[7 + n:])
+        """(F_d derivatives flattened, the integral's rate) at the context; the COM comes
+        from the model's geometry (flatness_kernels.com_state, checked against the
+        plant)."""
         F_d, margin, z_dot = locked_kernel.locked_tick(
-            x, self._y2.Eval(context), p, p_dot, *self._gains, self._integral_value(context),
-            *self._limits, *self._model)
+            self._state.Eval(context), self._y2.Eval(context), self._integral_value(context),
+            self._constants, self._geometry)
         if margin < FORCE_MARGIN_MIN:
             raise theorem1_singular(float(margin), context.get_time())
         return F_d.ravel(), z_dot
 
+    def _calc_output(self, context, output) -> None:
+        output.SetFromVector(self._calc(context)[0])
+
     def _integral_value(self, context) -> np.ndarray:
         if self._sampled:
-            return context.get_discrete_state(self._integral).value()
+            return context.get_discrete_state().value(self._integral)
         return context.get_continuous_state_vector().CopyToVector()
 
-    def DoCalcTimeDerivatives(self, context, derivatives):
-        if self._sampled:
-            return  # no continuous state: the integral is sampled
-        derivatives.get_mutable_vector().SetFromVector(self._force.Eval(context)[1])
-
     def _integrate(self, context, state):
-        integral = context.get_discrete_state(self._integral).value()
-        rate = self._force.Eval(context)[1]
-        state.get_mutable_discrete_state(self._integral).set_value(locked_kernel.clamp_integral(
-            integral + self._config.control_period * rate, self._gains[2],
-            self._limits[0]))
+        state.get_mutable_discrete_state().set_value(self._integral, self._integral_step(
+            context, context.get_discrete_state().value(self._integral))[1])
+
+    def _integral_step(self, context, integral):
+        return locked_kernel.integral_step(
+            self._state.Eval(context), self._y2.Eval(context), integral, self._constants,
+            self._geometry, self._config.control_period)
 
     def force(self, context) -> Jet:
         """F_d with its first two derivatives, as a jet."""
-        return Jet.from_derivatives(self._force.Eval(context)[0].reshape(3, 3))
+        return Jet.from_derivatives(self.get_output_port().Eval(context).reshape(3, 3))
+
+
+class _ContinuousLockedController(LockedController):
+    """LockedController with its integral as continuous state (control_period = 0)."""
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        integral = context.get_continuous_state_vector().CopyToVector()
+        derivatives.get_mutable_vector().SetFromVector(self._integral_step(context, integral)[0])

@@ -23,15 +23,18 @@ from drake_aerial.systems.locked_controller import ControllerSystem
 class ShapeEvaluation:
     """One evaluation of the law (control.shape_kernel.shape_tick)."""
     command: np.ndarray       # (<F0, z1>, <F0, z1_perp>, tau0, tau_r)
-    q_e: np.ndarray           # the lifted quaternion of R_e (its sign is the branch)
-    phi: float
     diagnostics: np.ndarray   # the attitude_error port: (xi_e, branch, margin_force,
     #                           |omega_e|, r_f, r_f,d)
-    joint_integral: np.ndarray  # the joint integral one control period on
+    memory: np.ndarray        # the law's memory after it: (q_e, phi, joint integral)
 
     @property
     def xi_e(self) -> np.ndarray:
         return self.diagnostics[:3]
+
+    @property
+    def q_e(self) -> np.ndarray:
+        """The lifted quaternion of R_e (its sign is the hybrid branch)."""
+        return self.memory[0:4]
 
 
 def diagnostics_size(n: int) -> int:
@@ -83,20 +86,24 @@ class ShapeController(ControllerSystem):
         config = self._config
         x = unit_perpendicular(p.z1)
         # The constant arguments of the compiled law (control.shape_kernel.shape_tick).
-        self._constants = (
+        self._constants = shape_kernel.shape_constants(
             self._gains.k_gamma, self._gains.k_mu, self._gains.k_i_r,
-            float(config.control_period), float(config.joint_integral_limit),
-            np.asarray(p.z1, float), np.asarray(p.z1_perp, float), x, np.cross(p.z1, x),
-            np.array([0.0, 0.0, -p.total_mass * p.gravity]),
-            float(config.desired_rate_limit), float(config.desired_acceleration_limit),
+            config.control_period, config.joint_integral_limit, p.z1, p.z1_perp, x,
+            np.cross(p.z1, x), [0.0, 0.0, -p.total_mass * p.gravity],
+            config.desired_rate_limit, config.desired_acceleration_limit,
             FORCE_MARGIN_MIN, TILT_MARGIN_MIN)
         self._force = self.DeclareVectorInputPort("F_d_derivatives", 9)
         self._command = self.DeclareDiscreteState(5 + n)
-        self._quaternion = self.DeclareDiscreteState(np.array([1.0, 0.0, 0.0, 0.0]))
-        self._phi = self.DeclareDiscreteState(np.array([initial_phi]))
         self._diagnostics = self.DeclareDiscreteState(diagnostics_size(n))
-        self._joint_integral = self.DeclareDiscreteState(n)  # used when ki_r > 0
-        self._jumps = self.DeclareAbstractState(AbstractValue.Make(()))
+        # What the law remembers between ticks, one group (one read and one write per
+        # tick): the lifted quaternion that carries the branch of xi_e, the branch of phi
+        # and the joint integral (used when ki_r > 0).
+        self._memory = self.DeclareDiscreteState(
+            np.concatenate([[1.0, 0.0, 0.0, 0.0, initial_phi], np.zeros(n)]))
+        # The jumps as text "time,|xi|;...": a C++ string value, which the simulator's
+        # per-tick copy of the state clones without calling Python (a tuple would be
+        # deep-copied by Python at every tick).
+        self._jumps = self.DeclareAbstractState(AbstractValue.Make(""))
         self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
         if config.control_period > 0:
             # Sampled and held: the law runs once per control tick.
@@ -126,48 +133,44 @@ class ShapeController(ControllerSystem):
             self._guard, UnrestrictedUpdateEvent(self._jump))
 
     # ----- the law ---------------------------------------------------------------------
-    def Evaluate(self, context, quaternion_reference=None) -> ShapeEvaluation:
-        """The law at the context's inputs, with the branch of the stored quaternion: one
-        compiled call (control.shape_kernel.shape_tick) on the plant's terms."""
+    def Evaluate(self, context, quaternion_reference=None, *,
+                 integrate=False) -> ShapeEvaluation:
+        """The law at the context's inputs, with the branch of the stored quaternion (or
+        of ``quaternion_reference``): one compiled call (control.shape_kernel.shape_tick)
+        on the plant's terms. With ``integrate`` the joint integral moves on a period."""
         x = self._state.Eval(context)
-        discrete = context.get_discrete_state()
-        if quaternion_reference is None:
-            quaternion_reference = discrete.value(self._quaternion)
-        status, margin, command, q_e, phi, diagnostics, integral = shape_kernel.shape_tick(
+        memory = context.get_discrete_state().value(self._memory)
+        if quaternion_reference is not None:
+            memory = np.concatenate([quaternion_reference, memory[4:]])
+        status, margin, command, diagnostics, memory = shape_kernel.shape_tick(
             x, self._y2.Eval(context), self._force.Eval(context),
-            *self._decomposition.plant_terms_of_state(x),
-            discrete.value(self._phi)[0], quaternion_reference,
-            discrete.value(self._joint_integral), *self._constants)
+            *self._decomposition.plant_terms_of_state(x), memory,
+            integrate and self._integrating, self._constants)
         if status != shape_kernel.OK:
             self._raise_singular(status, margin, context.get_time())
-        return ShapeEvaluation(command=command, q_e=q_e, phi=phi, diagnostics=diagnostics,
-                               joint_integral=integral)
+        return ShapeEvaluation(command=command, diagnostics=diagnostics, memory=memory)
 
     def _raise_singular(self, status, margin, time):
         if status == shape_kernel.THEOREM1_SINGULAR:
             raise theorem1_singular(float(margin), time)
         check_tilt(float(margin), self._parameters.z1, time)
 
-    def _store(self, context, state, evaluation: ShapeEvaluation) -> None:
+    def _store(self, state, evaluation: ShapeEvaluation) -> None:
         discrete = state.get_mutable_discrete_state()
         discrete.set_value(self._command, evaluation.command)
-        discrete.set_value(self._quaternion, evaluation.q_e)
-        discrete.set_value(self._phi, [evaluation.phi])
         discrete.set_value(self._diagnostics, evaluation.diagnostics)
+        discrete.set_value(self._memory, evaluation.memory)
 
     # ----- events ----------------------------------------------------------------------
     def _initialize(self, context, state):
         # Start on the principal branch: the sign of w >= 0.
-        self._store(context, state, self.Evaluate(context, np.array([1.0, 0, 0, 0])))
+        self._store(state, self.Evaluate(context, np.array([1.0, 0.0, 0.0, 0.0])))
 
     def _tick(self, context, state):
         # Continuous mode: the step's end is where u was last computed (cached).
-        evaluation = (self.Evaluate(context) if self._config.control_period > 0
-                      else self._evaluation.Eval(context))
-        self._store(context, state, evaluation)
-        if self._integrating:
-            state.get_mutable_discrete_state().set_value(self._joint_integral,
-                                                         evaluation.joint_integral)
+        evaluation = (self.Evaluate(context, integrate=True)
+                      if self._config.control_period > 0 else self._evaluation.Eval(context))
+        self._store(state, evaluation)
 
     def _near_jump_set(self, context) -> bool:
         """False when the last tick's |xi_e| is too far from pi + delta to reach it
@@ -188,11 +191,11 @@ class ShapeController(ControllerSystem):
     def _jump(self, context, event, state):
         before = self.Evaluate(context)
         after = self.Evaluate(context, hybrid.jump(before.q_e))
-        self._store(context, state, after)
+        self._store(state, after)
         jumps = context.get_abstract_state(self._jumps).get_value()
         norm = math.sqrt(float(before.xi_e @ before.xi_e))
         state.get_mutable_abstract_state(self._jumps).set_value(
-            jumps + ((context.get_time(), norm),))
+            f"{jumps}{context.get_time()!r},{norm!r};")
 
     def DoGetWitnessFunctions(self, context):
         # Far from the jump set the guard cannot cross zero before the next tick: no
@@ -202,4 +205,6 @@ class ShapeController(ControllerSystem):
     # ----- read-outs -------------------------------------------------------------------
     def jumps(self, context) -> tuple:
         """((time, |xi_e| just before), ...) of the hybrid jumps so far."""
-        return context.get_abstract_state(self._jumps).get_value()
+        text = context.get_abstract_state(self._jumps).get_value()
+        return tuple(tuple(float(value) for value in jump.split(","))
+                     for jump in text.split(";") if jump)

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-import numpy as np
-from pydrake.systems.framework import LeafSystem
+import functools
 
+import numpy as np
 from pydrake.math import RollPitchYaw
+from pydrake.systems.framework import LeafSystem
 
 from drake_aerial.math.jet import Jet
 from drake_aerial.math.so3 import log_so3
@@ -13,7 +14,6 @@ from drake_aerial.planning import trajectory_kernels
 from drake_aerial.planning.trajectories import (
     FLAT_ORDER, FlatOutput, JointReference, ScrewTrajectory, WaypointTrajectory,
     evaluate_flat_output)
-from drake_aerial.systems.caching import object_value_producer
 
 _K = FLAT_ORDER + 1
 
@@ -47,19 +47,27 @@ class FlatOutputTrajectorySource(LeafSystem):
         self._joints = list(joint_references)
         n_rest = len(self._joints)
         self._compiled = compiled_flat_output(pose_trajectory, self._joints)
-        # One compiled call per time; the three ports are slices of its packed result.
-        self._flat_cache = self.DeclareCacheEntry(
-            description="flat_output", value_producer=object_value_producer(
-                lambda context: self._compiled(context.get_time())),
-            prerequisites_of_calc={self.time_ticket()})
+        # One compiled call per time; the three ports are slices of its packed result,
+        # remembered for the last time asked (the outputs depend on time only, so this is
+        # a cache keyed on the time, without a cache entry's own Python call).
+        self._last = (None, None)
         time_only = {self.time_ticket()}
         for name, start, stop in (("R_WE_derivatives", 0, 9 * _K),
                                   ("p_WE_derivatives", 9 * _K, 12 * _K),
                                   ("r_rest_derivatives", 12 * _K, (12 + n_rest) * _K)):
-            self.DeclareVectorOutputPort(
-                name, stop - start, lambda context, output, start=start, stop=stop:
-                output.SetFromVector(self._flat_cache.Eval(context)[start:stop]),
-                prerequisites_of_calc=time_only)
+            self.DeclareVectorOutputPort(name, stop - start,
+                                         functools.partial(self._calc_port, slice(start, stop)),
+                                         prerequisites_of_calc=time_only)
+
+    def _flat(self, t: float) -> np.ndarray:
+        last_t, packed = self._last
+        if t != last_t:
+            packed = self._compiled(t)
+            self._last = (t, packed)
+        return packed
+
+    def _calc_port(self, part: slice, context, output) -> None:
+        output.SetFromVector(self._flat(context.get_time())[part])
 
     def evaluate(self, t: float) -> FlatOutput:
         """y1,d at time t, without a context (the readable definition, on jets)."""

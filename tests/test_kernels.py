@@ -1,0 +1,267 @@
+"""Every compiled map against its readable definition, for arms of n = 1..6 joints, on
+random inputs, to 1e-12 (relative to the size of the result), including the derivative
+orders; the compiled COM against MultibodyPlant. The systems are exercised as the
+simulator calls them (fixed input ports), so the glue is checked with the kernels."""
+
+import math
+
+import numpy as np
+import pytest
+
+from drake_aerial.control.config import ControllerConfig
+from drake_aerial.control.locked import clamp_integral, integral_rate, locked_force
+from drake_aerial.control.locked_kernel import integral_step, locked_constants
+from drake_aerial.control.shape import shape_evaluation
+from drake_aerial.dynamics.decomposition import DynamicsDecomposition
+from drake_aerial.dynamics.decomposition_kernel import project
+from drake_aerial.control import hybrid
+from drake_aerial.math import so3, so3_kernels
+from drake_aerial.math.jet_kernels import atan2_series
+from drake_aerial.math.jet import Jet
+from drake_aerial.model.plant import StateLayout, make_plant
+from drake_aerial.planning.flatness import flat_output_to_y2, reference_from_y2
+from drake_aerial.planning.flatness_kernels import com_state, proposition1_constants
+from drake_aerial.planning.trajectories import (
+    FlatOutput, JointReference, ScrewTrajectory, WaypointTrajectory, evaluate_flat_output)
+from drake_aerial.systems.flatness_inverse import FlatnessInverse, y2_derivatives
+from drake_aerial.systems.locked_controller import LockedController
+from drake_aerial.systems.shape_controller import ShapeController
+from drake_aerial.systems.trajectory_source import _packed, compiled_flat_output
+from helpers import random_arm, random_rotation, random_rotation_jet
+
+JOINTS = range(1, 7)
+TOLERANCE = 1e-12
+K = 5
+
+
+def assert_close(actual, expected, what=""):
+    actual, expected = np.asarray(actual, float), np.asarray(expected, float)
+    assert actual.shape == expected.shape, what
+    scale = max(1.0, float(np.abs(expected).max(initial=0.0)))
+    error = float(np.abs(actual - expected).max(initial=0.0))
+    assert error <= TOLERANCE * scale, f"{what}: {error:.3g} (scale {scale:.3g})"
+
+
+def _joint_references(rng, count):
+    return [JointReference(value=float(rng.normal()), amplitude=float(rng.uniform(0, 0.5)),
+                           frequency=float(rng.uniform(0, 2)), phase=float(rng.normal()))
+            for _ in range(count)]
+
+
+@pytest.mark.parametrize("n", JOINTS)
+def test_trajectory_kernels_match_the_jets(n):
+    rng = np.random.default_rng(100 + n)
+    joints = _joint_references(rng, n - 1)
+    screw = ScrewTrajectory(radius=float(rng.uniform(0.5, 3)), angular_rate=float(rng.normal()),
+                            handedness=1.0, climb_rate=float(rng.normal()),
+                            offset=rng.normal(size=3).tolist(),
+                            attitude_axis=rng.normal(size=3).tolist(),
+                            attitude_rate=float(rng.normal()), attitude_phase=float(rng.normal()))
+    waypoints = WaypointTrajectory(times=[0.0, 1.0, 2.5, 3.0],
+                                   positions=rng.normal(size=(4, 3)).tolist(),
+                                   rpy=[[0.0, 0.0, 0.0], rng.normal(size=3).tolist(),
+                                        rng.normal(size=3).tolist(),
+                                        rng.normal(size=3).tolist()])
+    for trajectory in (screw, waypoints):
+        compiled = compiled_flat_output(trajectory, joints)
+        for t in np.concatenate([rng.uniform(-0.5, 3.5, 20), [0.0, 1.0, 3.0]]):
+            assert_close(compiled(t), _packed(evaluate_flat_output(trajectory, joints, t)),
+                         f"{type(trajectory).__name__} at t={t}")
+
+
+def _flat_output(rng, n):
+    return FlatOutput(t=0.3, R_t=random_rotation_jet(rng, order=4),
+                      p_t=Jet.from_derivatives(rng.normal(size=(K, 3))),
+                      r_rest=Jet.from_derivatives(rng.normal(size=(K, n - 1))))
+
+
+def _fixed(system, context, **values):
+    for name, value in values.items():
+        system.GetInputPort(name).FixValue(context, np.ravel(value))
+
+
+@pytest.mark.parametrize("n", JOINTS)
+def test_flatness_inverse_kernels_match_proposition1_and_theorem1(n):
+    """The FlatnessInverse's y2 port (Proposition 1) and its Reference (Theorem 1)."""
+    rng = np.random.default_rng(200 + n)
+    parameters = random_arm(rng, n)
+    for _ in range(10):
+        flat = _flat_output(rng, n)
+        branches = rng.uniform(-10, 10, size=2)
+        inverse = FlatnessInverse(parameters=parameters, initial_r1a=branches[0],
+                                  initial_phi=branches[1])
+        context = inverse.CreateDefaultContext()
+        _fixed(inverse, context, R_WE_derivatives=flat.R_t.derivatives(),
+               p_WE_derivatives=flat.p_t.derivatives(),
+               r_rest_derivatives=flat.r_rest.derivatives())
+        y2 = flat_output_to_y2(parameters, flat, r1a_branch=branches[0])
+        assert_close(inverse.GetOutputPort("y2_derivatives").Eval(context),
+                     y2_derivatives(y2), "y2")
+        expected = reference_from_y2(parameters, y2, time=0.0, phi_branch=branches[1])
+        actual = inverse.reference(context)
+        for name in ("p_WB", "R_WB", "r", "w_WB_B", "v_WB_W", "rdot", "wdot_WB_B", "a_WB_W",
+                     "rddot", "F0", "F0_B", "margin_tilt", "margin_force"):
+            assert_close(getattr(actual, name), getattr(expected, name), name)
+        assert_close(actual.phi.c, expected.phi.c, "phi")
+
+
+@pytest.mark.parametrize("n", JOINTS)
+def test_compiled_com_matches_the_plant(n):
+    rng = np.random.default_rng(300 + n)
+    parameters = random_arm(rng, n)
+    plant = make_plant(parameters)
+    context = plant.CreateDefaultContext()
+    constants = proposition1_constants(parameters, so3.TILT_MARGIN_MIN)
+    for _ in range(20):
+        x = _random_state(rng, n)
+        plant.SetPositionsAndVelocities(context, x)
+        p, p_dot = com_state(x, constants)
+        assert_close(p, plant.CalcCenterOfMassPositionInWorld(context), "p")
+        assert_close(p_dot, plant.CalcCenterOfMassTranslationalVelocityInWorld(context),
+                     "p_dot")
+
+
+def _random_state(rng, n):
+    q = StateLayout.make_q(random_rotation(rng), rng.normal(size=3), rng.normal(size=n))
+    return np.concatenate([q, rng.normal(size=6 + n)])
+
+
+def _random_y2(rng, n):
+    """A y2 port value: random COM derivatives, R0l,d a rotation jet, random r_f,d."""
+    R0l = random_rotation_jet(rng, order=4)
+    return np.concatenate([rng.normal(size=3 * K), R0l.derivatives().ravel(),
+                           rng.normal(size=K * n)])
+
+
+@pytest.mark.parametrize("n", JOINTS)
+def test_locked_kernel_matches_eq_39(n):
+    """The LockedController's F_d port and integral update against locked_force etc.,
+    with and without the saturation, inside and outside the integral's zone."""
+    rng = np.random.default_rng(400 + n)
+    parameters = random_arm(rng, n)
+    decomposition = DynamicsDecomposition(make_plant(parameters), n)
+    for trial in range(12):
+        config = ControllerConfig(
+            kp=rng.uniform(5, 40, 3).tolist(), kv=rng.uniform(2, 12, 3).tolist(),
+            ki=rng.uniform(0, 20, 3).tolist(), integral_zone=float(rng.uniform(0.1, 3)),
+            integral_limit=float(rng.uniform(0.5, 3)),
+            acceleration_limit=math.inf if trial % 2 else 8.0, k_r=[1.0] * n,
+            k_rdot=[0.1] * n, ki_r=[0.0] * n)
+        locked = LockedController(controller_parameters=parameters, config=config)
+        context = locked.CreateDefaultContext()
+        x, y2 = _random_state(rng, n), _random_y2(rng, n)
+        y2[6:9] += [0.0, 0.0, 20.0]   # keep F_d - m g away from Theorem 1's singularity
+        integral = rng.normal(size=3) * 0.1
+        context.SetDiscreteState(integral)
+        _fixed(locked, context, plant_state=x, y2_derivatives=y2)
+        q, v = x[: 7 + n], x[7 + n:]
+        p, p_dot = decomposition.com_state(q, v)
+        R_WB = StateLayout(n).rotation(q)
+        p_d = y2[: 3 * K].reshape(K, 3)
+        R0l_d = Jet.from_derivatives(y2[3 * K: 12 * K].reshape(K, 3, 3))
+        expected = locked_force(
+            parameters, m=decomposition.m, kp=config.kp, kv=config.kv, p=p, p_dot=p_dot,
+            R_WB=R_WB, w_WB_B=R_WB.T @ v[0:3], p_d=p_d, R0l_d=R0l_d, ki=config.ki,
+            integral=integral, integral_limit=config.integral_limit,
+            integral_zone=config.integral_zone, acceleration_limit=config.acceleration_limit)
+        assert_close(locked.GetOutputPort("F_d_derivatives").Eval(context),
+                     expected.derivatives().ravel(), "F_d")
+        ki = np.asarray(config.ki)
+        rate = integral_rate(integral, p - p_d[0], ki, config.integral_limit,
+                             config.integral_zone)
+        constants = locked_constants(
+            config.kp, config.kv, ki, config.integral_limit, config.integral_zone,
+            config.acceleration_limit, decomposition.m, parameters.z1, parameters.z1_perp,
+            [0.0, 0.0, -parameters.total_mass * parameters.gravity],
+            [0.0, 0.0, -parameters.gravity], 1e-6)
+        h = config.control_period
+        actual_rate, actual_next = integral_step(
+            x, y2, integral, constants, proposition1_constants(parameters, 1e-9), h)
+        assert_close(actual_rate, rate, "integral rate")
+        assert_close(actual_next, clamp_integral(integral + h * rate, ki,
+                                                 config.integral_limit), "integral")
+
+
+@pytest.mark.parametrize("n", JOINTS)
+def test_decomposition_kernel_matches_the_readable_projection(n):
+    rng = np.random.default_rng(500 + n)
+    parameters = random_arm(rng, n)
+    decomposition = DynamicsDecomposition(make_plant(parameters), n)
+    for _ in range(10):
+        x = _random_state(rng, n)
+        q, v = x[: 7 + n], x[7 + n:]
+        d = decomposition.evaluate(q, v)
+        c, S_E, M, C_mu, mu = project(d.R_WB, q[4:7], v,
+                                      *decomposition.plant_terms_of_state(x))
+        for name, actual in (("c", c), ("S_E", S_E), ("M", M), ("C_mu", C_mu), ("mu", mu)):
+            assert_close(actual, getattr(d, name), name)
+
+
+@pytest.mark.parametrize("n", JOINTS)
+def test_shape_kernel_matches_the_readable_evaluation(n):
+    """ShapeController.Evaluate (one compiled call on the plant's terms) against
+    control.shape.shape_evaluation: desired attitude (17)-(18) with its rates and caps,
+    phi, the lifted quaternion on both branches, the law (27) and the joint integral."""
+    rng = np.random.default_rng(600 + n)
+    parameters = random_arm(rng, n)
+    decomposition = DynamicsDecomposition(make_plant(parameters), n)
+    for trial in range(12):
+        capped = trial % 2 == 0
+        config = ControllerConfig(
+            k_xi=float(rng.uniform(1, 20)), k_omega=float(rng.uniform(0.5, 3)),
+            k_r=rng.uniform(0.5, 2, n).tolist(), k_rdot=rng.uniform(0.05, 0.2, n).tolist(),
+            ki_r=(rng.uniform(0, 2, n) * (trial % 3 != 0)).tolist(),
+            desired_rate_limit=0.5 if capped else math.inf,
+            desired_acceleration_limit=2.0 if capped else math.inf)
+        shape = ShapeController(controller_parameters=parameters, config=config)
+        context = shape.CreateDefaultContext()
+        x, y2 = _random_state(rng, n), _random_y2(rng, n)
+        F_d = rng.normal(size=9) * 5 + np.array([0, 0, 20.0] + [0.0] * 6)
+        memory = np.concatenate([rng.normal(size=4), [rng.uniform(-10, 10)],
+                                 rng.normal(size=n) * 0.1])
+        context.get_mutable_discrete_state().set_value(2, memory)
+        _fixed(shape, context, plant_state=x, y2_derivatives=y2, F_d_derivatives=F_d)
+        for integrate in (False, True):
+            actual = shape.Evaluate(context, integrate=integrate)
+            command, diagnostics, next_memory = shape_evaluation(
+                parameters, config, decomposition, x, y2, F_d, memory, integrate=integrate)
+            assert_close(actual.command, command, "command")
+            assert_close(actual.diagnostics, diagnostics, "diagnostics")
+            assert_close(actual.memory, next_memory, "memory")
+
+
+def test_so3_kernels_match_the_readable_maps():
+    rng = np.random.default_rng(700)
+    z = np.array([0.0, -1.0, 0.0])
+    x = so3.unit_perpendicular(z)
+    for _ in range(200):
+        R = random_rotation(rng)
+        assert_close(so3_kernels.quaternion_wxyz(R), so3.quaternion_wxyz(R), "quaternion")
+        reference = rng.normal(size=4)
+        q = so3_kernels.lifted_quaternion(R, reference)
+        assert_close(q, hybrid.lifted_quaternion(R, reference), "lifted")
+        assert_close(so3_kernels.exponential_coordinates(q),
+                     hybrid.exponential_coordinates(q), "xi")
+        assert_close(so3_kernels.rotation_from_quaternion(reference),
+                     so3.rotation_from_quaternion(reference), "R(q)")
+        branch = rng.uniform(-10, 10)
+        theta, _ = so3_kernels.lemma1_angle(R, z, x, np.cross(z, x), branch, 1e-9)
+        assert_close(theta, so3.lemma1_decompose(R, z, theta_branch=branch)[1], "theta")
+    for _ in range(50):   # Lemma 1 on series
+        R = random_rotation_jet(rng, order=4)
+        R_l, sin_theta, cos_theta, _ = so3_kernels.lemma1_parts(
+            R.c, z, x, np.cross(z, x), 1e-9)
+        expected_R_l, expected_theta = so3.lemma1_decompose(R, z)
+        assert_close(R_l, expected_R_l.c, "R_l")
+        assert_close(atan2_series(sin_theta, cos_theta, float(expected_theta.value)),
+                     expected_theta.c, "theta series")
+
+
+def test_abstract_jump_record_round_trips():
+    """The jumps, kept as text in the state, read back exactly."""
+    shape = ShapeController(controller_parameters=random_arm(np.random.default_rng(1), 2),
+                            config=ControllerConfig(k_r=[1.0, 1.0], k_rdot=[0.1, 0.1]))
+    context = shape.CreateDefaultContext()
+    jumps = ((0.1 + 1e-17, math.pi + 0.1), (1.0 / 3.0, 3.2415926535897936))
+    context.SetAbstractState(0, "".join(f"{t!r},{norm!r};" for t, norm in jumps))
+    assert shape.jumps(context) == jumps
