@@ -34,8 +34,9 @@ import time
 from pathlib import Path
 
 # Test hook: DRAKE_AERIAL_TEST_PAUSE names a point of `publish` ("staged", "written",
-# "exchanged", or "renamed" between the fallback's two renames); on reaching it the run creates the file DRAKE_AERIAL_TEST_PAUSE_MARKER and
-# waits (up to 60 s) until that file is removed, so that a test can kill it exactly there.
+# "exchanged", or "renamed" between the fallback's two renames); on reaching it the run
+# creates the file DRAKE_AERIAL_TEST_PAUSE_MARKER and waits (up to 60 s) until that file
+# is removed, so that a test can kill it exactly there.
 _PAUSE_POINT, _PAUSE_MARKER = "DRAKE_AERIAL_TEST_PAUSE", "DRAKE_AERIAL_TEST_PAUSE_MARKER"
 _RENAME_EXCHANGE, _AT_FDCWD = 2, -100
 
