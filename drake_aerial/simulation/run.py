@@ -6,7 +6,6 @@ from __future__ import annotations
 import time as wallclock
 from dataclasses import dataclass
 
-import numpy as np
 from pydrake.common.yaml import yaml_dump_typed
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import EventStatus
@@ -32,19 +31,23 @@ class SimulationResult:
 
 
 class DivergenceMonitor:
-    """A simulator monitor: stops the run when the continuous state is non-finite or
-    beyond DIVERGENCE_STATE_BOUND; ``diverged`` tells whether it did."""
+    """A simulator monitor: stops the run when the continuous state of ``context`` (the
+    simulator's) is non-finite or beyond DIVERGENCE_STATE_BOUND; ``diverged`` tells
+    whether it did."""
 
-    def __init__(self, diagram):
+    def __init__(self, diagram, context):
         self._diagram = diagram
+        self._state = context.get_continuous_state_vector()  # the monitor gets this context
+        self._succeeded = EventStatus.Succeeded()
         self.diverged = False
 
     def __call__(self, root_context):
-        # Cheap, every step: a non-finite or runaway state means the loop has diverged.
-        x = root_context.get_continuous_state_vector().CopyToVector()
-        self.diverged = not np.all(np.isfinite(x)) or np.abs(x).max() > DIVERGENCE_STATE_BOUND
-        return (EventStatus.ReachedTermination(self._diagram, "diverged") if self.diverged
-                else EventStatus.Succeeded())
+        # Every step, so as few calls as can be (a NaN fails both comparisons).
+        x = self._state.CopyToVector()
+        if x.max() <= DIVERGENCE_STATE_BOUND and x.min() >= -DIVERGENCE_STATE_BOUND:
+            return self._succeeded
+        self.diverged = True
+        return EventStatus.ReachedTermination(self._diagram, "diverged")
 
 
 def make_simulator(closed_loop: ClosedLoop) -> tuple[Simulator, DivergenceMonitor]:
@@ -57,7 +60,7 @@ def make_simulator(closed_loop: ClosedLoop) -> tuple[Simulator, DivergenceMonito
     context = simulator.get_mutable_context()
     closed_loop.set_initial_velocities(context)
     context.SetAccuracy(scenario.simulator_config.accuracy)
-    monitor = DivergenceMonitor(closed_loop.diagram)
+    monitor = DivergenceMonitor(closed_loop.diagram, context)
     simulator.set_monitor(monitor)
     return simulator, monitor
 

@@ -3,16 +3,18 @@
 from __future__ import annotations
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import LeafSystem
 
+from drake_aerial.control import locked_kernel
 from drake_aerial.control.config import ControllerConfig
-from drake_aerial.control.locked import clamp_integral, integral_rate, locked_force
 from drake_aerial.dynamics.decomposition import DynamicsDecomposition
 from drake_aerial.math.jet import Jet
 from drake_aerial.model.parameters import AerialManipulatorParameters
 from drake_aerial.model.plant import StateLayout, make_plant
+from drake_aerial.math.so3 import TILT_MARGIN_MIN
+from drake_aerial.planning.flatness import FORCE_MARGIN_MIN, theorem1_singular
+from drake_aerial.planning.flatness_kernels import proposition1_constants
 from drake_aerial.planning.trajectories import FLAT_ORDER
-from drake_aerial.systems.caching import object_value_producer
 
 _K = FLAT_ORDER + 1
 
@@ -58,7 +60,17 @@ class LockedController(ControllerSystem):
     ``F_d_derivatives`` is (F_d, F_d_dot, F_d_ddot) in the world frame. The COM and the
     mass m come from the controller's own model (``controller_parameters``). With
     ``config.ki`` > 0 the discrete state integrates p_e every control period (clamped).
+    The law is one compiled call per tick (`control.locked_kernel`; the readable
+    definition is `control.locked.locked_force`).
     """
+
+    def __new__(cls, *, controller_parameters=None, config=None):
+        # With a continuous integral the system has time derivatives; only then does it
+        # override DoCalcTimeDerivatives, which the simulator would otherwise call (in
+        # Python) at every derivative evaluation.
+        if cls is LockedController and config is not None and config.control_period <= 0:
+            cls = _ContinuousLockedController
+        return super().__new__(cls)
 
     def __init__(self, *, controller_parameters: AerialManipulatorParameters,
                  config: ControllerConfig):
@@ -76,65 +88,56 @@ class LockedController(ControllerSystem):
             self.DeclareContinuousState(3)  # the integral of p_e
         sources = {self.time_ticket(), self._state.ticket(), self._y2.ticket(),
                    self.xd_ticket(), self.xc_ticket()}
-        # The COM error is read by the law and by the integral's update at the same tick.
-        self._error = self.DeclareCacheEntry(
-            description="com_error", value_producer=object_value_producer(self._calc_error),
-            prerequisites_of_calc={self._state.ticket(), self._y2.ticket()})
-        self._force = self.DeclareCacheEntry(
-            description="F_d", value_producer=object_value_producer(self._calc),
-            prerequisites_of_calc=sources)
+        p = controller_parameters
+        config = self._config
+        # The constant arguments of the compiled law (control.locked_kernel.locked_tick).
+        self._ki = np.asarray(config.ki, float)
+        self._constants = locked_kernel.locked_constants(
+            config.kp, config.kv, self._ki, config.integral_limit, config.integral_zone,
+            config.acceleration_limit, self._decomposition.m, p.z1, p.z1_perp,
+            [0.0, 0.0, -p.total_mass * p.gravity], [0.0, 0.0, -p.gravity], FORCE_MARGIN_MIN)
+        self._geometry = proposition1_constants(p, TILT_MARGIN_MIN)
+        # F_d with its derivatives and the integral's rate: one compiled call per tick,
+        # held in the output port's own cache.
         self.DeclareVectorOutputPort("F_d_derivatives", 9, self._calc_output,
                                      prerequisites_of_calc=sources)
 
-    def _com_error(self, context):
-        """(q, v, p, p_dot, p_d, R0l_d) at the context's inputs (cached)."""
-        return self._error.Eval(context)
+    def _calc(self, context):
+        """(F_d derivatives flattened, the integral's rate) at the context; the COM comes
+        from the model's geometry (flatness_kernels.com_state, checked against the
+        plant)."""
+        F_d, margin, z_dot = locked_kernel.locked_tick(
+            self._state.Eval(context), self._y2.Eval(context), self._integral_value(context),
+            self._constants, self._geometry)
+        if margin < FORCE_MARGIN_MIN:
+            raise theorem1_singular(float(margin), context.get_time())
+        return F_d.ravel(), z_dot
 
-    def _calc_error(self, context):
-        x = self._state.Eval(context)
-        n = self._n
-        q, v = x[: 7 + n], x[7 + n:]
-        p, p_dot = self._decomposition.com_state(q, v)
-        p_d, R0l_d, _ = split_y2_derivatives(self._y2.Eval(context), n)
-        return q, v, p, p_dot, p_d, R0l_d
-
-    def _calc(self, context) -> Jet:
-        q, v, p, p_dot, p_d, R0l_d = self._com_error(context)
-        R_WB = self._layout.rotation(q)
-        config = self._config
-        return locked_force(
-            self._parameters, m=self._decomposition.m, kp=config.kp, kv=config.kv,
-            p=p, p_dot=p_dot, R_WB=R_WB, w_WB_B=R_WB.T @ v[0:3], p_d=p_d, R0l_d=R0l_d,
-            ki=config.ki, integral=self._integral_value(context),
-            integral_limit=config.integral_limit, integral_zone=config.integral_zone,
-            acceleration_limit=config.acceleration_limit, time=context.get_time())
+    def _calc_output(self, context, output) -> None:
+        output.SetFromVector(self._calc(context)[0])
 
     def _integral_value(self, context) -> np.ndarray:
         if self._sampled:
-            return context.get_discrete_state(self._integral).value()
+            return context.get_discrete_state().value(self._integral)
         return context.get_continuous_state_vector().CopyToVector()
 
-    def DoCalcTimeDerivatives(self, context, derivatives):
-        if self._sampled:
-            return  # no continuous state: the integral is sampled
-        _, _, p, _, p_d, _ = self._com_error(context)
-        config = self._config
-        derivatives.get_mutable_vector().SetFromVector(integral_rate(
-            self._integral_value(context), p - p_d[0], np.asarray(config.ki, float),
-            config.integral_limit, config.integral_zone))
-
     def _integrate(self, context, state):
-        _, _, p, _, p_d, _ = self._com_error(context)
-        config = self._config
-        integral = context.get_discrete_state(self._integral).value()
-        ki = np.asarray(config.ki, float)
-        rate = integral_rate(integral, p - p_d[0], ki, config.integral_limit,
-                             config.integral_zone)
-        state.get_mutable_discrete_state(self._integral).set_value(clamp_integral(
-            integral + config.control_period * rate, ki, config.integral_limit))
+        state.get_mutable_discrete_state().set_value(self._integral, self._integral_step(
+            context, context.get_discrete_state().value(self._integral))[1])
+
+    def _integral_step(self, context, integral):
+        return locked_kernel.integral_step(
+            self._state.Eval(context), self._y2.Eval(context), integral, self._constants,
+            self._geometry, self._config.control_period)
 
     def force(self, context) -> Jet:
-        return self._force.Eval(context)
+        """F_d with its first two derivatives, as a jet."""
+        return Jet.from_derivatives(self.get_output_port().Eval(context).reshape(3, 3))
 
-    def _calc_output(self, context, output: BasicVector):
-        output.SetFromVector(self.force(context).derivatives().ravel())
+
+class _ContinuousLockedController(LockedController):
+    """LockedController with its integral as continuous state (control_period = 0)."""
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        integral = context.get_continuous_state_vector().CopyToVector()
+        derivatives.get_mutable_vector().SetFromVector(self._integral_step(context, integral)[0])
