@@ -4,13 +4,16 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 OUT ?= out
+# Extras installed with the package: `make test EXTRAS=test,dask` adds dask.distributed
+# (the sweep's --dask-local; its test is skipped without it, except in CI).
+EXTRAS ?= test
 
 .PHONY: setup run plan test diagrams clean
 
 $(BIN)/drake-aerial: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -e '.[test]'
+	$(BIN)/pip install --quiet -e '.[$(EXTRAS)]'
 	touch $@
 
 setup: $(BIN)/drake-aerial

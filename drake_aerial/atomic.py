@@ -17,6 +17,8 @@ never inside DIR:
   first renamed to ``.DIR.old-XXXXXXXX``; the next run renames it back should a kill have
   come between the two renames.
 
+``locked_folder`` holds the lock alone, for a command that publishes more than one set
+under it (a sweep: its samples and records file first, its summary at the end).
 ``atomic_path`` is the single-file version (a temporary file beside the target).
 """
 

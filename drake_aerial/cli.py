@@ -1,5 +1,6 @@
 """The `drake-aerial` command: `plan` a reference along a scenario's trajectory,
-`simulate` the closed loop, export the `diagram` graphs, or `sweep` a scenario over seeds.
+`simulate` the closed loop, export the `diagram` graphs, or `sweep` a scenario over many
+samples (Monte Carlo) or seeds.
 
 Scenarios are read as in Drake's hardware_sim: the named scenario from a YAML file (by
 default the shipped one), then --scenario_text on top.
@@ -8,19 +9,20 @@ Every command publishes its files in --out as one set: after a kill at any momen
 folder holds the previous complete set or the new one, never a mix and never a temporary
 file (the new set is written into a staging folder beside it, then swapped in with one
 rename; see drake_aerial/atomic.py). Files of the folder that the command does not write
-are kept. A second run into a folder in use is refused.
+are kept. A second run into a folder in use is refused. A sweep also appends each
+sample's record to --out's records.jsonl as the sample finishes (see README, "sweep").
 
 Exit status:
   0    the run went to the end
   1    the simulation failed (Drake could not go on, e.g. the integrator could not take
-       a step): one line; nothing is written
+       a step): one line; nothing is written (a sweep records such a sample as failed)
   2    bad input, or an unusable --out (not creatable, not writable, a file in the way,
        or in use by another run): one line naming the flag or field and the value;
        nothing is written
-  3    the run diverged (simulate, or any seed of a sweep): the outputs are written and
-       say so ("diverged": true)
+  3    the run diverged (simulate), or some sample of a sweep diverged or failed: the
+       outputs are written and say so ("diverged": true, "status")
   130  interrupted by SIGINT (Ctrl-C), 143 by SIGTERM: one line; sweep workers are
-       ended; the folder keeps its previous set
+       ended; the folder keeps its previous set (a sweep: the samples it recorded)
 """
 
 import argparse

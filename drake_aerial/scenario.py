@@ -168,20 +168,25 @@ def _check_simulator_config(config: SimulatorConfig) -> None:
 def load_scenario(*, filename: str | Path | None = None, scenario_name: str | None = None,
                   scenario_text: str = "{}") -> Scenario:
     """Loads and validates a scenario; errors are one-line ValueErrors."""
-    filename = SCENARIOS_FILE if filename is None else Path(filename)
-    scenario_name = scenario_name or DEFAULT_SCENARIO_NAME
+    return load_named(Scenario, "scenario", SCENARIOS_FILE if filename is None else filename,
+                      scenario_name or DEFAULT_SCENARIO_NAME, scenario_text).validate()
+
+
+def load_named(schema, kind: str, filename: str | Path, name: str, text: str = "{}"):
+    """Drake's two passes for a typed config (a scenario, a sweep): the entry ``name`` of
+    a YAML file, then ``text`` on top. Not validated; errors are one-line ValueErrors
+    naming ``kind``."""
+    filename = Path(filename)
     if not filename.is_file():
-        raise ValueError(f"scenario file {str(filename)!r} does not exist")
+        raise ValueError(f"{kind} file {str(filename)!r} does not exist")
     names = scenario_names(filename)
-    if scenario_name not in names:
-        raise ValueError(f"no scenario {scenario_name!r} in {filename} "
-                         f"(it has: {', '.join(names)})")
-    with _one_line_errors(f"scenario {scenario_name!r} of {filename.name}"):
-        result = yaml_load_typed(schema=Scenario, filename=str(filename),
-                                 child_name=scenario_name, defaults=Scenario())
-    with _one_line_errors("scenario_text"):
-        result = yaml_load_typed(schema=Scenario, data=scenario_text, defaults=result)
-    return result.validate()
+    if name not in names:
+        raise ValueError(f"no {kind} {name!r} in {filename} (it has: {', '.join(names)})")
+    with _one_line_errors(f"{kind} {name!r} of {filename.name}"):
+        result = yaml_load_typed(schema=schema, filename=str(filename), child_name=name,
+                                 defaults=schema())
+    with _one_line_errors(f"{kind}_text"):
+        return yaml_load_typed(schema=schema, data=text, defaults=result)
 
 
 @contextlib.contextmanager
@@ -195,11 +200,11 @@ def _one_line_errors(what: str):
 
 
 def scenario_names(filename: str | Path | None = None) -> list[str]:
-    """The scenario names (top-level keys) of a scenarios file."""
+    """The scenario names (top-level keys) of a scenarios file (or of a sweeps file)."""
     data = yaml_load(filename=str(SCENARIOS_FILE if filename is None else filename))
     if not isinstance(data, dict):
         raise ValueError(f"{filename} must map scenario names to scenarios")
     return list(data.keys())
 
 
-__all__ = ["Scenario", "load_scenario", "scenario_names", "SCENARIOS_FILE"]
+__all__ = ["Scenario", "load_scenario", "load_named", "scenario_names", "SCENARIOS_FILE"]

@@ -177,6 +177,7 @@ def test_a_sample_whose_worker_dies_is_recorded_as_failed():
 
 @pytest.mark.parametrize("flags, message", [
     (["--samples", "0"], "--samples=0 must be at least 1"),
+    (["--seeds", "3,1,3"], "--seeds lists seed 3 more than once"),
     (["--samples", "2", "--seeds", "0..1"], "--seeds and --samples exclude each other"),
     (["--samples", "2", "--workers", "2", "--dask-local", "2"],
      "--dask-local and --workers exclude each other"),

@@ -21,10 +21,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+from pydrake.common.yaml import yaml_dump_typed
 
 from drake_aerial.model.uncertainty import inertial_factors
-from drake_aerial.scenario import MAX_SEED, Scenario, _one_line_errors
+from drake_aerial.scenario import MAX_SEED, Scenario, _one_line_errors, load_named
 from drake_aerial.validation import check_fields
 
 SWEEPS_FILE = Path(__file__).resolve().parent.parent / "scenarios" / "sweeps.yaml"
@@ -89,16 +89,8 @@ def _controller_type():
 def load_sweep(*, filename=None, sweep_name=None, sweep_text: str = "{}") -> Sweep:
     """The named sweep of a YAML file (default: the shipped sweeps.yaml), then
     ``sweep_text`` on top; errors are one-line ValueErrors."""
-    filename = SWEEPS_FILE if filename is None else Path(filename)
-    sweep_name = sweep_name or DEFAULT_SWEEP_NAME
-    if not filename.is_file():
-        raise ValueError(f"sweep file {str(filename)!r} does not exist")
-    with _one_line_errors(f"sweep {sweep_name!r} of {filename.name}"):
-        result = yaml_load_typed(schema=Sweep, filename=str(filename),
-                                 child_name=sweep_name, defaults=Sweep())
-    with _one_line_errors("sweep_text"):
-        result = yaml_load_typed(schema=Sweep, data=sweep_text, defaults=result)
-    return result.validate()
+    return load_named(Sweep, "sweep", SWEEPS_FILE if filename is None else filename,
+                      sweep_name or DEFAULT_SWEEP_NAME, sweep_text).validate()
 
 
 @dataclass
@@ -134,6 +126,9 @@ def _factors(scenario: Scenario, seed: int) -> list[float]:
 def seed_samples(scenario: Scenario, seeds: list[int]) -> list[Sample]:
     """``--seeds``: the scenario once per seed, exactly as ``random_seed: SEED`` runs it
     (its factors drawn from the seed, written out)."""
+    repeated = sorted({seed for seed in seeds if seeds.count(seed) > 1})
+    if repeated:
+        raise ValueError(f"--seeds lists seed {repeated[0]} more than once")
     samples = []
     for index, seed in enumerate(seeds):
         run = copy.deepcopy(scenario)
