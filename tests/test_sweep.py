@@ -158,6 +158,10 @@ def test_a_failing_sample_is_recorded_with_its_error_and_the_sweep_goes_on(
     assert summary["failed"] == 1 and summary["ok"] == 2
     assert summary["failed_samples"][0]["error"] == "RuntimeError: forced failure"
     assert summary["quantiles"]["ee_position_error_rms_m"]["count"] == 2
+    # --seeds runs the scenario as `random_seed: S` does (its factors drawn from S).
+    direct, _ = simulate(load_scenario(scenario_text=SHORT))  # seed 0
+    assert _comparable({"metrics": direct})["metrics"] == \
+        _comparable(records["seed_0"])["metrics"]
 
 
 def test_a_sample_whose_worker_dies_is_recorded_as_failed():

@@ -60,11 +60,25 @@ def _quiet_worker() -> None:
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
+class _WorkerPool(concurrent.futures.ProcessPoolExecutor):
+    """Starts its workers (at ``submit``) with SIGINT blocked: the mask survives spawn's
+    exec, so a Ctrl-C that reaches the process group while a worker is still importing
+    (before ``_quiet_worker`` runs) cannot kill it with a traceback. A SIGINT meant for
+    this process waits until ``submit`` returns."""
+
+    def submit(self, fn, /, *args, **kwargs):
+        blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            return super().submit(fn, *args, **kwargs)
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+
+
 @contextlib.contextmanager
 def _process_pool(workers: int):
     # spawn: a fresh interpreter per worker (forking a process that runs Drake and numba
     # threads is unsafe).
-    pool = concurrent.futures.ProcessPoolExecutor(
+    pool = _WorkerPool(
         max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
         initializer=_quiet_worker)
     try:
