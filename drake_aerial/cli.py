@@ -46,11 +46,16 @@ def run_simulate(args) -> int:
         metrics, summary_table, time_series, write_outputs)
     from drake_aerial.simulation.run import simulate
     scenario = _load(args)
-    closed_loop = build_diagram(scenario)
+    meshcat = _meshcat(args)
+    closed_loop = build_diagram(scenario, meshcat=meshcat)
+    if meshcat is not None:
+        closed_loop.visualization.start_recording()
     if args.graphviz is not None:
         from drake_aerial.simulation.graphs import write_graph
         write_graph(closed_loop.diagram, args.graphviz)
     result = simulate(scenario, closed_loop=closed_loop)
+    if meshcat is not None:
+        closed_loop.visualization.finish_recording(result.sim_time)
     series = time_series(result)
     values = metrics(result, series)
     paths = write_outputs(series, values, args.out)
@@ -64,7 +69,31 @@ def run_simulate(args) -> int:
     print(summary_table(values))
     print(f"wrote {', '.join(str(p) for p in paths)} and {len(figures)} figures in "
           f"{args.out / 'figures'}")
+    if meshcat is not None:
+        _finish_meshcat(args, closed_loop.visualization)
     return 0
+
+
+def _meshcat(args):
+    """A localhost Meshcat when --meshcat or --meshcat_html asks for one, else None."""
+    if not args.meshcat and args.meshcat_html is None:
+        return None
+    if args.meshcat_html is not None and args.meshcat_html.is_dir():
+        raise ValueError(f"--meshcat_html={str(args.meshcat_html)!r} is a directory")
+    from drake_aerial.visualization.scene import start_meshcat
+    meshcat = start_meshcat()
+    if args.meshcat:
+        print(f"Meshcat: {meshcat.web_url()}", flush=True)
+    return meshcat
+
+
+def _finish_meshcat(args, visualization) -> None:
+    from drake_aerial.visualization.scene import write_replay
+    if args.meshcat_html is not None:
+        print(f"wrote {write_replay(visualization, args.meshcat_html)} (Meshcat replay)")
+    if args.meshcat and sys.stdin.isatty():
+        input(f"the run's replay is in Meshcat at {visualization.meshcat.web_url()}; "
+              "press Enter to exit")
 
 
 def run_diagram(args) -> int:
@@ -107,6 +136,10 @@ def main(argv=None) -> int:
     _add_scenario_flags(simulate)
     simulate.add_argument("--graphviz", type=Path, default=None,
                           help="also write the diagram's Graphviz DOT to this file")
+    simulate.add_argument("--meshcat", action="store_true",
+                          help="show the run live in Meshcat (localhost; the URL is printed)")
+    simulate.add_argument("--meshcat_html", type=Path, default=None, metavar="FILE",
+                          help="write Meshcat's self-contained HTML replay of the run")
     simulate.set_defaults(run=run_simulate)
     diagram = commands.add_parser("diagram", help="DOT and SVG graphs of the paper diagram")
     _add_scenario_flags(diagram)

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.parsing import PackageMap, Parser
-from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
 from pydrake.multibody.tree import ModelInstanceIndex
 
 from drake_aerial.math.so3 import rotation_from_quaternion
@@ -56,6 +56,17 @@ def make_plant(parameters: AerialManipulatorParameters, *, url: str | None = Non
     add_aerial_manipulator(plant, parameters, url=url)
     plant.Finalize()
     return plant
+
+
+def add_plant_with_scene_graph(builder, parameters: AerialManipulatorParameters, *,
+                               url: str | None = None):
+    """The aerial manipulator as a finalized, continuous plant registered with a SceneGraph
+    (``AddMultibodyPlant``: systems named ``plant`` and ``scene_graph``), so that its
+    visual geometry can be drawn (Meshcat). Returns (plant, scene_graph)."""
+    plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(time_step=0.0), builder)
+    add_aerial_manipulator(plant, parameters, url=url)
+    plant.Finalize()
+    return plant, scene_graph
 
 
 @dataclass(frozen=True)

@@ -1,10 +1,17 @@
 """SDFormat text of the aerial manipulator, generated from its parameter dataclass.
 
+Every body carries visual geometry (no collision geometry): the base is the uniform box of
+its mass and principal inertia, drawn translucent, each link a cylinder of its length, and
+the end-effector frame a small triad. Visuals do not touch the dynamics, and a plant that
+is not registered with a SceneGraph (the controllers' models) ignores them.
+
 The shipped models in ``drake_aerial/models`` are this generator's output for the shipped
 parameter sets (a test keeps them current); perturbed copies are parsed from the string.
 """
 
 from __future__ import annotations
+
+import math
 
 from drake_aerial.model.parameters import AerialManipulatorParameters
 
@@ -42,12 +49,74 @@ def _inertial(mass: float, inertia, com) -> str:
             f"      </inertial>\n")
 
 
+#: Visual colours (RGBA): the base translucent blue, link 1 red, link 2 near black, further
+#: links gray; the end-effector triad red/green/blue for its x/y/z axes.
+BASE_RGBA = (0.15, 0.35, 0.85, 0.3)
+LINK_RGBA = ((0.85, 0.1, 0.1, 1.0), (0.12, 0.12, 0.12, 1.0))
+OTHER_LINK_RGBA = (0.55, 0.55, 0.55, 1.0)
+TRIAD_RGBA = ((0.9, 0.0, 0.0, 1.0), (0.0, 0.75, 0.0, 1.0), (0.0, 0.0, 0.9, 1.0))
+#: Length and radius of the end-effector triad's axes (m).
+TRIAD_LENGTH, TRIAD_RADIUS = 0.08, 0.004
+#: Bounds on a link cylinder's radius (m).
+LINK_RADIUS_RANGE = (0.005, 0.03)
+
+
+def base_box_size(mass: float, inertia) -> list[float]:
+    """The sides (a, b, c) of the uniform box with this mass and these principal moments:
+    I_x = m (b^2 + c^2) / 12 and so on (a side is at least 1 cm)."""
+    ixx, iyy, izz = inertia
+    squares = [6.0 * (iyy + izz - ixx) / mass, 6.0 * (ixx + izz - iyy) / mass,
+               6.0 * (ixx + iyy - izz) / mass]
+    return [max(math.sqrt(max(x, 0.0)), 0.01) for x in squares]
+
+
+def link_radius(mass: float, inertia) -> float:
+    """The solid cylinder's radius from the moment about its own axis, I_x = m r^2 / 2,
+    within LINK_RADIUS_RANGE."""
+    low, high = LINK_RADIUS_RANGE
+    return min(max(math.sqrt(2.0 * inertia[0] / mass), low), high)
+
+
+def _material(rgba) -> str:
+    return f"<material><diffuse>{_vec(rgba)}</diffuse></material>"
+
+
+def _visual(name: str, pose, geometry: str, rgba) -> str:
+    return (f'      <visual name="{name}">\n'
+            f"        <pose>{_vec(pose)}</pose>\n"
+            f"        <geometry>{geometry}</geometry>\n"
+            f"        {_material(rgba)}\n"
+            f"      </visual>")
+
+
+def _cylinder(length: float, radius: float) -> str:
+    return f"<cylinder><radius>{_f(radius)}</radius><length>{_f(length)}</length></cylinder>"
+
+
+def _link_visuals(i: int, link, is_last: bool) -> list[str]:
+    """Link i's cylinder along its x axis (SDFormat cylinders lie along z: pitch pi/2),
+    and on the last link the end-effector triad at its tip."""
+    rgba = LINK_RGBA[i - 1] if i <= len(LINK_RGBA) else OTHER_LINK_RGBA
+    radius = link_radius(link.mass, link.inertia)
+    out = [_visual(f"{link_body_name(i)}_visual", [link.length / 2, 0, 0, 0, math.pi / 2, 0],
+                   _cylinder(link.length, radius), rgba)]
+    if is_last:
+        L, h = link.length, TRIAD_LENGTH / 2
+        # x, y, z axes of the end-effector frame: cylinders turned from z onto each axis.
+        poses = ([L + h, 0, 0, 0, math.pi / 2, 0], [L, h, 0, -math.pi / 2, 0, 0],
+                 [L, 0, h, 0, 0, 0])
+        out += [_visual(f"{END_EFFECTOR_FRAME}_{axis}", pose,
+                        _cylinder(TRIAD_LENGTH, TRIAD_RADIUS), rgba)
+                for axis, pose, rgba in zip("xyz", poses, TRIAD_RGBA)]
+    return out
+
+
 def to_sdf(parameters: AerialManipulatorParameters) -> str:
     """The SDFormat 1.9 model: a free base and a serial arm of revolute joints.
 
     At r = 0 every link frame is aligned with the base frame; link i's frame sits at
     joint i, the link extends along its x axis, and the end-effector frame sits at the
-    last link's tip, oriented as that link.
+    last link's tip, oriented as that link. Visual geometry only (module docstring).
     """
     p = parameters.validate()
     out = ['<?xml version="1.0"?>',
@@ -55,6 +124,9 @@ def to_sdf(parameters: AerialManipulatorParameters) -> str:
            '<sdf version="1.9">', f'  <model name="{MODEL_NAME}">',
            f'    <link name="{BASE_BODY}">',
            _inertial(p.base.mass, p.base.inertia, p.base.com).rstrip("\n"),
+           _visual(f"{BASE_BODY}_visual", [0, 0, 0, 0, 0, 0],
+                   f"<box><size>{_vec(base_box_size(p.base.mass, p.base.inertia))}</size></box>",
+                   BASE_RGBA),
            "    </link>"]
     x = 0.0
     parent = BASE_BODY
@@ -63,6 +135,7 @@ def to_sdf(parameters: AerialManipulatorParameters) -> str:
         out += [f'    <link name="{name}">',
                 f"      <pose>{_f(x)} 0 0 0 0 0</pose>",
                 _inertial(link.mass, link.inertia, [link.length / 2, 0, 0]).rstrip("\n"),
+                *_link_visuals(i, link, is_last=i == p.n),
                 "    </link>",
                 f'    <joint name="{joint_name(i)}" type="revolute">',
                 f"      <parent>{parent}</parent>",

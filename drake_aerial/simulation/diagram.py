@@ -24,7 +24,7 @@ from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from drake_aerial.dynamics.decomposition import DynamicsDecomposition
 from drake_aerial.model.parameters import AerialManipulatorParameters
-from drake_aerial.model.plant import StateLayout, make_plant
+from drake_aerial.model.plant import StateLayout, add_plant_with_scene_graph, make_plant
 from drake_aerial.model.uncertainty import inertial_factors
 from drake_aerial.planning.flatness import initial_branches
 from drake_aerial.scenario import Scenario
@@ -167,6 +167,8 @@ class ClosedLoop:
     loggers: dict
     initial_state: tuple  # the plant's (q, v) at t = 0
     trim: np.ndarray      # the command the actuators start at
+    scene_graph: object = None
+    visualization: object = None  # drake_aerial.visualization.scene.Visualization or None
 
     def set_initial_velocities(self, root_context) -> None:
         """Sets the plant's velocities of ``root_context`` to the scenario's initial ones
@@ -175,9 +177,10 @@ class ClosedLoop:
                                  self.initial_state[1])
 
 
-def build_diagram(scenario: Scenario) -> ClosedLoop:
-    """One runner, hardware_sim style: every block named, a continuous plant, and a
-    default context at the scenario's start."""
+def build_diagram(scenario: Scenario, *, meshcat=None) -> ClosedLoop:
+    """One runner, hardware_sim style: every block named, a continuous plant with its
+    SceneGraph, and a default context at the scenario's start. With a ``meshcat``
+    (pydrake.geometry.Meshcat), the run is drawn there (``ClosedLoop.visualization``)."""
     if not isinstance(scenario, Scenario):
         raise TypeError(f"build_diagram needs a Scenario (see load_scenario), got "
                         f"{type(scenario).__name__}")
@@ -187,7 +190,8 @@ def build_diagram(scenario: Scenario) -> ClosedLoop:
     factors = inertial_factors(scenario.uncertainty, parameters, scenario.random_seed)
     controller_parameters = parameters.scaled(factors)
     builder = DiagramBuilder()
-    plant = builder.AddNamedSystem("plant", make_plant(parameters, url=scenario.model_url()))
+    plant, scene_graph = add_plant_with_scene_graph(builder, parameters,
+                                                    url=scenario.model_url())
     q0, v0 = initial_plant_state(scenario)
     plant.SetDefaultPositions(q0)
     trim = hover_trim(controller_parameters, q0)
@@ -209,6 +213,12 @@ def build_diagram(scenario: Scenario) -> ClosedLoop:
                     controller.GetInputPort("y2_derivatives"))
     actuation = add_actuation(builder, scenario, plant, parameters,
                               controller.GetOutputPort("u"), trim=trim)
+    visualization = None
+    if meshcat is not None:
+        from drake_aerial.visualization.scene import add_visualization
+        visualization = add_visualization(builder, meshcat=meshcat, plant=plant,
+                                          scene_graph=scene_graph, source=source,
+                                          scenario=scenario)
     # Loggers of everything the figures and metrics need.
     period = scenario.log_period
     logged = {
@@ -231,4 +241,5 @@ def build_diagram(scenario: Scenario) -> ClosedLoop:
         diagram=diagram, scenario=scenario, parameters=parameters,
         controller_parameters=controller_parameters, inertia_factors=factors, plant=plant,
         source=source, inverse=inverse, controller=controller, actuation=actuation,
-        loggers=loggers, initial_state=(q0, v0), trim=trim)
+        loggers=loggers, initial_state=(q0, v0), trim=trim, scene_graph=scene_graph,
+        visualization=visualization)
