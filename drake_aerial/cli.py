@@ -99,10 +99,40 @@ def _finish_meshcat(args, visualization) -> None:
 def run_diagram(args) -> int:
     from drake_aerial.simulation.diagram import build_diagram
     from drake_aerial.simulation.graphs import write_paper_graphs
-    closed_loop = build_diagram(_load(args))
+    scenario = _load(args)
+    closed_loop = build_diagram(scenario)
     written = write_paper_graphs(closed_loop, args.out, svg=not args.no_svg)
+    written += _write_quadrotor_graph(scenario, args)
     print("wrote " + ", ".join(str(p) for p in written))
     return 0
+
+
+def run_compare(args) -> int:
+    from drake_aerial.simulation.compare import compare, compare_table, error_metrics, \
+        write_compare
+    scenario = _load(args)
+    results = compare(scenario)
+    written = write_compare(results, scenario, args.out)
+    window = scenario.metrics_window_start
+    print(f"compared both platforms on scenario {args.scenario_name!r} "
+          f"({scenario.duration:g} s; errors over [{window:g}, {scenario.duration:g}] s)")
+    print(compare_table({name: error_metrics(series, window)
+                         for name, series in results.items()}))
+    print("wrote " + ", ".join(str(p) for p in written))
+    return 0
+
+
+def _write_quadrotor_graph(scenario, args) -> list:
+    """The quadrotor baseline's graph, for models it supports (a planar arm)."""
+    from drake_aerial.quadrotor.diagram import build_quadrotor_diagram
+    from drake_aerial.quadrotor.reference import check_planar_arm
+    from drake_aerial.simulation.graphs import quadrotor_graphs, write_graphs
+    try:
+        check_planar_arm(scenario.parameters())
+        quadrotor = build_quadrotor_diagram(scenario)
+    except ValueError:  # e.g. three_joint's non-parallel axes, or a tilted start
+        return []
+    return write_graphs(quadrotor_graphs(quadrotor), args.out, svg=not args.no_svg)
 
 
 def _seeds(text: str) -> list[int]:
@@ -145,6 +175,10 @@ def main(argv=None) -> int:
     _add_scenario_flags(diagram)
     diagram.add_argument("--no_svg", action="store_true", help="write DOT only")
     diagram.set_defaults(run=run_diagram)
+    compare = commands.add_parser(
+        "compare", help="the paper platform against a quadrotor baseline, same conditions")
+    _add_scenario_flags(compare)
+    compare.set_defaults(run=run_compare)
     sweep = commands.add_parser("sweep", help="one scenario over many seeds (robustness)")
     _add_scenario_flags(sweep)
     sweep.add_argument("--seeds", default="0..9", help="'0..9' or '0,3,5' (default 0..9)")

@@ -7,17 +7,23 @@ import pytest
 
 from drake_aerial.scenario import load_scenario
 from drake_aerial.simulation.diagram import build_diagram
-from drake_aerial.simulation.graphs import normalized_dot, paper_graphs
+from drake_aerial.quadrotor.diagram import build_quadrotor_diagram
+from drake_aerial.simulation.graphs import normalized_dot, paper_graphs, quadrotor_graphs
 
 DIAGRAMS = Path(__file__).resolve().parent.parent / "diagrams"
 BLOCKS = ["flat_output_trajectory", "flatness_inverse", "controller", "lag_compensator",
           "actuators", "disturbance", "input_mapping", "plant"]
 CONTROLLER_BLOCKS = ["locked_controller", "shape_controller"]
+QUADROTOR_BLOCKS = ["flat_output_trajectory", "quadrotor_reference", "geometric_controller",
+                    "lag_compensator", "actuators", "disturbance", "input_mapping", "plant",
+                    "scene_graph"]
 
 
 @pytest.fixture(scope="module")
 def graphs():
-    return paper_graphs(build_diagram(load_scenario(scenario_name="paper")))
+    scenario = load_scenario(scenario_name="paper")
+    return {**paper_graphs(build_diagram(scenario)),
+            **quadrotor_graphs(build_quadrotor_diagram(scenario))}
 
 
 def test_committed_graphs_are_current(graphs):
@@ -33,6 +39,8 @@ def test_every_block_is_named_as_in_the_paper(graphs):
         assert f"name={name}<" in graphs["paper_closed_loop"].replace("\n", "<"), name
     for name in CONTROLLER_BLOCKS:
         assert f"name={name}" in graphs["paper_controller"], name
+    for name in QUADROTOR_BLOCKS:
+        assert f"name={name}<" in graphs["quadrotor_closed_loop"].replace("\n", "<"), name
     svg = (DIAGRAMS / "paper_closed_loop.svg").read_text()
     for name in BLOCKS:
         assert f"name={name}" in svg
@@ -49,4 +57,5 @@ def test_normalisation_removes_system_ids_only():
 def test_svg_renders(tmp_path):
     from drake_aerial.cli import main
     assert main(["diagram", "--out", str(tmp_path)]) == 0
-    assert (tmp_path / "paper_closed_loop.svg").read_text().lstrip().startswith("<?xml")
+    for stem in ("paper_closed_loop", "quadrotor_closed_loop"):
+        assert (tmp_path / f"{stem}.svg").read_text().lstrip().startswith("<?xml")

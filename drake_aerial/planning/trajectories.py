@@ -122,8 +122,11 @@ class WaypointTrajectory:
         rotations = [RollPitchYaw(rpy).ToRotationMatrix().matrix() for rpy in self.rpy]
         i = int(np.clip(np.searchsorted(times, t, side="right") - 1, 0, times.size - 2))
         duration = times[i + 1] - times[i]
-        tau = float(np.clip((t - times[i]) / duration, 0.0, 1.0))
+        raw = (t - times[i]) / duration
+        tau = float(np.clip(raw, 0.0, 1.0))
         s = _smoothstep_jet(tau, duration, order)
+        if tau != raw:  # held before the first and after the last time: at rest to any order
+            s = Jet.constant(s.value, order)
         p = Jet.constant(positions[i], order) + s * (positions[i + 1] - positions[i])
         xi = log_so3(rotations[i].T @ rotations[i + 1])
         angle = float(np.linalg.norm(xi))

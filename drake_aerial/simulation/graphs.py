@@ -67,11 +67,21 @@ def render_svg(dot_path: Path) -> Path:
     return svg_path
 
 
+def quadrotor_graphs(quadrotor_closed_loop) -> dict[str, str]:
+    """{file stem: DOT} of the quadrotor baseline's diagram, at top level."""
+    return {"quadrotor_closed_loop": diagram_dot(quadrotor_closed_loop.diagram, max_depth=1)}
+
+
 def write_paper_graphs(closed_loop, out_dir: Path, *, svg: bool = True) -> list[Path]:
+    return write_graphs(paper_graphs(closed_loop), out_dir, svg=svg)
+
+
+def write_graphs(graphs: dict[str, str], out_dir: Path, *, svg: bool = True) -> list[Path]:
+    """DIR/STEM.dot (and .svg) for every {stem: DOT}."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
-    for stem, dot in paper_graphs(closed_loop).items():
+    for stem, dot in graphs.items():
         dot_path = out_dir / f"{stem}.dot"
         dot_path.write_text(dot)
         written.append(dot_path)

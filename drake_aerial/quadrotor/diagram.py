@@ -1,0 +1,108 @@
+"""build_quadrotor_diagram(scenario): the quadrotor baseline as its own named Diagram,
+under the scenario's conditions (the same plant, initial state, model error, actuators,
+lag compensator and disturbance draw as ``build_diagram`` gives the paper platform).
+
+    flat_output_trajectory (logged EE reference)
+    quadrotor_reference -> geometric_controller -> [lag_compensator] -> actuators
+      -> input_mapping (+ disturbance) -> plant -> feedback
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput
+
+from drake_aerial.model.parameters import AerialManipulatorParameters
+from drake_aerial.model.plant import add_plant_with_scene_graph
+from drake_aerial.model.uncertainty import inertial_factors
+from drake_aerial.quadrotor.config import QuadrotorConfig
+from drake_aerial.quadrotor.reference import check_planar_arm
+from drake_aerial.quadrotor.systems import GeometricController, QuadrotorReferenceSource
+from drake_aerial.scenario import Scenario
+from drake_aerial.simulation.diagram import (
+    add_actuation, hover_trim, initial_plant_state)
+from drake_aerial.systems.trajectory_source import FlatOutputTrajectorySource
+
+DIAGRAM_NAME = "quadrotor_closed_loop"
+
+
+@dataclass
+class QuadrotorClosedLoop:
+    """The built diagram and handles on its parts (the fields ``make_simulator`` and the
+    comparison read have the names of ``ClosedLoop``'s)."""
+    diagram: Diagram
+    scenario: Scenario
+    parameters: AerialManipulatorParameters
+    controller_parameters: AerialManipulatorParameters
+    inertia_factors: list
+    plant: object
+    reference: QuadrotorReferenceSource
+    controller: GeometricController
+    actuation: object
+    loggers: dict
+    initial_state: tuple
+    trim: np.ndarray
+
+    def set_initial_velocities(self, root_context) -> None:
+        self.plant.SetVelocities(self.plant.GetMyMutableContextFromRoot(root_context),
+                                 self.initial_state[1])
+
+
+def build_quadrotor_diagram(scenario: Scenario,
+                            quadrotor: QuadrotorConfig | None = None) -> QuadrotorClosedLoop:
+    if not isinstance(scenario, Scenario):
+        raise TypeError(f"build_quadrotor_diagram needs a Scenario, got "
+                        f"{type(scenario).__name__}")
+    scenario.validate()
+    quadrotor = (quadrotor or QuadrotorConfig()).validate()
+    parameters = scenario.parameters()
+    check_planar_arm(parameters)
+    factors = inertial_factors(scenario.uncertainty, parameters, scenario.random_seed)
+    controller_parameters = parameters.scaled(factors)
+    builder = DiagramBuilder()
+    plant, _ = add_plant_with_scene_graph(builder, parameters, url=scenario.model_url())
+    q0, v0 = initial_plant_state(scenario)
+    plant.SetDefaultPositions(q0)
+    # The paper platform's hover trim; a thrust-only base has no force along z1.
+    trim = hover_trim(controller_parameters, q0)
+    if abs(trim[0]) > 1e-9 * abs(trim[1]):
+        raise ValueError("the quadrotor baseline starts level: initial_base_rpy must leave "
+                         "no weight along joint 1's axis")
+    trim[0] = 0.0
+    joints = scenario.joint_reference_list(parameters.n)
+    source = builder.AddNamedSystem("flat_output_trajectory", FlatOutputTrajectorySource(
+        pose_trajectory=scenario.trajectory, joint_references=joints))
+    reference = builder.AddNamedSystem("quadrotor_reference", QuadrotorReferenceSource(
+        parameters=controller_parameters, pose_trajectory=scenario.trajectory,
+        joint_references=joints, iterations=quadrotor.reference_iterations))
+    controller = builder.AddNamedSystem("geometric_controller", GeometricController(
+        controller_parameters=controller_parameters, config=scenario.controller,
+        quadrotor=quadrotor, trim=trim))
+    state = plant.get_state_output_port()
+    builder.Connect(state, controller.GetInputPort("plant_state"))
+    builder.Connect(reference.get_output_port(), controller.GetInputPort("reference"))
+    actuation = add_actuation(builder, scenario, plant, parameters,
+                              controller.GetOutputPort("u"), trim=trim)
+    logged = {
+        "plant_state": state,
+        "command": controller.GetOutputPort("u"),
+        "applied": actuation.actuators.GetOutputPort("applied"),
+        "disturbance": actuation.disturbance.get_output_port(),
+        "R_WE_desired": source.GetOutputPort("R_WE_derivatives"),
+        "p_WE_desired": source.GetOutputPort("p_WE_derivatives"),
+    }
+    loggers = {}
+    for name, port in logged.items():
+        logger = LogVectorOutput(port, builder, scenario.log_period)
+        logger.set_name(f"log_{name}")
+        loggers[name] = logger
+    diagram = builder.Build()
+    diagram.set_name(DIAGRAM_NAME)
+    return QuadrotorClosedLoop(
+        diagram=diagram, scenario=scenario, parameters=parameters,
+        controller_parameters=controller_parameters, inertia_factors=factors, plant=plant,
+        reference=reference, controller=controller, actuation=actuation, loggers=loggers,
+        initial_state=(q0, v0), trim=trim)

@@ -1,0 +1,177 @@
+"""The quadrotor platform's reference from the 6-D end-effector reference (pure math).
+
+A base whose force is a thrust along its z axis must tilt that axis, b3, onto the
+direction of m p_c_ddot - m g (p_c: the system COM). With every joint turning about one
+axis u of the base (u perpendicular to z), the end-effector attitude the base allows is
+R_B Rot_u(theta), theta = r1 + ... + rn, and R_E u = R_B u: of the desired attitude R_E,d
+the base can follow the heading only, and the arm one angle. The reference is therefore
+
+- b3 from the COM acceleration, the base's u axis the projection of R_E,d u onto the
+  plane perpendicular to b3 (Lee et al.'s b1,d, built from the end effector's heading),
+- theta maximising tr(Rot_u(theta)^T R_B^T R_E,d) (the nearest reachable attitude),
+  r2..rn from the scenario's joint references and r1 = theta - (r2 + ... + rn),
+- the COM placed so that the end effector sits at p_E,d: p_c = p_E,d - R_B (a(r) - c(r)),
+  a and c the end effector's and the COM's offsets from the base origin (base frame).
+
+b3 depends on p_c_ddot, which depends on R_B: the fixed point is found on jets by
+``iterations`` substitutions, each costing two derivative orders (so the pose is taken
+to order 2 + 2 (iterations + 1); the waypoint family is C^4 only, so its reference
+jumps in Omega_d's rate at interior waypoints); the leftover angle between b3 and the direction its
+last p_c asks for is returned as ``residual``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from drake_aerial.math.jet import Jet, atan2, cross, dot, hat, sqrt, vee
+from drake_aerial.model.parameters import AerialManipulatorParameters
+
+#: Tolerance on "every joint turns about the same axis u, perpendicular to z and x".
+AXIS_TOLERANCE = 1e-9
+
+
+@dataclass
+class QuadrotorReferenceSample:
+    """The reference at one time, each a jet of order 2 (value, rate, acceleration)."""
+    t: float
+    p_c: Jet          # system COM, world
+    R_WB: Jet         # base attitude
+    r: Jet            # joints r1..rn
+    w_WB_B: np.ndarray       # base angular velocity Omega_d (base frame)
+    w_dot_WB_B: np.ndarray   # its rate
+    residual: float          # rad: angle between b3 and the direction p_c asks for
+
+
+def check_planar_arm(parameters: AerialManipulatorParameters) -> np.ndarray:
+    """The common joint axis u; ValueError unless every joint turns about it and u is
+    perpendicular to the thrust axis z and to the links' x."""
+    axes = parameters.axes()
+    u = axes[0]
+    if any(np.linalg.norm(a - u) > AXIS_TOLERANCE for a in axes[1:]):
+        raise ValueError("the quadrotor baseline needs every joint about joint 1's axis "
+                         "(a planar arm, as the 'paper' model); this model's axes differ")
+    if abs(u[2]) > AXIS_TOLERANCE or abs(u[0]) > AXIS_TOLERANCE:
+        raise ValueError(f"the quadrotor baseline needs joint 1's axis {u.tolist()} "
+                         "perpendicular to the base's x and z (thrust) axes")
+    return u
+
+
+def _normalized(v: Jet) -> Jet:
+    return v * sqrt(dot(v, v)).reciprocal()
+
+
+def _columns(*vectors: Jet) -> Jet:
+    order = min(v.order for v in vectors)
+    return Jet(np.stack([v.c[: order + 1] for v in vectors], axis=-1))
+
+
+class ArmGeometry:
+    """Offsets of the end effector and of the system COM from the base origin, in the
+    base frame, as functions of the joints (all about u)."""
+
+    def __init__(self, parameters: AerialManipulatorParameters):
+        self.u = check_planar_arm(parameters)
+        self.lengths = np.array([link.length for link in parameters.links])
+        self.masses = np.array([link.mass for link in parameters.links])
+        self.total_mass = parameters.total_mass
+        x = np.array([1.0, 0.0, 0.0])
+        self._x, self._ux = x, np.cross(self.u, x)   # Rot_u(theta) x = cos x + sin (u x x)
+
+    def offsets(self, r: Jet) -> tuple[Jet, Jet]:
+        """(a, c): end effector and COM positions relative to the base origin."""
+        joint = Jet.constant(np.zeros(3), r.order)
+        com = Jet.constant(np.zeros(3), r.order)
+        theta = None
+        for k in range(len(self.lengths)):
+            theta = r[k] if theta is None else theta + r[k]
+            s, c = _sin_cos(theta)
+            direction = Jet(c.c[:, None] * self._x + s.c[:, None] * self._ux)
+            com = com + (self.masses[k] / self.total_mass) * (
+                joint + direction * (0.5 * self.lengths[k]))
+            joint = joint + direction * self.lengths[k]
+        return joint, com
+
+    def rotation(self, theta: Jet) -> Jet:
+        """Rot_u(theta) as a matrix jet."""
+        from drake_aerial.math.jet import rotation_about_axis
+        return rotation_about_axis(self.u, theta)
+
+
+def _sin_cos(x: Jet):
+    from drake_aerial.math.jet import sin_cos
+    return sin_cos(x)
+
+
+def base_attitude(b3: Jet, R_E: Jet, u: np.ndarray) -> Jet:
+    """R_B with R_B z = b3 and R_B u the projection of R_E u onto the plane normal to b3."""
+    u_E = R_E @ u
+    w = _normalized(u_E - b3 * dot(u_E, b3))
+    z = np.array([0.0, 0.0, 1.0])
+    basis = np.column_stack([u, np.cross(z, u), z])   # base frame: (u, z x u, z)
+    return _columns(w, cross(b3, w), b3) @ basis.T
+
+
+def reachable_angle(R_B: Jet, R_E: Jet, u: np.ndarray, value=None) -> Jet:
+    """theta maximising tr(Rot_u(theta)^T R_B^T R_E): Rot_u = cos (I - u u^T) + sin hat(u)
+    + u u^T, so the trace is cos(theta) c + sin(theta) s + const."""
+    M = R_B.T @ R_E
+    K = hat(u)
+    P = np.eye(3) - np.outer(u, u)
+    s = (M * K).sum(-1).sum(-1)
+    c = (M * P).sum(-1).sum(-1)
+    return atan2(s, c, value=value)
+
+
+class QuadrotorReference:
+    """The reference of the module docstring along a pose trajectory."""
+
+    def __init__(self, *, parameters: AerialManipulatorParameters, pose_trajectory,
+                 joint_references, iterations: int = 2):
+        self.arm = ArmGeometry(parameters)
+        self._pose = pose_trajectory
+        self._joints = list(joint_references)
+        self._g = np.array([0.0, 0.0, -parameters.gravity])
+        self.iterations = int(iterations)
+        self.order = 2 + 2 * (self.iterations + 1)
+        self._theta = None  # the branch of theta, followed continuously
+
+    def _rest(self, t: float, order: int) -> Jet:
+        return Jet(np.stack([j.jet(t, order).c for j in self._joints], axis=-1)) \
+            if self._joints else Jet(np.zeros((order + 1, 0)))
+
+    def _pose_at(self, b3: Jet, R_E: Jet, p_E: Jet, rest: Jet):
+        u = self.arm.u
+        R_B = base_attitude(b3, R_E, u)
+        theta = reachable_angle(R_B, R_E, u, value=self._near(R_B, R_E))
+        rest = Jet(rest.c[: theta.order + 1])
+        first = theta - rest.sum(-1) if rest.shape[0] else theta
+        r = Jet(np.concatenate([first.c[:, None], rest.c], axis=1))
+        a, c = self.arm.offsets(r)
+        p_c = p_E - R_B @ (a - c)
+        return R_B, r, p_c
+
+    def _near(self, R_B: Jet, R_E: Jet):
+        theta = float(reachable_angle(Jet(R_B.c[:1]), Jet(R_E.c[:1]), self.arm.u).value)
+        if self._theta is not None:
+            theta += 2 * np.pi * np.round((self._theta - theta) / (2 * np.pi))
+        return theta
+
+    def evaluate(self, t: float) -> QuadrotorReferenceSample:
+        R_E, p_E = self._pose.pose(t, self.order)
+        rest = self._rest(t, self.order)
+        p_c = p_E   # the first guess: the COM accelerates as the end effector
+        for _ in range(self.iterations + 1):
+            b3 = _normalized(p_c.differentiate().differentiate() - self._g)
+            R_B, r, p_c = self._pose_at(b3, R_E, p_E, rest)
+        b3_wanted = _normalized(p_c.differentiate().differentiate() - self._g).value
+        residual = float(np.arccos(np.clip(b3_wanted @ b3.value, -1.0, 1.0)))
+        self._theta = float(np.sum(r.value))
+        W = R_B.T @ R_B.differentiate()     # hat(Omega), order 1
+        omega = vee(W)
+        return QuadrotorReferenceSample(
+            t=t, p_c=p_c.truncate(2), R_WB=R_B.truncate(2), r=r.truncate(2),
+            w_WB_B=omega.value.copy(), w_dot_WB_B=omega.derivative_value(1).copy(),
+            residual=residual)

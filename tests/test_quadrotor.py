@@ -1,0 +1,176 @@
+"""The quadrotor baseline: Lee et al.'s attitude error against closed forms, the
+reference against MultibodyPlant's kinematics and finite differences, convergence on a
+trajectory it can track, and the compare command."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from pydrake.math import RotationMatrix
+
+from drake_aerial.math.so3 import exp_so3
+from drake_aerial.model import sdf
+from drake_aerial.model.parameters import paper_parameters
+from drake_aerial.model.plant import StateLayout, make_plant
+from drake_aerial.planning.trajectories import JointReference, ScrewTrajectory
+from drake_aerial.quadrotor.geometric import attitude_law, desired_attitude
+from drake_aerial.quadrotor.reference import QuadrotorReference, check_planar_arm
+from drake_aerial.scenario import load_scenario
+from drake_aerial.simulation.compare import compare, error_metrics
+from drake_aerial.simulation.outputs import metrics, time_series
+from drake_aerial.simulation.run import simulate
+
+U = np.array([0.0, -1.0, 0.0])
+
+
+def test_attitude_error_is_sin_of_the_angle_along_the_axis():
+    rng = np.random.default_rng(1)
+    R_d = RotationMatrix(exp_so3(rng.normal(size=3))).matrix()
+    axis = rng.normal(size=3)
+    axis /= np.linalg.norm(axis)
+    for angle in (0.0, 0.3, 2.0):
+        R = R_d @ RotationMatrix(exp_so3(angle * axis)).matrix()
+        command = attitude_law(R=R, Omega=np.zeros(3), F=np.array([0, 0, 10.0]), R_d=R_d,
+                               Omega_d=np.zeros(3), Omega_d_dot=np.zeros(3), k_R=2.0,
+                               k_Omega=1.0)
+        np.testing.assert_allclose(command.e_R, np.sin(angle) * axis, atol=1e-14)
+        np.testing.assert_allclose(command.alpha, -2.0 * np.sin(angle) * axis, atol=1e-13)
+        assert command.thrust == pytest.approx(10.0 * R[2, 2])
+
+
+def test_desired_attitude_points_thrust_along_F_and_keeps_the_heading():
+    F = np.array([1.0, -2.0, 9.0])
+    heading = np.array([0.3, -1.0, 0.2])
+    R_d = desired_attitude(F, heading, U)
+    assert RotationMatrix(R_d).IsValid()
+    np.testing.assert_allclose(R_d[:, 2], F / np.linalg.norm(F), atol=1e-15)
+    projected = heading - (heading @ R_d[:, 2]) * R_d[:, 2]
+    np.testing.assert_allclose(R_d @ U, projected / np.linalg.norm(projected), atol=1e-15)
+
+
+def _reference(trajectory=None):
+    return QuadrotorReference(parameters=paper_parameters(),
+                              pose_trajectory=trajectory or ScrewTrajectory(),
+                              joint_references=[JointReference(value=0.2)])
+
+
+def test_reference_places_the_end_effector_by_the_plants_kinematics():
+    parameters = paper_parameters()
+    plant = make_plant(parameters)
+    context = plant.CreateDefaultContext()
+    trajectory = ScrewTrajectory()
+    reference = _reference(trajectory)
+    for t in (0.0, 1.3, 4.0):
+        sample = reference.evaluate(t)
+        R_B, r, p_c = sample.R_WB.value, sample.r.value, sample.p_c.value
+        # Base origin: put the plant at p_B = 0, read the COM, shift to p_c.
+        plant.SetPositions(context, StateLayout.make_q(R_B, np.zeros(3), r))
+        p_B = p_c - plant.CalcCenterOfMassPositionInWorld(context)
+        plant.SetPositions(context, StateLayout.make_q(R_B, p_B, r))
+        X_WE = plant.GetFrameByName(sdf.END_EFFECTOR_FRAME).CalcPoseInWorld(context)
+        R_E_d, p_E_d = trajectory.pose(t, 0)
+        np.testing.assert_allclose(X_WE.translation(), p_E_d.value, atol=1e-12)
+        assert r[1] == pytest.approx(0.2)
+        # The arm's angle is the reachable attitude nearest to R_E,d (brute force).
+        R_E = X_WE.rotation().matrix()
+        def angle(R):
+            return RotationMatrix(R_E_d.value.T @ R).ToAngleAxis().angle()
+        search = min(angle(R_B @ RotationMatrix(exp_so3(th * U)).matrix())
+                     for th in np.linspace(-np.pi, np.pi, 20001))
+        assert angle(R_E) <= search + 1e-6
+        np.testing.assert_allclose(R_E @ U, R_B @ U, atol=1e-12)
+
+
+def test_reference_derivatives_match_finite_differences():
+    reference, h, t = _reference(), 1e-5, 2.1
+    sample = reference.evaluate(t)
+    before, after = reference.evaluate(t - h), reference.evaluate(t + h)
+    for name in ("p_c", "R_WB", "r"):
+        jet = getattr(sample, name)
+        central = (getattr(after, name).value - getattr(before, name).value) / (2 * h)
+        second = (getattr(after, name).value - 2 * jet.value
+                  + getattr(before, name).value) / h**2
+        np.testing.assert_allclose(jet.derivative_value(1), central, atol=1e-6)
+        np.testing.assert_allclose(jet.derivative_value(2), second, atol=2e-3)
+    R_dot = (after.R_WB.value - before.R_WB.value) / (2 * h)
+    np.testing.assert_allclose(sample.w_WB_B, _vee(sample.R_WB.value.T @ R_dot), atol=1e-6)
+
+
+def _vee(W):
+    return np.array([W[2, 1], W[0, 2], W[1, 0]])
+
+
+def test_arm_with_non_parallel_joints_is_refused():
+    from drake_aerial.model.parameters import three_joint_parameters
+    with pytest.raises(ValueError, match="every joint about joint 1's axis"):
+        check_planar_arm(three_joint_parameters())
+
+
+# A hover-to-hover move whose end-effector attitudes a level base allows (pitch about the
+# joint axis and heading only); nothing but the law: no lag, delay, disturbance or error.
+HOVER_TO_HOVER = """{
+  trajectory: !WaypointTrajectory {times: [0.0, 2.5],
+    positions: [[1.3639, 0.0, -0.0783], [1.6, 0.3, 0.2]],
+    rpy: [[0.0, 0.0, 0.0], [0.0, 0.3, 0.5]]},
+  joint_references: [{value: 0.5}],
+  actuators: {lag_enabled: false, delay_enabled: false},
+  disturbance: {enabled: false}, uncertainty: {enabled: false},
+  controller: {ki: [0.0, 0.0, 0.0], lag_compensation_lead: 0.0},
+  duration: 4.0, metrics_window_start: 3.5}"""
+
+
+@pytest.fixture(scope="module")
+def hover_results():
+    return compare(load_scenario(scenario_text=HOVER_TO_HOVER))
+
+
+def test_quadrotor_converges_on_a_move_its_base_allows(hover_results):
+    series = hover_results["quadrotor"]
+    assert not series["diverged"]
+    # It was driven: the base turned to the end effector's final heading (yaw 0.5 rad).
+    assert series["base_rpy"][0, 2] == pytest.approx(0.0, abs=1e-9)
+    assert series["base_rpy"][-1, 2] == pytest.approx(0.5, abs=1e-4)
+    assert series["ee_position_error"].max() < 5e-3      # tracked along the move
+    assert series["ee_attitude_error"].max() < 0.05
+    assert series["ee_position_error"][-1] < 1e-4
+    assert series["ee_attitude_error"][-1] < 1e-4
+    values = error_metrics(series, 3.5)
+    assert values["ee_position_error_max_m"] < 1e-3
+
+
+def test_compare_paper_errors_are_simulates(hover_results):
+    """The comparison's own error computation gives simulate's metrics for the paper
+    platform (the same run, computed by other code)."""
+    scenario = load_scenario(scenario_text=HOVER_TO_HOVER)
+    result = simulate(scenario)
+    values = metrics(result, time_series(result))
+    mine = error_metrics(hover_results["paper"], scenario.metrics_window_start)
+    for key in ("ee_position_error_rms_m", "ee_attitude_error_rms_rad",
+                "ee_position_error_max_m", "ee_attitude_error_final_rad"):
+        assert mine[key] == pytest.approx(values[key], rel=1e-9, abs=1e-15), key
+
+
+def test_compare_command_writes_table_json_figures_and_refuses_bad_input(tmp_path):
+    out = tmp_path / "out"
+    run = subprocess.run(
+        [sys.executable, "-m", "drake_aerial.cli", "compare", "--out", str(out),
+         "--scenario_text", "{duration: 0.2, metrics_window_start: 0.1}"],
+        capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr
+    document = json.loads((out / "compare.json").read_text())
+    assert set(document["platforms"]) == {"paper", "quadrotor"}
+    for values in document["platforms"].values():
+        assert values["ee_position_error_rms_m"] > 0 and values["sim_time_s"] == 0.2
+    assert "quadrotor (Lee et al.)" in (out / "compare.md").read_text()
+    for name in ("compare_ee_position_error.png", "compare_ee_attitude_error.png",
+                 "compare_base_attitude.png"):
+        assert (out / name).read_bytes()[:4] == b"\x89PNG"
+    bad = subprocess.run(
+        [sys.executable, "-m", "drake_aerial.cli", "compare", "--out", str(tmp_path / "b"),
+         "--scenario_name", "three_joint"], capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2
+    lines = bad.stderr.strip().splitlines()
+    assert len(lines) == 1 and "every joint about joint 1's axis" in lines[0]
+    assert not (tmp_path / "b").exists()
