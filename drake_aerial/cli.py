@@ -64,7 +64,8 @@ def run_simulate(args) -> int:
     except ImportError:  # figures not available in this build
         figures = []
     else:
-        figures = write_figures(series, args.out / "figures")
+        figures = write_figures(series, args.out / "figures",
+                                delta=scenario.controller.delta, jumps=result.jumps)
     print(f"simulated scenario {args.scenario_name!r} for {values['sim_time_s']:g} s")
     print(summary_table(values))
     print(f"wrote {', '.join(str(p) for p in paths)} and {len(figures)} figures in "

@@ -143,12 +143,22 @@ def test_rf_tracking_one_subplot_per_shape_coordinate(log):
     assert fig.get_suptitle()
 
 
-def test_joints_one_line_per_joint(log):
+def _close_line(ax, y, ls):
+    return any(np.allclose(np.asarray(ln.get_ydata(), float), y, atol=1e-12)
+               for ln in lines_with(ax, ls))
+
+
+def test_joints_beside_their_references(log):
     fig = _fig_joints(log)
     (ax,) = fig.axes
-    assert len(ax.get_lines()) == 2
+    assert len(ax.get_lines()) == 4
     for i in range(2):
         assert has_line(ax, log["r"][:, i], "-")
+    # r_f = r + 0.01 in the synthetic log: phi = 0.01, so r1,d = r1a,d - 0.01; r2,d = r_f_d.
+    assert _close_line(ax, log["r_f_d"][:, 0] - 0.01, "--")
+    assert _close_line(ax, log["r_f_d"][:, 1], "--")
+    legend = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert legend == ["$r_{1}$", "$r_{1,d}$", "$r_{2}$", "$r_{2,d}$"]
     assert "(rad)" in ax.get_ylabel() and "(s)" in ax.get_xlabel()
 
 
@@ -178,8 +188,22 @@ def test_ee_attitude_error_and_xi_with_pi_and_branch(log):
     assert has_line(ax_x, log["xi_norm"], "-")
     assert all("(rad)" in ax.get_ylabel() for ax in fig.axes)
     assert any(np.allclose(ln.get_ydata(), np.pi) for ln in ax_x.get_lines())
-    assert r"$\pi$" in [t.get_text() for t in ax_x.get_legend().get_texts()]
-    assert len(ax_x.collections) == 1  # the shaded branch-1 intervals
+    assert any(np.allclose(ln.get_ydata(), np.pi + 0.1) for ln in ax_x.get_lines())
+    legend = [t.get_text() for t in ax_x.get_legend().get_texts()]
+    assert r"$\pi$" in legend and any("delta" in text for text in legend)
+    assert len(ax_x.collections) == 1  # the shaded extended-branch intervals
+    assert "EE" in ax_e.get_ylabel() and "R_{0,d}" in ax_x.get_title()
+
+
+def test_ee_attitude_error_marks_the_jumps_and_only_what_is_drawn(log):
+    log["branch"] = np.zeros_like(log["branch"])
+    fig = _fig_ee_attitude_error(log, delta=0.2, jumps=[(1.5, np.pi + 0.2)])
+    ax_x = fig.axes[1]
+    assert any(np.allclose(ln.get_ydata(), np.pi + 0.2) for ln in ax_x.get_lines())
+    (marker,) = [ln for ln in ax_x.get_lines() if ln.get_marker() == "x"]
+    np.testing.assert_allclose(np.ravel(marker.get_xydata()), [1.5, np.pi + 0.2])
+    legend = [t.get_text() for t in ax_x.get_legend().get_texts()]
+    assert not any("branch" in text for text in legend) and len(ax_x.collections) == 0
 
 
 def test_base_force_applied_solid_command_dashed(log):

@@ -54,7 +54,7 @@ def write_compare_figures(results: dict, out_dir: Path) -> list[Path]:
         lambda: _fig_error(results, "ee_position_error", "EE position error (m)",
                            "End-effector position error", log=True),
         lambda: _fig_error(results, "ee_attitude_error", "EE attitude error (rad)",
-                           "End-effector attitude error (angle of R_d^T R)", log=False),
+                           r"End-effector attitude error: angle of $R_{E,d}^T R_E$", log=False),
         lambda: _fig_base_attitude(results),
     ]
     paths = []

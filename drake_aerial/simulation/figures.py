@@ -18,7 +18,9 @@ BASE_AXIS_LENGTH = 0.3  # m
 BASE_AXIS_COLORS = ("cyan", "green", "blue")
 LINK_COLORS = ("red", "black")  # links 1 and 2; further links use OTHER_LINK_COLOR
 OTHER_LINK_COLOR = "gray"
+LINK_WIDTH = 3.0  # points
 REF = "--"  # line style of every reference / command signal
+DEFAULT_DELTA = 0.1  # rad: ControllerConfig.delta's default (the hysteresis of eq. 25)
 
 
 def _pyplot():
@@ -53,7 +55,7 @@ def _set_box_from_data(ax, points: np.ndarray) -> None:
     ax.set_xlim(mid[0] - span[0] / 2, mid[0] + span[0] / 2)
     ax.set_ylim(mid[1] - span[1] / 2, mid[1] + span[1] / 2)
     ax.set_zlim(mid[2] - span[2] / 2, mid[2] + span[2] / 2)
-    ax.set_box_aspect(tuple(span))
+    ax.set_box_aspect(tuple(span), zoom=0.88)  # room for the z label
 
 
 def _fig_snapshots(log: dict, snapshot_window=(5.0, 6.0)):
@@ -69,32 +71,37 @@ def _fig_snapshots(log: dict, snapshot_window=(5.0, 6.0)):
     fig = plt.figure(figsize=(8, 7))
     ax = fig.add_subplot(projection="3d")
     drawn = []
-    for k in _nearest_indices(t, times):
+    indices = _nearest_indices(t, times)
+    for k in indices:
         for axis, color in enumerate(BASE_AXIS_COLORS):
             seg = np.stack([p_WB[k], p_WB[k] + BASE_AXIS_LENGTH * R_WB[k][:, axis]])
-            ax.plot(*seg.T, color=color, lw=1.2)
+            ax.plot(*seg.T, color=color, lw=1.0)
             drawn.append(seg)
+    # The links after the base axes, thicker: the arm is short beside the path.
+    for k in indices:
         for i in range(n_links):
             seg = joints[k, i:i + 2]
             color = LINK_COLORS[i] if i < len(LINK_COLORS) else OTHER_LINK_COLOR
-            ax.plot(*seg.T, color=color, lw=2.0)
+            ax.plot(*seg.T, color=color, lw=LINK_WIDTH, solid_capstyle="round")
             drawn.append(seg)
     in_window = (t >= t0 - 1e-9) & (t <= t1 + 1e-9)
     path_d = np.asarray(log["p_WE_d"], float)[in_window]
     ax.plot(*path_d.T, REF, color="magenta", lw=1.0)
     drawn.append(path_d)
     _set_box_from_data(ax, np.concatenate(drawn))
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.set_zlabel("z (m)")
+    from matplotlib.ticker import MaxNLocator
+    for axis, name in ((ax.xaxis, "x"), (ax.yaxis, "y"), (ax.zaxis, "z")):
+        axis.set_major_locator(MaxNLocator(nbins=4))   # ticks that do not collide
+        axis.set_label_text(f"{name} (m)")
+        axis.labelpad = 12
     ax.set_title(f"Fig. 4: snapshots every {SNAPSHOT_PERIOD:g} s, t = {t0:.2f}-{t1:.2f} s")
     # Proxy handles: one legend entry per colour instead of one per snapshot.
     handles = [Line2D([], [], color=c, label=f"base $e_{i + 1}$")
                for i, c in enumerate(BASE_AXIS_COLORS)]
-    handles += [Line2D([], [], color=c, lw=2, label=f"link {i + 1}")
+    handles += [Line2D([], [], color=c, lw=LINK_WIDTH, label=f"link {i + 1}")
                 for i, c in enumerate(LINK_COLORS[:n_links])]
     if n_links > len(LINK_COLORS):
-        handles.append(Line2D([], [], color=OTHER_LINK_COLOR, lw=2,
+        handles.append(Line2D([], [], color=OTHER_LINK_COLOR, lw=LINK_WIDTH,
                               label=f"links {len(LINK_COLORS) + 1}+"))
     handles.append(Line2D([], [], ls=REF, color="magenta", label="desired EE path"))
     ax.legend(handles=handles, loc="upper left", fontsize=8)
@@ -132,14 +139,26 @@ def _fig_rf_tracking(log: dict):
     return fig
 
 
+def joint_references(log: dict) -> np.ndarray:
+    """r_d(t): r1,d = r1a,d - phi with phi = r1a - r1 of the actual base attitude (r1a =
+    r1 + phi, eq. 10), so r1 - r1,d is the controlled error r1a - r1a,d, on r1a,d's branch;
+    r2..rn,d are the shape references themselves."""
+    r, r_f, r_f_d = (np.asarray(log[k], float) for k in ("r", "r_f", "r_f_d"))
+    r_d = r_f_d.copy()
+    r_d[:, 0] = r_f_d[:, 0] - (r_f[:, 0] - r[:, 0])
+    return r_d
+
+
 def _fig_joints(log: dict):
-    """Fig. 6: joint angles r(t)."""
+    """Fig. 6: joint angles r(t), each beside its reference r_d(t) (dashed)."""
     t, r = np.asarray(log["t"], float), np.asarray(log["r"], float)
-    fig, (ax,) = _time_subplots(1, "Fig. 6: joint angles", height=4.0)
+    r_d = joint_references(log)
+    fig, (ax,) = _time_subplots(1, "Fig. 6: joint angles and their references", height=4.0)
     for i in range(r.shape[1]):
-        ax.plot(t, r[:, i], label=f"$r_{{{i + 1}}}$")
+        (line,) = ax.plot(t, r[:, i], label=f"$r_{{{i + 1}}}$")
+        ax.plot(t, r_d[:, i], REF, color=line.get_color(), label=f"$r_{{{i + 1},d}}$")
     ax.set_ylabel("joint angle (rad)")
-    ax.legend(loc="upper right", fontsize=8)
+    ax.legend(loc="upper right", fontsize=8, ncol=2)
     fig.tight_layout()
     return fig
 
@@ -164,23 +183,32 @@ def _fig_ee_position(log: dict):
     return fig
 
 
-def _fig_ee_attitude_error(log: dict):
-    """Fig. 8: EE attitude error, and |xi_e| of the hybrid controller with its branch."""
+def _fig_ee_attitude_error(log: dict, delta: float = DEFAULT_DELTA, jumps=()):
+    """Fig. 8: the end effector's attitude error (top), and the base's hybrid error
+    |xi_e| of R0,d^T R0 (bottom) with pi + delta, where the jump fires, and the jumps
+    ((time, |xi_e| before) pairs, as ``SimulationResult.jumps``)."""
     t = np.asarray(log["t"], float)
     err = np.asarray(log["ee_attitude_error"], float)
     xi, branch = np.asarray(log["xi_norm"], float), np.asarray(log["branch"]) > 0.5
-    fig, (ax_e, ax_x) = _time_subplots(2, "Fig. 8: end-effector attitude error", height=3.0)
-    ax_e.plot(t, err, color="tab:red", label="attitude error")
-    ax_e.set_ylabel("attitude error (rad)")
+    fig, (ax_e, ax_x) = _time_subplots(2, "Fig. 8: attitude errors", height=3.0)
+    ax_e.plot(t, err, color="tab:red")
+    ax_e.set_ylabel("EE attitude error (rad)")
+    ax_e.set_title(r"end effector: angle of $R_{E,d}^T R_E$", fontsize=9)
     ax_x.plot(t, xi, color="tab:blue", label=r"$|\xi_e|$")
-    # Shade (rather than plot) the branch: it is a 0/1 flag, not a quantity in rad.
-    ax_x.fill_between(t, 0, 1, where=branch, transform=ax_x.get_xaxis_transform(),
-                      color="orange", alpha=0.25, step="mid", label="branch 1")
-    ax_x.set_ylabel(r"$|\xi_e|$ (rad)")
-    # pi is where the hybrid switch matters; it is left off the error subplot because
-    # it would squash the (usually small) tracking error to a flat line.
+    ax_x.set_title(r"base: hybrid error $\xi_e$ of $R_{0,d}^T R_0$ (the shape law's)",
+                   fontsize=9)
+    if branch.any():
+        # Shade (rather than plot) the branch: it is a 0/1 flag, not a quantity in rad.
+        ax_x.fill_between(t, 0, 1, where=branch, transform=ax_x.get_xaxis_transform(),
+                          color="orange", alpha=0.25, step="mid", label="extended branch")
     ax_x.axhline(np.pi, ls=":", color="gray", label=r"$\pi$")
-    ax_e.legend(loc="upper right", fontsize=8)
+    ax_x.axhline(np.pi + delta, ls="--", color="black", lw=0.8,
+                 label=rf"$\pi + \delta$ = {np.pi + delta:.3g} (jump)")
+    if jumps:
+        times, norms = zip(*jumps)
+        ax_x.plot(times, norms, "kx", ms=7, label=r"jump ($|\xi_e|$ before)")
+    # pi is left off the EE subplot: it would squash the (usually small) tracking error.
+    ax_x.set_ylabel(r"$|\xi_e|$ (rad)")
     ax_x.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
     return fig
@@ -210,9 +238,11 @@ def _save_atomic(fig, path: pathlib.Path) -> None:
         plt.close(fig)
 
 
-def write_figures(log: dict, out_dir: pathlib.Path, *,
-                  snapshot_window=(5.0, 6.0)) -> list[pathlib.Path]:
-    """Write Figs. 4-9 as PNGs into ``out_dir`` (created if needed); return their paths."""
+def write_figures(log: dict, out_dir: pathlib.Path, *, snapshot_window=(5.0, 6.0),
+                  delta: float = DEFAULT_DELTA, jumps=()) -> list[pathlib.Path]:
+    """Write Figs. 4-9 as PNGs into ``out_dir`` (created if needed); return their paths.
+    ``delta`` (controller.delta) and ``jumps`` (SimulationResult.jumps) are marked in
+    Fig. 8."""
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     builders = [
@@ -220,7 +250,7 @@ def write_figures(log: dict, out_dir: pathlib.Path, *,
         ("fig5_rf_tracking.png", _fig_rf_tracking),
         ("fig6_joints.png", _fig_joints),
         ("fig7_ee_position.png", _fig_ee_position),
-        ("fig8_ee_attitude_error.png", _fig_ee_attitude_error),
+        ("fig8_ee_attitude_error.png", lambda lg: _fig_ee_attitude_error(lg, delta, jumps)),
         ("fig9_base_force.png", _fig_base_force),
     ]
     plt = _pyplot()
