@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 OUT ?= out
 
-.PHONY: setup run plan test diagrams clean
+.PHONY: setup run plan compare test diagrams clean
 
 $(BIN)/drake-aerial: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -20,6 +20,9 @@ run: setup
 
 plan: setup
 	$(BIN)/drake-aerial plan --scenario_name paper --out $(OUT)
+
+compare: setup
+	$(BIN)/drake-aerial compare --scenario_name paper --out $(OUT)/compare
 
 diagrams: setup
 	$(BIN)/drake-aerial diagram --out diagrams

@@ -18,7 +18,9 @@ from drake_aerial.planning.trajectories import JointReference, ScrewTrajectory
 from drake_aerial.quadrotor.geometric import attitude_law, desired_attitude
 from drake_aerial.quadrotor.reference import QuadrotorReference, check_planar_arm
 from drake_aerial.scenario import load_scenario
-from drake_aerial.simulation.compare import compare, error_metrics
+from drake_aerial.quadrotor.diagram import build_quadrotor_diagram
+from drake_aerial.simulation.compare import error_metrics, run_platform
+from drake_aerial.simulation.diagram import build_diagram
 from drake_aerial.simulation.outputs import metrics, time_series
 from drake_aerial.simulation.run import simulate
 
@@ -121,13 +123,8 @@ HOVER_TO_HOVER = """{
   duration: 4.0, metrics_window_start: 3.5}"""
 
 
-@pytest.fixture(scope="module")
-def hover_results():
-    return compare(load_scenario(scenario_text=HOVER_TO_HOVER))
-
-
-def test_quadrotor_converges_on_a_move_its_base_allows(hover_results):
-    series = hover_results["quadrotor"]
+def test_quadrotor_converges_on_a_move_its_base_allows():
+    series = run_platform(build_quadrotor_diagram(load_scenario(scenario_text=HOVER_TO_HOVER)))
     assert not series["diverged"]
     # It was driven: the base turned to the end effector's final heading (yaw 0.5 rad).
     assert series["base_rpy"][0, 2] == pytest.approx(0.0, abs=1e-9)
@@ -140,13 +137,13 @@ def test_quadrotor_converges_on_a_move_its_base_allows(hover_results):
     assert values["ee_position_error_max_m"] < 1e-3
 
 
-def test_compare_paper_errors_are_simulates(hover_results):
+def test_compare_paper_errors_are_simulates():
     """The comparison's own error computation gives simulate's metrics for the paper
     platform (the same run, computed by other code)."""
-    scenario = load_scenario(scenario_text=HOVER_TO_HOVER)
+    scenario = load_scenario(scenario_text="{duration: 0.5, metrics_window_start: 0.2}")
     result = simulate(scenario)
     values = metrics(result, time_series(result))
-    mine = error_metrics(hover_results["paper"], scenario.metrics_window_start)
+    mine = error_metrics(run_platform(build_diagram(scenario)), scenario.metrics_window_start)
     for key in ("ee_position_error_rms_m", "ee_attitude_error_rms_rad",
                 "ee_position_error_max_m", "ee_attitude_error_final_rad"):
         assert mine[key] == pytest.approx(values[key], rel=1e-9, abs=1e-15), key

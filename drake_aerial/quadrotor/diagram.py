@@ -13,7 +13,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput
 
 from drake_aerial.model.parameters import AerialManipulatorParameters
 from drake_aerial.model.plant import add_plant_with_scene_graph
@@ -23,7 +22,7 @@ from drake_aerial.quadrotor.reference import check_planar_arm
 from drake_aerial.quadrotor.systems import GeometricController, QuadrotorReferenceSource
 from drake_aerial.scenario import Scenario
 from drake_aerial.simulation.diagram import (
-    add_actuation, hover_trim, initial_plant_state)
+    add_actuation, add_loggers, hover_trim, initial_plant_state)
 from drake_aerial.systems.trajectory_source import FlatOutputTrajectorySource
 
 DIAGRAM_NAME = "quadrotor_closed_loop"
@@ -94,11 +93,7 @@ def build_quadrotor_diagram(scenario: Scenario,
         "R_WE_desired": source.GetOutputPort("R_WE_derivatives"),
         "p_WE_desired": source.GetOutputPort("p_WE_derivatives"),
     }
-    loggers = {}
-    for name, port in logged.items():
-        logger = LogVectorOutput(port, builder, scenario.log_period)
-        logger.set_name(f"log_{name}")
-        loggers[name] = logger
+    loggers = add_loggers(builder, logged, scenario.log_period)
     diagram = builder.Build()
     diagram.set_name(DIAGRAM_NAME)
     return QuadrotorClosedLoop(

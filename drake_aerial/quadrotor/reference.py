@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drake_aerial.math.jet import Jet, atan2, cross, dot, hat, sqrt, vee
+from drake_aerial.math.jet import Jet, atan2, cross, dot, hat, sin_cos, sqrt, vee
 from drake_aerial.model.parameters import AerialManipulatorParameters
 
 #: Tolerance on "every joint turns about the same axis u, perpendicular to z and x".
@@ -87,22 +87,13 @@ class ArmGeometry:
         theta = None
         for k in range(len(self.lengths)):
             theta = r[k] if theta is None else theta + r[k]
-            s, c = _sin_cos(theta)
+            s, c = sin_cos(theta)
             direction = Jet(c.c[:, None] * self._x + s.c[:, None] * self._ux)
             com = com + (self.masses[k] / self.total_mass) * (
                 joint + direction * (0.5 * self.lengths[k]))
             joint = joint + direction * self.lengths[k]
         return joint, com
 
-    def rotation(self, theta: Jet) -> Jet:
-        """Rot_u(theta) as a matrix jet."""
-        from drake_aerial.math.jet import rotation_about_axis
-        return rotation_about_axis(self.u, theta)
-
-
-def _sin_cos(x: Jet):
-    from drake_aerial.math.jet import sin_cos
-    return sin_cos(x)
 
 
 def base_attitude(b3: Jet, R_E: Jet, u: np.ndarray) -> Jet:

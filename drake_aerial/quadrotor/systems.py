@@ -17,7 +17,6 @@ from drake_aerial.model.plant import StateLayout, make_plant
 from drake_aerial.quadrotor.config import QuadrotorConfig
 from drake_aerial.quadrotor.geometric import attitude_law, desired_attitude
 from drake_aerial.quadrotor.reference import QuadrotorReference
-from drake_aerial.systems.caching import object_value_producer
 
 
 def reference_size(n: int) -> int:

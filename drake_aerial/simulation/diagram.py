@@ -151,6 +151,16 @@ def add_actuation(builder: DiagramBuilder, scenario: Scenario, plant, parameters
                      mapping=mapping)
 
 
+def add_loggers(builder: DiagramBuilder, ports: dict, period: float) -> dict:
+    """{name: VectorLogSink named ``log_<name>``} of every {name: output port}."""
+    loggers = {}
+    for name, port in ports.items():
+        logger = LogVectorOutput(port, builder, period)
+        logger.set_name(f"log_{name}")
+        loggers[name] = logger
+    return loggers
+
+
 @dataclass
 class ClosedLoop:
     """The built diagram and handles on its parts."""
@@ -230,11 +240,7 @@ def build_diagram(scenario: Scenario, *, meshcat=None) -> ClosedLoop:
         "R_WE_desired": source.GetOutputPort("R_WE_derivatives"),
         "p_WE_desired": source.GetOutputPort("p_WE_derivatives"),
     }
-    loggers = {}
-    for name, port in logged.items():
-        logger = LogVectorOutput(port, builder, period)
-        logger.set_name(f"log_{name}")
-        loggers[name] = logger
+    loggers = add_loggers(builder, logged, period)
     diagram = builder.Build()
     diagram.set_name(DIAGRAM_NAME)
     return ClosedLoop(
