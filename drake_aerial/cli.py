@@ -120,6 +120,10 @@ def run_compare(args) -> int:
     print(compare_table({name: error_metrics(series, window)
                          for name, series in results.items()}))
     print("wrote " + ", ".join(str(p) for p in written))
+    diverged = [name for name, series in results.items() if series["diverged"]]
+    if diverged:
+        print(f"drake-aerial compare: diverged: {', '.join(diverged)}", file=sys.stderr)
+        return 3
     return 0
 
 

@@ -84,3 +84,28 @@ def test_bad_parameters_give_one_line_errors(edit, message):
     with pytest.raises(ValueError) as info:
         parameters.validate()
     assert message in str(info.value) and "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("name", sorted(SHIPPED_MODELS))
+def test_visual_sizes_are_the_bodies_of_their_inertias(name):
+    """The base box and the link cylinders have the principal moments of the parameters
+    (Drake's solid-body inertias), and the plant registers them as illustration only."""
+    from pydrake.geometry import Role, SceneGraph
+    from pydrake.multibody.tree import SpatialInertia
+    from pydrake.systems.framework import DiagramBuilder
+    from drake_aerial.model.plant import add_plant_with_scene_graph
+    parameters = SHIPPED_MODELS[name]()
+    base = parameters.base
+    box = SpatialInertia.SolidBoxWithMass(base.mass, *sdf.base_box_size(base.mass, base.inertia))
+    np.testing.assert_allclose(np.diag(box.CalcRotationalInertia().CopyToFullMatrix3()),
+                               base.inertia, rtol=1e-12)
+    for link in parameters.links:
+        radius = sdf.link_radius(link.mass, link.inertia)
+        rod = SpatialInertia.SolidCylinderWithMass(link.mass, radius, link.length, [1, 0, 0])
+        assert rod.CalcRotationalInertia()[0, 0] == pytest.approx(link.inertia[0], rel=1e-12)
+    plant, scene_graph = add_plant_with_scene_graph(DiagramBuilder(), parameters,
+                                                    url=shipped_model_url(name))
+    assert isinstance(scene_graph, SceneGraph) and plant.time_step() == 0.0
+    inspector = scene_graph.model_inspector()
+    assert inspector.NumGeometriesWithRole(Role.kIllustration) == 1 + parameters.n + 3
+    assert inspector.NumGeometriesWithRole(Role.kProximity) == 0
