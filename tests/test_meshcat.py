@@ -21,7 +21,7 @@ from drake_aerial.simulation import diagram as diagram_module
 from drake_aerial.simulation.diagram import build_diagram
 from drake_aerial.simulation.outputs import metrics, time_series
 from drake_aerial.simulation.run import simulate
-from drake_aerial.visualization.scene import start_meshcat
+from drake_aerial.visualization.scene import SEGMENT_PERIOD, start_meshcat
 
 SHORT = "{duration: 0.4, metrics_window_start: 0.2}"
 VARYING = ("wall_time_s", "realtime_factor")
@@ -79,8 +79,18 @@ def test_geometry_and_visualizer_change_nothing(monkeypatch):
                                bare_result.logs["plant_state"][1], rtol=1e-12, atol=1e-14)
     assert values["ee_position_error_rms_m"] > 0.01  # a run that moved, not a trivial match
     # Meshcat's events fall on control ticks: drawing the run leaves it as it was.
-    _, _, drawn_values = _run(scenario, meshcat=start_meshcat())
+    drawn, drawn_result, drawn_values = _run(scenario, meshcat=start_meshcat())
     np.testing.assert_allclose(_numbers(drawn_values), _numbers(values), rtol=1e-12, atol=0)
+    # The flown path is the plant's end effector: at the times both it and the logs have.
+    paths = drawn.visualization.paths
+    drawn.visualization.finish_recording(drawn_result.sim_time)
+    assert paths._segments == int(np.ceil(scenario.duration / SEGMENT_PERIOD - 1e-9))
+    series = time_series(drawn_result)
+    flown = dict(paths.flown)
+    for t in (0.0, 0.25):
+        k = int(np.argmin(np.abs(series["t"] - t)))
+        np.testing.assert_allclose(flown[t], series["p_WE"][k], atol=1e-12)
+    assert np.linalg.norm(flown[0.25] - flown[0.0]) > 0.05
 
 
 def _chromium() -> str | None:

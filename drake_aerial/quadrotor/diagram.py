@@ -76,7 +76,8 @@ def build_quadrotor_diagram(scenario: Scenario,
         pose_trajectory=scenario.trajectory, joint_references=joints))
     reference = builder.AddNamedSystem("quadrotor_reference", QuadrotorReferenceSource(
         parameters=controller_parameters, pose_trajectory=scenario.trajectory,
-        joint_references=joints, iterations=quadrotor.reference_iterations))
+        joint_references=joints, iterations=quadrotor.reference_iterations,
+        initial_theta=float(np.sum(scenario.initial_joints))))
     controller = builder.AddNamedSystem("geometric_controller", GeometricController(
         controller_parameters=controller_parameters, config=scenario.controller,
         quadrotor=quadrotor, trim=trim))

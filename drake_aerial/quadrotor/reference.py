@@ -120,14 +120,17 @@ class QuadrotorReference:
     """The reference of the module docstring along a pose trajectory."""
 
     def __init__(self, *, parameters: AerialManipulatorParameters, pose_trajectory,
-                 joint_references, iterations: int = 2):
+                 joint_references, iterations: int = 2, initial_theta: float | None = None):
+        """``initial_theta`` (r1 + ... + rn at the start) picks theta's branch at the first
+        evaluation, as the paper platform's references start nearest the actual
+        configuration; theta then follows itself continuously."""
         self.arm = ArmGeometry(parameters)
         self._pose = pose_trajectory
         self._joints = list(joint_references)
         self._g = np.array([0.0, 0.0, -parameters.gravity])
         self.iterations = int(iterations)
         self.order = 2 + 2 * (self.iterations + 1)
-        self._theta = None  # the branch of theta, followed continuously
+        self._theta = initial_theta  # the branch of theta, followed continuously
 
     def _rest(self, t: float, order: int) -> Jet:
         return Jet(np.stack([j.jet(t, order).c for j in self._joints], axis=-1)) \

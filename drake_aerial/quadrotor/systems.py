@@ -51,11 +51,12 @@ class QuadrotorReferenceSource(LeafSystem):
     """
 
     def __init__(self, *, parameters: AerialManipulatorParameters, pose_trajectory,
-                 joint_references, iterations: int):
+                 joint_references, iterations: int, initial_theta: float | None = None):
         super().__init__()
         self._reference = QuadrotorReference(
             parameters=parameters, pose_trajectory=pose_trajectory,
-            joint_references=joint_references, iterations=iterations)
+            joint_references=joint_references, iterations=iterations,
+            initial_theta=initial_theta)
         self._n = parameters.n
         self.DeclareVectorOutputPort("reference", reference_size(self._n), self._calc,
                                      prerequisites_of_calc={self.time_ticket()})

@@ -85,6 +85,8 @@ class EndEffectorPaths(LeafSystem):
         self._segment: list[np.ndarray] = []
         self._segment_start = 0.0
         self._segments = 0
+        #: (time, p_WE) of every drawn sample of the flown path.
+        self.flown: list[tuple[float, np.ndarray]] = []
 
     def _initialize(self, context):
         meshcat = self._meshcat
@@ -100,6 +102,7 @@ class EndEffectorPaths(LeafSystem):
             meshcat.SetObject(path, Cylinder(DESIRED_TRIAD_RADIUS, DESIRED_TRIAD_LENGTH), rgba)
             meshcat.SetTransform(path, _axis_transform(axis, DESIRED_TRIAD_LENGTH))
         self._segment, self._segment_start, self._segments = [], context.get_time(), 0
+        self.flown = []
 
     def _publish(self, context):
         t = context.get_time()
@@ -108,7 +111,9 @@ class EndEffectorPaths(LeafSystem):
         X_WE_desired = RigidTransform(RotationMatrix(R), p)
         self._meshcat.SetTransform(f"{PREFIX}/desired", X_WE_desired, t)
         X_WL = self._body_poses.Eval(context)[int(self._last_body)]
-        self._segment.append((X_WL @ self._X_LE).translation())
+        p_WE = (X_WL @ self._X_LE).translation()
+        self.flown.append((t, p_WE))
+        self._segment.append(p_WE)
         if t - self._segment_start >= SEGMENT_PERIOD - 1e-9:
             self._draw_segment(t)
 
