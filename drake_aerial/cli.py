@@ -1,5 +1,6 @@
 """The `drake-aerial` command: `plan` a reference along a scenario's trajectory,
-`simulate` the closed loop, or export the `diagram` graphs.
+`simulate` the closed loop, export the `diagram` graphs, `sweep` seeds, or `compare` the
+platform with a quadrotor-arm baseline.
 
 Scenarios are read as in Drake's hardware_sim: the named scenario from a YAML file (by
 default the shipped one), then --scenario_text on top. Errors print one line and exit 2.
@@ -109,16 +110,14 @@ def run_diagram(args) -> int:
 
 
 def run_compare(args) -> int:
-    from drake_aerial.simulation.compare import compare, compare_table, error_metrics, \
-        write_compare
+    from drake_aerial.simulation.compare import compare, compare_table, write_compare
     scenario = _load(args)
     results = compare(scenario)
-    written = write_compare(results, scenario, args.out)
+    written, values = write_compare(results, scenario, args.out)
     window = scenario.metrics_window_start
     print(f"compared both platforms on scenario {args.scenario_name!r} "
           f"({scenario.duration:g} s; errors over [{window:g}, {scenario.duration:g}] s)")
-    print(compare_table({name: error_metrics(series, window)
-                         for name, series in results.items()}))
+    print(compare_table(values))
     print("wrote " + ", ".join(str(p) for p in written))
     diverged = [name for name, series in results.items() if series["diverged"]]
     if diverged:

@@ -100,8 +100,9 @@ def compare_table(values: dict) -> str:
     return "\n".join(lines)
 
 
-def write_compare(results: dict, scenario: Scenario, out_dir: Path) -> list[Path]:
-    """compare.json, compare.md (the table) and the figures, each written atomically."""
+def write_compare(results: dict, scenario: Scenario, out_dir: Path) -> tuple[list, dict]:
+    """compare.json, compare.md (the table) and the figures, each written atomically;
+    returns their paths and the metrics {platform: error_metrics}."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     window = scenario.metrics_window_start
@@ -115,7 +116,7 @@ def write_compare(results: dict, scenario: Scenario, out_dir: Path) -> list[Path
     with atomic_path(table_path) as tmp, open(tmp, "w") as f:
         f.write(f"EE errors over [{window:g}, {scenario.duration:g}] s, seed "
                 f"{scenario.random_seed}\n\n{compare_table(values)}\n")
-    return [json_path, table_path] + write_compare_figures(results, out_dir)
+    return [json_path, table_path] + write_compare_figures(results, out_dir), values
 
 
 def _strict(value):
