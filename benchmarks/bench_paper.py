@@ -2,18 +2,20 @@
 
     .venv/bin/python benchmarks/bench_paper.py [--runs 5] [--duration 10] [--out FILE]
 
-In one process, interleaved (so that the shared machine's load falls on both alike):
-`runs` runs of `paper` as shipped (everything on) and `runs` runs of its floor, the
-identical diagram with every Python system replaced by Drake's C++ sources (the paper
-run's command replayed through a zero-order hold at the control period) on the same
-integrator and the same step sequence (fixed-step RK3 cut at the same events: the step
-counts are printed and must match). Then one instrumented run of `paper` times each
-Python block's callbacks (exclusive of the blocks they call through ports) and gives
-the per-tick budget: trajectory source, flatness inverse, locked law, shape law, the
+In one process, in interleaved rounds (so that the shared machine's load falls on all
+alike): `paper` as shipped (everything on); its floor, the identical diagram with every
+Python system replaced by Drake's C++ sources (the paper run's command replayed through
+a zero-order hold at the control period) on the same integrator and the same step
+sequence (fixed-step RK3 cut at the same events: the step counts are printed and must
+match); and `paper` with each Python block's callbacks timed (exclusive of the blocks
+they call through ports). Each run's wall time and CPU time (of this process: what the
+machine's other load does not inflate) are kept; medians are printed. The per-tick
+budget, in CPU time: trajectory source, flatness inverse, locked law, shape law, the
 witness guard, the step monitor, the integration (the floor) and the framework (what is
-left of the median wall time: events, port evaluations across systems, state copies,
-loggers). Last, the cost of one control tick for arms of n = 1..6 joints and of four
-empty Python systems at the control rate. Results also go to a JSON file.
+left of the instrumented run: events, port evaluations across systems, state copies,
+loggers, and the timers themselves), adding up to the instrumented run's CPU time.
+Last, the cost of one control tick for arms of n = 1..6 joints and of four empty Python
+systems at the control rate. Results also go to a JSON file.
 """
 
 import argparse
@@ -61,7 +63,8 @@ class _Timers:
     """Exclusive wall time and call counts per block: a callback's time minus the time of
     the callbacks it triggers (through port evaluations) in other blocks."""
 
-    def __init__(self):
+    def __init__(self, clock=time.process_time):
+        self.clock = clock
         self.seconds = collections.Counter()
         self.calls = collections.Counter()
         self._stack = []
@@ -69,12 +72,12 @@ class _Timers:
     def wrap(self, block, function):
         @functools.wraps(function)
         def timed(*args, **kwargs):
-            start = time.perf_counter()
+            start = self.clock()
             self._stack.append(0.0)
             try:
                 return function(*args, **kwargs)
             finally:
-                elapsed = time.perf_counter() - start
+                elapsed = self.clock() - start
                 children = self._stack.pop()
                 self.seconds[block] += elapsed - children
                 self.calls[block] += 1
@@ -99,7 +102,7 @@ def _instrumented_paper_run(scenario):
 
     run_module.Simulator = TimedSimulator
     try:
-        result = simulate(scenario)
+        result = _paper_run(scenario)
     finally:
         run_module.Simulator = Simulator
         for cls, name, original in originals:
@@ -108,9 +111,12 @@ def _instrumented_paper_run(scenario):
 
 
 def _paper_run(scenario):
-    result = simulate(scenario)
+    closed_loop = build_diagram(scenario)
+    cpu = time.process_time()
+    result = simulate(scenario, closed_loop=closed_loop)
+    cpu = time.process_time() - cpu
     integrator = result.simulator.get_integrator()
-    return {"wall": result.wall_time, "steps": integrator.get_num_steps_taken(),
+    return {"wall": result.wall_time, "cpu": cpu, "steps": integrator.get_num_steps_taken(),
             "derivatives": integrator.get_num_derivative_evaluations(),
             "sim": result.sim_time, "result": result}
 
@@ -150,12 +156,12 @@ def _floor_run(scenario, paper_result):
     plant.SetVelocities(plant_context, v0)
     actuation.set_trim(context, command_samples[0])
     context.SetAccuracy(scenario.simulator_config.accuracy)
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     simulator.Initialize()
     simulator.AdvanceTo(min(scenario.duration, t[-1]))
-    wall = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu
     integrator = simulator.get_integrator()
-    return {"wall": wall, "steps": integrator.get_num_steps_taken(),
+    return {"wall": wall, "cpu": cpu, "steps": integrator.get_num_steps_taken(),
             "derivatives": integrator.get_num_derivative_evaluations(),
             "sim": context.get_time()}
 
@@ -164,16 +170,17 @@ def _summary(runs):
     walls = [r["wall"] for r in runs]
     median = statistics.median(walls)
     return {"wall_median_s": median, "wall_min_s": min(walls), "wall_max_s": max(walls),
+            "cpu_median_s": statistics.median(r["cpu"] for r in runs),
             "realtime_factor": runs[0]["sim"] / median, "steps": runs[0]["steps"],
             "derivative_evaluations": runs[0]["derivatives"], "sim_time_s": runs[0]["sim"]}
 
 
-def budget(paper_wall, floor_wall, timers, ticks):
-    """µs per control tick of each part; the framework is what the parts leave of the
-    wall time, so that they add up to it."""
-    parts = {block: timers.seconds[block] for block in (*BLOCKS, "monitor")}
-    parts["integration (floor)"] = floor_wall
-    parts["framework"] = paper_wall - sum(parts.values())
+def budget(instrumented_cpu, floor_cpu, block_seconds, ticks):
+    """µs of CPU per control tick of each part; the framework is what the parts leave of
+    the instrumented run, so that they add up to it."""
+    parts = dict(block_seconds)
+    parts["integration (floor)"] = floor_cpu
+    parts["framework"] = instrumented_cpu - sum(parts.values())
     return {name: seconds / ticks * 1e6 for name, seconds in parts.items()}
 
 
@@ -213,15 +220,15 @@ def _tick_timer(n: int):
     def one_tick() -> float:
         tick[0] += 1
         context.SetTime(tick[0] * period)
-        start = time.perf_counter()
+        start = time.process_time()
         shape.Evaluate(shape_context)
-        return time.perf_counter() - start
+        return time.process_time() - start
 
     return one_tick
 
 
 def control_tick_costs(arms=range(1, 7), rounds: int = 5, ticks: int = 100) -> dict:
-    """Median seconds of one control tick per arm size n, timed in interleaved rounds."""
+    """Median CPU seconds of one control tick per arm size n, in interleaved rounds."""
     timers = {n: _tick_timer(n) for n in arms}
     for timer in timers.values():
         for _ in range(20):  # warm-up (loads the kernels for this arm's shapes)
@@ -246,15 +253,15 @@ class _EmptyTick(LeafSystem):
 
 
 def empty_python_systems_cost(period: float, duration: float, count: int = 4) -> float:
-    """Wall seconds of `count` empty Python systems ticking at 1/period for `duration`."""
+    """CPU seconds of `count` empty Python systems ticking at 1/period for `duration`."""
     builder = DiagramBuilder()
     for _ in range(count):
         builder.AddSystem(_EmptyTick(period))
     simulator = Simulator(builder.Build())
     simulator.Initialize()
-    start = time.perf_counter()
+    start = time.process_time()
     simulator.AdvanceTo(duration)
-    return time.perf_counter() - start
+    return time.process_time() - start
 
 
 def main():
@@ -271,21 +278,28 @@ def main():
     _paper_run(load_scenario(scenario_text="{duration: 0.2}"))  # warm-up
     reference = _paper_run(scenario)
     _floor_run(scenario, reference["result"])  # warm-up
-    paper_runs, floor_runs = [], []
+    paper_runs, floor_runs, instrumented_runs = [], [], []
     for _ in range(args.runs):  # interleaved
         paper_runs.append(_paper_run(scenario))
         floor_runs.append(_floor_run(scenario, reference["result"]))
-    results = {"paper": _summary(paper_runs), "floor": _summary(floor_runs)}
-    paper_wall = results["paper"]["wall_median_s"]
-    floor_wall = results["floor"]["wall_median_s"]
-    results["ratio_wall_paper_over_floor"] = paper_wall / floor_wall
+        instrumented_runs.append(_instrumented_paper_run(scenario))
+    results = {"paper": _summary(paper_runs), "floor": _summary(floor_runs),
+               "instrumented": _summary([run for run, _ in instrumented_runs])}
+    for clock in ("wall", "cpu"):
+        results[f"ratio_{clock}_paper_over_floor"] = (
+            results["paper"][f"{clock}_median_s"] / results["floor"][f"{clock}_median_s"])
     period = scenario.controller.control_period
     ticks = round(args.duration / period)
-    instrumented, timers = _instrumented_paper_run(scenario)
-    results["budget_us_per_tick"] = budget(paper_wall, floor_wall, timers, ticks)
-    results["instrumented_wall_s"] = instrumented.wall_time
-    results["python_callbacks_per_tick"] = {block: timers.calls[block] / ticks
-                                            for block in (*BLOCKS, "monitor")}
+    names = (*BLOCKS, "monitor")
+    block_seconds = {name: statistics.median(timers.seconds[name]
+                                             for _, timers in instrumented_runs)
+                     for name in names}
+    results["budget_cpu_us_per_tick"] = budget(
+        results["instrumented"]["cpu_median_s"], results["floor"]["cpu_median_s"],
+        block_seconds, ticks)
+    timers = instrumented_runs[0][1]
+    results["python_callbacks_per_tick"] = {name: timers.calls[name] / ticks
+                                            for name in names}
     results["control_tick_cost_s"] = control_tick_costs()
     results["control_rate_hz"] = 1.0 / period
     results["four_empty_python_systems_s"] = empty_python_systems_cost(period, args.duration)
@@ -304,23 +318,24 @@ def _print(results):
     print(f"integrator {integrator['scheme']}, error control {integrator['error_control']}, "
           f"max step {integrator['max_step_size']:.6g} s; control rate "
           f"{results['control_rate_hz']:.0f} Hz")
-    for name in ("paper", "floor"):
+    for name in ("paper", "floor", "instrumented"):
         r = results[name]
-        print(f"{name:6s} wall median {r['wall_median_s']:.3f} s (min {r['wall_min_s']:.3f}, "
-              f"max {r['wall_max_s']:.3f}), realtime x{r['realtime_factor']:.2f}, "
-              f"steps {r['steps']}, derivative evaluations {r['derivative_evaluations']}")
-    print(f"ratio wall(paper) / wall(floor) = {results['ratio_wall_paper_over_floor']:.2f}")
-    print("budget, us per control tick (adds up to the paper median):")
-    for name, us in results["budget_us_per_tick"].items():
+        print(f"{name:12s} wall median {r['wall_median_s']:.3f} s (min {r['wall_min_s']:.3f}, "
+              f"max {r['wall_max_s']:.3f}), CPU median {r['cpu_median_s']:.3f} s, "
+              f"realtime x{r['realtime_factor']:.2f}, steps {r['steps']}, "
+              f"derivative evaluations {r['derivative_evaluations']}")
+    print(f"ratio paper / floor: wall {results['ratio_wall_paper_over_floor']:.2f}, "
+          f"CPU {results['ratio_cpu_paper_over_floor']:.2f}")
+    print("budget, CPU us per control tick (adds up to the instrumented run's CPU time):")
+    for name, us in results["budget_cpu_us_per_tick"].items():
         calls = results["python_callbacks_per_tick"].get(name)
         extra = f"   ({calls:.2f} Python calls per tick)" if calls is not None else ""
         print(f"  {name:22s} {us:7.1f}{extra}")
-    print(f"  {'total':22s} {sum(results['budget_us_per_tick'].values()):7.1f}")
-    print(f"instrumented run: {results['instrumented_wall_s']:.3f} s")
-    print(f"four empty Python systems at the control rate: "
+    print(f"  {'total':22s} {sum(results['budget_cpu_us_per_tick'].values()):7.1f}")
+    print(f"four empty Python systems at the control rate (CPU): "
           f"{results['four_empty_python_systems_s']:.3f} s")
     for n, cost in results["control_tick_cost_s"].items():
-        print(f"control tick, n = {n}: {cost * 1e6:.0f} us")
+        print(f"control tick (CPU), n = {n}: {cost * 1e6:.0f} us")
 
 
 if __name__ == "__main__":

@@ -95,8 +95,8 @@ class DynamicsDecomposition:
         plant, context = self.plant, self.context
         plant.SetPositionsAndVelocities(context, x)
         B = self.base_frame
-        J_c = plant.CalcJacobianCenterOfMassTranslationalVelocity(
-            context, JacobianWrtVariable.kV, B, B)[:, 6:]
+        J_c = np.ascontiguousarray(plant.CalcJacobianCenterOfMassTranslationalVelocity(
+            context, JacobianWrtVariable.kV, B, B)[:, 6:])
         return (plant.CalcMassMatrix(context), plant.CalcBiasTerm(context),
                 plant.CalcCenterOfMassPositionInWorld(context), J_c)
 

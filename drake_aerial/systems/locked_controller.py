@@ -117,13 +117,13 @@ class LockedController(ControllerSystem):
         output.SetFromVector(self._calc(context)[0])
 
     def _integral_value(self, context) -> np.ndarray:
-        if self._sampled:
-            return context.get_discrete_state().value(self._integral)
+        if self._sampled:  # a writeable copy, as in the continuous case (one kernel type)
+            return context.get_discrete_state().value(self._integral).copy()
         return context.get_continuous_state_vector().CopyToVector()
 
     def _integrate(self, context, state):
         state.get_mutable_discrete_state().set_value(self._integral, self._integral_step(
-            context, context.get_discrete_state().value(self._integral))[1])
+            context, self._integral_value(context))[1])
 
     def _integral_step(self, context, integral):
         return locked_kernel.integral_step(

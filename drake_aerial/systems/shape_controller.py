@@ -66,12 +66,14 @@ class ShapeController(ControllerSystem):
     its rate come from the exact derivatives of F_d. The law is evaluated every
     ``config.control_period`` (and at each hybrid jump) and held, or continuously when
     the period is 0, as one compiled call (`control.shape_kernel`; the readable
-    definitions are `control.shape`'s). ``u`` = (<F0, z1>, <F0, z1_perp>, tau0, tau_r), F0 from eq. (16) with the *desired* attitude
-    (so R0,d F0 = F_d - m g). ``attitude_error`` = (xi_e, branch (0 principal,
-    1 extended), margin_force, |omega_e|, r_f, r_f,d) at the last evaluation.
+    definitions are `control.shape`'s). ``u`` = (<F0, z1>, <F0, z1_perp>, tau0, tau_r),
+    F0 from eq. (16) with the *desired* attitude (so R0,d F0 = F_d - m g).
+    ``attitude_error`` = (xi_e, branch (0 principal, 1 extended), margin_force,
+    |omega_e|, r_f, r_f,d) at the last evaluation.
 
-    State: the held command, the lifted quaternion that carries the branch of xi_e, the
-    branch of phi, the diagnostics, and the list of jumps (time, |xi_e| before).
+    State: the held command, the diagnostics, the law's memory (the lifted quaternion
+    that carries the branch of xi_e, the branch of phi, the joint integral) and the
+    jumps (time, |xi_e| before).
     A witness function fires when |xi_e| reaches pi + delta moving outward; its event
     applies the jump xi+ = xi- - 2 pi xi-/|xi-|.
     """
@@ -139,7 +141,8 @@ class ShapeController(ControllerSystem):
         of ``quaternion_reference``): one compiled call (control.shape_kernel.shape_tick)
         on the plant's terms. With ``integrate`` the joint integral moves on a period."""
         x = self._state.Eval(context)
-        memory = context.get_discrete_state().value(self._memory)
+        # A writeable copy: the compiled call then sees one argument type in every event.
+        memory = context.get_discrete_state().value(self._memory).copy()
         if quaternion_reference is not None:
             memory = np.concatenate([quaternion_reference, memory[4:]])
         status, margin, command, diagnostics, memory = shape_kernel.shape_tick(
