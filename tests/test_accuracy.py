@@ -2,8 +2,9 @@
 
 Every metric of ``metrics.json`` (wall time aside) from the scenario's own simulator
 settings must match an error-controlled RK3 run at accuracy 1e-8 with the same seed: to
-1e-4 relative (the EE RMS errors vary 2x from seed to seed and are quoted to 3 digits), or, for metrics that are themselves at the integration-error level (the
-near-zero tracking errors of ``paper_nominal``), to an absolute floor stated per case.
+1e-4 relative (the EE RMS errors vary 2x from seed to seed and are quoted to 3 digits),
+or, for metrics that are themselves at the integration-error level (the near-zero
+tracking errors of ``paper_nominal``), to an absolute floor stated per case.
 Counts and flags (jumps, divergence, seed, condition (28)) must be equal.
 
 CI runs shortened horizons; ``DRAKE_AERIAL_SLOW_TESTS=1`` adds the full 10 s runs.
