@@ -53,7 +53,7 @@ BLOCKS = {
     "trajectory_source": (FlatOutputTrajectorySource, ("_calc_port",)),
     "flatness_inverse": (FlatnessInverse, ("_calc_y2", "_calc_theorem1", "_calc",
                                            "_update_branches")),
-    "locked_law": (LockedController, ("_calc", "_calc_output", "_integrate")),
+    "locked_law": (LockedController, ("_calc_output", "_integrate")),
     "shape_law": (ShapeController, ("_tick", "_initialize", "_jump")),
     "guard": (ShapeController, ("_guard", "DoGetWitnessFunctions")),
 }
