@@ -10,21 +10,13 @@ from drake_aerial.control.config import ControllerConfig
 from drake_aerial.dynamics.decomposition import DynamicsDecomposition
 from drake_aerial.math.jet import Jet
 from drake_aerial.model.parameters import AerialManipulatorParameters
-from drake_aerial.model.plant import StateLayout, make_plant
 from drake_aerial.math.so3 import TILT_MARGIN_MIN
+from drake_aerial.model.plant import make_plant
 from drake_aerial.planning.flatness import FORCE_MARGIN_MIN, theorem1_singular
 from drake_aerial.planning.flatness_kernels import proposition1_constants
 from drake_aerial.planning.trajectories import FLAT_ORDER
 
 _K = FLAT_ORDER + 1
-
-
-def split_y2_derivatives(y2: np.ndarray, n: int):
-    """(p_d (5x3), R0l,d jet, r_f,d (5xn)) from the FlatnessInverse's y2 port."""
-    p_d = y2[: 3 * _K].reshape(_K, 3)
-    R0l_d = Jet.from_derivatives(y2[3 * _K: 12 * _K].reshape(_K, 3, 3))
-    r_f_d = y2[12 * _K:].reshape(_K, n)
-    return p_d, R0l_d, r_f_d
 
 
 class ControllerSystem(LeafSystem):
@@ -39,7 +31,6 @@ class ControllerSystem(LeafSystem):
         self._n = n
         self._config = config.validate(n)
         self._decomposition = DynamicsDecomposition(make_plant(controller_parameters), n)
-        self._layout = StateLayout(n)
         self._state = self.DeclareVectorInputPort("plant_state", 13 + 2 * n)
         self._y2 = self.DeclareVectorInputPort("y2_derivatives", (12 + n) * _K)
 

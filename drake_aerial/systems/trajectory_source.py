@@ -8,7 +8,6 @@ import numpy as np
 from pydrake.math import RollPitchYaw
 from pydrake.systems.framework import LeafSystem
 
-from drake_aerial.math.jet import Jet
 from drake_aerial.math.so3 import log_so3
 from drake_aerial.planning import trajectory_kernels
 from drake_aerial.planning.trajectories import (
@@ -16,13 +15,6 @@ from drake_aerial.planning.trajectories import (
     evaluate_flat_output)
 
 _K = FLAT_ORDER + 1
-
-
-def flat_output_from_ports(t: float, R: np.ndarray, p: np.ndarray, r: np.ndarray) -> FlatOutput:
-    """Rebuilds the jets from the stacked derivative vectors of the source's ports."""
-    return FlatOutput(t=t, R_t=Jet.from_derivatives(R.reshape(_K, 3, 3)),
-                      p_t=Jet.from_derivatives(p.reshape(_K, 3)),
-                      r_rest=Jet.from_derivatives(r.reshape(_K, -1)))
 
 
 class FlatOutputTrajectorySource(LeafSystem):
