@@ -31,6 +31,8 @@ def test_simulate_plan_and_diagram_exit_0(tmp_path, name):
     assert main(["plan", "--scenario_name", name, "--out", str(tmp_path / "plan")]) == 0
     assert main(["diagram", "--scenario_name", name, "--no_svg",
                  "--out", str(tmp_path / "diagram")]) == 0
+    assert main(["sweep", "--scenario_name", name, "--scenario_text", short, "--seeds", "1",
+                 "--jobs", "1", "--out", str(tmp_path / "sweep")]) == 0
 
 
 def _run(name, text="{}"):
