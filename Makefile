@@ -8,7 +8,7 @@ OUT ?= out
 # (the sweep's --dask-local; its test is skipped without it, except in CI).
 EXTRAS ?= test
 
-.PHONY: setup run plan test diagrams clean
+.PHONY: setup run plan compare test diagrams clean
 
 $(BIN)/drake-aerial: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -23,6 +23,9 @@ run: setup
 
 plan: setup
 	$(BIN)/drake-aerial plan --scenario_name paper --out $(OUT)
+
+compare: setup
+	$(BIN)/drake-aerial compare --scenario_name paper --out $(OUT)/compare
 
 diagrams: setup
 	$(BIN)/drake-aerial diagram --out diagrams

@@ -1,6 +1,6 @@
 """The `drake-aerial` command: `plan` a reference along a scenario's trajectory,
-`simulate` the closed loop, export the `diagram` graphs, or `sweep` a scenario over many
-samples (Monte Carlo) or seeds.
+`simulate` the closed loop, export the `diagram` graphs, `sweep` a scenario over many
+samples (Monte Carlo) or seeds, or `compare` the platform with a quadrotor-arm baseline.
 
 Scenarios are read as in Drake's hardware_sim: the named scenario from a YAML file (by
 default the shipped one), then --scenario_text on top.
@@ -103,23 +103,39 @@ def run_simulate(args) -> int:
     from drake_aerial.simulation.outputs import (
         metrics, summary_table, time_series, write_outputs)
     from drake_aerial.simulation.run import DIVERGENCE_STATE_BOUND, simulate
+    from drake_aerial.visualization.scene import write_replay
     scenario = _load(args)
     graphviz = None if args.graphviz is None else check_output_file(args.graphviz,
                                                                     "--graphviz")
+    replay = None if args.meshcat_html is None else check_output_file(args.meshcat_html,
+                                                                     "--meshcat_html")
     with publish(args.out, owned={"metrics.json", "log.npz", "figures"}) as staging:
-        closed_loop = build_diagram(scenario)
+        meshcat = _meshcat(args)
+        closed_loop = build_diagram(scenario, meshcat=meshcat)
+        if meshcat is not None:
+            closed_loop.visualization.start_recording()
         result = simulate(scenario, closed_loop=closed_loop)
+        if meshcat is not None:
+            closed_loop.visualization.finish_recording(result.sim_time)
         series = time_series(result)
         values = metrics(result, series)
         paths = write_outputs(series, values, staging.folder)
-        figures = write_figures(series, staging.folder / "figures")
-        if graphviz is not None:  # in the set if inside --out, else replaced on its own
+        figures = write_figures(series, staging.folder / "figures",
+                                delta=scenario.controller.delta, jumps=result.jumps)
+        # Each in the set if inside --out, else replaced on its own.
+        if graphviz is not None:
             with atomic_path(staging.place(graphviz)) as tmp:
                 Path(tmp).write_text(diagram_dot(closed_loop.diagram))
+        if replay is not None:
+            write_replay(closed_loop.visualization, staging.place(replay))
     print(f"simulated scenario {args.scenario_name!r} for {values['sim_time_s']:g} s")
     print(summary_table(values))
     print(f"wrote {_wrote(staging, paths)} and {len(figures)} figures in "
           f"{staging.final(staging.folder / 'figures')}")
+    if replay is not None:
+        print(f"wrote {replay} (Meshcat replay)")
+    if args.meshcat and sys.stdin.isatty():
+        input(f"the run's replay is in Meshcat at {meshcat.web_url()}; press Enter to exit")
     if result.diverged:
         print(f"the run diverged at t = {result.sim_time:g} s (a state entry went "
               f"non-finite or beyond {DIVERGENCE_STATE_BOUND:g})", file=sys.stderr)
@@ -127,8 +143,20 @@ def run_simulate(args) -> int:
     return EXIT_OK
 
 
-DIAGRAM_FILES = {f"{stem}.{ext}" for stem in ("paper_closed_loop", "paper_controller")
+DIAGRAM_FILES = {f"{stem}.{ext}" for stem in ("paper_closed_loop", "paper_controller",
+                                              "quadrotor_closed_loop")
                  for ext in ("dot", "svg")}
+
+
+def _meshcat(args):
+    """A localhost Meshcat when --meshcat or --meshcat_html asks for one, else None."""
+    if not args.meshcat and args.meshcat_html is None:
+        return None
+    from drake_aerial.visualization.scene import start_meshcat
+    meshcat = start_meshcat()
+    if args.meshcat:
+        print(f"Meshcat: {meshcat.web_url()}", flush=True)
+    return meshcat
 
 
 def run_diagram(args) -> int:
@@ -138,8 +166,41 @@ def run_diagram(args) -> int:
     with publish(args.out, owned=DIAGRAM_FILES) as staging:
         written = write_paper_graphs(build_diagram(scenario), staging.folder,
                                      svg=not args.no_svg)
+        written += _write_quadrotor_graph(scenario, staging.folder, svg=not args.no_svg)
     print(f"wrote {_wrote(staging, written)}")
     return EXIT_OK
+
+
+def run_compare(args) -> int:
+    from drake_aerial.simulation.compare import COMPARE_FILES, compare, compare_table, \
+        write_compare
+    scenario = _load(args)
+    with publish(args.out, owned=COMPARE_FILES) as staging:
+        results = compare(scenario)
+        written, values = write_compare(results, scenario, staging.folder)
+    window = scenario.metrics_window_start
+    print(f"compared both platforms on scenario {args.scenario_name!r} "
+          f"({scenario.duration:g} s; errors over [{window:g}, {scenario.duration:g}] s)")
+    print(compare_table(values))
+    print(f"wrote {_wrote(staging, written)}")
+    diverged = [name for name, series in results.items() if series["diverged"]]
+    if diverged:
+        print(f"drake-aerial compare: diverged: {', '.join(diverged)}", file=sys.stderr)
+        return EXIT_DIVERGED
+    return EXIT_OK
+
+
+def _write_quadrotor_graph(scenario, out_dir: Path, *, svg: bool) -> list:
+    """The quadrotor baseline's graph, for models it supports (a planar arm)."""
+    from drake_aerial.quadrotor.diagram import build_quadrotor_diagram
+    from drake_aerial.quadrotor.reference import check_planar_arm
+    from drake_aerial.simulation.graphs import quadrotor_graphs, write_graphs
+    try:
+        check_planar_arm(scenario.parameters())
+        quadrotor = build_quadrotor_diagram(scenario)
+    except ValueError:  # e.g. three_joint's non-parallel axes, or a tilted start
+        return []
+    return write_graphs(quadrotor_graphs(quadrotor), out_dir, svg=svg)
 
 
 def _seeds(text: str) -> list[int]:
@@ -265,9 +326,15 @@ def _parser() -> argparse.ArgumentParser:
                         run_simulate)
     simulate.add_argument("--graphviz", type=Path, default=None,
                           help="also write the diagram's Graphviz DOT to this file")
+    simulate.add_argument("--meshcat", action="store_true",
+                          help="show the run live in Meshcat (localhost; the URL is printed)")
+    simulate.add_argument("--meshcat_html", type=Path, default=None, metavar="FILE",
+                          help="write Meshcat's self-contained HTML replay of the run")
     diagram = _command(commands, "diagram", "DOT and SVG graphs of the paper diagram",
                        run_diagram)
     diagram.add_argument("--no_svg", action="store_true", help="write DOT only")
+    _command(commands, "compare", "the paper platform against a quadrotor baseline, same "
+                                  "conditions; exit 3 if either diverged", run_compare)
     sweep = _command(commands, "sweep", "Monte Carlo robustness: one scenario over many "
                                         "samples or seeds; exit 3 if any sample diverged "
                                         "or failed", run_sweep)
