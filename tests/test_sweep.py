@@ -103,7 +103,7 @@ def test_serial_processes_and_dask_give_identical_records_and_a_sample_file_reru
 
 
 def test_a_killed_sweep_resumes_with_every_sample_once_as_if_never_killed(tmp_path):
-    samples = 6
+    samples = 8  # 0.2 s each: the kill comes after 2 records, well before the 8th
     reference = tmp_path / "reference"
     assert main(_sweep(reference, "--workers", "1", samples=samples)) == 0
     out = tmp_path / "out"
