@@ -275,7 +275,8 @@ def run_sweep(args) -> int:
                       f"{len(samples)} samples are recorded in "
                       f"{args.out / engine.RECORDS}; --resume continues", file=sys.stderr)
             raise
-        summary = summarize(records, out_dir=args.out, where=where.describe(),
+        summary = summarize(records, out_dir=args.out,
+                            where=where.capped(len(samples)).describe(),
                             wall_time_s=time.perf_counter() - start)
         with publish(args.out, owned=engine.SUMMARY_FILES, lock=lock) as staging:
             paths = write_summary(records, summary, staging.folder, lock.out_dir)

@@ -32,6 +32,12 @@ class Where:
     dask_local: int | None = None       # a LocalCluster of this many worker processes
     dask_scheduler: str | None = None   # the address of a running scheduler
 
+    def capped(self, samples: int) -> "Where":
+        """No more local workers than ``samples`` (a running cluster is taken as it is)."""
+        return Where(min(self.workers, samples),
+                     None if self.dask_local is None else min(self.dask_local, samples),
+                     self.dask_scheduler)
+
     def describe(self) -> str:
         if self.dask_scheduler is not None:
             return f"the dask scheduler at {self.dask_scheduler}"

@@ -263,10 +263,7 @@ def run_samples(lock: LockedFolder, samples: list[Sample], where: Where, *,
     appender = RecordsFile(lock.out_dir / RECORDS)
     try:
         if todo:
-            workers = Where(min(where.workers, len(todo)),
-                            where.dask_local and min(where.dask_local, len(todo)),
-                            where.dask_scheduler)
-            with open_executor(workers) as (executor, slots):
+            with open_executor(where.capped(len(todo))) as (executor, slots):
                 for sample, outcome in _outcomes(executor, slots, todo):
                     if outcome["series"] is not None:
                         _write_series(lock.out_dir / SERIES, sample.name,
