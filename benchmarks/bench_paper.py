@@ -46,11 +46,11 @@ from drake_aerial.simulation.run import initial_plant_state, simulate
 from drake_aerial.systems.flatness_inverse import FlatnessInverse
 from drake_aerial.systems.locked_controller import LockedController
 from drake_aerial.systems.shape_controller import ShapeController
-from drake_aerial.systems.trajectory_source import FlatOutputTrajectorySource
+from drake_aerial.systems.trajectory_source import PackedFlatOutput
 
 #: The Python callbacks of each block, as the systems declare them.
 BLOCKS = {
-    "trajectory_source": (FlatOutputTrajectorySource, ("_calc_port",)),
+    "trajectory_source": (PackedFlatOutput, ("_calc",)),
     "flatness_inverse": (FlatnessInverse, ("_calc_y2", "_calc_theorem1", "_calc",
                                            "_update_branches")),
     "locked_law": (LockedController, ("_calc_output", "_integrate")),

@@ -13,10 +13,9 @@ from pydrake.systems.framework import EventStatus
 from drake_aerial.scenario import Scenario
 from drake_aerial.simulation.diagram import (  # noqa: F401 - initial_plant_state: public
     ClosedLoop, build_diagram, initial_plant_state)
-
-#: A run with a continuous state entry beyond this (m, rad/s, N, ...) is stopped as
-#: diverged (the paper's trajectory stays within about 10 m and 50 N).
-DIVERGENCE_STATE_BOUND = 1e3
+# A run with a state entry beyond this (m, rad/s, N, ...) is stopped as diverged.
+from drake_aerial.systems.shape_controller import (  # noqa: F401 - the bound: public
+    DIVERGENCE_STATE_BOUND, within_divergence_bound)
 
 
 @dataclass
@@ -31,7 +30,8 @@ class SimulationResult:
 
 
 class DivergenceMonitor:
-    """A simulator monitor: stops the run when the continuous state of ``context`` (the
+    """A simulator monitor (for closed loops whose controller does not stop a diverged
+    run itself, e.g. the quadrotor baseline's): stops the run when the continuous state of ``context`` (the
     simulator's) is non-finite or beyond DIVERGENCE_STATE_BOUND; ``diverged`` tells
     whether it did."""
 
@@ -50,16 +50,34 @@ class DivergenceMonitor:
         return EventStatus.ReachedTermination(self._diagram, "diverged")
 
 
-def make_simulator(closed_loop: ClosedLoop) -> tuple[Simulator, DivergenceMonitor]:
+class DivergenceCheck:
+    """``diverged`` of a run whose shape controller stops it itself (its tick returns
+    ``EventStatus.ReachedTermination`` on a plant state beyond DIVERGENCE_STATE_BOUND):
+    whether the continuous state of ``context`` (the simulator's) is now non-finite or
+    beyond the bound, read when asked (no Python call per step)."""
+
+    def __init__(self, context):
+        self._state = context.get_continuous_state_vector()
+
+    @property
+    def diverged(self) -> bool:
+        return not within_divergence_bound(self._state.CopyToVector())
+
+
+def make_simulator(closed_loop) -> tuple[Simulator, DivergenceMonitor | DivergenceCheck]:
     """Drake's Simulator on the diagram, configured as ``simulate`` runs it: the
     scenario's SimulatorConfig, the context's accuracy (witness isolation follows it), the
-    initial velocities and the divergence monitor."""
+    initial velocities, and what reports divergence: for the aerial manipulator's
+    ClosedLoop a DivergenceCheck (its shape controller stops a diverged run), otherwise
+    (the quadrotor baseline) the per-step DivergenceMonitor."""
     scenario = closed_loop.scenario
     simulator = Simulator(closed_loop.diagram)
     ApplySimulatorConfig(scenario.simulator_config, simulator)
     context = simulator.get_mutable_context()
     closed_loop.set_initial_velocities(context)
     context.SetAccuracy(scenario.simulator_config.accuracy)
+    if isinstance(closed_loop, ClosedLoop):
+        return simulator, DivergenceCheck(context)
     monitor = DivergenceMonitor(closed_loop.diagram, context)
     simulator.set_monitor(monitor)
     return simulator, monitor

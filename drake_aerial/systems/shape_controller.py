@@ -7,7 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import UnrestrictedUpdateEvent, WitnessFunctionDirection
+from pydrake.systems.framework import (
+    EventStatus, UnrestrictedUpdateEvent, WitnessFunctionDirection)
 
 from drake_aerial.control import hybrid, shape_kernel
 from drake_aerial.control.config import ControllerConfig
@@ -47,6 +48,20 @@ def diagnostics_size(n: int) -> int:
 GUARD_WINDOW_TICKS = 10.0
 GUARD_WINDOW_MIN = 1e-2
 
+#: A plant state with an entry beyond this (m, rad/s, ...) or not finite is a diverged
+#: run: the controller's tick stops the simulation there (the paper's trajectory stays
+#: within about 10 m).
+DIVERGENCE_STATE_BOUND = 1e3
+
+
+def within_divergence_bound(x: np.ndarray) -> bool:
+    """Every entry finite and within DIVERGENCE_STATE_BOUND. Every |x_i| <= |x|: the one
+    dot product settles the usual case (a NaN or an infinity fails it, and the exact test
+    that follows)."""
+    if x @ x <= DIVERGENCE_STATE_BOUND * DIVERGENCE_STATE_BOUND:
+        return True
+    return bool(x.max() <= DIVERGENCE_STATE_BOUND and x.min() >= -DIVERGENCE_STATE_BOUND)
+
 
 class ShapeController(ControllerSystem):
     """Eq. (27) in r_f coordinates with the hybrid attitude error; outputs the command u.
@@ -76,6 +91,10 @@ class ShapeController(ControllerSystem):
     jumps (time, |xi_e| before).
     A witness function fires when |xi_e| reaches pi + delta moving outward; its event
     applies the jump xi+ = xi- - 2 pi xi-/|xi-|.
+
+    Each tick (in the continuous mode, each step) first checks the plant state: beyond
+    DIVERGENCE_STATE_BOUND or not finite, it stops the simulation
+    (``EventStatus.ReachedTermination``, message "diverged") instead of evaluating the law.
     """
 
     def __init__(self, *, controller_parameters: AerialManipulatorParameters,
@@ -140,7 +159,10 @@ class ShapeController(ControllerSystem):
         """The law at the context's inputs, with the branch of the stored quaternion (or
         of ``quaternion_reference``): one compiled call (control.shape_kernel.shape_tick)
         on the plant's terms. With ``integrate`` the joint integral moves on a period."""
-        x = self._state.Eval(context)
+        return self._evaluate(context, self._state.Eval(context), quaternion_reference,
+                              integrate)
+
+    def _evaluate(self, context, x, quaternion_reference=None, integrate=False):
         # A writeable copy: the compiled call then sees one argument type in every event.
         memory = context.get_discrete_state().value(self._memory).copy()
         if quaternion_reference is not None:
@@ -170,10 +192,14 @@ class ShapeController(ControllerSystem):
         self._store(state, self.Evaluate(context, np.array([1.0, 0.0, 0.0, 0.0])))
 
     def _tick(self, context, state):
+        x = self._state.Eval(context)
+        if not within_divergence_bound(x):
+            return EventStatus.ReachedTermination(self, "diverged")
         # Continuous mode: the step's end is where u was last computed (cached).
-        evaluation = (self.Evaluate(context, integrate=True)
+        evaluation = (self._evaluate(context, x, integrate=True)
                       if self._config.control_period > 0 else self._evaluation.Eval(context))
         self._store(state, evaluation)
+        return None
 
     def _near_jump_set(self, context) -> bool:
         """False when the last tick's |xi_e| is too far from pi + delta to reach it

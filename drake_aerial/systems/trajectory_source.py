@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
 from pydrake.math import RollPitchYaw
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer
 
 from drake_aerial.math.so3 import log_so3
 from drake_aerial.planning import trajectory_kernels
@@ -17,7 +16,7 @@ from drake_aerial.planning.trajectories import (
 _K = FLAT_ORDER + 1
 
 
-class FlatOutputTrajectorySource(LeafSystem):
+class FlatOutputTrajectorySource(Diagram):
     """The end-effector pose and joints r2..rn to track, with derivatives 0..4.
 
     .. pydrake_system::
@@ -29,7 +28,10 @@ class FlatOutputTrajectorySource(LeafSystem):
         - r_rest_derivatives
 
     Each port stacks [x, x', x'', x''', x''''] of its quantity (R_WE row-major). The
-    outputs depend on time only.
+    outputs depend on time only. Inside, one Python system (``flat_output``, a
+    PackedFlatOutput: one compiled call per time) packs the three and Drake's
+    Demultiplexer (``split``) cuts them apart: one Python callback per time, not one per
+    port.
     """
 
     def __init__(self, *, pose_trajectory, joint_references: list[JointReference]):
@@ -38,32 +40,45 @@ class FlatOutputTrajectorySource(LeafSystem):
         self._pose = pose_trajectory
         self._joints = list(joint_references)
         n_rest = len(self._joints)
-        self._compiled = compiled_flat_output(pose_trajectory, self._joints)
-        # One compiled call per time; the three ports are slices of its packed result,
-        # remembered for the last time asked (the outputs depend on time only, so this is
-        # a cache keyed on the time, without a cache entry's own Python call).
-        self._last = (None, None)
-        time_only = {self.time_ticket()}
-        for name, start, stop in (("R_WE_derivatives", 0, 9 * _K),
-                                  ("p_WE_derivatives", 9 * _K, 12 * _K),
-                                  ("r_rest_derivatives", 12 * _K, (12 + n_rest) * _K)):
-            self.DeclareVectorOutputPort(name, stop - start,
-                                         functools.partial(self._calc_port, slice(start, stop)),
-                                         prerequisites_of_calc=time_only)
-
-    def _flat(self, t: float) -> np.ndarray:
-        last_t, packed = self._last
-        if t != last_t:
-            packed = self._compiled(t)
-            self._last = (t, packed)
-        return packed
-
-    def _calc_port(self, part: slice, context, output) -> None:
-        output.SetFromVector(self._flat(context.get_time())[part])
+        builder = DiagramBuilder()
+        packed = builder.AddNamedSystem("flat_output", PackedFlatOutput(
+            pose_trajectory=pose_trajectory, joint_references=self._joints))
+        sizes = [9 * _K, 3 * _K] + ([n_rest * _K] if n_rest else [])
+        split = builder.AddNamedSystem("split", Demultiplexer(sizes))
+        builder.Connect(packed.get_output_port(), split.get_input_port())
+        builder.ExportOutput(split.get_output_port(0), "R_WE_derivatives")
+        builder.ExportOutput(split.get_output_port(1), "p_WE_derivatives")
+        if n_rest:
+            builder.ExportOutput(split.get_output_port(2), "r_rest_derivatives")
+        else:  # a one-joint arm has no r2..rn (and a Demultiplexer no empty output)
+            none = builder.AddNamedSystem("no_rest_joints", ConstantVectorSource(np.zeros(0)))
+            builder.ExportOutput(none.get_output_port(), "r_rest_derivatives")
+        builder.BuildInto(self)
 
     def evaluate(self, t: float) -> FlatOutput:
         """y1,d at time t, without a context (the readable definition, on jets)."""
         return evaluate_flat_output(self._pose, self._joints, t)
+
+
+class PackedFlatOutput(LeafSystem):
+    """FlatOutputTrajectorySource's three outputs packed as one port, ``y1_derivatives`` =
+    [R_WE, p_WE, r2..rn] derivatives 0..4: one compiled call per time.
+
+    .. pydrake_system::
+
+        name: PackedFlatOutput
+        output_ports:
+        - y1_derivatives
+    """
+
+    def __init__(self, *, pose_trajectory, joint_references: list[JointReference]):
+        super().__init__()
+        self._compiled = compiled_flat_output(pose_trajectory, list(joint_references))
+        self.DeclareVectorOutputPort("y1_derivatives", (12 + len(joint_references)) * _K,
+                                     self._calc, prerequisites_of_calc={self.time_ticket()})
+
+    def _calc(self, context, output) -> None:
+        output.SetFromVector(self._compiled(context.get_time()))
 
 
 def compiled_flat_output(pose_trajectory, joints: list[JointReference]):
