@@ -91,9 +91,9 @@ def test_flatness_inverse_kernels_match_proposition1_and_theorem1(n):
         inverse = FlatnessInverse(parameters=parameters, initial_r1a=branches[0],
                                   initial_phi=branches[1])
         context = inverse.CreateDefaultContext()
-        _fixed(inverse, context, R_WE_derivatives=flat.R_t.derivatives(),
-               p_WE_derivatives=flat.p_t.derivatives(),
-               r_rest_derivatives=flat.r_rest.derivatives())
+        _fixed(inverse, context, y1_derivatives=np.concatenate([
+            flat.R_t.derivatives().ravel(), flat.p_t.derivatives().ravel(),
+            flat.r_rest.derivatives().ravel()]))
         y2 = flat_output_to_y2(parameters, flat, r1a_branch=branches[0])
         assert_close(inverse.GetOutputPort("y2_derivatives").Eval(context),
                      y2_derivatives(y2), "y2")

@@ -31,8 +31,8 @@ def _open_loop_diagram(t0):
         initial_phi=float(start.phi.value)))
     mapping = builder.AddNamedSystem("input_mapping",
                                      InputMapping(plant=plant, parameters=PARAMETERS))
-    for name in ("R_WE_derivatives", "p_WE_derivatives", "r_rest_derivatives"):
-        builder.Connect(source.GetOutputPort(name), inverse.GetInputPort(name))
+    builder.Connect(source.GetOutputPort("y1_derivatives"),
+                    inverse.GetInputPort("y1_derivatives"))
     builder.Connect(inverse.GetOutputPort("feedforward_input"), mapping.GetInputPort("u"))
     builder.Connect(plant.get_body_poses_output_port(), mapping.GetInputPort("body_poses"))
     zero = builder.AddSystem(ConstantVectorSource(np.zeros(6 + PARAMETERS.n)))

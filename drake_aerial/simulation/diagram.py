@@ -216,8 +216,8 @@ def build_diagram(scenario: Scenario, *, meshcat=None) -> ClosedLoop:
     controller = builder.AddSystem(CascadeController(
         controller_parameters=controller_parameters, config=scenario.controller,
         initial_phi=phi0))
-    for name in ("R_WE_derivatives", "p_WE_derivatives", "r_rest_derivatives"):
-        builder.Connect(source.GetOutputPort(name), inverse.GetInputPort(name))
+    builder.Connect(source.GetOutputPort("y1_derivatives"),
+                    inverse.GetInputPort("y1_derivatives"))
     state = plant.get_state_output_port()
     builder.Connect(state, controller.GetInputPort("plant_state"))
     builder.Connect(inverse.GetOutputPort("y2_derivatives"),

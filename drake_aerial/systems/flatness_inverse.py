@@ -38,9 +38,7 @@ class FlatnessInverse(LeafSystem):
 
         name: FlatnessInverse
         input_ports:
-        - R_WE_derivatives
-        - p_WE_derivatives
-        - r_rest_derivatives
+        - y1_derivatives
         output_ports:
         - reference_state
         - reference_acceleration
@@ -48,6 +46,8 @@ class FlatnessInverse(LeafSystem):
         - y2_derivatives
         - margins
 
+    ``y1_derivatives`` is the FlatOutputTrajectorySource's port of that name: the
+    derivatives 0..4 of R_WE (row-major), of p_WE and of r2..rn, one after the other.
     ``reference_state`` is the reference in the plant's layout (q, v); ``feedforward_input``
     is (<F0, z1>, <F0, z1_perp>, tau0, tau_r); ``y2_derivatives`` stacks the derivatives
     0..4 of p_d, R0l,d and r_f,d = (r1a,d, r2,d..rn,d); ``margins`` is (1 + z1^T R1 z1,
@@ -77,16 +77,13 @@ class FlatnessInverse(LeafSystem):
         self._z1 = np.asarray(parameters.z1, float)
         self._z1_perp = np.asarray(parameters.z1_perp, float)
         self._gravity_force = np.array([0.0, 0.0, -parameters.total_mass * parameters.gravity])
-        self._R = self.DeclareVectorInputPort("R_WE_derivatives", 9 * _K)
-        self._p = self.DeclareVectorInputPort("p_WE_derivatives", 3 * _K)
-        self._r = self.DeclareVectorInputPort("r_rest_derivatives", (n - 1) * _K)
+        self._y1 = self.DeclareVectorInputPort("y1_derivatives", (11 + n) * _K)
         self._branches = self.DeclareDiscreteState(np.array([initial_r1a, initial_phi]))
         # Unrestricted, like the controllers' ticks: computed from the same context as
         # theirs (sharing the cached y2) before any update is applied.
         self.DeclarePeriodicUnrestrictedUpdateEvent(
             BRANCH_UPDATE_PERIOD, 0.0, self._update_branches)
-        sources = {self.time_ticket(), self.xd_ticket(), self._R.ticket(),
-                   self._p.ticket(), self._r.ticket()}
+        sources = {self.time_ticket(), self.xd_ticket(), self._y1.ticket()}
         # Theorem 1's raw series (the branch update reads phi) and the Reference built from
         # them (for the reference outputs); y2 lives in its output port's own cache.
         self._theorem1 = self.DeclareCacheEntry(
@@ -115,9 +112,10 @@ class FlatnessInverse(LeafSystem):
     def _proposition1(self, context):
         """Proposition 1 as one compiled call: (y2 port, p_WB series, R1 series, tilt)."""
         K = _K
+        y1 = self._y1.Eval(context)
         result = flatness_kernels.proposition1(
-            self._R.Eval(context).reshape(K, 3, 3), self._p.Eval(context).reshape(K, 3),
-            self._r.Eval(context).reshape(K, self._parameters.n - 1), self._constants,
+            y1[: 9 * K].reshape(K, 3, 3), y1[9 * K: 12 * K].reshape(K, 3),
+            y1[12 * K:].reshape(K, self._parameters.n - 1), self._constants,
             context.get_discrete_state().value(self._branches)[0])
         if result[3] < TILT_MARGIN_MIN:
             check_tilt(float(result[3]), self._parameters.z1, context.get_time())

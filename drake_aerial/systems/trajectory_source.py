@@ -26,12 +26,14 @@ class FlatOutputTrajectorySource(Diagram):
         - R_WE_derivatives
         - p_WE_derivatives
         - r_rest_derivatives
+        - y1_derivatives
 
-    Each port stacks [x, x', x'', x''', x''''] of its quantity (R_WE row-major). The
-    outputs depend on time only. Inside, one Python system (``flat_output``, a
-    PackedFlatOutput: one compiled call per time) packs the three and Drake's
-    Demultiplexer (``split``) cuts them apart: one Python callback per time, not one per
-    port.
+    Each of the first three ports stacks [x, x', x'', x''', x''''] of its quantity (R_WE
+    row-major); ``y1_derivatives`` is the three, concatenated (what the FlatnessInverse
+    reads). The outputs depend on time only. Inside, one Python system (``flat_output``,
+    a PackedFlatOutput: one compiled call per time) computes ``y1_derivatives`` and
+    Drake's Demultiplexer (``split``) cuts it apart: one Python callback per time, not
+    one per port.
     """
 
     def __init__(self, *, pose_trajectory, joint_references: list[JointReference]):
@@ -53,6 +55,7 @@ class FlatOutputTrajectorySource(Diagram):
         else:  # a one-joint arm has no r2..rn (and a Demultiplexer no empty output)
             none = builder.AddNamedSystem("no_rest_joints", ConstantVectorSource(np.zeros(0)))
             builder.ExportOutput(none.get_output_port(), "r_rest_derivatives")
+        builder.ExportOutput(packed.get_output_port(), "y1_derivatives")
         builder.BuildInto(self)
 
     def evaluate(self, t: float) -> FlatOutput:
