@@ -20,7 +20,8 @@ from drake_aerial.math.jet_kernels import atan2_series
 from drake_aerial.math.jet import Jet
 from drake_aerial.model.plant import StateLayout, make_plant
 from drake_aerial.planning.flatness import flat_output_to_y2, reference_from_y2
-from drake_aerial.planning.flatness_kernels import com_state, proposition1_constants
+from drake_aerial.planning.flatness_kernels import (
+    com_and_jacobian, com_state, proposition1_constants)
 from drake_aerial.planning.trajectories import (
     FlatOutput, JointReference, ScrewTrajectory, WaypointTrajectory, evaluate_flat_output)
 from drake_aerial.systems.flatness_inverse import FlatnessInverse, y2_derivatives
@@ -119,6 +120,22 @@ def test_compiled_com_matches_the_plant(n):
         assert_close(p, plant.CalcCenterOfMassPositionInWorld(context), "p")
         assert_close(p_dot, plant.CalcCenterOfMassTranslationalVelocityInWorld(context),
                      "p_dot")
+
+
+@pytest.mark.parametrize("n", JOINTS)
+def test_com_and_its_jacobian_match_the_plant(n):
+    """The shape law's COM and COM Jacobian (joint columns, base frame) against
+    MultibodyPlant's."""
+    rng = np.random.default_rng(350 + n)
+    parameters = random_arm(rng, n)
+    decomposition = DynamicsDecomposition(make_plant(parameters), n)
+    constants = proposition1_constants(parameters, so3.TILT_MARGIN_MIN)
+    for _ in range(20):
+        x = _random_state(rng, n)
+        _, _, p_com_W, J_c = decomposition.plant_terms_of_state(x)
+        p, J = com_and_jacobian(x, constants)
+        assert_close(p, p_com_W, "p_com_W")
+        assert_close(J, J_c, "J_c")
 
 
 def _random_state(rng, n):

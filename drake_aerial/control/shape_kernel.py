@@ -16,7 +16,8 @@ from drake_aerial.dynamics.decomposition_kernel import project
 from drake_aerial.math.jet_kernels import inner, matmul, matvec, to_coefficients
 from drake_aerial.math.so3_kernels import (
     exponential_coordinates, lemma1_angle, lifted_quaternion, rotation_from_quaternion)
-from drake_aerial.planning.flatness_kernels import base_attitude, base_force
+from drake_aerial.planning.flatness_kernels import (
+    base_attitude, base_force, com_and_jacobian)
 
 _OPTIONS = {"cache": True, "nogil": True}
 
@@ -174,3 +175,13 @@ def shape_tick(x, y2, F_d, M_drake, bias, p_com_W, J_c, memory, integrate, const
             value = joint_integral[j] + period * gamma_e[3 + j]
             next_memory[5 + j] = min(max(value, -bound), bound)
     return OK, margin_force, command, diagnostics, next_memory
+
+
+@njit(**_OPTIONS)
+def shape_tick_on_model(x, y2, F_d, M_drake, bias, memory, integrate, constants, geometry):
+    """`shape_tick` with the COM and its Jacobian from the model's geometry
+    (`flatness_kernels.com_and_jacobian`, ``geometry`` its `proposition1_constants`):
+    only the mass matrix and the bias term come from MultibodyPlant."""
+    p_com_W, J_c = com_and_jacobian(x, geometry)
+    return shape_tick(x, y2, F_d, M_drake, bias, p_com_W, J_c, memory, integrate,
+                      constants)

@@ -100,6 +100,12 @@ class DynamicsDecomposition:
         return (plant.CalcMassMatrix(context), plant.CalcBiasTerm(context),
                 plant.CalcCenterOfMassPositionInWorld(context), J_c)
 
+    def mass_matrix_and_bias(self, x):
+        """MultibodyPlant's mass matrix and bias term C(q, v) v at the state x = (q, v)."""
+        plant, context = self.plant, self.context
+        plant.SetPositionsAndVelocities(context, x)
+        return plant.CalcMassMatrix(context), plant.CalcBiasTerm(context)
+
     def evaluate(self, q, v) -> Decomposition:
         n = self.n
         M_drake, bias, p_com_W, J_c = self.plant_terms_of_state(np.concatenate([q, v]))

@@ -241,3 +241,47 @@ def com_state(x, constants):
         p[r] = q[4 + r] + offset[0, r]
         p_dot[r] = v[3 + r] + offset[1, r]
     return p, p_dot
+
+
+@njit(**_OPTIONS)
+def com_and_jacobian(x, constants):
+    """The system COM in the world and its Jacobian with respect to the joint rates, in
+    the base frame (MultibodyPlant's CalcJacobianCenterOfMassTranslationalVelocity with
+    the base frame as measured-in and expressed-in frame, its joint columns), at the
+    plant state x, from the arm geometry as `com_state`: c_B = exp(r1 hat(z1)) p_com(r2..rn)
+    is the COM from the base origin (joint 1), d c_B / d r1 = z1 x c_B, and the other
+    columns are the first-order series of p_com along each joint rate. Checked against
+    MultibodyPlant in tests/test_kernels.py."""
+    n = (x.shape[0] - 13) // 2
+    axes = constants[: 3 * n].reshape(n, 3)
+    lengths, masses = constants[3 * n: 4 * n], constants[4 * n: 5 * n]
+    total_mass = constants[5 * n]
+    z1 = constants[5 * n + 1: 5 * n + 4]
+    R_WB = rotation_from_quaternion(x[0:4])
+    E1 = rotation_about_axis(z1, np.array([x[7]]))[0]   # exp(r1 hat(z1))
+    r_rest = np.zeros((2, n - 1))   # r2..rn, with a unit rate along one joint at a time
+    for j in range(n - 1):
+        r_rest[0, j] = x[8 + j]
+    J_c = np.zeros((3, n))
+    c_B = np.zeros(3)
+    for j in range(max(n - 1, 1)):
+        if n > 1:
+            r_rest[1, :] = 0.0
+            r_rest[1, j] = 1.0
+        _, _, p_com = arm_geometry(r_rest, axes, lengths, masses, total_mass)
+        for r in range(3):
+            value = 0.0
+            rate = 0.0
+            for t in range(3):
+                value += E1[r, t] * p_com[0, t]
+                rate += E1[r, t] * p_com[1, t]
+            c_B[r] = value
+            if n > 1:
+                J_c[r, 1 + j] = rate
+    J_c[0, 0] = z1[1] * c_B[2] - z1[2] * c_B[1]
+    J_c[1, 0] = z1[2] * c_B[0] - z1[0] * c_B[2]
+    J_c[2, 0] = z1[0] * c_B[1] - z1[1] * c_B[0]
+    p_com_W = np.zeros(3)
+    for r in range(3):
+        p_com_W[r] = x[4 + r] + R_WB[r, 0] * c_B[0] + R_WB[r, 1] * c_B[1] + R_WB[r, 2] * c_B[2]
+    return p_com_W, J_c

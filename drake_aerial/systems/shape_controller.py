@@ -16,13 +16,14 @@ from drake_aerial.control.shape import ShapeGains
 from drake_aerial.math.so3 import TILT_MARGIN_MIN, check_tilt, unit_perpendicular
 from drake_aerial.model.parameters import AerialManipulatorParameters
 from drake_aerial.planning.flatness import FORCE_MARGIN_MIN, theorem1_singular
+from drake_aerial.planning.flatness_kernels import proposition1_constants
 from drake_aerial.systems.caching import object_value_producer
 from drake_aerial.systems.locked_controller import ControllerSystem
 
 
 @dataclass
 class ShapeEvaluation:
-    """One evaluation of the law (control.shape_kernel.shape_tick)."""
+    """One evaluation of the law (control.shape_kernel.shape_tick_on_model)."""
     command: np.ndarray       # (<F0, z1>, <F0, z1_perp>, tau0, tau_r)
     diagnostics: np.ndarray   # the attitude_error port: (xi_e, branch, margin_force,
     #                           |omega_e|, r_f, r_f,d)
@@ -113,6 +114,8 @@ class ShapeController(ControllerSystem):
             np.cross(p.z1, x), [0.0, 0.0, -p.total_mass * p.gravity],
             config.desired_rate_limit, config.desired_acceleration_limit,
             FORCE_MARGIN_MIN, TILT_MARGIN_MIN)
+        # The model's geometry, for the COM and its Jacobian (flatness_kernels.com_and_jacobian).
+        self._geometry = proposition1_constants(p, TILT_MARGIN_MIN)
         self._force = self.DeclareVectorInputPort("F_d_derivatives", 9)
         self._command = self.DeclareDiscreteState(5 + n)
         self._diagnostics = self.DeclareDiscreteState(diagnostics_size(n))
@@ -157,7 +160,7 @@ class ShapeController(ControllerSystem):
     def Evaluate(self, context, quaternion_reference=None, *,
                  integrate=False) -> ShapeEvaluation:
         """The law at the context's inputs, with the branch of the stored quaternion (or
-        of ``quaternion_reference``): one compiled call (control.shape_kernel.shape_tick)
+        of ``quaternion_reference``): one compiled call (control.shape_kernel.shape_tick_on_model)
         on the plant's terms. With ``integrate`` the joint integral moves on a period."""
         return self._evaluate(context, self._state.Eval(context), quaternion_reference,
                               integrate)
@@ -167,10 +170,12 @@ class ShapeController(ControllerSystem):
         memory = context.get_discrete_state().value(self._memory).copy()
         if quaternion_reference is not None:
             memory = np.concatenate([quaternion_reference, memory[4:]])
-        status, margin, command, diagnostics, memory = shape_kernel.shape_tick(
+        # MultibodyPlant's mass matrix and bias term; the COM and its Jacobian from the
+        # model's geometry, inside the compiled call.
+        status, margin, command, diagnostics, memory = shape_kernel.shape_tick_on_model(
             x, self._y2.Eval(context), self._force.Eval(context),
-            *self._decomposition.plant_terms_of_state(x), memory,
-            integrate and self._integrating, self._constants)
+            *self._decomposition.mass_matrix_and_bias(x), memory,
+            integrate and self._integrating, self._constants, self._geometry)
         if status != shape_kernel.OK:
             self._raise_singular(status, margin, context.get_time())
         return ShapeEvaluation(command=command, diagnostics=diagnostics, memory=memory)
