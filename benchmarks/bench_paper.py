@@ -11,9 +11,10 @@ match); and `paper` with each Python block's callbacks timed (exclusive of the b
 they call through ports). Each run's wall time and CPU time (of this process: what the
 machine's other load does not inflate) are kept; medians are printed. The per-tick
 budget, in CPU time: trajectory source, flatness inverse, locked law, shape law, the
-witness guard, the step monitor, the integration (the floor) and the framework (what is
-left of the instrumented run: events, port evaluations across systems, state copies,
-loggers, and the timers themselves), adding up to the instrumented run's CPU time.
+witness guard, the step monitor (none in `paper`: its shape tick checks divergence), the
+integration (the floor) and the framework (what is left of the instrumented run: events,
+port evaluations across systems, state copies, loggers, and the timers themselves),
+adding up to the instrumented run's CPU time.
 Last, the cost of one control tick for arms of n = 1..6 joints and of four empty Python
 systems at the control rate. Results also go to a JSON file.
 """

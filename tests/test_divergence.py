@@ -1,4 +1,4 @@
-"""The step monitor stops a run whose state leaves the divergence bound."""
+"""The shape controller's tick stops a run whose plant state leaves the divergence bound."""
 
 from drake_aerial.scenario import load_scenario
 from drake_aerial.simulation.run import DIVERGENCE_STATE_BOUND, simulate

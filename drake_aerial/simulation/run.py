@@ -31,9 +31,9 @@ class SimulationResult:
 
 class DivergenceMonitor:
     """A simulator monitor (for closed loops whose controller does not stop a diverged
-    run itself, e.g. the quadrotor baseline's): stops the run when the continuous state of ``context`` (the
-    simulator's) is non-finite or beyond DIVERGENCE_STATE_BOUND; ``diverged`` tells
-    whether it did."""
+    run itself: the quadrotor baseline's): stops the run when the continuous state of
+    ``context`` (the simulator's) is non-finite or beyond DIVERGENCE_STATE_BOUND;
+    ``diverged`` tells whether it did."""
 
     def __init__(self, diagram, context):
         self._diagram = diagram
