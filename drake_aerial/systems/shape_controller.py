@@ -7,7 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import UnrestrictedUpdateEvent, WitnessFunctionDirection
+from pydrake.systems.framework import (
+    EventStatus, UnrestrictedUpdateEvent, WitnessFunctionDirection)
 
 from drake_aerial.control import hybrid, shape_kernel
 from drake_aerial.control.config import ControllerConfig
@@ -15,13 +16,14 @@ from drake_aerial.control.shape import ShapeGains
 from drake_aerial.math.so3 import TILT_MARGIN_MIN, check_tilt, unit_perpendicular
 from drake_aerial.model.parameters import AerialManipulatorParameters
 from drake_aerial.planning.flatness import FORCE_MARGIN_MIN, theorem1_singular
+from drake_aerial.planning.flatness_kernels import proposition1_constants
 from drake_aerial.systems.caching import object_value_producer
 from drake_aerial.systems.locked_controller import ControllerSystem
 
 
 @dataclass
 class ShapeEvaluation:
-    """One evaluation of the law (control.shape_kernel.shape_tick)."""
+    """One evaluation of the law (control.shape_kernel.shape_tick_on_model)."""
     command: np.ndarray       # (<F0, z1>, <F0, z1_perp>, tau0, tau_r)
     diagnostics: np.ndarray   # the attitude_error port: (xi_e, branch, margin_force,
     #                           |omega_e|, r_f, r_f,d)
@@ -46,6 +48,20 @@ def diagnostics_size(n: int) -> int:
 #: faster than |omega_e| (d|xi|/dt = <xi/|xi|, J_a(xi) omega_e> = <xi/|xi|, omega_e>).
 GUARD_WINDOW_TICKS = 10.0
 GUARD_WINDOW_MIN = 1e-2
+
+#: A plant state with an entry beyond this (m, rad/s, ...) or not finite is a diverged
+#: run: the controller's tick stops the simulation there (the paper's trajectory stays
+#: within about 10 m).
+DIVERGENCE_STATE_BOUND = 1e3
+
+
+def within_divergence_bound(x: np.ndarray) -> bool:
+    """Every entry finite and within DIVERGENCE_STATE_BOUND. Every |x_i| <= |x|: the one
+    dot product settles the usual case (a NaN or an infinity fails it, and the exact test
+    that follows)."""
+    if x @ x <= DIVERGENCE_STATE_BOUND * DIVERGENCE_STATE_BOUND:
+        return True
+    return bool(x.max() <= DIVERGENCE_STATE_BOUND and x.min() >= -DIVERGENCE_STATE_BOUND)
 
 
 class ShapeController(ControllerSystem):
@@ -76,6 +92,10 @@ class ShapeController(ControllerSystem):
     jumps (time, |xi_e| before).
     A witness function fires when |xi_e| reaches pi + delta moving outward; its event
     applies the jump xi+ = xi- - 2 pi xi-/|xi-|.
+
+    Each tick (in the continuous mode, each step) first checks the plant state: beyond
+    DIVERGENCE_STATE_BOUND or not finite, it stops the simulation
+    (``EventStatus.ReachedTermination``, message "diverged") instead of evaluating the law.
     """
 
     def __init__(self, *, controller_parameters: AerialManipulatorParameters,
@@ -94,6 +114,8 @@ class ShapeController(ControllerSystem):
             np.cross(p.z1, x), [0.0, 0.0, -p.total_mass * p.gravity],
             config.desired_rate_limit, config.desired_acceleration_limit,
             FORCE_MARGIN_MIN, TILT_MARGIN_MIN)
+        # The model's geometry, for the COM and its Jacobian (flatness_kernels.com_and_jacobian).
+        self._geometry = proposition1_constants(p, TILT_MARGIN_MIN)
         self._force = self.DeclareVectorInputPort("F_d_derivatives", 9)
         self._command = self.DeclareDiscreteState(5 + n)
         self._diagnostics = self.DeclareDiscreteState(diagnostics_size(n))
@@ -138,17 +160,22 @@ class ShapeController(ControllerSystem):
     def Evaluate(self, context, quaternion_reference=None, *,
                  integrate=False) -> ShapeEvaluation:
         """The law at the context's inputs, with the branch of the stored quaternion (or
-        of ``quaternion_reference``): one compiled call (control.shape_kernel.shape_tick)
+        of ``quaternion_reference``): one compiled call (control.shape_kernel.shape_tick_on_model)
         on the plant's terms. With ``integrate`` the joint integral moves on a period."""
-        x = self._state.Eval(context)
+        return self._evaluate(context, self._state.Eval(context), quaternion_reference,
+                              integrate)
+
+    def _evaluate(self, context, x, quaternion_reference=None, integrate=False):
         # A writeable copy: the compiled call then sees one argument type in every event.
         memory = context.get_discrete_state().value(self._memory).copy()
         if quaternion_reference is not None:
             memory = np.concatenate([quaternion_reference, memory[4:]])
-        status, margin, command, diagnostics, memory = shape_kernel.shape_tick(
+        # MultibodyPlant's mass matrix and bias term; the COM and its Jacobian from the
+        # model's geometry, inside the compiled call.
+        status, margin, command, diagnostics, memory = shape_kernel.shape_tick_on_model(
             x, self._y2.Eval(context), self._force.Eval(context),
-            *self._decomposition.plant_terms_of_state(x), memory,
-            integrate and self._integrating, self._constants)
+            *self._decomposition.mass_matrix_and_bias(x), memory,
+            integrate and self._integrating, self._constants, self._geometry)
         if status != shape_kernel.OK:
             self._raise_singular(status, margin, context.get_time())
         return ShapeEvaluation(command=command, diagnostics=diagnostics, memory=memory)
@@ -170,10 +197,14 @@ class ShapeController(ControllerSystem):
         self._store(state, self.Evaluate(context, np.array([1.0, 0.0, 0.0, 0.0])))
 
     def _tick(self, context, state):
+        x = self._state.Eval(context)
+        if not within_divergence_bound(x):
+            return EventStatus.ReachedTermination(self, "diverged")
         # Continuous mode: the step's end is where u was last computed (cached).
-        evaluation = (self.Evaluate(context, integrate=True)
+        evaluation = (self._evaluate(context, x, integrate=True)
                       if self._config.control_period > 0 else self._evaluation.Eval(context))
         self._store(state, evaluation)
+        return None
 
     def _near_jump_set(self, context) -> bool:
         """False when the last tick's |xi_e| is too far from pi + delta to reach it
