@@ -19,6 +19,7 @@ from pydrake.common.yaml import yaml_load, yaml_load_typed
 from pydrake.math import RollPitchYaw
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
+from drake_aerial.control.compensation import CompensationConfig
 from drake_aerial.control.config import INFINITE_OK, ControllerConfig
 from drake_aerial.model.parameters import SHIPPED_MODELS, AerialManipulatorParameters
 from drake_aerial.model.plant import shipped_model_url
@@ -60,6 +61,10 @@ class Scenario:
         default_factory=lambda: [0.0, 0.0, 0.0])
     # The cascade controller's gains, hysteresis and rate.
     controller: ControllerConfig = field(default_factory=ControllerConfig)
+    # Estimation and compensation beyond the paper's law (its Remark 8): momentum
+    # observers of the external force on the COM and on the shape system, fed forward
+    # into (39) and (27). Everything off (the default): the paper's law, the same diagram.
+    compensation: CompensationConfig = field(default_factory=CompensationConfig)
     # Actuator lag and delay between the controller and the plant.
     actuators: ActuatorConfig = field(default_factory=ActuatorConfig)
     # Random forces and torques on the plant.
@@ -130,6 +135,7 @@ class Scenario:
             raise ValueError(f"initial_joints has {len(self.initial_joints)} entries; "
                              f"model {self.model!r} needs n = {n}")
         self.controller.validate(n)
+        self.compensation.validate(self.controller.control_period)
         self.actuators.validate()
         if self.actuators.delay_enabled and self.controller.control_period <= 0:
             raise ValueError("actuators.delay_enabled needs controller.control_period > 0 "

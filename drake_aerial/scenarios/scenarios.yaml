@@ -90,3 +90,28 @@ hybrid_demo:
   # attitude error).
   simulator_config: {integration_scheme: runge_kutta5, use_error_control: true,
                      max_step_size: 0.01, accuracy: 1.0e-6}
+
+# `paper` with the compensation beyond the paper's law (its Remark 8; README "Beyond the
+# paper's law"): momentum observers of the external force on the COM and on the shape
+# system (base torque, joints), from the controller's model and a model of the actuator
+# chain, fed forward into (39) and (27). They hold the model mass's gravity offset and
+# the inertia errors' effect, so the slow conditional integrals are off.
+paper_compensated:
+  controller:
+    kp: [36.0, 36.0, 36.0]
+    kv: [12.0, 12.0, 12.0]
+    ki: [0.0, 0.0, 0.0]
+    k_xi: 20.0
+    k_omega: 3.0
+    k_r: [2.0, 2.0]
+    k_rdot: [0.12, 0.08]
+    ki_r: [0.0, 0.0]
+    acceleration_limit: 8.0
+    desired_rate_limit: 10.0
+    desired_acceleration_limit: 100.0
+    lag_compensation_lead: 0.041
+    lag_compensation_pole: 0.01
+  compensation:
+    force_observer: true
+    torque_observer: true
+    time_constant: 0.05

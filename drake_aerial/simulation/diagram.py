@@ -36,6 +36,7 @@ from drake_aerial.systems.lag_compensator import lag_compensator, set_trim
 from drake_aerial.systems.locked_controller import LockedController
 from drake_aerial.systems.shape_controller import ShapeController
 from drake_aerial.systems.trajectory_source import FlatOutputTrajectorySource
+from drake_aerial.systems.wrench_observer import ActuatorModel, WrenchObserver
 
 DIAGRAM_NAME = "aerial_manipulator_closed_loop"
 
@@ -55,15 +56,20 @@ class CascadeController(Diagram):
         - F_d_derivatives
     """
 
-    def __init__(self, *, controller_parameters, config, initial_phi):
+    def __init__(self, *, controller_parameters, config, initial_phi, compensated=False):
         super().__init__()
         builder = DiagramBuilder()
         self.locked = builder.AddNamedSystem("locked_controller", LockedController(
-            controller_parameters=controller_parameters, config=config))
+            controller_parameters=controller_parameters, config=config,
+            compensated=compensated))
         self.shape = builder.AddNamedSystem("shape_controller", ShapeController(
             controller_parameters=controller_parameters, config=config,
-            initial_phi=initial_phi))
-        for name in ("plant_state", "y2_derivatives"):
+            initial_phi=initial_phi, compensated=compensated))
+        # With compensation both laws read the WrenchObserver's estimate (an input port
+        # that exists only then).
+        names = ("plant_state", "y2_derivatives") + (("wrench_estimate",) if compensated
+                                                      else ())
+        for name in names:
             builder.ExportInput(self.locked.GetInputPort(name), name)
             builder.ConnectInput(name, self.shape.GetInputPort(name))
         builder.Connect(self.locked.GetOutputPort("F_d_derivatives"),
@@ -151,6 +157,29 @@ def add_actuation(builder: DiagramBuilder, scenario: Scenario, plant, parameters
                      mapping=mapping)
 
 
+def add_observer(builder: DiagramBuilder, scenario: Scenario, controller_parameters,
+                 controller, state, trim: np.ndarray) -> WrenchObserver:
+    """command -> actuator_model -> wrench_observer (with the plant state) -> the laws.
+
+    The observer's applied input is the command through the controller's model of the
+    compensator, delay and lag (nominal values), not the actuators' own output: the
+    applied input is not measured."""
+    config = scenario.controller
+    size = 5 + controller_parameters.n
+    model = builder.AddSystem(ActuatorModel(
+        actuators=scenario.actuators, size=size, control_period=config.control_period,
+        lead=config.lag_compensation_lead, pole=config.lag_compensation_pole, trim=trim))
+    observer = builder.AddNamedSystem("wrench_observer", WrenchObserver(
+        controller_parameters=controller_parameters, config=scenario.compensation,
+        control_period=config.control_period))
+    builder.Connect(controller.GetOutputPort("u"), model.GetInputPort("command"))
+    builder.Connect(model.GetOutputPort("applied"), observer.GetInputPort("applied"))
+    builder.Connect(state, observer.GetInputPort("plant_state"))
+    builder.Connect(observer.GetOutputPort("wrench_estimate"),
+                    controller.GetInputPort("wrench_estimate"))
+    return observer
+
+
 def add_loggers(builder: DiagramBuilder, ports: dict, period: float) -> dict:
     """{name: VectorLogSink named ``log_<name>``} of every {name: output port}."""
     loggers = {}
@@ -213,9 +242,10 @@ def build_diagram(scenario: Scenario, *, meshcat=None) -> ClosedLoop:
                                   scenario.initial_joints)
     inverse = builder.AddNamedSystem("flatness_inverse", FlatnessInverse(
         parameters=controller_parameters, initial_r1a=r1a0, initial_phi=phi0))
+    compensated = scenario.compensation.enabled
     controller = builder.AddSystem(CascadeController(
         controller_parameters=controller_parameters, config=scenario.controller,
-        initial_phi=phi0))
+        initial_phi=phi0, compensated=compensated))
     for name in ("R_WE_derivatives", "p_WE_derivatives", "r_rest_derivatives"):
         builder.Connect(source.GetOutputPort(name), inverse.GetInputPort(name))
     state = plant.get_state_output_port()
@@ -224,6 +254,10 @@ def build_diagram(scenario: Scenario, *, meshcat=None) -> ClosedLoop:
                     controller.GetInputPort("y2_derivatives"))
     actuation = add_actuation(builder, scenario, plant, parameters,
                               controller.GetOutputPort("u"), trim=trim)
+    observer = None
+    if compensated:
+        observer = add_observer(builder, scenario, controller_parameters, controller,
+                                state, trim)
     visualization = None
     if meshcat is not None:
         from drake_aerial.visualization.scene import add_visualization
@@ -241,6 +275,8 @@ def build_diagram(scenario: Scenario, *, meshcat=None) -> ClosedLoop:
         "R_WE_desired": source.GetOutputPort("R_WE_derivatives"),
         "p_WE_desired": source.GetOutputPort("p_WE_derivatives"),
     }
+    if observer is not None:
+        logged["wrench_estimate"] = observer.GetOutputPort("wrench_estimate")
     loggers = add_loggers(builder, logged, period)
     diagram = builder.Build()
     diagram.set_name(DIAGRAM_NAME)

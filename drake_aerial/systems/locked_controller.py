@@ -32,7 +32,7 @@ class ControllerSystem(LeafSystem):
     ``plant_state`` and ``y2_derivatives``."""
 
     def __init__(self, *, controller_parameters: AerialManipulatorParameters,
-                 config: ControllerConfig):
+                 config: ControllerConfig, compensated: bool = False):
         super().__init__()
         self._parameters = controller_parameters.validate()
         n = controller_parameters.n
@@ -42,6 +42,23 @@ class ControllerSystem(LeafSystem):
         self._layout = StateLayout(n)
         self._state = self.DeclareVectorInputPort("plant_state", 13 + 2 * n)
         self._y2 = self.DeclareVectorInputPort("y2_derivatives", (12 + n) * _K)
+        # With compensation (control.compensation), the WrenchObserver's estimate
+        # (f_hat (3), tau_hat (3 + n)); without it the port does not exist.
+        self._wrench = (self.DeclareVectorInputPort("wrench_estimate", 6 + n)
+                        if compensated else None)
+
+    def _gravity_offset(self, context, constants, at: int, m: float) -> np.ndarray:
+        """``constants`` with the model's weight m g at ``at`` (and, when ``m`` > 0, the
+        gravity vector g just after it) moved by the estimated external force on the COM:
+        the laws then ask R0,d F0 = F_d - m g - f_hat. Unchanged without compensation."""
+        if self._wrench is None:
+            return constants
+        f_hat = self._wrench.Eval(context)[:3]
+        constants = constants.copy()
+        constants[at: at + 3] += f_hat
+        if m > 0:
+            constants[at + 3: at + 6] += f_hat / m
+        return constants
 
 
 class LockedController(ControllerSystem):
@@ -64,7 +81,7 @@ class LockedController(ControllerSystem):
     definition is `control.locked.locked_force`).
     """
 
-    def __new__(cls, *, controller_parameters=None, config=None):
+    def __new__(cls, *, controller_parameters=None, config=None, compensated=False):
         # With a continuous integral the system has time derivatives; only then does it
         # override DoCalcTimeDerivatives, which the simulator would otherwise call (in
         # Python) at every derivative evaluation.
@@ -73,8 +90,9 @@ class LockedController(ControllerSystem):
         return super().__new__(cls)
 
     def __init__(self, *, controller_parameters: AerialManipulatorParameters,
-                 config: ControllerConfig):
-        super().__init__(controller_parameters=controller_parameters, config=config)
+                 config: ControllerConfig, compensated: bool = False):
+        super().__init__(controller_parameters=controller_parameters, config=config,
+                         compensated=compensated)
         self._sampled = config.control_period > 0
         if self._sampled:
             self._integral = self.DeclareDiscreteState(3)
@@ -88,6 +106,8 @@ class LockedController(ControllerSystem):
             self.DeclareContinuousState(3)  # the integral of p_e
         sources = {self.time_ticket(), self._state.ticket(), self._y2.ticket(),
                    self.xd_ticket(), self.xc_ticket()}
+        if self._wrench is not None:
+            sources.add(self._wrench.ticket())
         p = controller_parameters
         config = self._config
         # The constant arguments of the compiled law (control.locked_kernel.locked_tick).
@@ -106,9 +126,11 @@ class LockedController(ControllerSystem):
         """(F_d derivatives flattened, the integral's rate) at the context; the COM comes
         from the model's geometry (flatness_kernels.com_state, checked against the
         plant)."""
+        # The weight m g at 19:22 and g at 22:25 of locked_constants.
+        constants = self._gravity_offset(context, self._constants, 19, self._constants[12])
         F_d, margin, z_dot = locked_kernel.locked_tick(
             self._state.Eval(context), self._y2.Eval(context), self._integral_value(context),
-            self._constants, self._geometry)
+            constants, self._geometry)
         if margin < FORCE_MARGIN_MIN:
             raise theorem1_singular(float(margin), context.get_time())
         return F_d.ravel(), z_dot

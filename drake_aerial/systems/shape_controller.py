@@ -77,8 +77,10 @@ class ShapeController(ControllerSystem):
     """
 
     def __init__(self, *, controller_parameters: AerialManipulatorParameters,
-                 config: ControllerConfig, initial_phi: float = 0.0):
-        super().__init__(controller_parameters=controller_parameters, config=config)
+                 config: ControllerConfig, initial_phi: float = 0.0,
+                 compensated: bool = False):
+        super().__init__(controller_parameters=controller_parameters, config=config,
+                         compensated=compensated)
         n = self._n
         self._gains = ShapeGains.of(self._config, n)
         self._integrating = bool(np.any(self._gains.k_i_r > 0))
@@ -92,6 +94,8 @@ class ShapeController(ControllerSystem):
             np.cross(p.z1, x), [0.0, 0.0, -p.total_mass * p.gravity],
             config.desired_rate_limit, config.desired_acceleration_limit,
             FORCE_MARGIN_MIN, TILT_MARGIN_MIN)
+        # Where shape_constants holds the model's weight m g.
+        self._weight_at = 2 * (3 + n) ** 2 + n + 2 + 12
         self._force = self.DeclareVectorInputPort("F_d_derivatives", 9)
         self._command = self.DeclareDiscreteState(5 + n)
         self._diagnostics = self.DeclareDiscreteState(diagnostics_size(n))
@@ -116,6 +120,8 @@ class ShapeController(ControllerSystem):
             # follow the solution after every step.
             sources = {self.time_ticket(), self.xd_ticket(), self._state.ticket(),
                        self._y2.ticket(), self._force.ticket()}
+            if self._wrench is not None:
+                sources.add(self._wrench.ticket())
             self._evaluation = self.DeclareCacheEntry(
                 description="shape_law", value_producer=object_value_producer(
                     lambda context: self.Evaluate(context)),
@@ -142,12 +148,16 @@ class ShapeController(ControllerSystem):
         memory = context.get_discrete_state().value(self._memory)
         if quaternion_reference is not None:
             memory = np.concatenate([quaternion_reference, memory[4:]])
+        constants = self._gravity_offset(context, self._constants, self._weight_at, 0.0)
         status, margin, command, diagnostics, memory = shape_kernel.shape_tick(
             x, self._y2.Eval(context), self._force.Eval(context),
             *self._decomposition.plant_terms_of_state(x), memory,
-            integrate and self._integrating, self._constants)
+            integrate and self._integrating, constants)
         if status != shape_kernel.OK:
             self._raise_singular(status, margin, context.get_time())
+        if self._wrench is not None:
+            # The shape system's estimated external generalized force, cancelled.
+            command[2:] -= self._wrench.Eval(context)[3:]
         return ShapeEvaluation(command=command, diagnostics=diagnostics, memory=memory)
 
     def _raise_singular(self, status, margin, time):

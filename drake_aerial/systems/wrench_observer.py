@@ -1,0 +1,112 @@
+"""WrenchObserver: the momentum observers of the external force on the COM and of the
+external generalized force on the shape system (control.compensation), and the model of
+the actuator chain whose output they take as the applied input."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
+
+from drake_aerial.control import compensation_kernel
+from drake_aerial.control.compensation import CompensationConfig, estimate_size
+from drake_aerial.dynamics.decomposition import DynamicsDecomposition
+from drake_aerial.math.so3 import TILT_MARGIN_MIN
+from drake_aerial.model.parameters import AerialManipulatorParameters
+from drake_aerial.model.plant import make_plant
+from drake_aerial.planning.flatness_kernels import proposition1_constants
+from drake_aerial.systems.actuators import ActuatorConfig, Actuators
+from drake_aerial.systems.lag_compensator import lag_compensator
+
+
+class WrenchObserver(LeafSystem):
+    """First-order generalized-momentum observers on the controller's model, one tick
+    per control period.
+
+    .. pydrake_system::
+
+        name: WrenchObserver
+        input_ports:
+        - plant_state
+        - applied
+        output_ports:
+        - wrench_estimate
+
+    ``applied`` is the input (<F0, z1>, <F0, z1_perp>, tau0, tau_r) that the plant is
+    taken to receive: the output of `ActuatorModel` (the command through a model of the
+    compensator, delay and lag), not a measurement. ``wrench_estimate`` = (f_hat (3),
+    world frame, N; tau_hat (3 + n): base torque, base frame, and joint torques, N m),
+    the estimated external forces that the model does not explain, held between ticks;
+    tau_hat stays zero unless ``config.torque_observer``.
+    """
+
+    def __init__(self, *, controller_parameters: AerialManipulatorParameters,
+                 config: CompensationConfig, control_period: float):
+        super().__init__()
+        p = controller_parameters.validate()
+        n = p.n
+        self._n = n
+        self._config = config.validate(control_period)
+        self._shape = bool(config.torque_observer)
+        self._decomposition = DynamicsDecomposition(make_plant(p), n)
+        self._state = self.DeclareVectorInputPort("plant_state", 13 + 2 * n)
+        self._applied = self.DeclareVectorInputPort("applied", 5 + n)
+        self._constants = compensation_kernel.observer_constants(
+            self._decomposition.m, control_period, config.filter_gain(control_period),
+            p.z1, p.z1_perp, [0.0, 0.0, -p.gravity], config.limits(n))
+        self._geometry = proposition1_constants(p, TILT_MARGIN_MIN)
+        size = estimate_size(n)
+        self._size = size
+        self._estimate = self.DeclareDiscreteState(size)
+        self._memory = self.DeclareDiscreteState(
+            compensation_kernel.memory_size(n) - size)
+        # Dummy plant terms when the shape observer is off (the kernel does not read them).
+        self._no_terms = (np.zeros((6 + n, 6 + n)), np.zeros(6 + n), np.zeros(3),
+                          np.zeros((3, n)))
+        self.DeclareStateOutputPort("wrench_estimate", self._estimate)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(control_period, 0.0, self._tick)
+
+    def _tick(self, context, state):
+        x = self._state.Eval(context)
+        discrete = context.get_discrete_state()
+        memory = np.concatenate([discrete.value(self._estimate),
+                                 discrete.value(self._memory)])
+        terms = (self._decomposition.plant_terms_of_state(x) if self._shape
+                 else self._no_terms)
+        memory = compensation_kernel.observer_tick(
+            x, self._applied.Eval(context), memory, self._constants, self._geometry,
+            *terms, self._shape)
+        mutable = state.get_mutable_discrete_state()
+        mutable.set_value(self._estimate, memory[: self._size])
+        mutable.set_value(self._memory, memory[self._size:])
+
+
+class ActuatorModel(Diagram):
+    """The controller's model of the actuator chain: the lag compensator (when the
+    scenario has one), the delay and the lag, with the scenario's nominal values, started
+    at the trim. command -> applied.
+
+    .. pydrake_system::
+
+        name: ActuatorModel
+        input_ports:
+        - command
+        output_ports:
+        - applied
+    """
+
+    def __init__(self, *, actuators: ActuatorConfig, size: int, control_period: float,
+                 lead: float, pole: float, trim: np.ndarray):
+        super().__init__()
+        builder = DiagramBuilder()
+        chain = builder.AddNamedSystem("actuators", Actuators(
+            config=actuators, size=size, control_period=control_period, trim=trim))
+        if lead > 0:
+            compensator = builder.AddNamedSystem("lag_compensator", lag_compensator(
+                lead=lead, pole=pole, size=size, trim=trim))
+            builder.Connect(compensator.get_output_port(), chain.GetInputPort("command"))
+            builder.ExportInput(compensator.get_input_port(), "command")
+        else:
+            builder.ExportInput(chain.GetInputPort("command"), "command")
+        builder.ExportOutput(chain.GetOutputPort("applied"), "applied")
+        builder.BuildInto(self)
+        self.set_name("actuator_model")

@@ -1,0 +1,229 @@
+"""The compensation blocks (control.compensation): the momentum observers against the
+closed form on the free plant, the compiled tick against its readable definition, and
+everything off giving the paper's law exactly."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
+
+from drake_aerial.control import compensation_kernel
+from drake_aerial.control.compensation import (
+    CompensationConfig, com_known_force, com_residual, observer_step, shape_known_force,
+    shape_residual)
+from drake_aerial.dynamics.decomposition import DynamicsDecomposition
+from drake_aerial.math.so3 import TILT_MARGIN_MIN
+from drake_aerial.model.plant import StateLayout, add_plant_with_scene_graph, make_plant
+from drake_aerial.planning.flatness_kernels import proposition1_constants
+from drake_aerial.scenario import load_scenario
+from drake_aerial.simulation.diagram import build_diagram
+from drake_aerial.simulation.run import simulate
+from drake_aerial.systems.input_mapping import InputMapping
+from drake_aerial.systems.shape_controller import ShapeController
+from drake_aerial.systems.wrench_observer import WrenchObserver
+from tests.helpers import MODELS, random_rotation
+
+PERIOD = 1.0 / 1024.0
+
+
+def free_plant_run(parameters, wrench, time_constant, duration):
+    """The uncontrolled plant under gravity and a constant base-frame wrench (force and
+    torque at the base origin, joint torques), observed with a zero applied input.
+    Returns (times, estimates, states) at the observer's ticks."""
+    n = parameters.n
+    builder = DiagramBuilder()
+    plant, _ = add_plant_with_scene_graph(builder, parameters)
+    mapping = builder.AddSystem(InputMapping(plant=plant, parameters=parameters))
+    zero = builder.AddSystem(ConstantVectorSource(np.zeros(5 + n)))
+    disturbance = builder.AddSystem(ConstantVectorSource(np.asarray(wrench, float)))
+    builder.Connect(zero.get_output_port(), mapping.GetInputPort("u"))
+    builder.Connect(disturbance.get_output_port(), mapping.GetInputPort("disturbance"))
+    builder.Connect(plant.get_body_poses_output_port(), mapping.GetInputPort("body_poses"))
+    builder.Connect(mapping.GetOutputPort("applied_spatial_force"),
+                    plant.get_applied_spatial_force_input_port())
+    builder.Connect(mapping.GetOutputPort("actuation"), plant.get_actuation_input_port())
+    observer = builder.AddSystem(WrenchObserver(
+        controller_parameters=parameters, config=CompensationConfig(
+            force_observer=True, torque_observer=True, time_constant=time_constant,
+            force_limit=100.0, base_torque_limit=100.0, joint_torque_limit=100.0),
+        control_period=PERIOD))
+    builder.Connect(plant.get_state_output_port(), observer.GetInputPort("plant_state"))
+    builder.Connect(zero.get_output_port(), observer.GetInputPort("applied"))
+    estimates = LogVectorOutput(observer.GetOutputPort("wrench_estimate"), builder, PERIOD)
+    states = LogVectorOutput(plant.get_state_output_port(), builder, PERIOD)
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    q0 = StateLayout.make_q(random_rotation(np.random.default_rng(3)), [0.0, 0.0, 1.0],
+                            0.3 * np.ones(n))
+    plant.SetPositions(plant.GetMyMutableContextFromRoot(context), q0)
+    simulator.get_mutable_integrator().set_target_accuracy(1e-10)
+    simulator.AdvanceTo(duration)
+    log_e, log_x = estimates.FindLog(context), states.FindLog(context)
+    return log_e.sample_times(), log_e.data().T, log_x.data().T
+
+
+def expected_estimate(parameters, x, wrench):
+    """The closed form: the external force on the COM, R0 f_B (world), and its shape
+    system's share S_E^T f_B + (tau_B, tau_joints) at the state x."""
+    n = parameters.n
+    decomposition = DynamicsDecomposition(make_plant(parameters), n)
+    d = decomposition.evaluate(x[: 7 + n], x[7 + n:])
+    f_B = np.asarray(wrench[:3])
+    return np.concatenate([d.R_WB @ f_B, d.S_E.T @ f_B + np.asarray(wrench[3:])])
+
+
+@pytest.mark.parametrize("model", ["paper", "three_joint"])
+def test_a_constant_wrench_on_the_free_plant_is_estimated_within_1_percent(model):
+    """After five time constants the first-order observer is within exp(-5) = 0.7 % of
+    the constant external wrench (plus its lag behind the slowly turning frame); the
+    model's gravity, the free fall's, is not part of the estimate."""
+    parameters = MODELS[model]()
+    n = parameters.n
+    # Small enough that the free plant's configuration (hence the wrench's share on the
+    # shape system) changes slowly over the test: the observer's lag behind a moving
+    # target stays well below the 0.7 % of its own transient.
+    wrench = np.concatenate([[0.15, -0.1, 0.2], [0.005, -0.004, 0.003], 0.002 * np.ones(n)])
+    T = 0.01
+    times, estimates, states = free_plant_run(parameters, wrench, T, 5 * T + 2 * PERIOD)
+    k = int(np.searchsorted(times, 5 * T + PERIOD))
+    expected = expected_estimate(parameters, states[k], wrench)
+    # the COM force and the shape system's generalized force, each relative to its size
+    for part in (slice(0, 3), slice(3, 6 + n)):
+        error = np.linalg.norm(estimates[k, part] - expected[part])
+        assert error <= 0.01 * np.linalg.norm(expected[part]), (part, error)
+    # one time constant in, the closed form exp(-1) of the error is still there
+    k1 = int(np.searchsorted(times, T + PERIOD))
+    first = expected_estimate(parameters, states[k1], wrench)
+    remaining = np.linalg.norm(estimates[k1, :3] - first[:3]) / np.linalg.norm(first[:3])
+    assert remaining == pytest.approx(np.exp(-1.0), abs=0.03)
+
+
+def test_the_compiled_tick_is_the_readable_definition():
+    rng = np.random.default_rng(11)
+    parameters = MODELS["three_joint"]()
+    n = parameters.n
+    size = 3 + n
+    config = CompensationConfig(force_observer=True, torque_observer=True)
+    decomposition = DynamicsDecomposition(make_plant(parameters), n)
+    alpha = config.filter_gain(PERIOD)
+    limits = config.limits(n)
+    g_W = np.array([0.0, 0.0, -parameters.gravity])
+    constants = compensation_kernel.observer_constants(
+        decomposition.m, PERIOD, alpha, parameters.z1, parameters.z1_perp, g_W, limits)
+    geometry = proposition1_constants(parameters, TILT_MARGIN_MIN)
+    memory = np.zeros(compensation_kernel.memory_size(n))
+    previous = None
+    for _ in range(3):
+        q = StateLayout.make_q(random_rotation(rng), rng.normal(size=3), rng.normal(size=n))
+        x = np.concatenate([q, 0.3 * rng.normal(size=6 + n)])
+        applied = rng.normal(size=5 + n)
+        memory = compensation_kernel.observer_tick(
+            x, applied, memory, constants, geometry,
+            *decomposition.plant_terms_of_state(x), True)
+        d = decomposition.evaluate(x[: 7 + n], x[7 + n:])
+        v_com = decomposition.com_state(x[: 7 + n], x[7 + n:])[1]
+        known_com = com_known_force(decomposition.m, d.R_WB, applied, parameters.z1,
+                                    parameters.z1_perp, g_W)
+        known_shape = shape_known_force(d.S_E, d.C_mu, applied, parameters.z1,
+                                        parameters.z1_perp)
+        if previous is not None:
+            estimate, v_prev, k_com, M_prev, mu_prev, k_shape = previous
+            raw = np.concatenate([
+                com_residual(decomposition.m, v_com, v_prev, k_com, PERIOD),
+                shape_residual(M_prev, d.mu, mu_prev, k_shape, PERIOD)])
+            expected = observer_step(estimate, raw, alpha, limits)
+        else:
+            expected = np.zeros(6 + n)   # the first tick only records
+        np.testing.assert_allclose(memory[: 6 + n], expected, rtol=1e-9, atol=1e-9)
+        previous = (expected, v_com, known_com, d.M, d.mu, known_shape)
+    assert size == memory[6 + n + 6: 6 + n + 6 + size].size
+
+
+def _short(name, text=""):
+    return load_scenario(scenario_name=name, scenario_text="{duration: 0.3, "
+                         "metrics_window_start: 0.1%s}" % text)
+
+
+def _logs(scenario):
+    result = simulate(scenario)
+    # name -> (times, data): one array of both
+    return {name: np.column_stack([value[0], value[1]])
+            for name, value in result.logs.items()}
+
+
+def test_everything_off_is_the_papers_diagram_and_run_bit_for_bit():
+    """A `compensation:` section with both observers off builds the same systems and
+    gives the same run, to the last bit, as no section at all."""
+    plain = _short("paper")
+    off = _short("paper", ", compensation: {force_observer: false, torque_observer: false,"
+                          " time_constant: 0.2}")
+    names = [s.get_name() for s in build_diagram(plain).diagram.GetSystems()]
+    assert names == [s.get_name() for s in build_diagram(off).diagram.GetSystems()]
+    assert "wrench_observer" not in names and "actuator_model" not in names
+    a, b = _logs(plain), _logs(off)
+    assert a.keys() == b.keys()
+    for name in a:
+        assert np.array_equal(a[name], b[name]), name
+
+
+def test_the_compensated_diagram_has_its_named_blocks_and_changes_the_run():
+    closed_loop = build_diagram(_short("paper_compensated"))
+    names = [s.get_name() for s in closed_loop.diagram.GetSystems()]
+    assert "wrench_observer" in names and "actuator_model" in names
+    on = _logs(_short("paper_compensated"))
+    off = _logs(_short("paper_compensated", ", compensation: {force_observer: false, "
+                                            "torque_observer: false}"))
+    assert not np.array_equal(on["command"], off["command"])
+    assert np.any(on["wrench_estimate"] != 0.0)
+
+
+def test_the_shape_law_cancels_the_estimate():
+    """With a wrench estimate (f_hat, tau_hat) the shape law's torques move by -tau_hat
+    and its force satisfies R0,d F0 = F_d - m g - f_hat: with f_hat = -delta m g the
+    command is that of a model heavier by delta m in its weight."""
+    scenario = _short("paper_compensated")
+    closed_loop = build_diagram(scenario)
+    context = closed_loop.diagram.CreateDefaultContext()
+    shape = closed_loop.controller.shape
+    shape_context = shape.GetMyContextFromRoot(context)
+    inputs = {name: shape.GetInputPort(name).Eval(shape_context)
+              for name in ("plant_state", "y2_derivatives", "F_d_derivatives")}
+    n = closed_loop.parameters.n
+    parameters = closed_loop.controller_parameters
+
+    def command(compensated, estimate=None, weight_scale=1.0):
+        p = parameters
+        if weight_scale != 1.0:   # a model whose weight (only) is scaled: via gravity
+            p = dataclasses.replace(parameters, gravity=parameters.gravity * weight_scale)
+        law = ShapeController(controller_parameters=p, config=scenario.controller,
+                              initial_phi=float(shape_context.get_discrete_state(2)
+                                                .value()[4]), compensated=compensated)
+        law_context = law.CreateDefaultContext()
+        law_context.SetDiscreteState(2, shape_context.get_discrete_state(2).value())
+        for name, value in inputs.items():
+            law.GetInputPort(name).FixValue(law_context, value)
+        if compensated:
+            law.GetInputPort("wrench_estimate").FixValue(law_context, estimate)
+        return law.Evaluate(law_context).command
+
+    plain = command(False)
+    np.testing.assert_array_equal(command(True, np.zeros(6 + n)), plain)
+    tau_hat = np.array([0.1, -0.2, 0.05, 0.03, -0.01])
+    np.testing.assert_allclose(command(True, np.concatenate([np.zeros(3), tau_hat])),
+                               np.concatenate([plain[:2], plain[2:] - tau_hat]),
+                               atol=1e-12)
+    m_g = parameters.total_mass * parameters.gravity
+    f_hat = np.array([0.0, 0.0, -0.1 * m_g])
+    np.testing.assert_allclose(command(True, np.concatenate([f_hat, np.zeros(3 + n)])),
+                               command(False, weight_scale=1.1), rtol=1e-12, atol=1e-12)
+
+
+def test_bad_settings_name_the_field():
+    with pytest.raises(ValueError, match="compensation.time_constant"):
+        _short("paper", ", compensation: {force_observer: true, time_constant: 0.001}")
+    with pytest.raises(ValueError, match="compensation.force_limit"):
+        _short("paper", ", compensation: {force_observer: true, force_limit: -1.0}")
