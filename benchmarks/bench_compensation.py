@@ -5,13 +5,14 @@
 In one process, interleaved (so that the shared machine's load falls on both alike):
 `runs` runs of `paper` and `runs` runs of `paper_compensated` (the same scenario with the
 momentum observers, the actuator model and the integrals off), after one warm-up run of
-each; prints the medians (min-max) of the wall time, their ratio, the integrator's steps
+each; prints the medians (min-max) of the wall and CPU time, their ratios, the integrator's steps
 and derivative evaluations, and writes them to a JSON file.
 """
 
 import argparse
 import json
 import statistics
+import time
 from pathlib import Path
 
 from drake_aerial.scenario import load_scenario
@@ -22,9 +23,11 @@ SCENARIOS = ("paper", "paper_compensated")
 
 def _run(name, duration):
     scenario = load_scenario(scenario_name=name, scenario_text=f"{{duration: {duration}}}")
+    start = time.process_time()
     result = simulate(scenario)
+    cpu = time.process_time() - start
     integrator = result.simulator.get_integrator()
-    return {"wall": result.wall_time, "steps": integrator.get_num_steps_taken(),
+    return {"wall": result.wall_time, "cpu": cpu, "steps": integrator.get_num_steps_taken(),
             "derivatives": integrator.get_num_derivative_evaluations()}
 
 
@@ -44,16 +47,22 @@ def main():
     summary = {}
     for name, values in runs.items():
         walls = [v["wall"] for v in values]
+        cpus = [v["cpu"] for v in values]
         summary[name] = {"wall_median_s": statistics.median(walls), "wall_min_s": min(walls),
-                         "wall_max_s": max(walls), "steps": values[0]["steps"],
+                         "wall_max_s": max(walls), "cpu_median_s": statistics.median(cpus),
+                         "cpu_min_s": min(cpus), "cpu_max_s": max(cpus), "steps": values[0]["steps"],
                          "derivative_evaluations": values[0]["derivatives"]}
         print(f"{name:18s} wall {summary[name]['wall_median_s']:.2f} s "
-              f"({min(walls):.2f}-{max(walls):.2f}), {values[0]['steps']} steps, "
+              f"({min(walls):.2f}-{max(walls):.2f}), CPU {summary[name]['cpu_median_s']:.2f} s "
+              f"({min(cpus):.2f}-{max(cpus):.2f}), {values[0]['steps']} steps, "
               f"{values[0]['derivatives']} derivative evaluations")
     ratio = summary["paper_compensated"]["wall_median_s"] / summary["paper"]["wall_median_s"]
     summary["ratio_compensated_over_paper"] = ratio
+    cpu_ratio = (summary["paper_compensated"]["cpu_median_s"]
+                 / summary["paper"]["cpu_median_s"])
+    summary["cpu_ratio_compensated_over_paper"] = cpu_ratio
     summary["runs"], summary["duration_s"] = args.runs, args.duration
-    print(f"paper_compensated / paper (medians): {ratio:.3f}")
+    print(f"paper_compensated / paper (medians): wall {ratio:.3f}, CPU {cpu_ratio:.3f}")
     args.out.write_text(json.dumps(summary, indent=2) + "\n")
 
 
