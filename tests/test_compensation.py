@@ -22,6 +22,7 @@ from drake_aerial.scenario import load_scenario
 from drake_aerial.simulation.diagram import build_diagram
 from drake_aerial.simulation.run import simulate
 from drake_aerial.systems.input_mapping import InputMapping
+from drake_aerial.systems.locked_controller import LockedController
 from drake_aerial.systems.shape_controller import ShapeController
 from drake_aerial.systems.wrench_observer import WrenchObserver
 from tests.helpers import MODELS, random_rotation
@@ -227,3 +228,35 @@ def test_bad_settings_name_the_field():
         _short("paper", ", compensation: {force_observer: true, time_constant: 0.001}")
     with pytest.raises(ValueError, match="compensation.force_limit"):
         _short("paper", ", compensation: {force_observer: true, force_limit: -1.0}")
+
+
+def test_the_locked_law_takes_the_estimate_as_weight():
+    """(39)'s derivatives with f_hat = -delta m g are those of a model of delta m more
+    weight (in the base force and in the closed-loop COM acceleration)."""
+    scenario = _short("paper_compensated")
+    closed_loop = build_diagram(scenario)
+    context = closed_loop.diagram.CreateDefaultContext()
+    locked = closed_loop.controller.locked
+    locked_context = locked.GetMyContextFromRoot(context)
+    inputs = {name: locked.GetInputPort(name).Eval(locked_context)
+              for name in ("plant_state", "y2_derivatives")}
+    parameters = closed_loop.controller_parameters
+    n = parameters.n
+
+    def force(compensated, estimate=None, weight_scale=1.0):
+        p = dataclasses.replace(parameters, gravity=parameters.gravity * weight_scale)
+        law = LockedController(controller_parameters=p, config=scenario.controller,
+                               compensated=compensated)
+        law_context = law.CreateDefaultContext()
+        for name, value in inputs.items():
+            law.GetInputPort(name).FixValue(law_context, value)
+        if compensated:
+            law.GetInputPort("wrench_estimate").FixValue(law_context, estimate)
+        return law.GetOutputPort("F_d_derivatives").Eval(law_context)
+
+    np.testing.assert_array_equal(force(True, np.zeros(6 + n)), force(False))
+    f_hat = np.array([0.0, 0.0, -0.1 * parameters.total_mass * parameters.gravity])
+    heavier = force(False, weight_scale=1.1)
+    assert not np.allclose(heavier, force(False))
+    np.testing.assert_allclose(force(True, np.concatenate([f_hat, np.zeros(3 + n)])),
+                               heavier, rtol=1e-12, atol=1e-12)
