@@ -182,17 +182,25 @@ def test_the_compensated_diagram_has_its_named_blocks_and_changes_the_run():
     assert np.any(on["wrench_estimate"] != 0.0)
 
 
+def _law_at_start(law: str, ports):
+    """(scenario, closed loop, the law's context, {port: value}, the root context that
+    owns it) of `paper_compensated`'s ``law`` ("locked" or "shape") in the diagram's
+    default context."""
+    scenario = _short("paper_compensated")
+    closed_loop = build_diagram(scenario)
+    system = getattr(closed_loop.controller, law)
+    root = closed_loop.diagram.CreateDefaultContext()
+    context = system.GetMyContextFromRoot(root)
+    inputs = {name: system.GetInputPort(name).Eval(context) for name in ports}
+    return scenario, closed_loop, context, inputs, root
+
+
 def test_the_shape_law_cancels_the_estimate():
     """With a wrench estimate (f_hat, tau_hat) the shape law's torques move by -tau_hat
     and its force satisfies R0,d F0 = F_d - m g - f_hat: with f_hat = -delta m g the
     command is that of a model heavier by delta m in its weight."""
-    scenario = _short("paper_compensated")
-    closed_loop = build_diagram(scenario)
-    context = closed_loop.diagram.CreateDefaultContext()
-    shape = closed_loop.controller.shape
-    shape_context = shape.GetMyContextFromRoot(context)
-    inputs = {name: shape.GetInputPort(name).Eval(shape_context)
-              for name in ("plant_state", "y2_derivatives", "F_d_derivatives")}
+    scenario, closed_loop, shape_context, inputs, _root = _law_at_start(
+        "shape", ("plant_state", "y2_derivatives", "F_d_derivatives"))
     n = closed_loop.parameters.n
     parameters = closed_loop.controller_parameters
 
@@ -233,13 +241,8 @@ def test_bad_settings_name_the_field():
 def test_the_locked_law_takes_the_estimate_as_weight():
     """(39)'s derivatives with f_hat = -delta m g are those of a model of delta m more
     weight (in the base force and in the closed-loop COM acceleration)."""
-    scenario = _short("paper_compensated")
-    closed_loop = build_diagram(scenario)
-    context = closed_loop.diagram.CreateDefaultContext()
-    locked = closed_loop.controller.locked
-    locked_context = locked.GetMyContextFromRoot(context)
-    inputs = {name: locked.GetInputPort(name).Eval(locked_context)
-              for name in ("plant_state", "y2_derivatives")}
+    scenario, closed_loop, _, inputs, _root = _law_at_start(
+        "locked", ("plant_state", "y2_derivatives"))
     parameters = closed_loop.controller_parameters
     n = parameters.n
 
