@@ -207,6 +207,13 @@ def theorem1(y2, n, m, z1, z1_perp, gravity_force, phi_branch, margin_min):
 
 
 @njit(**_OPTIONS)
+def _arm_constants(constants, n):
+    """(joint axes, lengths, masses, total mass, z1) of `proposition1_constants`."""
+    return (constants[: 3 * n].reshape(n, 3), constants[3 * n: 4 * n],
+            constants[4 * n: 5 * n], constants[5 * n], constants[5 * n + 1: 5 * n + 4])
+
+
+@njit(**_OPTIONS)
 def com_state(x, constants):
     """The system COM and its velocity in the world at the plant state x = (q, v) (Drake's
     layout: base quaternion, base origin, joints; w_WB_W, v_WB_W, joint rates), from the
@@ -214,10 +221,7 @@ def com_state(x, constants):
     R1 = R_WB exp(r1 hat(z1)) (the base COM is at joint 1). Checked against
     MultibodyPlant in tests/test_kernels.py."""
     n = (x.shape[0] - 13) // 2
-    axes = constants[: 3 * n].reshape(n, 3)
-    lengths, masses = constants[3 * n: 4 * n], constants[4 * n: 5 * n]
-    total_mass = constants[5 * n]
-    z1 = constants[5 * n + 1: 5 * n + 4]
+    axes, lengths, masses, total_mass, z1 = _arm_constants(constants, n)
     q, v = x[: 7 + n], x[7 + n:]
     R_WB = rotation_from_quaternion(q[0:4])
     r_rest = np.zeros((2, n - 1))   # the series of r2..rn to order 1
@@ -253,10 +257,7 @@ def com_and_jacobian(x, constants):
     columns are the first-order series of p_com along each joint rate. Checked against
     MultibodyPlant in tests/test_kernels.py."""
     n = (x.shape[0] - 13) // 2
-    axes = constants[: 3 * n].reshape(n, 3)
-    lengths, masses = constants[3 * n: 4 * n], constants[4 * n: 5 * n]
-    total_mass = constants[5 * n]
-    z1 = constants[5 * n + 1: 5 * n + 4]
+    axes, lengths, masses, total_mass, z1 = _arm_constants(constants, n)
     R_WB = rotation_from_quaternion(x[0:4])
     E1 = rotation_about_axis(z1, np.array([x[7]]))[0]   # exp(r1 hat(z1))
     r_rest = np.zeros((2, n - 1))   # r2..rn, with a unit rate along one joint at a time
