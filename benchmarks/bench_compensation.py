@@ -50,7 +50,8 @@ def main():
         cpus = [v["cpu"] for v in values]
         summary[name] = {"wall_median_s": statistics.median(walls), "wall_min_s": min(walls),
                          "wall_max_s": max(walls), "cpu_median_s": statistics.median(cpus),
-                         "cpu_min_s": min(cpus), "cpu_max_s": max(cpus), "steps": values[0]["steps"],
+                         "cpu_min_s": min(cpus), "cpu_max_s": max(cpus),
+                         "steps": values[0]["steps"],
                          "derivative_evaluations": values[0]["derivatives"]}
         print(f"{name:18s} wall {summary[name]['wall_median_s']:.2f} s "
               f"({min(walls):.2f}-{max(walls):.2f}), CPU {summary[name]['cpu_median_s']:.2f} s "

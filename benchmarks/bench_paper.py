@@ -29,7 +29,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-from pydrake.common import RandomGenerator
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import (
@@ -151,7 +150,6 @@ def _floor_run(scenario, paper_result):
     simulator = Simulator(diagram)
     ApplySimulatorConfig(copy.copy(scenario.simulator_config), simulator)
     context = simulator.get_mutable_context()
-    diagram.SetRandomContext(context, RandomGenerator(scenario.random_seed))
     plant_context = plant.GetMyMutableContextFromRoot(context)
     plant.SetPositions(plant_context, q0)
     plant.SetVelocities(plant_context, v0)

@@ -144,7 +144,6 @@ def locked_tick(x, y2, integral, constants, geometry):
 def integral_step(x, y2, integral, constants, geometry, period):
     """(the integral's rate, the integral one control period on, clamped) at the state x:
     the integral of the locked law (locked.integral_rate, clamp_integral)."""
-    n = (x.shape[0] - 13) // 2
     p, _ = com_state(x, geometry)
     p_e = p - y2[0:3]
     c = constants

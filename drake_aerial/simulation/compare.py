@@ -7,7 +7,6 @@ the EE position and attitude errors and the base attitude of both, side by side.
 from __future__ import annotations
 
 import json
-import math
 import time as wallclock
 from pathlib import Path
 
@@ -20,6 +19,7 @@ from drake_aerial.quadrotor.diagram import build_quadrotor_diagram
 from drake_aerial.scenario import Scenario
 from drake_aerial.simulation.compare_figures import FIGURES, PLATFORMS, write_compare_figures
 from drake_aerial.simulation.diagram import build_diagram
+from drake_aerial.simulation.outputs import finite_or_null
 from drake_aerial.simulation.run import make_simulator
 
 
@@ -114,18 +114,10 @@ def write_compare(results: dict, scenario: Scenario, out_dir: Path) -> tuple[lis
                 "seed": int(scenario.random_seed), "platforms": values}
     json_path, table_path = out_dir / "compare.json", out_dir / "compare.md"
     with atomic_path(json_path) as tmp, open(tmp, "w") as f:
-        json.dump(_strict(document), f, indent=2, sort_keys=True)
+        json.dump(finite_or_null(document), f, indent=2, sort_keys=True, allow_nan=False)
         f.write("\n")
     with atomic_path(table_path) as tmp, open(tmp, "w") as f:
         f.write(f"EE errors over [{window:g}, {scenario.duration:g}] s, seed "
                 f"{scenario.random_seed}\n\n{compare_table(values)}\n")
     return [json_path, table_path] + write_compare_figures(results, out_dir), values
 
-
-def _strict(value):
-    """NaN and infinity as null (strict JSON)."""
-    if isinstance(value, dict):
-        return {k: _strict(v) for k, v in value.items()}
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value

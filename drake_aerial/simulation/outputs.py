@@ -156,7 +156,7 @@ def metrics(result: SimulationResult, series: dict) -> dict:
     unavailable = {} if window.any() else {key: _empty_window(result) for key in WINDOW_KEYS}
     if "unavailable" in values["condition_28"]:
         unavailable["condition_28"] = values["condition_28"].pop("unavailable")
-    values = _finite(values, unavailable)
+    values = finite_or_null(values, unavailable)
     values["unavailable"] = unavailable
     return values
 
@@ -166,15 +166,16 @@ WINDOW_KEYS = ("ee_position_error_rms_m", "ee_attitude_error_rms_rad",
                "ee_position_error_max_m", "ee_attitude_error_max_rad")
 
 
-def _finite(value, unavailable: dict, key: str = ""):
-    """``value`` with every non-finite float replaced by None, noted in ``unavailable``
-    under its top-level key (JSON has no NaN or infinity)."""
+def finite_or_null(value, unavailable: dict | None = None, key: str = ""):
+    """``value`` with every non-finite float replaced by None (JSON has no NaN or
+    infinity), noted in ``unavailable`` (when given) under its top-level key."""
     if isinstance(value, dict):
-        return {k: _finite(v, unavailable, key or k) for k, v in value.items()}
+        return {k: finite_or_null(v, unavailable, key or k) for k, v in value.items()}
     if isinstance(value, list):
-        return [_finite(v, unavailable, key) for v in value]
+        return [finite_or_null(v, unavailable, key) for v in value]
     if isinstance(value, float) and not math.isfinite(value):
-        unavailable.setdefault(key, f"not finite ({value}): the run diverged")
+        if unavailable is not None:
+            unavailable.setdefault(key, f"not finite ({value}): the run diverged")
         return None
     return value
 
