@@ -26,6 +26,8 @@ from drake_aerial.model.plant import shipped_model_url
 from drake_aerial.model.uncertainty import UncertaintyConfig
 from drake_aerial.systems.actuators import ActuatorConfig
 from drake_aerial.systems.disturbance import DisturbanceConfig
+from drake_aerial.planning.drake_trajectories import (
+    DrakePoseTrajectory, DrakeTrajectory, as_joint_references, as_pose_trajectory)
 from drake_aerial.planning.trajectories import (
     JointReference, ScrewTrajectory, WaypointTrajectory)
 from drake_aerial.validation import check_fields, check_positive
@@ -44,8 +46,10 @@ class Scenario:
     model: str = "paper"
     # A model of your own, replacing `model` when given (parsed from generated SDFormat).
     custom_model: typing.Optional[AerialManipulatorParameters] = None
-    # The desired end-effector pose h_t,d(t): !ScrewTrajectory or !WaypointTrajectory.
-    trajectory: typing.Union[ScrewTrajectory, WaypointTrajectory] = field(
+    # The desired end-effector pose h_t,d(t): !ScrewTrajectory, !WaypointTrajectory or
+    # !DrakeTrajectory (knots made into Drake trajectories). From Python, any Drake pose
+    # trajectory can be given to build_diagram / compute_plan instead.
+    trajectory: typing.Union[ScrewTrajectory, WaypointTrajectory, DrakeTrajectory] = field(
         default_factory=ScrewTrajectory)
     # References r2,d..rn,d (rad): one per joint after the first, or one for all of them.
     joint_references: list[JointReference] = field(
@@ -112,6 +116,22 @@ class Scenario:
         if len(self.joint_references) == 1:
             return list(self.joint_references) * (n - 1)
         return list(self.joint_references)
+
+    def flat_output(self, trajectory=None, joint_references=None) -> tuple:
+        """The pose trajectory and the n - 1 joint references to track, checked: the
+        scenario's own, or the given ones (any Drake pose trajectory, e.g. a PiecewisePose,
+        and JointReference or Drake Trajectory references)."""
+        n = self.parameters().n
+        pose = as_pose_trajectory(self.trajectory if trajectory is None else trajectory)
+        pose.validate()
+        if isinstance(pose, DrakePoseTrajectory):
+            pose.check_run(self.duration)
+        joints = as_joint_references(self.joint_reference_list(n) if joint_references is None
+                                     else joint_references, n - 1)
+        for joint in joints:
+            if hasattr(joint, "validate"):
+                joint.validate()
+        return pose, joints
 
     def validate(self) -> "Scenario":
         """Raises ValueError naming the first bad field; numpy scalars and arrays are

@@ -49,8 +49,10 @@ def sample_times(duration: float, time_step: float) -> np.ndarray:
     return time_step * np.arange(count + 1)
 
 
-def compute_plan(scenario: Scenario, *, time_step: float | None = None) -> Plan:
-    """The reference at every sample; raises SingularConfigurationError at a singularity."""
+def compute_plan(scenario: Scenario, *, time_step: float | None = None, trajectory=None,
+                 joint_references=None) -> Plan:
+    """The reference at every sample; raises SingularConfigurationError at a singularity.
+    ``trajectory`` and ``joint_references`` replace the scenario's (Scenario.flat_output)."""
     parameters = scenario.parameters()
     n = parameters.n
     times = sample_times(scenario.duration,
@@ -60,9 +62,9 @@ def compute_plan(scenario: Scenario, *, time_step: float | None = None) -> Plan:
     r1a_branch, phi_branch = initial_branches(
         parameters, scenario.initial_rotation(), scenario.initial_joints)
     rows, previous_quaternion, previous_net_force = [], None, None
-    references = scenario.joint_reference_list(n)
+    pose_trajectory, references = scenario.flat_output(trajectory, joint_references)
     for t in times:
-        flat = evaluate_flat_output(scenario.trajectory, references, t)
+        flat = evaluate_flat_output(pose_trajectory, references, t)
         reference = flatness_inverse(parameters, flat, r1a_branch=r1a_branch,
                                      phi_branch=phi_branch)
         r1a_branch, phi_branch = float(reference.r1a.value), float(reference.phi.value)

@@ -71,11 +71,11 @@ def build_quadrotor_diagram(scenario: Scenario,
         raise ValueError("the quadrotor baseline starts level: initial_base_rpy must leave "
                          "no weight along joint 1's axis")
     trim[0] = 0.0
-    joints = scenario.joint_reference_list(parameters.n)
+    pose_trajectory, joints = scenario.flat_output()
     source = builder.AddNamedSystem("flat_output_trajectory", FlatOutputTrajectorySource(
-        pose_trajectory=scenario.trajectory, joint_references=joints))
+        pose_trajectory=pose_trajectory, joint_references=joints))
     reference = builder.AddNamedSystem("quadrotor_reference", QuadrotorReferenceSource(
-        parameters=controller_parameters, pose_trajectory=scenario.trajectory,
+        parameters=controller_parameters, pose_trajectory=pose_trajectory,
         joint_references=joints, iterations=quadrotor.reference_iterations,
         initial_theta=float(np.sum(scenario.initial_joints))))
     controller = builder.AddNamedSystem("geometric_controller", GeometricController(

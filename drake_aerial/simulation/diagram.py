@@ -216,15 +216,19 @@ class ClosedLoop:
                                  self.initial_state[1])
 
 
-def build_diagram(scenario: Scenario, *, meshcat=None) -> ClosedLoop:
+def build_diagram(scenario: Scenario, *, meshcat=None, trajectory=None,
+                  joint_references=None) -> ClosedLoop:
     """One runner, hardware_sim style: every block named, a continuous plant with its
     SceneGraph, and a default context at the scenario's start. With a ``meshcat``
-    (pydrake.geometry.Meshcat), the run is drawn there (``ClosedLoop.visualization``)."""
+    (pydrake.geometry.Meshcat), the run is drawn there (``ClosedLoop.visualization``).
+    ``trajectory`` (e.g. a Drake PiecewisePose) and ``joint_references`` (JointReference
+    or Drake Trajectory entries) replace the scenario's own (Scenario.flat_output)."""
     if not isinstance(scenario, Scenario):
         raise TypeError(f"build_diagram needs a Scenario (see load_scenario), got "
                         f"{type(scenario).__name__}")
     scenario.validate()
     parameters = scenario.parameters()
+    pose_trajectory, references = scenario.flat_output(trajectory, joint_references)
     # The controller's model: every mass and principal inertia scaled (seeded).
     factors = inertial_factors(scenario.uncertainty, parameters, scenario.random_seed)
     controller_parameters = parameters.scaled(factors)
@@ -235,8 +239,7 @@ def build_diagram(scenario: Scenario, *, meshcat=None) -> ClosedLoop:
     plant.SetDefaultPositions(q0)
     trim = hover_trim(controller_parameters, q0)
     source = builder.AddNamedSystem("flat_output_trajectory", FlatOutputTrajectorySource(
-        pose_trajectory=scenario.trajectory,
-        joint_references=scenario.joint_reference_list(parameters.n)))
+        pose_trajectory=pose_trajectory, joint_references=references))
     # r1a,d and phi start on the branches nearest the actual configuration.
     r1a0, phi0 = initial_branches(parameters, scenario.initial_rotation(),
                                   scenario.initial_joints)
@@ -263,7 +266,8 @@ def build_diagram(scenario: Scenario, *, meshcat=None) -> ClosedLoop:
         from drake_aerial.visualization.scene import add_visualization
         visualization = add_visualization(builder, meshcat=meshcat, plant=plant,
                                           scene_graph=scene_graph, source=source,
-                                          scenario=scenario)
+                                          pose_trajectory=pose_trajectory,
+                                          duration=scenario.duration)
     # Loggers of everything the figures and metrics need.
     period = scenario.log_period
     logged = {

@@ -9,6 +9,7 @@ from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer
 
 from drake_aerial.math.so3 import log_so3
 from drake_aerial.planning import trajectory_kernels
+from drake_aerial.planning.drake_trajectories import as_joint_references, as_pose_trajectory
 from drake_aerial.planning.trajectories import (
     FLAT_ORDER, FlatOutput, JointReference, ScrewTrajectory, WaypointTrajectory,
     evaluate_flat_output)
@@ -34,13 +35,19 @@ class FlatOutputTrajectorySource(Diagram):
     a PackedFlatOutput: one compiled call per time) computes ``y1_derivatives`` and
     Drake's Demultiplexer (``split``) cuts it apart: one Python callback per time, not
     one per port.
+
+    ``pose_trajectory``: a shipped family (`ScrewTrajectory`, `WaypointTrajectory`,
+    `DrakeTrajectory`), a Drake `PiecewisePose` or a `DrakePoseTrajectory` (a position
+    trajectory with a rotation trajectory). ``joint_references``: `JointReference` or 1 x 1
+    Drake `Trajectory` entries, or one (n - 1) x 1 `Trajectory`.
     """
 
-    def __init__(self, *, pose_trajectory, joint_references: list[JointReference]):
+    def __init__(self, *, pose_trajectory, joint_references):
         super().__init__()
-        pose_trajectory.validate()
+        pose_trajectory = as_pose_trajectory(pose_trajectory).validate()
         self._pose = pose_trajectory
-        self._joints = list(joint_references)
+        self._joints = [j.validate() if hasattr(j, "validate") else j
+                        for j in as_joint_references(joint_references)]
         n_rest = len(self._joints)
         builder = DiagramBuilder()
         packed = builder.AddNamedSystem("flat_output", PackedFlatOutput(
@@ -74,7 +81,7 @@ class PackedFlatOutput(LeafSystem):
         - y1_derivatives
     """
 
-    def __init__(self, *, pose_trajectory, joint_references: list[JointReference]):
+    def __init__(self, *, pose_trajectory, joint_references: list):
         super().__init__()
         self._compiled = compiled_flat_output(pose_trajectory, list(joint_references))
         self.DeclareVectorOutputPort("y1_derivatives", (12 + len(joint_references)) * _K,
@@ -84,9 +91,12 @@ class PackedFlatOutput(LeafSystem):
         output.SetFromVector(self._compiled(context.get_time()))
 
 
-def compiled_flat_output(pose_trajectory, joints: list[JointReference]):
+def compiled_flat_output(pose_trajectory, joints: list):
     """t -> the packed ports [R_WE, p_WE, r2..rn] (derivatives 0..FLAT_ORDER) as one
-    compiled call (`trajectory_kernels`) for the given trajectory."""
+    compiled call (`trajectory_kernels`) for the shipped parametric families; any other
+    trajectory (a Drake one) through its readable jets."""
+    if not all(isinstance(j, JointReference) for j in joints):
+        return lambda t: _packed(evaluate_flat_output(pose_trajectory, joints, t))
     joint_parameters = np.array([[j.value, j.amplitude, j.frequency, j.phase]
                                  for j in joints], float).reshape(len(joints), 4)
     if isinstance(pose_trajectory, ScrewTrajectory):

@@ -171,7 +171,7 @@ def reference_path(pose_trajectory, duration: float) -> np.ndarray:
 
 
 def add_visualization(builder, *, meshcat: Meshcat, plant, scene_graph, source,
-                      scenario) -> Visualization:
+                      pose_trajectory, duration: float) -> Visualization:
     """A MeshcatVisualizer of the illustration geometry and the end-effector paths,
     named ``meshcat_visualizer`` and ``end_effector_paths``."""
     params = MeshcatVisualizerParams(publish_period=PUBLISH_PERIOD)
@@ -179,7 +179,7 @@ def add_visualization(builder, *, meshcat: Meshcat, plant, scene_graph, source,
     visualizer.set_name("meshcat_visualizer")
     paths = builder.AddNamedSystem("end_effector_paths", EndEffectorPaths(
         meshcat=meshcat, plant=plant,
-        reference_path=reference_path(scenario.trajectory, scenario.duration)))
+        reference_path=reference_path(pose_trajectory, duration)))
     builder.Connect(plant.get_body_poses_output_port(), paths.GetInputPort("body_poses"))
     for name in ("R_WE_derivatives", "p_WE_derivatives"):
         builder.Connect(source.GetOutputPort(name), paths.GetInputPort(name))

@@ -1,0 +1,518 @@
+"""Drake trajectories as the flat output: the end-effector pose from a `PiecewisePose`
+(or a position `Trajectory` with a rotation trajectory) and the joint references from
+`Trajectory` objects, with derivatives 0..4 taken from the trajectories themselves.
+
+Continuity (docs/design.md §11): order k of y1 feeds the reference the paper builds from
+it: the COM acceleration and so the base force and attitude (k = 2), the desired base
+rate (k = 3) and the feed-forward torques (k = 4). At a knot where the trajectory is only
+C^j, derivatives j + 1 .. 4 step: the matching references step, and the impulse the next
+order would carry is missing. `DrakePoseTrajectory` refuses a knot below `min_continuity`
+(default 2: a continuous base force and attitude) with an error naming the knot.
+
+`DrakeTrajectory` is the scenario form (``!DrakeTrajectory``): knots, with optional
+derivatives for a Hermite spline, turned into the Drake trajectories above.
+"""
+
+
+import math
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+import numpy as np
+from pydrake.common.eigen_geometry import Quaternion
+from pydrake.common.yaml import yaml_load_typed
+from pydrake.math import RollPitchYaw
+from pydrake.polynomial import Polynomial
+from pydrake.trajectories import (
+    BsplineTrajectory, PiecewisePolynomial, PiecewisePose, PiecewiseQuaternionSlerp,
+    Trajectory)
+
+from drake_aerial.math.jet import Jet, rotation_about_axis
+from drake_aerial.planning.trajectories import FLAT_ORDER
+
+#: Default least continuity at an interior knot: C^2 keeps the COM acceleration, and so
+#: the base force and the desired base attitude, continuous.
+DEFAULT_CONTINUITY = 2
+#: A unit-quaternion spline whose components shrink below this norm is refused: its
+#: normalization (and the attitude) would turn too fast there.
+MIN_QUATERNION_NORM = 0.1
+_RELATIVE_JUMP = 1e-7   # a derivative "jumps" when sides differ by more than this
+
+
+class ContinuityError(ValueError):
+    """A trajectory is less continuous at a knot than required."""
+
+
+# ----- Hermite splines ------------------------------------------------------------------
+def hermite_spline(times, derivatives) -> PiecewisePolynomial:
+    """The piecewise polynomial of degree 2K - 1 through knots given with derivatives
+    0..K-1: ``derivatives[i][k]`` is the k-th derivative (a vector) at ``times[i]``.
+    C^(K-1) at every knot; K = 5 (orders 0..4) gives degree 9, C^4."""
+    times = np.asarray(times, float)
+    d = np.asarray(derivatives, float)
+    if d.ndim == 2:
+        d = d[:, :, np.newaxis]
+    if times.ndim != 1 or times.size < 2 or np.any(np.diff(times) <= 0):
+        raise ValueError(f"times={times.tolist()!r} must be >= 2 strictly increasing values")
+    if d.ndim != 3 or d.shape[0] != times.size or d.shape[1] < 1:
+        raise ValueError(f"derivatives must be [knot][order][component] with one entry "
+                         f"per knot ({times.size}), got shape {d.shape}")
+    count, rows = d.shape[1], d.shape[2]
+    degree = 2 * count - 1
+    factorials = np.array([math.factorial(k) for k in range(degree + 1)], float)
+    # In u = (t - t_i) / h: the lower coefficients are the left knot's Taylor
+    # coefficients; the upper ones close the gap to the right knot's derivatives
+    # (derivatives in u are h^k times those in t).
+    upper = np.array([[factorials[j] / factorials[j - k] for j in range(count, degree + 1)]
+                      for k in range(count)])
+    segments = []
+    for i in range(times.size - 1):
+        h = times[i + 1] - times[i]
+        scale = (h ** np.arange(count))[:, None]
+        lower = d[i] * scale / factorials[:count, None]               # (count, rows)
+        gap = d[i + 1] * scale - np.array(
+            [[sum(lower[j, r] * factorials[j] / factorials[j - k] for j in range(k, count))
+              for r in range(rows)] for k in range(count)])
+        coefficients_u = np.concatenate([lower, np.linalg.solve(upper, gap)])
+        coefficients_t = coefficients_u / (h ** np.arange(degree + 1))[:, None]
+        matrix = np.empty((rows, 1), dtype=object)
+        for r in range(rows):
+            matrix[r, 0] = Polynomial(coefficients_t[:, r])
+        segments.append(matrix)
+    return PiecewisePolynomial(segments, times.tolist())
+
+
+# ----- continuity at knots --------------------------------------------------------------
+def _jump_order(left: list, right: list) -> int | None:
+    """The first order whose one-sided values differ, or None."""
+    for k, (a, b) in enumerate(zip(left, right)):
+        a, b = np.asarray(a, float).ravel(), np.asarray(b, float).ravel()
+        if np.max(np.abs(a - b)) > _RELATIVE_JUMP * max(1.0, np.max(np.abs(a)),
+                                                        np.max(np.abs(b))):
+            return k
+    return None
+
+
+def knot_continuity(trajectory, max_order: int = FLAT_ORDER) -> list[tuple[float, int]]:
+    """(time, j) for every interior knot where the trajectory is only C^j, j < max_order
+    (j = -1: the value itself jumps). Exact for a PiecewisePolynomial (each side from its
+    own segment), a PiecewiseQuaternionSlerp (rate per segment) and a BsplineTrajectory
+    (knot multiplicity); any other piecewise trajectory is compared just left of each
+    break. A trajectory without segments is taken as smooth."""
+    if isinstance(trajectory, PiecewisePolynomial):
+        breaks = trajectory.get_segment_times()
+        result = []
+        for i in range(1, len(breaks) - 1):
+            left_piece, right_piece = trajectory.slice(i - 1, 1), trajectory.slice(i, 1)
+            t = breaks[i]
+            left = [left_piece.EvalDerivative(t, k) for k in range(max_order + 1)]
+            right = [right_piece.EvalDerivative(t, k) for k in range(max_order + 1)]
+            j = _jump_order(left, right)
+            if j is not None:
+                result.append((t, j - 1))
+        return result
+    if isinstance(trajectory, PiecewiseQuaternionSlerp):
+        breaks = trajectory.get_segment_times()
+        result = []
+        for i in range(1, len(breaks) - 1):
+            w_left = trajectory.angular_velocity(0.5 * (breaks[i - 1] + breaks[i]))
+            w_right = trajectory.angular_velocity(0.5 * (breaks[i] + breaks[i + 1]))
+            if _jump_order([w_left], [w_right]) is not None:
+                result.append((breaks[i], 0))
+        return result
+    if isinstance(trajectory, BsplineTrajectory):
+        degree = trajectory.basis().order() - 1
+        knots = np.asarray(trajectory.basis().knots())
+        inner = knots[(knots > trajectory.start_time()) & (knots < trajectory.end_time())]
+        values, counts = np.unique(inner, return_counts=True)
+        return [(float(t), degree - int(c)) for t, c in zip(values, counts)
+                if degree - int(c) < max_order]
+    if hasattr(trajectory, "get_segment_times"):
+        breaks = trajectory.get_segment_times()
+        result = []
+        for t in breaks[1:-1]:
+            before = t - 1e-9 * max(1.0, abs(t))
+            left = [trajectory.EvalDerivative(before, k) for k in range(max_order + 1)]
+            right = [trajectory.EvalDerivative(t, k) for k in range(max_order + 1)]
+            j = _jump_order(left, right)
+            if j is not None:
+                result.append((t, j - 1))
+        return result
+    return []
+
+
+def _check_knots(trajectory, what: str, min_continuity: int) -> None:
+    for t, j in knot_continuity(trajectory, max_order=min_continuity):
+        if j < min_continuity:
+            segments = trajectory.get_segment_times() if hasattr(
+                trajectory, "get_segment_times") else [t]
+            i = int(np.argmin(np.abs(np.asarray(segments) - t)))
+            level = "discontinuous" if j < 0 else f"only C^{j}"
+            raise ContinuityError(
+                f"{what} is {level} at its knot t={t:.6g} s "
+                f"(between segments {i - 1} and {i}), below min_continuity={min_continuity}: "
+                f"{_consequence(j + 1)} there (smooth it, or lower min_continuity)")
+
+
+def _consequence(order: int) -> str:
+    """What a step of y1's derivative of this order does (docs/design.md §11)."""
+    return {0: "the pose itself jumps",
+            1: "the reference velocity would step",
+            2: "the base force and the desired base attitude would step",
+            3: "the desired base rate would step",
+            4: "the feed-forward torques would step"}.get(order, "a derivative steps")
+
+
+# ----- the pose and the joints as jets --------------------------------------------------
+def _quaternion_rotation(q: Jet) -> Jet:
+    """R(q / |q|) of a quaternion jet (w, x, y, z): the rational map, exact to any order."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    rows = [[w * w + x * x - y * y - z * z, 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
+            [2.0 * (x * y + w * z), w * w - x * x + y * y - z * z, 2.0 * (y * z - w * x)],
+            [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), w * w - x * x - y * y + z * z]]
+    R = Jet(np.stack([np.stack([e.c for e in row], axis=-1) for row in rows], axis=-2))
+    norm2 = w * w + x * x + y * y + z * z
+    return R * norm2.reciprocal().reshape(1, 1)
+
+
+def _held(t: float, trajectory) -> tuple[float, bool]:
+    """t clamped to the trajectory's range, and whether it was outside (held at rest)."""
+    start, end = trajectory.start_time(), trajectory.end_time()
+    clamped = min(max(t, start), end)
+    return clamped, clamped != t
+
+
+def _vector_jet(trajectory, t: float, order: int) -> Jet:
+    t, held = _held(t, trajectory)
+    value = np.asarray(trajectory.value(t), float).ravel()
+    if held:
+        return Jet.constant(value, order)
+    return Jet.from_derivatives([value] + [
+        np.asarray(trajectory.EvalDerivative(t, k), float).ravel()
+        for k in range(1, order + 1)])
+
+
+class DrakePoseTrajectory:
+    """The end-effector pose h_t,d(t) from Drake trajectories, as the flat-output source's
+    ``pose_trajectory``.
+
+    ``position``: a 3 x 1 `Trajectory` of p_WE (a PiecewisePolynomial, a
+    BsplineTrajectory, ...), or a `PiecewisePose` (then ``rotation`` is its orientation).
+    ``rotation``: a `PiecewiseQuaternionSlerp` of R_WE (its angular velocity is constant
+    on each segment), or a 4 x 1 `Trajectory` of quaternion components (w, x, y, z),
+    normalized when evaluated (so any smooth spline of them is a smooth attitude).
+
+    Derivatives 0..4 come from the trajectories (`EvalDerivative`). Before the start and
+    after the end the pose is held, at rest. Interior knots below ``min_continuity``
+    (0..4; docs/design.md §11) raise a ContinuityError naming the knot.
+    """
+
+    def __init__(self, position, rotation=None, *,
+                 min_continuity: int = DEFAULT_CONTINUITY):
+        if isinstance(position, PiecewisePose):
+            if rotation is not None:
+                raise ValueError("a PiecewisePose carries its orientation: pass no rotation")
+            position, rotation = (position.get_position_trajectory(),
+                                  position.get_orientation_trajectory())
+        if not isinstance(position, Trajectory) or (position.rows(), position.cols()) != (3, 1):
+            raise ValueError(f"position must be a 3 x 1 pydrake Trajectory (or a "
+                             f"PiecewisePose), got {_describe(position)}")
+        if isinstance(rotation, PiecewiseQuaternionSlerp):
+            self._slerp = True
+        elif isinstance(rotation, Trajectory) and (rotation.rows(), rotation.cols()) == (4, 1):
+            self._slerp = False
+        else:
+            raise ValueError(f"rotation must be a PiecewiseQuaternionSlerp or a 4 x 1 "
+                             f"Trajectory of quaternions (w, x, y, z), got {_describe(rotation)}")
+        if not (isinstance(min_continuity, int) and 0 <= min_continuity <= FLAT_ORDER):
+            raise ValueError(f"min_continuity={min_continuity!r} must be an integer in "
+                             f"0..{FLAT_ORDER}")
+        self.position, self.rotation = position, rotation
+        self.min_continuity = min_continuity
+
+    def validate(self) -> "DrakePoseTrajectory":
+        """Raises ContinuityError at a knot below min_continuity, ValueError for a
+        quaternion spline that passes near zero."""
+        _check_knots(self.position, "the position trajectory", self.min_continuity)
+        _check_knots(self.rotation, "the rotation trajectory", self.min_continuity)
+        if not self._slerp:
+            _check_quaternion_norm(self.rotation)
+        return self
+
+    def start_time(self) -> float:
+        return max(self.position.start_time(), self.rotation.start_time())
+
+    def end_time(self) -> float:
+        return min(self.position.end_time(), self.rotation.end_time())
+
+    def pose(self, t: float, order: int = FLAT_ORDER) -> tuple[Jet, Jet]:
+        """(R_WE, p_WE) as jets of the given order at time t."""
+        return self._rotation_jet(t, order), _vector_jet(self.position, t, order)
+
+    def _rotation_jet(self, t: float, order: int) -> Jet:
+        if not self._slerp:
+            return _quaternion_rotation(_vector_jet(self.rotation, t, order))
+        t, held = _held(t, self.rotation)
+        R = self.rotation.orientation(t).rotation()
+        w = np.asarray(self.rotation.angular_velocity(t), float).ravel()
+        rate = float(np.linalg.norm(w))
+        if held or rate == 0.0:
+            return Jet.constant(R, order)
+        # Constant world-frame rate on the segment: R(t + s) = exp(s hat(w)) R(t).
+        angle = Jet.from_derivatives([0.0, rate] + [0.0] * (order - 1))
+        return rotation_about_axis(w / rate, angle) @ R
+
+    def check_run(self, duration: float) -> None:
+        """A run over [0, duration] that starts before the trajectory or ends after it
+        holds the pose there; that is only as continuous as min_continuity asks if the
+        trajectory is at rest at that end (ContinuityError otherwise)."""
+        for t, inside, what in ((self.start_time(), self.start_time() > 0.0, "starts"),
+                                (self.end_time(), self.end_time() < duration, "ends")):
+            if not inside:
+                continue
+            R, p = self.pose(t, self.min_continuity)
+            for k in range(1, self.min_continuity + 1):
+                size = max(np.max(np.abs(p.derivative_value(k))),
+                           np.max(np.abs(R.derivative_value(k))))
+                if size > _RELATIVE_JUMP:
+                    raise ContinuityError(
+                        f"the pose trajectory {what} at t={t:.6g} s, inside the run "
+                        f"[0, {duration:.6g}] s, where it is held, but its derivative of "
+                        f"order {k} is {size:.3g} there, not 0: {_consequence(k)} (cover "
+                        f"the run, come to rest, or lower min_continuity)")
+
+
+class DrakeJointReference:
+    """One joint reference r_j,d(t) from a 1 x 1 Drake `Trajectory` (held outside its
+    range), as a `JointReference` is used: ``jet(t, order)``."""
+
+    def __init__(self, trajectory, *, min_continuity: int = DEFAULT_CONTINUITY):
+        if not isinstance(trajectory, Trajectory) or trajectory.cols() != 1 \
+                or trajectory.rows() != 1:
+            raise ValueError(f"a joint reference trajectory must be 1 x 1, got "
+                             f"{_describe(trajectory)}")
+        self.trajectory, self.min_continuity = trajectory, min_continuity
+
+    def validate(self) -> "DrakeJointReference":
+        _check_knots(self.trajectory, "a joint reference trajectory", self.min_continuity)
+        return self
+
+    def jet(self, t: float, order: int = FLAT_ORDER) -> Jet:
+        return _vector_jet(self.trajectory, t, order)[0]
+
+
+def as_pose_trajectory(trajectory):
+    """A pose family as the source uses it: the shipped dataclasses and
+    DrakePoseTrajectory as they are, a PiecewisePose wrapped."""
+    if isinstance(trajectory, PiecewisePose):
+        return DrakePoseTrajectory(trajectory)
+    if isinstance(trajectory, DrakeTrajectory):
+        return trajectory.to_drake()
+    if not hasattr(trajectory, "pose"):
+        raise ValueError(f"the end-effector trajectory must be a !ScrewTrajectory, "
+                         f"!WaypointTrajectory, !DrakeTrajectory, a DrakePoseTrajectory or a "
+                         f"PiecewisePose, got {_describe(trajectory)}")
+    return trajectory
+
+
+def as_joint_references(references, count: int | None = None) -> list:
+    """The joint references of joints 2..n: JointReference-like entries as they are, 1 x 1
+    Drake trajectories wrapped, or one (n - 1) x 1 trajectory split by rows. ``count``
+    (n - 1), when given, is checked."""
+    if isinstance(references, Trajectory):
+        if references.cols() != 1 or (count is not None and references.rows() != count):
+            raise ValueError(f"a joint reference trajectory must be (n - 1) x 1"
+                             f"{'' if count is None else f' = {count} x 1'}, got "
+                             f"{_describe(references)}")
+        return [DrakeJointReference(_row(references, r)) for r in range(references.rows())]
+    result = []
+    for reference in references:
+        if isinstance(reference, Trajectory):
+            reference = DrakeJointReference(reference)
+        elif not hasattr(reference, "jet"):
+            raise ValueError(f"a joint reference must be a JointReference or a 1 x 1 "
+                             f"Trajectory, got {_describe(reference)}")
+        result.append(reference)
+    if count is not None and len(result) != count:
+        raise ValueError(f"{len(result)} joint references given; the arm needs n - 1 = "
+                         f"{count}")
+    return result
+
+
+class _Row(Trajectory):
+    """Row r of a vector trajectory, as a 1 x 1 trajectory."""
+
+    def __init__(self, trajectory, row: int):
+        Trajectory.__init__(self)
+        self._trajectory, self._row = trajectory, row
+
+    def rows(self):
+        return 1
+
+    def cols(self):
+        return 1
+
+    def start_time(self):
+        return self._trajectory.start_time()
+
+    def end_time(self):
+        return self._trajectory.end_time()
+
+    def value(self, t):
+        return np.asarray(self._trajectory.value(t))[self._row:self._row + 1]
+
+    def EvalDerivative(self, t, k):
+        return np.asarray(self._trajectory.EvalDerivative(t, k))[self._row:self._row + 1]
+
+    def get_segment_times(self):
+        return self._trajectory.get_segment_times()
+
+
+def _row(trajectory, row: int):
+    if isinstance(trajectory, PiecewisePolynomial):
+        return trajectory.Block(row, 0, 1, 1)
+    return _Row(trajectory, row)
+
+
+def _check_quaternion_norm(rotation) -> None:
+    breaks = (rotation.get_segment_times() if hasattr(rotation, "get_segment_times")
+              else [rotation.start_time(), rotation.end_time()])
+    for i in range(len(breaks) - 1):
+        for t in np.linspace(breaks[i], breaks[i + 1], 33):
+            norm = float(np.linalg.norm(np.asarray(rotation.value(t), float)))
+            if not norm >= MIN_QUATERNION_NORM:
+                raise ValueError(
+                    f"the quaternion trajectory's norm falls to {norm:.3g} at t={t:.6g} s "
+                    f"(segment {i}): neighbouring knots should be signed alike (q . q' > 0)")
+
+
+def _describe(value) -> str:
+    if isinstance(value, Trajectory):
+        return f"a {type(value).__name__} of shape {value.rows()} x {value.cols()}"
+    return type(value).__name__
+
+
+# ----- the scenario form ----------------------------------------------------------------
+@dataclass
+class DrakeTrajectory:
+    """End-effector pose knots, made into Drake trajectories (`DrakePoseTrajectory`).
+
+    Position: with ``position_derivatives`` a Hermite spline of degree 2k + 1 (C^k) through
+    the knots' values and derivatives 1..k; without them, Drake's cubic spline with
+    continuous second derivatives, at rest at both ends (C^2). Attitude: with
+    ``quaternion_derivatives`` a Hermite spline of the quaternion's components, normalized
+    (C^k); without them Drake's PiecewiseQuaternionSlerp (C^0 where the rate changes).
+    """
+    # Knot times (s), strictly increasing.
+    times: list[float] = field(default_factory=lambda: [0.0, 2.0])
+    # End-effector positions p_WE (m), one per knot.
+    positions: list[list[float]] = field(
+        default_factory=lambda: [[0.0, 0.0, 0.0], [0.5, 0.0, 0.5]])
+    # Optional: derivatives 1..k of the position at every knot, [knot][order - 1][xyz].
+    position_derivatives: list[list[list[float]]] = field(default_factory=list)
+    # End-effector attitudes, one per knot: roll-pitch-yaw (rad) or unit quaternions
+    # (w, x, y, z); give one of the two.
+    rpy: list[list[float]] = field(default_factory=list)
+    quaternions: list[list[float]] = field(default_factory=list)
+    # Optional: derivatives 1..k of the quaternion's components at every knot,
+    # [knot][order - 1][wxyz] (needs `quaternions`).
+    quaternion_derivatives: list[list[list[float]]] = field(default_factory=list)
+    # The least continuity accepted at an interior knot, 0..4 (docs/design.md §11).
+    min_continuity: int = DEFAULT_CONTINUITY
+    # A YAML file (path relative to the working folder) holding the fields above; when
+    # given, they are read from it and the ones written here are ignored.
+    knots_file: str = ""
+
+    def knots(self) -> "DrakeTrajectory":
+        """The knots this names: itself, or the contents of ``knots_file``."""
+        if not self.knots_file:
+            return self
+        path = Path(self.knots_file)
+        if not path.is_file():
+            raise ValueError(f"trajectory.knots_file={self.knots_file!r} does not exist")
+        try:
+            loaded = yaml_load_typed(schema=DrakeTrajectory, filename=str(path),
+                                     defaults=DrakeTrajectory())
+        except Exception as e:  # noqa: BLE001 - the loader raises many types
+            raise ValueError(f"bad trajectory.knots_file {self.knots_file!r}: "
+                             f"{' '.join(str(e).split())}") from None
+        if loaded.knots_file:
+            raise ValueError(f"trajectory.knots_file {self.knots_file!r} names another "
+                             "knots_file")
+        return loaded
+
+    def validate(self) -> "DrakeTrajectory":
+        self.to_drake()
+        return self
+
+    def to_drake(self) -> DrakePoseTrajectory:
+        """The Drake trajectories of the knots, checked (ValueError naming the field)."""
+        cached = getattr(self, "_drake", None)
+        key = tuple(repr(getattr(self, f.name)) for f in fields(self))
+        if cached is not None and cached[0] == key:
+            return cached[1]
+        knots = self.knots()
+        times = np.asarray(knots.times, float)
+        if times.ndim != 1 or times.size < 2 or np.any(np.diff(times) <= 0):
+            raise ValueError(f"trajectory.times={knots.times!r} must be >= 2 strictly "
+                             "increasing values")
+        positions = _per_knot("positions", knots.positions, times.size, 3)
+        position = (hermite_spline(times, np.concatenate([
+            positions[:, None], _derivatives("position_derivatives",
+                                             knots.position_derivatives, times.size, 3)], 1))
+                    if knots.position_derivatives else
+                    PiecewisePolynomial.CubicWithContinuousSecondDerivatives(
+                        times, positions.T, np.zeros(3), np.zeros(3)))
+        if bool(knots.rpy) == bool(knots.quaternions):
+            raise ValueError("trajectory: give the attitudes as one of rpy or quaternions")
+        if knots.rpy:
+            if knots.quaternion_derivatives:
+                raise ValueError("trajectory.quaternion_derivatives needs quaternions, "
+                                 "not rpy")
+            rotations = [RollPitchYaw(r).ToRotationMatrix()
+                         for r in _per_knot("rpy", knots.rpy, times.size, 3)]
+            rotation = PiecewiseQuaternionSlerp(times.tolist(), rotations)
+        else:
+            q = _per_knot("quaternions", knots.quaternions, times.size, 4)
+            norms = np.linalg.norm(q, axis=1)
+            if np.any(np.abs(norms - 1.0) > 1e-6):
+                i = int(np.argmax(np.abs(norms - 1.0)))
+                raise ValueError(f"trajectory.quaternions[{i}] has norm {norms[i]:.6g}, "
+                                 "not 1")
+            if knots.quaternion_derivatives:
+                rotation = hermite_spline(times, np.concatenate([q[:, None], _derivatives(
+                    "quaternion_derivatives", knots.quaternion_derivatives, times.size, 4)],
+                    1))
+            else:
+                rotation = PiecewiseQuaternionSlerp(
+                    times.tolist(), [Quaternion(wxyz=x / np.linalg.norm(x)) for x in q])
+        result = DrakePoseTrajectory(position, rotation,
+                                     min_continuity=knots.min_continuity).validate()
+        self._drake = (key, result)
+        return result
+
+    def pose(self, t: float, order: int = FLAT_ORDER) -> tuple[Jet, Jet]:
+        return self.to_drake().pose(t, order)
+
+
+def _per_knot(name: str, value, count: int, size: int) -> np.ndarray:
+    array = np.asarray(value, float)
+    if array.shape != (count, size) or not np.all(np.isfinite(array)):
+        raise ValueError(f"trajectory.{name} must hold one finite {size}-vector per knot "
+                         f"({count}), got shape {array.shape}")
+    return array
+
+
+def _derivatives(name: str, value, count: int, size: int) -> np.ndarray:
+    array = np.asarray(value, float)
+    if (array.ndim != 3 or array.shape[0] != count or not 1 <= array.shape[1] <= FLAT_ORDER
+            or array.shape[2] != size or not np.all(np.isfinite(array))):
+        raise ValueError(f"trajectory.{name} must be [knot][order - 1][component]: one entry "
+                         f"per knot ({count}), orders 1..k with k <= {FLAT_ORDER}, {size} "
+                         f"finite components each; got shape {array.shape}")
+    return array
+
+
+__all__ = ["DEFAULT_CONTINUITY", "ContinuityError", "DrakePoseTrajectory",
+           "DrakeJointReference", "DrakeTrajectory", "hermite_spline", "knot_continuity",
+           "as_pose_trajectory", "as_joint_references"]
