@@ -27,7 +27,8 @@ def exp_jet(a, t=T0):
 
 
 def sin_jet(b, t=T0):
-    return Jet.from_derivatives([b**k * math.sin(b * t + k * math.pi / 2) for k in range(ORDER + 1)])
+    return Jet.from_derivatives([b**k * math.sin(b * t + k * math.pi / 2)
+                                 for k in range(ORDER + 1)])
 
 
 def time_jet(t=T0, order=ORDER):
