@@ -315,3 +315,26 @@ def test_the_closed_loop_on_a_piecewise_pose_of_the_screw_matches_the_screws():
     for key, value in screw_values.items():
         if key not in ("wall_time_s", "realtime_factor"):
             assert drake_values[key] == pytest.approx(value, rel=1e-9, abs=1e-12), key
+
+
+@pytest.mark.parametrize("derivatives, steps", [(None, True), (4, False)])
+def test_the_feed_forward_torque_steps_at_a_c2_knot_and_not_at_a_c4_one(derivatives, steps):
+    """What the continuity table says: at a cubic spline's knot (C^2) the base torque's
+    feed-forward steps; through C^4 knots it is continuous."""
+    from drake_aerial.planning.plan import compute_plan
+    times = [0.0, 1.0, 2.0]
+    positions = [[1.3, 0.0, -0.1], [1.45, 0.15, 0.05], [1.5, 0.3, 0.1]]
+    knots = {"times": times, "positions": positions, "rpy": [[0, 0, 0]] * 3}
+    if derivatives:  # moving through the middle knot, at rest at the ends
+        middle = [[0.1, 0.15, 0.1], [0.05, -0.05, 0.0], [0.0, 0.2, 0.0], [0.3, 0.0, -0.2]]
+        knots["position_derivatives"] = [[[0.0] * 3] * 4, middle, [[0.0] * 3] * 4]
+    text = ("{duration: 2.0, trajectory: !DrakeTrajectory {" + ", ".join(
+        f"{k}: {v}" for k, v in knots.items()) + "}}")
+    scenario = load_scenario(scenario_name="paper_nominal", scenario_text=text)
+    step = 1.0 / 1024.0
+    plan = compute_plan(scenario, time_step=step)
+    t, tau0 = plan.column("t"), plan.block("tau0_")
+    change = np.linalg.norm(np.diff(tau0, axis=0), axis=1)
+    at_knot = change[int(round(1.0 / step)) - 1]   # between t = 1 - step and t = 1
+    elsewhere = np.max(change[np.abs(t[1:] - 1.0) > 0.05])
+    assert (at_knot > 10 * elsewhere) == steps, (at_knot, elsewhere)
