@@ -27,7 +27,8 @@ from drake_aerial.model.uncertainty import UncertaintyConfig
 from drake_aerial.systems.actuators import ActuatorConfig
 from drake_aerial.systems.disturbance import DisturbanceConfig
 from drake_aerial.planning.drake_trajectories import (
-    DrakePoseTrajectory, DrakeTrajectory, as_joint_references, as_pose_trajectory)
+    DrakePoseTrajectory, DrakeTrajectory, JointKnots, as_joint_references,
+    as_pose_trajectory)
 from drake_aerial.planning.trajectories import (
     JointReference, ScrewTrajectory, WaypointTrajectory)
 from drake_aerial.validation import check_fields, check_positive
@@ -51,8 +52,9 @@ class Scenario:
     # trajectory can be given to build_diagram / compute_plan instead.
     trajectory: typing.Union[ScrewTrajectory, WaypointTrajectory, DrakeTrajectory] = field(
         default_factory=ScrewTrajectory)
-    # References r2,d..rn,d (rad): one per joint after the first, or one for all of them.
-    joint_references: list[JointReference] = field(
+    # References r2,d..rn,d (rad): one per joint after the first, or one for all of them;
+    # each a JointReference (a sinusoid about a value) or a !JointKnots spline.
+    joint_references: list[typing.Union[JointReference, JointKnots]] = field(
         default_factory=lambda: [JointReference(value=0.2)])
     # Initial base origin p_WB (m) and attitude as roll-pitch-yaw (rad), paper section IV.
     initial_base_position: list[float] = field(default_factory=lambda: [1.0, 0.0, 0.0])
@@ -131,6 +133,8 @@ class Scenario:
         for joint in joints:
             if hasattr(joint, "validate"):
                 joint.validate()
+            if hasattr(joint, "check_run"):
+                joint.check_run(self.duration)
         return pose, joints
 
     def validate(self) -> "Scenario":
@@ -139,7 +143,6 @@ class Scenario:
         check_fields(self, infinite_ok=INFINITE_OK)
         _check_simulator_config(self.simulator_config)
         n = self.parameters().n
-        self.trajectory.validate()
         check_positive("duration", self.duration)
         check_positive("plan_time_step", self.plan_time_step)
         check_positive("log_period", self.log_period)
@@ -151,6 +154,7 @@ class Scenario:
         if len(self.joint_references) not in (n - 1, 1):
             raise ValueError(f"joint_references has {len(self.joint_references)} entries; "
                              f"model {self.model!r} needs n - 1 = {n - 1} (or one for all)")
+        self.flat_output()  # the trajectory and the joint references, over the run
         if len(self.initial_joints) != n:
             raise ValueError(f"initial_joints has {len(self.initial_joints)} entries; "
                              f"model {self.model!r} needs n = {n}")

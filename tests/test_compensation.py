@@ -25,7 +25,7 @@ from drake_aerial.systems.input_mapping import InputMapping
 from drake_aerial.systems.locked_controller import LockedController
 from drake_aerial.systems.shape_controller import ShapeController
 from drake_aerial.systems.wrench_observer import WrenchObserver
-from tests.helpers import MODELS, random_rotation
+from helpers import MODELS, random_rotation
 
 PERIOD = 1.0 / 1024.0
 

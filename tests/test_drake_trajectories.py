@@ -338,3 +338,24 @@ def test_the_feed_forward_torque_steps_at_a_c2_knot_and_not_at_a_c4_one(derivati
     at_knot = change[int(round(1.0 / step)) - 1]   # between t = 1 - step and t = 1
     elsewhere = np.max(change[np.abs(t[1:] - 1.0) > 0.05])
     assert (at_knot > 10 * elsewhere) == steps, (at_knot, elsewhere)
+
+
+def test_joint_knots_in_a_scenario_are_the_hermite_spline_of_their_knots():
+    text = ("{duration: 3.0, joint_references: [!JointKnots {times: [0, 1.5, 3], "
+            "values: [0.2, 0.5, 0.3], derivatives: [[0, 0], [0.1, -0.2], [0, 0]]}]}")
+    scenario = load_scenario(scenario_name="paper_nominal", scenario_text=text)
+    _, (joint,) = scenario.flat_output()
+    spline = hermite_spline([0, 1.5, 3], [[[0.2], [0], [0]], [[0.5], [0.1], [-0.2]],
+                                          [[0.3], [0], [0]]])
+    for t in (0.3, 1.5, 2.9):
+        np.testing.assert_allclose(joint.jet(t, 4).derivatives(),
+                                   [spline.EvalDerivative(t, k)[0, 0] for k in range(5)],
+                                   atol=1e-12)
+    closed_loop = build_diagram(scenario)  # the source takes them (no compiled kernel)
+    assert closed_loop.diagram.GetSubsystemByName("flat_output_trajectory") is not None
+    with pytest.raises(ContinuityError, match="a joint reference trajectory ends at t=3 s"):
+        load_scenario(scenario_name="paper_nominal", scenario_text=text.replace(
+            "duration: 3.0", "duration: 4.0").replace("[0, 0]]}", "[0.1, 0]]}")).flat_output()
+    with pytest.raises(ValueError, match="joint knots derivatives must be \\[knot\\]"):
+        load_scenario(scenario_name="paper_nominal", scenario_text=text.replace(
+            "[0.1, -0.2]", "[0.1]"))

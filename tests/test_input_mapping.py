@@ -7,7 +7,7 @@ from drake_aerial.model import sdf
 from drake_aerial.model.parameters import paper_parameters, three_joint_parameters
 from drake_aerial.model.plant import StateLayout, make_plant
 from drake_aerial.systems.input_mapping import InputMapping
-from tests.helpers import random_rotation
+from helpers import random_rotation
 
 
 @pytest.mark.parametrize("parameters", [paper_parameters(), three_joint_parameters()])

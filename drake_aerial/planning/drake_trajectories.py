@@ -266,20 +266,26 @@ class DrakePoseTrajectory:
         """A run over [0, duration] that starts before the trajectory or ends after it
         holds the pose there; that is only as continuous as min_continuity asks if the
         trajectory is at rest at that end (ContinuityError otherwise)."""
-        for t, inside, what in ((self.start_time(), self.start_time() > 0.0, "starts"),
-                                (self.end_time(), self.end_time() < duration, "ends")):
-            if not inside:
-                continue
-            R, p = self.pose(t, self.min_continuity)
-            for k in range(1, self.min_continuity + 1):
-                size = max(np.max(np.abs(p.derivative_value(k))),
-                           np.max(np.abs(R.derivative_value(k))))
-                if size > _RELATIVE_JUMP:
-                    raise ContinuityError(
-                        f"the pose trajectory {what} at t={t:.6g} s, inside the run "
-                        f"[0, {duration:.6g}] s, where it is held, but its derivative of "
-                        f"order {k} is {size:.3g} there, not 0: {_consequence(k)} (cover "
-                        f"the run, come to rest, or lower min_continuity)")
+        _check_held_ends("the pose trajectory", self.pose, self.start_time(),
+                         self.end_time(), duration, self.min_continuity)
+
+
+def _check_held_ends(what: str, evaluate, start: float, end: float, duration: float,
+                     min_continuity: int) -> None:
+    """``evaluate(t, order)`` gives jets; at an end inside [0, duration] every derivative
+    1..min_continuity must vanish."""
+    for t, inside, verb in ((start, start > 0.0, "starts"), (end, end < duration, "ends")):
+        if not inside:
+            continue
+        jets = evaluate(t, min_continuity)
+        for k in range(1, min_continuity + 1):
+            size = max(float(np.max(np.abs(jet.derivative_value(k)))) for jet in jets)
+            if size > _RELATIVE_JUMP:
+                raise ContinuityError(
+                    f"{what} {verb} at t={t:.6g} s, inside the run [0, {duration:.6g}] s, "
+                    f"where it is held, but its derivative of order {k} is {size:.3g} "
+                    f"there, not 0: {_consequence(k)} (cover the run, come to rest, or "
+                    "lower min_continuity)")
 
 
 class DrakeJointReference:
@@ -299,6 +305,12 @@ class DrakeJointReference:
 
     def jet(self, t: float, order: int = FLAT_ORDER) -> Jet:
         return _vector_jet(self.trajectory, t, order)[0]
+
+    def check_run(self, duration: float) -> None:
+        """As DrakePoseTrajectory.check_run, for this joint."""
+        _check_held_ends("a joint reference trajectory", lambda t, k: [self.jet(t, k)],
+                         self.trajectory.start_time(), self.trajectory.end_time(), duration,
+                         self.min_continuity)
 
 
 def as_pose_trajectory(trajectory):
@@ -456,9 +468,9 @@ class DrakeTrajectory:
         if times.ndim != 1 or times.size < 2 or np.any(np.diff(times) <= 0):
             raise ValueError(f"trajectory.times={knots.times!r} must be >= 2 strictly "
                              "increasing values")
-        positions = _per_knot("positions", knots.positions, times.size, 3)
+        positions = _per_knot("trajectory.positions", knots.positions, times.size, 3)
         position = (hermite_spline(times, np.concatenate([
-            positions[:, None], _derivatives("position_derivatives",
+            positions[:, None], _derivatives("trajectory.position_derivatives",
                                              knots.position_derivatives, times.size, 3)], 1))
                     if knots.position_derivatives else
                     PiecewisePolynomial.CubicWithContinuousSecondDerivatives(
@@ -470,19 +482,19 @@ class DrakeTrajectory:
                 raise ValueError("trajectory.quaternion_derivatives needs quaternions, "
                                  "not rpy")
             rotations = [RollPitchYaw(r).ToRotationMatrix()
-                         for r in _per_knot("rpy", knots.rpy, times.size, 3)]
+                         for r in _per_knot("trajectory.rpy", knots.rpy, times.size, 3)]
             rotation = PiecewiseQuaternionSlerp(times.tolist(), rotations)
         else:
-            q = _per_knot("quaternions", knots.quaternions, times.size, 4)
+            q = _per_knot("trajectory.quaternions", knots.quaternions, times.size, 4)
             norms = np.linalg.norm(q, axis=1)
             if np.any(np.abs(norms - 1.0) > 1e-6):
                 i = int(np.argmax(np.abs(norms - 1.0)))
                 raise ValueError(f"trajectory.quaternions[{i}] has norm {norms[i]:.6g}, "
                                  "not 1")
             if knots.quaternion_derivatives:
-                rotation = hermite_spline(times, np.concatenate([q[:, None], _derivatives(
-                    "quaternion_derivatives", knots.quaternion_derivatives, times.size, 4)],
-                    1))
+                rates = _derivatives("trajectory.quaternion_derivatives",
+                                     knots.quaternion_derivatives, times.size, 4)
+                rotation = hermite_spline(times, np.concatenate([q[:, None], rates], 1))
             else:
                 rotation = PiecewiseQuaternionSlerp(
                     times.tolist(), [Quaternion(wxyz=x / np.linalg.norm(x)) for x in q])
@@ -495,24 +507,85 @@ class DrakeTrajectory:
         return self.to_drake().pose(t, order)
 
 
+@dataclass
+class JointKnots:
+    """A joint reference r_j,d(t) through knots (``!JointKnots`` among a scenario's
+    ``joint_references``), as a Drake trajectory: with ``derivatives`` a Hermite spline of
+    degree 2k + 1 (C^k), without them Drake's cubic spline at rest in velocity at both
+    ends (C^2). Held outside its times."""
+    # Knot times (s), strictly increasing.
+    times: list[float] = field(default_factory=lambda: [0.0, 2.0])
+    # The joint angle at each knot (rad).
+    values: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    # Optional: derivatives 1..k of the angle at every knot, [knot][order - 1].
+    derivatives: list[list[float]] = field(default_factory=list)
+    # The least continuity accepted at an interior knot, 0..4 (docs/design.md §11).
+    min_continuity: int = DEFAULT_CONTINUITY
+
+    def to_drake(self) -> DrakeJointReference:
+        key = repr((self.times, self.values, self.derivatives, self.min_continuity))
+        cached = getattr(self, "_drake", None)
+        if cached is not None and cached[0] == key:
+            return cached[1]
+        times = np.asarray(self.times, float)
+        if times.ndim != 1 or times.size < 2 or np.any(np.diff(times) <= 0):
+            raise ValueError(f"joint knots times={self.times!r} must be >= 2 strictly "
+                             "increasing values")
+        values = _per_knot("joint knots values", np.reshape(self.values, (-1, 1)),
+                           times.size, 1)
+        if self.derivatives:
+            rates = _derivatives("joint knots derivatives", self.derivatives, times.size, None)
+            trajectory = hermite_spline(times, np.concatenate([values[:, None], rates], 1))
+        else:
+            trajectory = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(
+                times, values.T, np.zeros(1), np.zeros(1))
+        result = DrakeJointReference(trajectory, min_continuity=self.min_continuity)
+        result.validate()
+        self._drake = (key, result)
+        return result
+
+    def validate(self) -> "JointKnots":
+        self.to_drake()
+        return self
+
+    def jet(self, t: float, order: int = FLAT_ORDER) -> Jet:
+        return self.to_drake().jet(t, order)
+
+    def check_run(self, duration: float) -> None:
+        self.to_drake().check_run(duration)
+
+
 def _per_knot(name: str, value, count: int, size: int) -> np.ndarray:
-    array = np.asarray(value, float)
+    array = _array(value)
     if array.shape != (count, size) or not np.all(np.isfinite(array)):
-        raise ValueError(f"trajectory.{name} must hold one finite {size}-vector per knot "
+        raise ValueError(f"{name} must hold one finite {size}-vector per knot "
                          f"({count}), got shape {array.shape}")
     return array
 
 
-def _derivatives(name: str, value, count: int, size: int) -> np.ndarray:
-    array = np.asarray(value, float)
+def _derivatives(name: str, value, count: int, size: int | None) -> np.ndarray:
+    """[knot][order - 1][component] (or [knot][order - 1] when ``size`` is None, a
+    scalar), as an array (count, k, size or 1)."""
+    array = _array(value)
+    if size is None and array.ndim == 2:
+        array, size = array[..., None], 1
     if (array.ndim != 3 or array.shape[0] != count or not 1 <= array.shape[1] <= FLAT_ORDER
             or array.shape[2] != size or not np.all(np.isfinite(array))):
-        raise ValueError(f"trajectory.{name} must be [knot][order - 1][component]: one entry "
+        raise ValueError(f"{name} must be [knot][order - 1][component]: one entry "
                          f"per knot ({count}), orders 1..k with k <= {FLAT_ORDER}, {size} "
                          f"finite components each; got shape {array.shape}")
     return array
 
 
+def _array(value) -> np.ndarray:
+    """Nested lists as a float array; ragged ones as an empty array of shape (0,)."""
+    try:
+        return np.asarray(value, float)
+    except ValueError:
+        return np.zeros(0)
+
+
 __all__ = ["DEFAULT_CONTINUITY", "ContinuityError", "DrakePoseTrajectory",
-           "DrakeJointReference", "DrakeTrajectory", "hermite_spline", "knot_continuity",
+           "DrakeJointReference", "DrakeTrajectory", "JointKnots", "hermite_spline",
+           "knot_continuity",
            "as_pose_trajectory", "as_joint_references"]
