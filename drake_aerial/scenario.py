@@ -24,8 +24,7 @@ from drake_aerial.control.config import INFINITE_OK, ControllerConfig
 from drake_aerial.model.parameters import SHIPPED_MODELS, AerialManipulatorParameters
 from drake_aerial.model.plant import shipped_model_url
 from drake_aerial.model.uncertainty import UncertaintyConfig
-from drake_aerial.systems.actuators import ActuatorConfig
-from drake_aerial.systems.disturbance import DisturbanceConfig
+from drake_aerial.systems.config import ActuatorConfig, DisturbanceConfig
 from drake_aerial.planning.drake_trajectories import (
     DrakePoseTrajectory, DrakeTrajectory, JointKnots, as_joint_references,
     as_pose_trajectory)

@@ -75,6 +75,11 @@ class StateLayout:
     n: int
 
     # q = [quaternion wxyz (4), p_WB (3), r (n)]; v = [w_WB_W (3), v_WB_W (3), rdot (n)]
+    @property
+    def size(self) -> int:
+        """The length of the state x = (q, v): 13 + 2 n."""
+        return 13 + 2 * self.n
+
     def split_q(self, q):
         q = np.asarray(q)
         return q[0:4], q[4:7], q[7:7 + self.n]

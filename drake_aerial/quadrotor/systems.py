@@ -103,7 +103,7 @@ class GeometricController(LeafSystem):
         self._m = p.total_mass
         self._layout = StateLayout(p.n)
         n = p.n
-        self._state = self.DeclareVectorInputPort("plant_state", 13 + 2 * n)
+        self._state = self.DeclareVectorInputPort("plant_state", self._layout.size)
         self._reference = self.DeclareVectorInputPort("reference", reference_size(n))
         self._command = self.DeclareDiscreteState(np.asarray(trim, float))
         self._integral = self.DeclareDiscreteState(3)

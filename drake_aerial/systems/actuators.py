@@ -3,31 +3,11 @@ LinearSystem blocks (a discrete shift register for the delay, a first-order lag)
 default state is the trim input: a default context starts with nothing to drop at t = 0."""
 
 
-from dataclasses import dataclass
-
 import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import LinearSystem, PassThrough
 
-
-@dataclass
-class ActuatorConfig:
-    # First-order lag time constant (s) and whether the lag is simulated.
-    lag_time_constant: float = 0.041
-    lag_enabled: bool = True
-    # Pure delay (s) and whether it is simulated. The command is sampled and held at the
-    # control period h; the delay is realised as N whole periods of a discrete shift
-    # register, N chosen so that N h + h/2 (the hold's own average delay) is nearest to it.
-    delay: float = 0.0015
-    delay_enabled: bool = True
-
-    def validate(self) -> "ActuatorConfig":
-        if self.lag_enabled and not (0 < self.lag_time_constant < np.inf):
-            raise ValueError(f"actuators.lag_time_constant={self.lag_time_constant!r} "
-                             "must be positive and finite")
-        if self.delay_enabled and not (0 < self.delay < np.inf):
-            raise ValueError(f"actuators.delay={self.delay!r} must be positive and finite")
-        return self
+from drake_aerial.systems.config import ActuatorConfig
 
 
 def delay_steps(delay: float, period: float) -> int:

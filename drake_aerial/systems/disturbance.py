@@ -5,7 +5,6 @@ same draw."""
 
 
 import math
-from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
@@ -13,39 +12,10 @@ from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 from drake_aerial.systems.actuators import delay_line
+from drake_aerial.systems.config import DisturbanceConfig
 
 #: Separates the disturbance's random stream from the model-error factors' (same seed).
 DISTURBANCE_STREAM = 1
-
-
-@dataclass
-class DisturbanceConfig:
-    enabled: bool = True
-    # Bound |d_i| <= amplitude_i of (force on the base incl. the unactuated direction (N),
-    # torque on the base (N m), joint torques (N m)), base frame: one entry per channel
-    # (6 + n), or 7 entries, the last one for every joint.
-    amplitude: list[float] = field(
-        default_factory=lambda: [2.0, 2.0, 2.0, 0.2, 0.2, 0.2, 0.1])
-    # Each sample is held this long (s).
-    sample_interval: float = 0.01
-
-    def amplitudes(self, n: int) -> np.ndarray:
-        """The 6 + n channel bounds."""
-        amplitude = np.asarray(self.amplitude, dtype=float)
-        if amplitude.shape == (7,) and n != 1:
-            amplitude = np.concatenate([amplitude[:6], np.full(n, amplitude[6])])
-        return amplitude
-
-    def validate(self, n: int) -> "DisturbanceConfig":
-        amplitude = np.asarray(self.amplitude, dtype=float)
-        if amplitude.shape not in ((6 + n,), (7,)) or np.any(~(amplitude >= 0)) \
-                or not np.all(np.isfinite(amplitude)):
-            raise ValueError(f"disturbance.amplitude={self.amplitude!r} needs 6 + n = "
-                             f"{6 + n} (or 7) finite non-negative entries")
-        if not (0 < self.sample_interval < math.inf):
-            raise ValueError(f"disturbance.sample_interval={self.sample_interval!r} "
-                             "must be positive and finite")
-        return self
 
 
 def disturbance_samples(config: DisturbanceConfig, n: int, seed: int,

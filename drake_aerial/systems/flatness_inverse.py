@@ -10,25 +10,24 @@ from drake_aerial.dynamics.decomposition import DynamicsDecomposition
 from drake_aerial.dynamics.feedforward import (
     feedforward_input, reference_q, reference_v, reference_vdot)
 from drake_aerial.model.parameters import AerialManipulatorParameters
-from drake_aerial.model.plant import make_plant
+from drake_aerial.model.plant import StateLayout, make_plant
 from drake_aerial.math.jet import Jet
 from drake_aerial.math.so3 import TILT_MARGIN_MIN, check_tilt
 from drake_aerial.planning import flatness_kernels
 from drake_aerial.planning.flatness import (
     FORCE_MARGIN_MIN, FlatY2, Reference, r_f_derivatives, theorem1_singular)
-from drake_aerial.planning.trajectories import FLAT_ORDER
+from drake_aerial.planning.layouts import y1_layout, y2_layout
 from drake_aerial.systems.caching import object_value_producer
 
-_K = FLAT_ORDER + 1
 
 #: How often the r1a and phi branches follow the reference (s); a binary-exact period.
 BRANCH_UPDATE_PERIOD = 1.0 / 128.0
 
 
 def y2_derivatives(y2: FlatY2) -> np.ndarray:
-    """[p (5x3), R0l (5x9, row-major), r_f = (r1a, r2..rn) (5xn)] stacked by order."""
-    return np.concatenate([y2.p.derivatives().ravel(), y2.R0l.derivatives().ravel(),
-                           r_f_derivatives(y2.r1a, y2.r_rest).ravel()])
+    """y2 packed as its port (`layouts.y2_layout`): p, R0l, r_f = (r1a, r2..rn)."""
+    return y2_layout(y2.r_rest.shape[-1] + 1).pack(
+        y2.p.derivatives(), y2.R0l.derivatives(), r_f_derivatives(y2.r1a, y2.r_rest))
 
 
 class FlatnessInverse(LeafSystem):
@@ -77,7 +76,8 @@ class FlatnessInverse(LeafSystem):
         self._z1 = np.asarray(parameters.z1, float)
         self._z1_perp = np.asarray(parameters.z1_perp, float)
         self._gravity_force = np.array([0.0, 0.0, -parameters.total_mass * parameters.gravity])
-        self._y1 = self.DeclareVectorInputPort("y1_derivatives", (11 + n) * _K)
+        self._y1_layout, self._y2_layout = y1_layout(n), y2_layout(n)
+        self._y1 = self.DeclareVectorInputPort("y1_derivatives", self._y1_layout.size)
         self._branches = self.DeclareDiscreteState(np.array([initial_r1a, initial_phi]))
         # Unrestricted, like the controllers' ticks: computed from the same context as
         # theirs (sharing the cached y2) before any update is applied.
@@ -98,24 +98,24 @@ class FlatnessInverse(LeafSystem):
                 lambda context: np.concatenate(
                     feedforward_input(self._decomposition, self.reference(context)))),
             prerequisites_of_calc=sources)
-        self.DeclareVectorOutputPort("reference_state", 13 + 2 * n, self._calc_state,
+        self.DeclareVectorOutputPort("reference_state", StateLayout(n).size, self._calc_state,
                                      prerequisites_of_calc=sources)
         self.DeclareVectorOutputPort("reference_acceleration", 6 + n, self._calc_vdot,
                                      prerequisites_of_calc=sources)
         self.DeclareVectorOutputPort("feedforward_input", 5 + n, self._calc_feedforward,
                                      prerequisites_of_calc=sources)
         self._y2_port = self.DeclareVectorOutputPort(
-            "y2_derivatives", (12 + n) * _K, self._calc_y2, prerequisites_of_calc=sources)
+            "y2_derivatives", self._y2_layout.size, self._calc_y2,
+            prerequisites_of_calc=sources)
         self.DeclareVectorOutputPort("margins", 2, self._calc_margins,
                                      prerequisites_of_calc=sources)
 
     def _proposition1(self, context):
         """Proposition 1 as one compiled call: (y2 port, p_WB series, R1 series, tilt)."""
-        K = _K
-        y1 = self._y1.Eval(context)
+        y1, layout = self._y1.Eval(context), self._y1_layout
         result = flatness_kernels.proposition1(
-            y1[: 9 * K].reshape(K, 3, 3), y1[9 * K: 12 * K].reshape(K, 3),
-            y1[12 * K:].reshape(K, self._parameters.n - 1), self._constants,
+            layout.block(y1, "R_WE", (3, 3)), layout.block(y1, "p_WE"),
+            layout.block(y1, "r_rest"), self._constants,
             context.get_discrete_state().value(self._branches)[0])
         if result[3] < TILT_MARGIN_MIN:
             check_tilt(float(result[3]), self._parameters.z1, context.get_time())
@@ -136,9 +136,8 @@ class FlatnessInverse(LeafSystem):
         """The Reference from Theorem 1's series (and Proposition 1's base origin)."""
         R0, phi, omega, F0_z1, F0_z1perp, F0_B, r, margin = self._theorem1.Eval(context)
         y2, p_WB, _, margin_tilt = self._proposition1(context)
-        n = self._parameters.n
-        K = _K
-        r_f = y2[12 * K:].reshape(K, n)
+        layout = self._y2_layout
+        r_f = layout.block(y2, "r_f")
         r = Jet(r)
         p_WB = Jet(p_WB)
         omega = Jet(omega)
@@ -147,8 +146,8 @@ class FlatnessInverse(LeafSystem):
             w_WB_B=omega.value, v_WB_W=p_WB.derivative_value(1), rdot=r.derivative_value(1),
             wdot_WB_B=omega.derivative_value(1), a_WB_W=p_WB.derivative_value(2),
             rddot=r.derivative_value(2), F0=np.array([F0_z1[0], F0_z1perp[0]]),
-            F0_B=F0_B[0], p_com=Jet.from_derivatives(y2[: 3 * K].reshape(K, 3)),
-            R0l=Jet.from_derivatives(y2[3 * K: 12 * K].reshape(K, 3, 3)),
+            F0_B=F0_B[0], p_com=Jet.from_derivatives(layout.block(y2, "p")),
+            R0l=Jet.from_derivatives(layout.block(y2, "R0l", (3, 3))),
             r1a=Jet.from_derivatives(r_f[:, 0]), r_rest=Jet.from_derivatives(r_f[:, 1:]),
             phi=Jet(phi), margin_tilt=float(margin_tilt), margin_force=float(margin))
 
@@ -157,7 +156,7 @@ class FlatnessInverse(LeafSystem):
         return self._reference.Eval(context)
 
     def _update_branches(self, context, state):
-        r1a = self._y2_port.Eval(context)[12 * _K]
+        r1a = self._y2_port.Eval(context)[self._y2_layout.slice("r_f").start]
         phi = self._theorem1.Eval(context)[1][0]
         state.get_mutable_discrete_state().set_value(self._branches, [r1a, phi])
 

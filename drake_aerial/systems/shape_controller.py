@@ -18,7 +18,7 @@ from drake_aerial.model.parameters import AerialManipulatorParameters
 from drake_aerial.planning.flatness import FORCE_MARGIN_MIN, theorem1_singular
 from drake_aerial.planning.flatness_kernels import proposition1_constants
 from drake_aerial.systems.caching import object_value_producer
-from drake_aerial.systems.locked_controller import ControllerSystem
+from drake_aerial.systems.controller_system import ControllerSystem
 
 
 @dataclass

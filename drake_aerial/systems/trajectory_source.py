@@ -10,11 +10,11 @@ from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer
 from drake_aerial.math.so3 import log_so3
 from drake_aerial.planning import trajectory_kernels
 from drake_aerial.planning.drake_trajectories import as_joint_references, as_pose_trajectory
+from drake_aerial.planning.layouts import DERIVATIVE_COUNT, y1_layout
 from drake_aerial.planning.trajectories import (
-    FLAT_ORDER, FlatOutput, JointReference, ScrewTrajectory, WaypointTrajectory,
+    FlatOutput, JointReference, ScrewTrajectory, WaypointTrajectory,
     evaluate_flat_output)
 
-_K = FLAT_ORDER + 1
 
 
 class FlatOutputTrajectorySource(Diagram):
@@ -52,7 +52,8 @@ class FlatOutputTrajectorySource(Diagram):
         builder = DiagramBuilder()
         packed = builder.AddNamedSystem("flat_output", PackedFlatOutput(
             pose_trajectory=pose_trajectory, joint_references=self._joints))
-        sizes = [9 * _K, 3 * _K] + ([n_rest * _K] if n_rest else [])
+        layout = y1_layout(n_rest + 1)
+        sizes = layout.block_sizes()[:3 if n_rest else 2]
         split = builder.AddNamedSystem("split", Demultiplexer(sizes))
         builder.Connect(packed.get_output_port(), split.get_input_port())
         builder.ExportOutput(split.get_output_port(0), "R_WE_derivatives")
@@ -84,7 +85,8 @@ class PackedFlatOutput(LeafSystem):
     def __init__(self, *, pose_trajectory, joint_references: list):
         super().__init__()
         self._compiled = compiled_flat_output(pose_trajectory, list(joint_references))
-        self.DeclareVectorOutputPort("y1_derivatives", (12 + len(joint_references)) * _K,
+        size = y1_layout(len(joint_references) + 1).size
+        self.DeclareVectorOutputPort("y1_derivatives", size,
                                      self._calc, prerequisites_of_calc={self.time_ticket()})
 
     def _calc(self, context, output) -> None:
@@ -107,7 +109,8 @@ def compiled_flat_output(pose_trajectory, joints: list):
         return lambda t: trajectory_kernels.screw_flat_output(
             float(t), float(screw.radius), float(screw.angular_rate),
             float(screw.handedness), float(screw.climb_rate), offset, axis,
-            float(screw.attitude_rate), float(screw.attitude_phase), joint_parameters, _K)
+            float(screw.attitude_rate), float(screw.attitude_phase), joint_parameters,
+            DERIVATIVE_COUNT)
     if isinstance(pose_trajectory, WaypointTrajectory):
         times = np.asarray(pose_trajectory.times, float)
         rotations = np.array([RollPitchYaw(rpy).ToRotationMatrix().matrix()
@@ -120,11 +123,12 @@ def compiled_flat_output(pose_trajectory, joints: list):
                 axes[i] = xi / angles[i]
         positions = np.asarray(pose_trajectory.positions, float)
         return lambda t: trajectory_kernels.waypoint_flat_output(
-            float(t), times, positions, rotations, axes, angles, joint_parameters, _K)
+            float(t), times, positions, rotations, axes, angles, joint_parameters,
+            DERIVATIVE_COUNT)
     # Another trajectory family: its readable jets, packed as the ports.
     return lambda t: _packed(evaluate_flat_output(pose_trajectory, joints, t))
 
 
 def _packed(flat: FlatOutput) -> np.ndarray:
-    return np.concatenate([flat.R_t.derivatives().ravel(), flat.p_t.derivatives().ravel(),
-                           flat.r_rest.derivatives().ravel()])
+    return y1_layout(flat.r_rest.shape[-1] + 1).pack(
+        flat.R_t.derivatives(), flat.p_t.derivatives(), flat.r_rest.derivatives())

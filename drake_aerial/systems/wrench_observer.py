@@ -12,9 +12,10 @@ from drake_aerial.control.compensation import CompensationConfig, estimate_size
 from drake_aerial.dynamics.decomposition import DynamicsDecomposition
 from drake_aerial.math.so3 import TILT_MARGIN_MIN
 from drake_aerial.model.parameters import AerialManipulatorParameters
-from drake_aerial.model.plant import make_plant
+from drake_aerial.model.plant import StateLayout, make_plant
 from drake_aerial.planning.flatness_kernels import proposition1_constants
-from drake_aerial.systems.actuators import ActuatorConfig, Actuators
+from drake_aerial.systems.actuators import Actuators
+from drake_aerial.systems.config import ActuatorConfig
 from drake_aerial.systems.lag_compensator import lag_compensator
 
 
@@ -48,7 +49,7 @@ class WrenchObserver(LeafSystem):
         self._config = config.validate(control_period)
         self._shape = bool(config.torque_observer)
         self._decomposition = DynamicsDecomposition(make_plant(p), n)
-        self._state = self.DeclareVectorInputPort("plant_state", 13 + 2 * n)
+        self._state = self.DeclareVectorInputPort("plant_state", StateLayout(n).size)
         self._applied = self.DeclareVectorInputPort("applied", 5 + n)
         self._constants = compensation_kernel.observer_constants(
             self._decomposition.m, control_period, config.filter_gain(control_period),

@@ -1,0 +1,63 @@
+"""The packed layouts of the ports that carry derivatives: y1 (the flat output) and y2
+(Proposition 1's output). One definition of each, used by the system that writes the
+port and by those that read it; the compiled kernels index the same layouts.
+
+A layout is a sequence of blocks; a block is one quantity's derivatives 0..K-1 stacked by
+order (K x size, row-major: a rotation's 9 entries row by row).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from drake_aerial.planning.trajectories import FLAT_ORDER
+
+#: Derivatives 0..FLAT_ORDER of every flat-output quantity (the kernels' ``count``).
+DERIVATIVE_COUNT = FLAT_ORDER + 1
+
+
+@dataclass(frozen=True)
+class DerivativeLayout:
+    """Named blocks of derivatives 0..count-1, one block after the other."""
+    names: tuple
+    sizes: tuple
+    count: int = DERIVATIVE_COUNT
+
+    @property
+    def size(self) -> int:
+        return self.count * sum(self.sizes)
+
+    def block_sizes(self) -> list[int]:
+        """The length of each block (a Demultiplexer's output sizes)."""
+        return [self.count * size for size in self.sizes]
+
+    def slice(self, name: str) -> slice:
+        i = self.names.index(name)
+        start = self.count * sum(self.sizes[:i])
+        return slice(start, start + self.count * self.sizes[i])
+
+    def block(self, vector, name: str, shape: tuple | None = None) -> np.ndarray:
+        """Block ``name`` of a packed vector as (count, size) or (count, *shape)."""
+        size = self.sizes[self.names.index(name)]
+        return np.asarray(vector)[self.slice(name)].reshape(
+            (self.count,) + (tuple(shape) if shape else (size,)))
+
+    def pack(self, *blocks) -> np.ndarray:
+        """The packed vector of one (count, ...) array per block, in order."""
+        if len(blocks) != len(self.names):
+            raise ValueError(f"{len(blocks)} blocks for a layout of {len(self.names)}")
+        return np.concatenate([np.asarray(b, float).reshape(self.count, size).ravel()
+                               for b, size in zip(blocks, self.sizes)])
+
+
+def y1_layout(n: int) -> DerivativeLayout:
+    """The flat output y1 = (R_WE, p_WE, r2..rn) (FlatOutputTrajectorySource)."""
+    return DerivativeLayout(names=("R_WE", "p_WE", "r_rest"), sizes=(9, 3, n - 1))
+
+
+def y2_layout(n: int) -> DerivativeLayout:
+    """Proposition 1's y2 = (p, R0l, r_f = (r1a, r2..rn)) (FlatnessInverse)."""
+    return DerivativeLayout(names=("p", "R0l", "r_f"), sizes=(3, 9, n))
+
+
+__all__ = ["DERIVATIVE_COUNT", "DerivativeLayout", "y1_layout", "y2_layout"]
