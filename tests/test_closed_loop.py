@@ -33,8 +33,9 @@ def test_paper_nominal_converges_to_1e_4():
     assert values["ee_position_error_final_m"] <= 1e-4
     assert values["ee_attitude_error_final_rad"] <= 1e-4
     condition = values["condition_28"]
-    # The window is part of the run, so its bound is no larger.
-    assert condition["half_max_eig_M_f_dot_window"] <= condition["half_max_eig_M_f_dot"]
+    # Theorem 2's condition (28), k_mu > max eig(dM_f/dt) / 2, holds once converged.
+    assert condition["holds_in_window"]
+    assert condition["k_mu_min"] > condition["half_max_eig_M_f_dot_window"] > 0
     assert values["unavailable"] == {}
 
 

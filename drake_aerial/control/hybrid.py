@@ -15,23 +15,16 @@ import math
 
 import numpy as np
 
-from drake_aerial.math.so3 import quaternion_wxyz
+from drake_aerial.math.so3 import exponential_coordinates, quaternion_wxyz
+
+__all__ = ["lifted_quaternion", "exponential_coordinates", "is_extended", "jump_guard",
+           "jump"]
 
 
 def lifted_quaternion(R_e: np.ndarray, reference: np.ndarray) -> np.ndarray:
     """The unit quaternion of R_e with the sign nearest ``reference``."""
     q = quaternion_wxyz(np.asarray(R_e, dtype=float))
     return q if float(q @ reference) >= 0.0 else -q
-
-
-def exponential_coordinates(q: np.ndarray) -> np.ndarray:
-    """xi with exp(hat(xi)) = R(q), |xi| = 2 atan2(|v|, w) in [0, 2 pi)."""
-    v = q[1:]
-    s = math.sqrt(float(v @ v))
-    if s < 1e-300:
-        # w = +1: identity. (w = -1, |xi| = 2 pi, is outside every ball we use.)
-        return np.zeros(3)
-    return (2.0 * math.atan2(s, q[0]) / s) * v
 
 
 def is_extended(q: np.ndarray) -> bool:

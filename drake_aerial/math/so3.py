@@ -18,7 +18,7 @@ from drake_aerial.math.jet import Jet, atan2, cross, dot, hat, vee
 __all__ = [
     "SingularConfigurationError", "hat", "vee", "exp_so3", "log_so3", "f_Rl",
     "lemma1_decompose", "f_theta_dot", "J_a", "unit_perpendicular", "lemma1_rate_gradient",
-    "quaternion_wxyz", "rotation_from_quaternion",
+    "quaternion_wxyz", "rotation_from_quaternion", "exponential_coordinates",
     "lemma1_rate_gradient_dot",
 ]
 
@@ -81,10 +81,17 @@ def log_so3(R) -> np.ndarray:
     R = np.asarray(R, dtype=float)
     if R.shape != (3, 3):
         raise ValueError(f"log_so3 needs a 3x3 rotation matrix, got shape {R.shape}")
-    q = quaternion_wxyz(R)
+    return exponential_coordinates(quaternion_wxyz(R))
+
+
+def exponential_coordinates(q: np.ndarray) -> np.ndarray:
+    """xi with exp(hat(xi)) = R(q) for a unit quaternion q = (w, v) of either sign:
+    |xi| = 2 atan2(|v|, w) in [0, 2 pi) (w >= 0 gives |xi| <= pi; the hybrid error's
+    extended branch, w < 0, the rest)."""
     v = q[1:]
     s = math.sqrt(float(v @ v))
     if s < 1e-300:
+        # w = +1: identity. (w = -1, |xi| = 2 pi, is outside every ball we use.)
         return np.zeros(3)
     # 2 atan2(|v|, w) / |v|, written to stay accurate as |v| -> 0.
     return (2.0 * math.atan2(s, q[0]) / s) * v
