@@ -19,9 +19,11 @@ from drake_aerial.simulation.outputs import metrics, time_series
 from drake_aerial.simulation.run import simulate
 from drake_aerial.systems.trajectory_source import FlatOutputTrajectorySource
 
-#: The screw sampled every 0.2 s: the degree-9 Hermite's truncation and the rounding of
-#: its knot values (amplified by 1/h^4 in the snap) balance near this spacing.
-SCREW_KNOT_SPACING = 0.2
+#: The screw sampled every 0.5 s with its derivatives 0..6 (a degree-13 Hermite): the
+#: snap of a spline carries the rounding of its knot values amplified by about 1/h^4, so
+#: wide knots with more derivatives beat dense degree-9 ones (docs/design.md §11).
+SCREW_KNOT_SPACING = 0.5
+SCREW_KNOT_ORDER = 6
 
 
 def screw_as_piecewise_pose(screw: ScrewTrajectory, duration: float,
@@ -29,7 +31,8 @@ def screw_as_piecewise_pose(screw: ScrewTrajectory, duration: float,
     """The screw's own samples and derivatives: a Hermite position, a slerp attitude (the
     screw turns about one axis at one rate, so the slerp through its samples is exact)."""
     times = np.arange(0.0, duration + spacing / 2, spacing)
-    position = hermite_spline(times, [screw.pose(t, 4)[1].derivatives() for t in times])
+    position = hermite_spline(times, [screw.pose(t, SCREW_KNOT_ORDER)[1].derivatives()
+                                      for t in times])
     rotation = PiecewiseQuaternionSlerp(
         times.tolist(), [RotationMatrix(screw.pose(t, 0)[0].value) for t in times])
     return PiecewisePose(position, rotation)
@@ -66,17 +69,13 @@ def test_hermite_spline_takes_every_given_derivative_at_both_sides_of_each_knot(
 def test_piecewise_pose_from_the_screws_samples_matches_the_screw_to_order_4():
     screw = ScrewTrajectory()
     pose = DrakePoseTrajectory(screw_as_piecewise_pose(screw, 10.0)).validate()
-    times = np.random.default_rng(0).uniform(0.0, 10.0, 300)
     worst = np.zeros(5)
-    scale = np.ones(5)  # the largest size of each order along the screw
-    for t in times:
+    for t in np.random.default_rng(0).uniform(0.0, 10.0, 300):
         (R1, p1), (R2, p2) = screw.pose(t, 4), pose.pose(t, 4)
         for k in range(5):
             worst[k] = max(worst[k], np.abs(R1.derivative_value(k) - R2.derivative_value(k)).max(),
                            np.abs(p1.derivative_value(k) - p2.derivative_value(k)).max())
-            scale[k] = max(scale[k], np.abs(R1.derivative_value(k)).max(),
-                           np.abs(p1.derivative_value(k)).max())
-    assert np.all(worst <= 1e-9 * scale), (worst, scale)
+    assert np.all(worst <= 1e-9), worst
 
 
 def test_the_source_on_a_piecewise_pose_outputs_the_compiled_screw_source():
@@ -92,7 +91,7 @@ def test_the_source_on_a_piecewise_pose_outputs_the_compiled_screw_source():
             context = source.CreateDefaultContext()
             context.SetTime(t)
             outputs.append(source.GetOutputPort(port).Eval(context))
-        np.testing.assert_allclose(outputs[1], outputs[0], rtol=0, atol=1e-8)
+        np.testing.assert_allclose(outputs[1], outputs[0], rtol=0, atol=1e-9)
 
 
 def _finite_difference_check(pose: DrakePoseTrajectory, t: float, step: float = 1e-5):
