@@ -358,3 +358,22 @@ def test_joint_knots_in_a_scenario_are_the_hermite_spline_of_their_knots():
     with pytest.raises(ValueError, match="joint knots derivatives must be \\[knot\\]"):
         load_scenario(scenario_name="paper_nominal", scenario_text=text.replace(
             "[0.1, -0.2]", "[0.1]"))
+
+
+def test_a_bspline_is_as_continuous_as_its_knot_multiplicities_say():
+    from pydrake.math import BsplineBasis
+    from pydrake.trajectories import BsplineTrajectory
+    # Degree 5 (order 6), interior knot 1.0 simple (C^4) and 2.0 doubled (C^3).
+    knots = [0.0] * 6 + [1.0, 2.0, 2.0] + [3.0] * 6
+    basis = BsplineBasis(6, knots)
+    points = [np.array([[np.sin(i)], [np.cos(i)], [0.1 * i]])
+              for i in range(basis.num_basis_functions())]
+    spline = BsplineTrajectory(basis, points)
+    assert knot_continuity(spline) == [(2.0, 3)]
+    with pytest.raises(ContinuityError, match="only C\\^3 at its knot t=2 s"):
+        DrakePoseTrajectory(spline, _still(), min_continuity=4).validate()
+    # The knot test agrees with the derivatives on both sides of the doubled knot.
+    left, right = spline.EvalDerivative(2.0 - 1e-9, 4), spline.EvalDerivative(2.0, 4)
+    assert np.abs(left - right).max() > 1e-3
+    np.testing.assert_allclose(spline.EvalDerivative(2.0 - 1e-9, 3),
+                               spline.EvalDerivative(2.0, 3), atol=1e-6)

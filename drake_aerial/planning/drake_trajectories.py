@@ -99,27 +99,17 @@ def knot_continuity(trajectory, max_order: int = FLAT_ORDER) -> list[tuple[float
     own segment), a PiecewiseQuaternionSlerp (rate per segment) and a BsplineTrajectory
     (knot multiplicity); any other piecewise trajectory is compared just left of each
     break. A trajectory without segments is taken as smooth."""
-    if isinstance(trajectory, PiecewisePolynomial):
+    if isinstance(trajectory, PiecewisePolynomial):  # each side from its own segment
+        return _compare_sides(
+            trajectory.get_segment_times(), max_order,
+            lambda i, t, k: trajectory.slice(i - 1, 1).EvalDerivative(t, k),
+            lambda i, t, k: trajectory.slice(i, 1).EvalDerivative(t, k))
+    if isinstance(trajectory, PiecewiseQuaternionSlerp):  # one rate per segment
         breaks = trajectory.get_segment_times()
-        result = []
-        for i in range(1, len(breaks) - 1):
-            left_piece, right_piece = trajectory.slice(i - 1, 1), trajectory.slice(i, 1)
-            t = breaks[i]
-            left = [left_piece.EvalDerivative(t, k) for k in range(max_order + 1)]
-            right = [right_piece.EvalDerivative(t, k) for k in range(max_order + 1)]
-            j = _jump_order(left, right)
-            if j is not None:
-                result.append((t, j - 1))
-        return result
-    if isinstance(trajectory, PiecewiseQuaternionSlerp):
-        breaks = trajectory.get_segment_times()
-        result = []
-        for i in range(1, len(breaks) - 1):
-            w_left = trajectory.angular_velocity(0.5 * (breaks[i - 1] + breaks[i]))
-            w_right = trajectory.angular_velocity(0.5 * (breaks[i] + breaks[i + 1]))
-            if _jump_order([w_left], [w_right]) is not None:
-                result.append((breaks[i], 0))
-        return result
+        return [(t, 0) for t, _ in _compare_sides(
+            breaks, 0,
+            lambda i, t, k: trajectory.angular_velocity(0.5 * (breaks[i - 1] + t)),
+            lambda i, t, k: trajectory.angular_velocity(0.5 * (t + breaks[i + 1])))]
     if isinstance(trajectory, BsplineTrajectory):
         degree = trajectory.basis().order() - 1
         knots = np.asarray(trajectory.basis().knots())
@@ -128,17 +118,24 @@ def knot_continuity(trajectory, max_order: int = FLAT_ORDER) -> list[tuple[float
         return [(float(t), degree - int(c)) for t, c in zip(values, counts)
                 if degree - int(c) < max_order]
     if hasattr(trajectory, "get_segment_times"):
-        breaks = trajectory.get_segment_times()
-        result = []
-        for t in breaks[1:-1]:
-            before = t - 1e-9 * max(1.0, abs(t))
-            left = [trajectory.EvalDerivative(before, k) for k in range(max_order + 1)]
-            right = [trajectory.EvalDerivative(t, k) for k in range(max_order + 1)]
-            j = _jump_order(left, right)
-            if j is not None:
-                result.append((t, j - 1))
-        return result
+        return _compare_sides(
+            trajectory.get_segment_times(), max_order,
+            lambda i, t, k: trajectory.EvalDerivative(t - 1e-9 * max(1.0, abs(t)), k),
+            lambda i, t, k: trajectory.EvalDerivative(t, k))
     return []
+
+
+def _compare_sides(breaks, max_order: int, left, right) -> list[tuple[float, int]]:
+    """(t, j) at the interior breaks where ``left(i, t, k)`` and ``right(i, t, k)`` (the
+    k-th derivative from each side of break i) agree to order j only."""
+    result = []
+    for i in range(1, len(breaks) - 1):
+        t = breaks[i]
+        j = _jump_order([left(i, t, k) for k in range(max_order + 1)],
+                        [right(i, t, k) for k in range(max_order + 1)])
+        if j is not None:
+            result.append((t, j - 1))
+    return result
 
 
 def _check_knots(trajectory, what: str, min_continuity: int) -> None:
