@@ -140,7 +140,7 @@ def _floor_run(scenario, paper_result):
     logged = [plant.get_state_output_port(), hold.get_output_port(),
               actuation.actuators.GetOutputPort("applied"),
               actuation.disturbance.get_output_port()]
-    for name in ("attitude_error", "R_WE_desired", "p_WE_desired"):
+    for name in ("shape_diagnostics", "R_WE_desired", "p_WE_desired"):
         size = paper_result.logs[name][1].shape[1]
         logged.append(builder.AddNamedSystem(f"constant_{name}", ConstantVectorSource(
             np.zeros(size))).get_output_port())

@@ -72,7 +72,7 @@ def shape_tick(x, y2, F_d, M_drake, bias, p_com_W, J_c, memory, integrate, const
     Returns (status, margin, command, diagnostics, next_memory): status OK, or
     THEOREM1_SINGULAR / LEMMA1_SINGULAR with the offending margin; command =
     (<F0, z1>, <F0, z1_perp>, tau0, tau_r); diagnostics = (xi_e, branch, margin_force,
-    |omega_e|, r_f, r_f,d) as ShapeController's attitude_error port; next_memory =
+    |omega_e|, r_f, r_f,d) as ShapeController's shape_diagnostics port; next_memory =
     (q_e, phi, joint integral)."""
     n = J_c.shape[1]
     size = 3 + n

@@ -52,7 +52,7 @@ class CascadeController(Diagram):
         - y2_derivatives
         output_ports:
         - u
-        - attitude_error
+        - shape_diagnostics
         - F_d_derivatives
     """
 
@@ -75,7 +75,7 @@ class CascadeController(Diagram):
         builder.Connect(self.locked.GetOutputPort("F_d_derivatives"),
                         self.shape.GetInputPort("F_d_derivatives"))
         builder.ExportOutput(self.shape.GetOutputPort("u"), "u")
-        builder.ExportOutput(self.shape.GetOutputPort("attitude_error"), "attitude_error")
+        builder.ExportOutput(self.shape.GetOutputPort("shape_diagnostics"), "shape_diagnostics")
         builder.ExportOutput(self.locked.GetOutputPort("F_d_derivatives"), "F_d_derivatives")
         builder.BuildInto(self)
         self.set_name("controller")
@@ -274,7 +274,7 @@ def build_diagram(scenario: Scenario, *, meshcat=None, trajectory=None,
         "plant_state": state,
         "command": controller.GetOutputPort("u"),
         "applied": actuation.actuators.GetOutputPort("applied"),
-        "attitude_error": controller.GetOutputPort("attitude_error"),
+        "shape_diagnostics": controller.GetOutputPort("shape_diagnostics"),
         "disturbance": actuation.disturbance.get_output_port(),
         "R_WE_desired": source.GetOutputPort("R_WE_derivatives"),
         "p_WE_desired": source.GetOutputPort("p_WE_derivatives"),

@@ -51,7 +51,7 @@ def time_series(result: SimulationResult) -> dict:
     R_WE_d = logs["R_WE_desired"][:, :9].reshape(-1, 3, 3)
     attitude_error = np.array([
         abs(RotationMatrix(Rd.T @ R).ToAngleAxis().angle()) for Rd, R in zip(R_WE_d, R_WE)])
-    diagnostics = logs["attitude_error"]
+    diagnostics = logs["shape_diagnostics"]
     return {
         "t": t, "p_WE": p_WE, "R_WE": R_WE, "p_WE_d": p_WE_d, "R_WE_d": R_WE_d,
         "p_WB": np.array(p_WB), "R_WB": np.array(R_WB), "q_WB": x[:, 0:4],

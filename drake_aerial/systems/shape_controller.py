@@ -25,7 +25,7 @@ from drake_aerial.systems.controller_system import ControllerSystem
 class ShapeEvaluation:
     """One evaluation of the law (control.shape_kernel.shape_tick_on_model)."""
     command: np.ndarray       # (<F0, z1>, <F0, z1_perp>, tau0, tau_r)
-    diagnostics: np.ndarray   # the attitude_error port: (xi_e, branch, margin_force,
+    diagnostics: np.ndarray   # the shape_diagnostics port: (xi_e, branch, margin_force,
     #                           |omega_e|, r_f, r_f,d)
     memory: np.ndarray        # the law's memory after it: (q_e, phi, joint integral)
 
@@ -76,7 +76,7 @@ class ShapeController(ControllerSystem):
         - F_d_derivatives
         output_ports:
         - u
-        - attitude_error
+        - shape_diagnostics
 
     R0,d comes from R0l,d and the locked controller's F_d through eq. (18); omega0,d and
     its rate come from the exact derivatives of F_d. The law is evaluated every
@@ -84,7 +84,7 @@ class ShapeController(ControllerSystem):
     the period is 0, as one compiled call (`control.shape_kernel`; the readable
     definitions are `control.shape`'s). ``u`` = (<F0, z1>, <F0, z1_perp>, tau0, tau_r),
     F0 from eq. (16) with the *desired* attitude (so R0,d F0 = F_d - m g).
-    ``attitude_error`` = (xi_e, branch (0 principal, 1 extended), margin_force,
+    ``shape_diagnostics`` = (xi_e, branch (0 principal, 1 extended), margin_force,
     |omega_e|, r_f, r_f,d) at the last evaluation.
 
     State: the held command, the diagnostics, the law's memory (the lifted quaternion
@@ -136,7 +136,7 @@ class ShapeController(ControllerSystem):
         if config.control_period > 0:
             # Sampled and held: the law runs once per control tick.
             self.DeclareStateOutputPort("u", self._command)
-            self.DeclareStateOutputPort("attitude_error", self._diagnostics)
+            self.DeclareStateOutputPort("shape_diagnostics", self._diagnostics)
             self.DeclarePeriodicUnrestrictedUpdateEvent(
                 config.control_period, 0.0, self._tick)
         else:
@@ -154,7 +154,7 @@ class ShapeController(ControllerSystem):
                 "u", 5 + n, lambda context, output: output.SetFromVector(
                     self._evaluation.Eval(context).command), prerequisites_of_calc=sources)
             self.DeclareVectorOutputPort(
-                "attitude_error", diagnostics_size(n), lambda context, output:
+                "shape_diagnostics", diagnostics_size(n), lambda context, output:
                 output.SetFromVector(self._evaluation.Eval(context).diagnostics),
                 prerequisites_of_calc=sources)
             self.DeclarePerStepUnrestrictedUpdateEvent(self._tick)
