@@ -7,6 +7,8 @@ import math
 
 import numpy as np
 import pytest
+from pydrake.math import RotationMatrix
+from pydrake.trajectories import PiecewiseQuaternionSlerp
 
 from drake_aerial.control.config import ControllerConfig
 from drake_aerial.control.locked import clamp_integral, integral_rate, locked_force
@@ -20,6 +22,8 @@ from drake_aerial.math.jet_kernels import atan2_series
 from drake_aerial.math.jet import Jet
 from drake_aerial.model.plant import StateLayout, make_plant
 from drake_aerial.planning.flatness import flat_output_to_y2, reference_from_y2
+from drake_aerial.planning.drake_trajectories import (
+    DrakeJointReference, DrakePoseTrajectory, hermite_spline)
 from drake_aerial.planning.flatness_kernels import (
     com_and_jacobian, com_state, proposition1_constants)
 from drake_aerial.planning.trajectories import (
@@ -68,6 +72,38 @@ def test_trajectory_kernels_match_the_jets(n):
         for t in np.concatenate([rng.uniform(-0.5, 3.5, 20), [0.0, 1.0, 3.0]]):
             assert_close(compiled(t), _packed(evaluate_flat_output(trajectory, joints, t)),
                          f"{type(trajectory).__name__} at t={t}")
+
+
+@pytest.mark.parametrize("n", JOINTS)
+def test_drake_trajectory_kernels_match_the_readable_jets(n):
+    """PiecewisePolynomial positions and joints, slerp and quaternion-spline attitudes:
+    the compiled tables against Drake's own EvalDerivative through the readable jets."""
+    rng = np.random.default_rng(200 + n)
+    times = np.cumsum(np.concatenate([[0.0], rng.uniform(0.8, 1.5, 3)]))
+    position = hermite_spline(times, _smooth_samples(rng, times, 3))
+    rotations = [RotationMatrix(random_rotation(rng))]
+    for _ in times[1:]:  # turning at about 1 rad/s, so the 4th derivatives stay O(1)
+        rotations.append(rotations[-1] @ RotationMatrix(so3.exp_so3(rng.normal(size=3))))
+    quaternions = hermite_spline(times, _smooth_samples(rng, times, 4, offset=[1, 0, 0, 0]))
+    joints = _joint_references(rng, n - 1)
+    if n > 1:  # the first joint a spline, the others sinusoids
+        joints[0] = DrakeJointReference(hermite_spline(times, _smooth_samples(rng, times, 1)))
+    for rotation in (PiecewiseQuaternionSlerp(times.tolist(), rotations), quaternions):
+        pose = DrakePoseTrajectory(position, rotation, min_continuity=0)
+        compiled = compiled_flat_output(pose, joints)
+        for t in np.concatenate([rng.uniform(times[0] - 0.5, times[-1] + 0.5, 20), times]):
+            assert_close(compiled(t), _packed(evaluate_flat_output(pose, joints, t)),
+                         f"{type(rotation).__name__} at t={t}")
+
+
+def _smooth_samples(rng, times, size, offset=0.0):
+    """Derivatives 0..4 at the times of offset + a sin(w t + phase) (random a, w, phase per
+    component): the knots of a trajectory as smooth ones are (well-conditioned splines)."""
+    a, w, phase = rng.uniform(0.2, 1, size), rng.uniform(0.5, 1.5, size), rng.normal(size=size)
+    samples = np.array([[a * w**k * np.sin(w * t + phase + k * np.pi / 2) for k in range(K)]
+                        for t in times])
+    samples[:, 0] += offset
+    return samples
 
 
 def _flat_output(rng, n):

@@ -28,6 +28,7 @@ from pydrake.trajectories import (
     Trajectory)
 
 from drake_aerial.math.jet import Jet, rotation_about_axis
+from drake_aerial.planning import drake_trajectory_kernels as kernels
 from drake_aerial.planning.trajectories import FLAT_ORDER
 
 #: Default least continuity at an interior knot: C^2 keeps the COM acceleration, and so
@@ -259,6 +260,25 @@ class DrakePoseTrajectory:
         angle = Jet.from_derivatives([0.0, rate] + [0.0] * (order - 1))
         return rotation_about_axis(w / rate, angle) @ R
 
+    def compiled(self):
+        """t -> (R_WE derivatives (K, 9), p_WE derivatives (K, 3)), K = FLAT_ORDER + 1, as
+        compiled calls (`drake_trajectory_kernels`) from the trajectories' tables: for a
+        PiecewisePolynomial position with a slerp or PiecewisePolynomial rotation; None
+        for other kinds (their readable `pose` is used)."""
+        position = _compiled_polynomial(self.position)
+        if position is None:
+            return None
+        count = FLAT_ORDER + 1
+        if self._slerp:
+            breaks, rotations, rates = slerp_table(self.rotation)
+            rotation = lambda t: kernels.slerp_rotation(t, breaks, rotations, rates, count)  # noqa: E731
+        else:
+            quaternion = _compiled_polynomial(self.rotation)
+            if quaternion is None:
+                return None
+            rotation = lambda t: kernels.quaternion_rotation(quaternion(t))  # noqa: E731
+        return lambda t: (rotation(t), position(t))
+
     def check_run(self, duration: float) -> None:
         """A run over [0, duration] that starts before the trajectory or ends after it
         holds the pose there; that is only as continuous as min_continuity asks if the
@@ -303,11 +323,50 @@ class DrakeJointReference:
     def jet(self, t: float, order: int = FLAT_ORDER) -> Jet:
         return _vector_jet(self.trajectory, t, order)[0]
 
+    def compiled(self):
+        """t -> derivatives (K, 1) as one compiled call, for a PiecewisePolynomial; None
+        otherwise."""
+        return _compiled_polynomial(self.trajectory)
+
     def check_run(self, duration: float) -> None:
         """As DrakePoseTrajectory.check_run, for this joint."""
         _check_held_ends("a joint reference trajectory", lambda t, k: [self.jet(t, k)],
                          self.trajectory.start_time(), self.trajectory.end_time(), duration,
                          self.min_continuity)
+
+
+def polynomial_table(trajectory: PiecewisePolynomial) -> tuple[np.ndarray, np.ndarray]:
+    """(breaks, coefficients (segments, degree + 1, rows)) of a column PiecewisePolynomial:
+    segment i is sum_j coefficients[i, j] (t - breaks[i])^j."""
+    breaks = np.asarray(trajectory.get_segment_times(), float)
+    segments, rows = trajectory.get_number_of_segments(), trajectory.rows()
+    polynomials = [trajectory.getPolynomialMatrix(i) for i in range(segments)]
+    coefficients = [[np.atleast_1d(P[r, 0].GetCoefficients()) for r in range(rows)]
+                    for P in polynomials]
+    size = max(c.size for segment in coefficients for c in segment)
+    table = np.zeros((segments, size, rows))
+    for i, segment in enumerate(coefficients):
+        for r, c in enumerate(segment):
+            table[i, :c.size, r] = c
+    return breaks, table
+
+
+def slerp_table(slerp: PiecewiseQuaternionSlerp) -> tuple[np.ndarray, np.ndarray,
+                                                          np.ndarray]:
+    """(breaks, R at each break (S + 1, 3, 3), world-frame rate of each segment (S, 3))."""
+    breaks = np.asarray(slerp.get_segment_times(), float)
+    rotations = np.array([slerp.orientation(t).rotation() for t in breaks])
+    rates = np.array([np.asarray(slerp.angular_velocity(0.5 * (a + b)), float).ravel()
+                      for a, b in zip(breaks[:-1], breaks[1:])])
+    return breaks, rotations, rates
+
+
+def _compiled_polynomial(trajectory):
+    if not isinstance(trajectory, PiecewisePolynomial) or trajectory.cols() != 1:
+        return None
+    breaks, table = polynomial_table(trajectory)
+    count = FLAT_ORDER + 1
+    return lambda t: kernels.polynomial_derivatives(t, breaks, table, count)
 
 
 def as_pose_trajectory(trajectory):

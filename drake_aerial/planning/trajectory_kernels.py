@@ -20,7 +20,7 @@ SMOOTHSTEP = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 126.0, -420.0, 540.0, -315.0, 70
 
 
 @njit(**_OPTIONS)
-def _joints(t, joints, count):
+def joint_references(t, joints, count):
     """r_j = value + amplitude sin(2 pi frequency t + phase), derivatives (count, n - 1);
     joints (n - 1, 4) = (value, amplitude, frequency, phase) per joint (JointReference)."""
     out = np.zeros((count, joints.shape[0]))
@@ -60,7 +60,7 @@ def screw_flat_output(t, radius, angular_rate, handedness, climb_rate, offset, a
     if count > 1:
         angle[1] = attitude_rate
     R = to_derivatives(rotation_about_axis(axis, angle).reshape(count, 9))
-    return _pack(R, p, _joints(t, joints, count))
+    return _pack(R, p, joint_references(t, joints, count))
 
 
 @njit(**_OPTIONS)
@@ -106,4 +106,4 @@ def waypoint_flat_output(t, times, positions, rotations, axes, angles, joints, c
         padded[0] = start[0]
         R = to_derivatives(cauchy_matmul(padded, rotation_about_axis(axes[i], angle))
                            .reshape(count, 9))
-    return _pack(R, p, _joints(t, joints, count))
+    return _pack(R, p, joint_references(t, joints, count))

@@ -9,7 +9,9 @@ from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer
 
 from drake_aerial.math.so3 import log_so3
 from drake_aerial.planning import trajectory_kernels
-from drake_aerial.planning.drake_trajectories import as_joint_references, as_pose_trajectory
+from drake_aerial.planning.drake_trajectories import (
+    DrakeJointReference, DrakePoseTrajectory, DrakeTrajectory, JointKnots, as_joint_references,
+    as_pose_trajectory)
 from drake_aerial.planning.layouts import DERIVATIVE_COUNT, y1_layout
 from drake_aerial.planning.trajectories import (
     FlatOutput, JointReference, ScrewTrajectory, WaypointTrajectory,
@@ -94,9 +96,19 @@ class PackedFlatOutput(LeafSystem):
 
 
 def compiled_flat_output(pose_trajectory, joints: list):
-    """t -> the packed ports [R_WE, p_WE, r2..rn] (derivatives 0..FLAT_ORDER) as one
-    compiled call (`trajectory_kernels`) for the shipped parametric families; any other
-    trajectory (a Drake one) through its readable jets."""
+    """t -> the packed ports [R_WE, p_WE, r2..rn] (derivatives 0..FLAT_ORDER) as compiled
+    calls: one (`trajectory_kernels`) for the shipped parametric families, a few
+    (`drake_trajectory_kernels`) for Drake piecewise polynomials and slerps; any other
+    trajectory through its readable jets."""
+    drake_pose = (pose_trajectory.to_drake() if isinstance(pose_trajectory, DrakeTrajectory)
+                  else pose_trajectory)
+    if isinstance(drake_pose, DrakePoseTrajectory):
+        pose, joint_block = drake_pose.compiled(), _compiled_joints(joints)
+        if pose is not None and joint_block is not None:
+            def packed(t):
+                R, p = pose(float(t))
+                return np.concatenate((R.ravel(), p.ravel(), joint_block(float(t)).ravel()))
+            return packed
     if not all(isinstance(j, JointReference) for j in joints):
         return lambda t: _packed(evaluate_flat_output(pose_trajectory, joints, t))
     joint_parameters = np.array([[j.value, j.amplitude, j.frequency, j.phase]
@@ -127,6 +139,28 @@ def compiled_flat_output(pose_trajectory, joints: list):
             DERIVATIVE_COUNT)
     # Another trajectory family: its readable jets, packed as the ports.
     return lambda t: _packed(evaluate_flat_output(pose_trajectory, joints, t))
+
+
+def _compiled_joints(joints: list):
+    """t -> r2..rn derivatives (K, n - 1) as compiled calls (sinusoid references and
+    piecewise-polynomial ones), or None if some joint has no compiled form."""
+    blocks = []
+    for joint in joints:
+        if isinstance(joint, JointReference):
+            parameters = np.array([[joint.value, joint.amplitude, joint.frequency,
+                                    joint.phase]])
+            blocks.append(lambda t, parameters=parameters: trajectory_kernels.joint_references(
+                t, parameters, DERIVATIVE_COUNT))
+            continue
+        drake_joint = joint.to_drake() if isinstance(joint, JointKnots) else joint
+        block = drake_joint.compiled() if isinstance(drake_joint, DrakeJointReference) else None
+        if block is None:
+            return None
+        blocks.append(block)
+    if not blocks:
+        empty = np.zeros((DERIVATIVE_COUNT, 0))
+        return lambda t: empty
+    return lambda t: np.concatenate([block(t) for block in blocks], axis=1)
 
 
 def _packed(flat: FlatOutput) -> np.ndarray:
