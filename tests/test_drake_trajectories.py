@@ -377,3 +377,12 @@ def test_a_bspline_is_as_continuous_as_its_knot_multiplicities_say():
     assert np.abs(left - right).max() > 1e-3
     np.testing.assert_allclose(spline.EvalDerivative(2.0 - 1e-9, 3),
                                spline.EvalDerivative(2.0, 3), atol=1e-6)
+
+
+def test_knots_pickle_without_their_built_trajectories():
+    import pickle
+    knots = load_scenario(scenario_name="paper_nominal", scenario_text=_inline(KNOTS)).trajectory
+    assert hasattr(knots, "_drake")  # built (and kept) by validation
+    copy = pickle.loads(pickle.dumps(knots))
+    assert copy == knots and not hasattr(copy, "_drake")
+    np.testing.assert_array_equal(copy.pose(1.0, 4)[1].c, knots.pose(1.0, 4)[1].c)

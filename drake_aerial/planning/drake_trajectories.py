@@ -461,8 +461,18 @@ def _describe(value) -> str:
 
 
 # ----- the scenario form ----------------------------------------------------------------
+class _BuiltOnce:
+    """A knots dataclass that keeps the Drake trajectories it builds (``_drake``, keyed by
+    its fields) but pickles and copies without them (pydrake trajectories do not pickle)."""
+
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        state.pop("_drake", None)
+        return state
+
+
 @dataclass
-class DrakeTrajectory:
+class DrakeTrajectory(_BuiltOnce):
     """End-effector pose knots, made into Drake trajectories (`DrakePoseTrajectory`).
 
     Position: with ``position_derivatives`` a Hermite spline of degree 2k + 1 (C^k) through
@@ -564,7 +574,7 @@ class DrakeTrajectory:
 
 
 @dataclass
-class JointKnots:
+class JointKnots(_BuiltOnce):
     """A joint reference r_j,d(t) through knots (``!JointKnots`` among a scenario's
     ``joint_references``), as a Drake trajectory: with ``derivatives`` a Hermite spline of
     degree 2k + 1 (C^k), without them Drake's cubic spline at rest in velocity at both
