@@ -20,7 +20,8 @@ Exit status:
        or in use by another run): one line naming the flag or field and the value;
        nothing is written
   3    the run diverged (simulate), or some sample of a sweep diverged or failed: the
-       outputs are written and say so ("diverged": true, "status")
+       outputs are written and say so ("diverged": true, "status"); plan --optimize:
+       no trajectory meets the scenario's plan_limits (one line; nothing is written)
   130  interrupted by SIGINT (Ctrl-C), 143 by SIGTERM: one line; sweep workers are
        ended; the folder keeps its previous set (a sweep: the samples it recorded)
 """
@@ -33,6 +34,7 @@ from pathlib import Path
 from drake_aerial.atomic import Staging, atomic_path, check_output_file, publish
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_DIVERGED = 0, 1, 2, 3  # 128 + signal: interrupted
+EXIT_INFEASIBLE = 3  # plan --optimize: no trajectory meets the limits
 MAX_SEED = 2**32 - 1  # = drake_aerial.scenario.MAX_SEED (not imported: --help stays fast)
 
 
@@ -85,6 +87,8 @@ def _wrote(staging: Staging, paths) -> str:
 def run_plan(args) -> int:
     from drake_aerial.planning.plan import compute_plan, summary_lines, write_plan
     scenario = _load(args)
+    if args.optimize:
+        return _run_optimize(args, scenario)
     with publish(args.out, owned={"plan.csv", "plan.png"}) as staging:
         plan = compute_plan(scenario, time_step=args.time_step)
         paths = write_plan(plan, staging.folder)
@@ -92,6 +96,32 @@ def run_plan(args) -> int:
     print(f"planned {len(plan.data)} samples of scenario {args.scenario_name!r} "
           f"(model {model!r}, {scenario.duration:g} s)")
     print("\n".join(summary_lines(plan)))
+    print(f"wrote {_wrote(staging, paths)}")
+    return EXIT_OK
+
+
+OPTIMIZE_FILES = {"plan.csv", "plan.png", "trajectory.yaml", "scenario.yaml",
+                  "optimize.json"}
+
+
+def _run_optimize(args, scenario) -> int:
+    """`plan --optimize`: exit 3 (one line, nothing written) when no trajectory meets the
+    scenario's plan_limits within their max_time_scale."""
+    from drake_aerial.planning.optimize import InfeasibleTrajectoryError, summary_lines
+    from drake_aerial.planning.optimize_outputs import write_optimized
+    from drake_aerial.planning.plan import summary_lines as plan_lines
+    try:
+        with publish(args.out, owned=OPTIMIZE_FILES) as staging:
+            result, paths = write_optimized(scenario, args.scenario_name, staging.folder,
+                                            time_step=args.time_step)
+    except InfeasibleTrajectoryError as e:
+        print(f"drake-aerial plan: infeasible: {e}", file=sys.stderr)
+        return EXIT_INFEASIBLE
+    print(f"optimized scenario {args.scenario_name!r}: {len(result.trajectory.times)} "
+          f"waypoints, {result.duration:g} s, every margin and limit on the plan's "
+          f"{len(result.plan.data)} samples:")
+    print("\n".join(summary_lines(result)))
+    print("\n".join(plan_lines(result.plan)))
     print(f"wrote {_wrote(staging, paths)}")
     return EXIT_OK
 
@@ -323,6 +353,10 @@ def _parser() -> argparse.ArgumentParser:
     plan.add_argument("--time_step", type=float, default=None,
                       help="sample interval (s); default: the scenario's plan_time_step "
                            "(0.01)")
+    plan.add_argument("--optimize", action="store_true",
+                      help="search a smooth trajectory through the scenario's waypoints that "
+                           "meets its plan_limits (stretching time if needed); also writes "
+                           "trajectory.yaml, scenario.yaml and optimize.json")
     simulate = _command(commands, "simulate", "closed-loop simulation, metrics, figures",
                         run_simulate)
     simulate.add_argument("--graphviz", type=Path, default=None,

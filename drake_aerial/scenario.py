@@ -26,6 +26,7 @@ from drake_aerial.model.plant import shipped_model_url
 from drake_aerial.model.uncertainty import UncertaintyConfig
 from drake_aerial.systems.actuators import ActuatorConfig
 from drake_aerial.systems.disturbance import DisturbanceConfig
+from drake_aerial.planning.limits import INFINITE_OK as PLAN_INFINITE_OK, PlanLimits
 from drake_aerial.planning.drake_trajectories import (
     DrakePoseTrajectory, DrakeTrajectory, as_joint_references, as_pose_trajectory)
 from drake_aerial.planning.trajectories import (
@@ -84,6 +85,9 @@ class Scenario:
     duration: float = 10.0
     # Sample interval of `drake-aerial plan` (s).
     plan_time_step: float = 0.01
+    # Margins and input limits that `drake-aerial plan --optimize` keeps the reference
+    # within (drake_aerial/planning/limits.py).
+    plan_limits: PlanLimits = field(default_factory=PlanLimits)
     # Drake's simulator settings (integrator, accuracy, real-time rate). By default
     # fixed-step RK3, one step per 1024 Hz control tick (cut at the other events): within
     # 1e-4 relative of an RK3 run at accuracy 1e-8 on every metric (tests/test_accuracy.py).
@@ -136,7 +140,7 @@ class Scenario:
     def validate(self) -> "Scenario":
         """Raises ValueError naming the first bad field; numpy scalars and arrays are
         converted in place to the Python numbers and lists of the schema."""
-        check_fields(self, infinite_ok=INFINITE_OK)
+        check_fields(self, infinite_ok=INFINITE_OK | PLAN_INFINITE_OK)
         _check_simulator_config(self.simulator_config)
         n = self.parameters().n
         self.trajectory.validate()
@@ -167,6 +171,7 @@ class Scenario:
                              f"{self.disturbance.sample_interval!r} needs more than "
                              f"{MAX_DISTURBANCE_SAMPLES:.0e} disturbance samples")
         self.uncertainty.validate(n)
+        self.plan_limits.validate(n)
         for name in ("initial_base_position", "initial_base_rpy",
                      "initial_base_angular_velocity"):
             if len(getattr(self, name)) != 3:

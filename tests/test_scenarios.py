@@ -19,17 +19,32 @@ SLOW = os.environ.get("DRAKE_AERIAL_SLOW_TESTS") == "1"
 
 def test_the_shipped_list_is_the_documented_one():
     assert SHIPPED == ["paper", "three_joint", "waypoints", "paper_nominal", "hybrid_demo",
-                       "paper_compensated"]
+                       "paper_compensated", "steep_waypoints"]
+
+
+#: Shipped scenarios whose plain interpolation is singular on purpose: `plan` refuses
+#: them (exit 2, one line); `plan --optimize` plans them (tests/test_optimize.py).
+SINGULAR_AS_INTERPOLATED = {"steep_waypoints": "the net force F_d - m g passes through zero"}
 
 
 @pytest.mark.parametrize("name", SHIPPED)
-def test_simulate_plan_and_diagram_exit_0(tmp_path, name):
+def test_simulate_plan_and_diagram_exit_0(tmp_path, capsys, name):
+    # (A short run: the steep descent's plain interpolation reaches its singularity at
+    # 2.9 s, and its closed loop diverges before, at 1.7 s: tests/test_optimize.py.)
     short = "{duration: 0.3, metrics_window_start: 0.1}"
     assert main(["simulate", "--scenario_name", name, "--scenario_text", short,
                  "--out", str(tmp_path / "sim")]) == 0
     values = json.loads((tmp_path / "sim" / "metrics.json").read_text())
     assert values["diverged"] is False
-    assert main(["plan", "--scenario_name", name, "--out", str(tmp_path / "plan")]) == 0
+    capsys.readouterr()
+    code = main(["plan", "--scenario_name", name, "--out", str(tmp_path / "plan")])
+    if name in SINGULAR_AS_INTERPOLATED:
+        lines = capsys.readouterr().err.strip().splitlines()
+        assert code == 2 and len(lines) == 1, lines
+        assert SINGULAR_AS_INTERPOLATED[name] in lines[0]
+        assert not (tmp_path / "plan").exists()
+    else:
+        assert code == 0
     assert main(["diagram", "--scenario_name", name, "--no_svg",
                  "--out", str(tmp_path / "diagram")]) == 0
     assert main(["sweep", "--scenario_name", name, "--scenario_text", short, "--seeds", "1",

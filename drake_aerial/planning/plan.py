@@ -57,18 +57,14 @@ def compute_plan(scenario: Scenario, *, time_step: float | None = None, trajecto
     n = parameters.n
     times = sample_times(scenario.duration,
                          scenario.plan_time_step if time_step is None else time_step)
-    plant = make_plant(parameters, url=scenario.model_url())
-    decomposition = DynamicsDecomposition(plant, n)
-    r1a_branch, phi_branch = initial_branches(
-        parameters, scenario.initial_rotation(), scenario.initial_joints)
+    sampler = ReferenceSampler(scenario)
+    branches = sampler.initial_branches
     rows, previous_quaternion, previous_net_force = [], None, None
     pose_trajectory, references = scenario.flat_output(trajectory, joint_references)
     for t in times:
         flat = evaluate_flat_output(pose_trajectory, references, t)
-        reference = flatness_inverse(parameters, flat, r1a_branch=r1a_branch,
-                                     phi_branch=phi_branch)
-        r1a_branch, phi_branch = float(reference.r1a.value), float(reference.phi.value)
-        F0, tau0, tau_r = feedforward_input(decomposition, reference)
+        reference, F0, tau0, tau_r = sampler.sample(flat, branches)
+        branches = (float(reference.r1a.value), float(reference.phi.value))
         net_force = reference.R_WB @ reference.F0_B  # = F_d - m g
         if previous_net_force is not None and float(net_force @ previous_net_force) < 0:
             raise SingularConfigurationError(
@@ -82,6 +78,27 @@ def compute_plan(scenario: Scenario, *, time_step: float | None = None, trajecto
             reference.v_WB_W, reference.rdot, F0, tau0, tau_r,
             [reference.margin_tilt, reference.margin_force]]))
     return Plan(columns=plan_columns(n), data=np.array(rows))
+
+
+class ReferenceSampler:
+    """The reference and its feed-forward input at one sample of a flat output: what
+    compute_plan does per row, for callers that sample on their own (the optimizer)."""
+
+    def __init__(self, scenario: Scenario):
+        self.parameters = scenario.parameters()
+        plant = make_plant(self.parameters, url=scenario.model_url())
+        self.decomposition = DynamicsDecomposition(plant, self.parameters.n)
+        #: (r1a, phi) of the scenario's initial configuration: the branches to start on.
+        self.initial_branches = initial_branches(
+            self.parameters, scenario.initial_rotation(), scenario.initial_joints)
+
+    def sample(self, flat, branches: tuple[float, float]):
+        """(reference, F0, tau0, tau_r) of the FlatOutput ``flat``, on the branches
+        (r1a, phi) nearest ``branches``; raises SingularConfigurationError."""
+        reference = flatness_inverse(self.parameters, flat, r1a_branch=branches[0],
+                                     phi_branch=branches[1])
+        F0, tau0, tau_r = feedforward_input(self.decomposition, reference)
+        return reference, F0, tau0, tau_r
 
 
 def _quaternion_wxyz(R, previous) -> np.ndarray:

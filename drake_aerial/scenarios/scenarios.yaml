@@ -115,3 +115,35 @@ paper_compensated:
     force_observer: true
     torque_observer: true
     time_constant: 0.05
+
+# A steep descent through waypoints, with the law alone (as paper_nominal): the plain
+# rest-to-rest interpolation stops at every waypoint, so its 1.6 m segments of 1 s
+# accelerate downward faster than gravity and the net force F_d - m g reverses (`plan`
+# refuses it; README "Feasible trajectories"). `plan --optimize` finds a trajectory
+# through the same waypoints within plan_limits, and writes a scenario `simulate` runs.
+# The base starts on that reference (its plan's first row).
+steep_waypoints:
+  trajectory: !WaypointTrajectory
+    times: [0.0, 1.5, 2.5, 3.5, 5.0]
+    positions: [[1.35, 0.0, 0.0], [1.35, 0.0, -0.5], [1.35, 0.0, -2.1], [1.35, 0.0, -3.7],
+                [1.35, 0.0, -4.2]]
+    rpy: [[0.0, 0.0, 0.0], [0.0, 0.0, 0.2], [0.2, 0.0, 0.4], [0.0, 0.0, 0.6],
+          [0.0, 0.0, 0.6]]
+  initial_base_position: [0.9693571211807412, 0.0, 0.03246256865191301]
+  initial_joints: [-0.2, 0.2]
+  plan_limits:
+    min_tilt_margin: 0.1
+    min_force_margin: 0.1
+    min_net_force_fraction: 0.85
+    max_base_force: 18.0
+    max_base_torque: 2.0
+    max_joint_torque: [1.0, 1.0]
+    max_time_scale: 2.0
+  duration: 9.0
+  metrics_window_start: 7.0
+  controller: {ki: [0.0, 0.0, 0.0], control_period: 0.0}
+  actuators: {lag_enabled: false, delay_enabled: false}
+  disturbance: {enabled: false}
+  uncertainty: {enabled: false}
+  simulator_config: {integration_scheme: runge_kutta3, use_error_control: true,
+                     max_step_size: 0.01, accuracy: 3.0e-6}

@@ -1,0 +1,146 @@
+"""The margins and input limits of `PlanLimits` as constraints g >= 0 on one sample of a
+flat output (for the optimizer), and the same quantities read from a `Plan` (the
+independent final check on compute_plan's own samples).
+
+The geometric margins are computed without the flatness inverse, so they never raise and
+stay smooth through a singularity (where they are 0): with R1 the attitude of link 1, c
+the COM and n = (F_d - m g) / |F_d - m g|, F_d - m g = m (c'' + g e_z), the tilt margin is
+1 + z1^T R1 z1 (Lemma 1), and since R0l z1 = R1 z1 the force margin |f_perp| / |f| of
+Theorem 1 is sqrt(1 - (n . R1 z1)^2). The input limits need the whole reference (the
+inverse and the feed-forward of `ReferenceSampler`); where it is singular they read as
+violated.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from drake_aerial.math.jet import Jet
+from drake_aerial.math.so3 import SingularConfigurationError
+from drake_aerial.planning.flatness import arm_geometry
+from drake_aerial.planning.limits import PlanLimits
+from drake_aerial.planning.plan import Plan, ReferenceSampler
+from drake_aerial.planning.trajectories import FlatOutput
+
+#: Normalized value given to an input limit where the reference cannot be computed.
+_UNAVAILABLE = -1.0
+
+
+@dataclass
+class Constraint:
+    name: str         # e.g. "margin_tilt", "tau_r_2"
+    bound: float
+    kind: str         # "min": value >= bound; "max": value <= bound
+    scale: float      # g = (value - bound) / scale (min) or (bound - value) / scale (max)
+    needs_inputs: bool
+
+    def normalized(self, value: float) -> float:
+        if not np.isfinite(value):
+            return _UNAVAILABLE
+        return ((value - self.bound) if self.kind == "min" else (self.bound - value)) \
+            / self.scale
+
+
+def plan_constraints(limits: PlanLimits, n: int, weight: float) -> list[Constraint]:
+    """The active constraints: the three margins always, each finite input limit."""
+    result = [Constraint("margin_tilt", limits.min_tilt_margin, "min", 1.0, False),
+              Constraint("margin_force", limits.min_force_margin, "min", 1.0, False),
+              Constraint("net_force_fraction", limits.min_net_force_fraction, "min", 1.0,
+                         False)]
+    if np.isfinite(limits.max_base_force):
+        result.append(Constraint("base_force", limits.max_base_force, "max",
+                                 weight, False))
+    if np.isfinite(limits.max_base_torque):
+        result.append(Constraint("base_torque", limits.max_base_torque, "max",
+                                 limits.max_base_torque, True))
+    for j, bound in enumerate(limits.joint_torque(n)):
+        if np.isfinite(bound):
+            result.append(Constraint(f"tau_r_{j + 1}", float(bound), "max", float(bound),
+                                     True))
+    return result
+
+
+class SampleConstraints:
+    """g(sample) for the constraints of a scenario's PlanLimits."""
+
+    def __init__(self, sampler: ReferenceSampler, limits: PlanLimits):
+        self.sampler = sampler
+        self.parameters = p = sampler.parameters
+        self.weight = p.total_mass * p.gravity
+        self.constraints = plan_constraints(limits, p.n, self.weight)
+        self.needs_inputs = any(c.needs_inputs for c in self.constraints)
+
+    def values(self, flat: FlatOutput, branches, inputs: bool = True):
+        """(raw values, in the order of self.constraints; branches after this sample)."""
+        p = self.parameters
+        z1 = np.asarray(p.z1, float)
+        geometry = arm_geometry(p, flat.r_rest.truncate(2))
+        R1 = flat.R_t.truncate(2) @ geometry.Q[-1].T
+        com = flat.p_t.truncate(2) - R1 @ geometry.p_ee + R1 @ geometry.p_com
+        net = p.total_mass * (com.derivative_value(2) + np.array([0.0, 0.0, p.gravity]))
+        axis = R1.value @ z1
+        norm = float(np.linalg.norm(net))
+        cosine = float(net @ axis) / norm if norm > 0 else 1.0
+        values = {"margin_tilt": 1.0 + float(z1 @ axis),
+                  "margin_force": float(np.sqrt(max(0.0, 1.0 - cosine**2))),
+                  "net_force_fraction": norm / self.weight, "base_force": norm}
+        if self.needs_inputs and inputs:
+            try:
+                reference, _, tau0, tau_r = self.sampler.sample(flat, branches)
+                branches = (float(reference.r1a.value), float(reference.phi.value))
+                values["base_torque"] = float(np.linalg.norm(tau0))
+                values.update({f"tau_r_{j + 1}": abs(float(v)) for j, v in enumerate(tau_r)})
+            except SingularConfigurationError:
+                pass
+        return np.array([values.get(c.name, np.nan) for c in self.constraints]), branches
+
+    def normalized(self, raw: np.ndarray) -> np.ndarray:
+        return np.array([c.normalized(v) for c, v in zip(self.constraints, raw)])
+
+
+def plan_values(plan: Plan, constraints: list[Constraint], weight: float) -> np.ndarray:
+    """The constrained quantities at every sample of a Plan, (samples, constraints)."""
+    net = np.hypot(plan.column("F0_z1"), plan.column("F0_z1perp"))
+    columns = {"margin_tilt": plan.column("margin_tilt"),
+               "margin_force": plan.column("margin_force"),
+               "net_force_fraction": net / weight, "base_force": net,
+               "base_torque": np.linalg.norm(plan.block("tau0_"), axis=1)}
+    return np.stack([columns[c.name] if c.name in columns else np.abs(plan.column(c.name))
+                     for c in constraints], axis=1)
+
+
+def _bilinear_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The symmetric bilinear form B with B(q, q) = |q|^2 R(q / |q|), q = (w, x, y, z)."""
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return np.array([
+        [aw * bw + ax * bx - ay * by - az * bz, ax * by + ay * bx - aw * bz - az * bw,
+         ax * bz + az * bx + aw * by + ay * bw],
+        [ax * by + ay * bx + aw * bz + az * bw, aw * bw - ax * bx + ay * by - az * bz,
+         ay * bz + az * by - aw * bx - ax * bw],
+        [ax * bz + az * bx - aw * by - ay * bw, ay * bz + az * by + aw * bx + ax * bw,
+         aw * bw - ax * bx - ay * by + az * bz]])
+
+
+def quaternion_rotation(derivatives: np.ndarray) -> Jet:
+    """R(q / |q|) as a jet from derivatives 0..k of the quaternion components q(t), shape
+    (k + 1, 4): the quadratic forms |q|^2 R and |q|^2 differentiated by Leibniz' rule,
+    then divided (exact to order k, like drake_trajectories' rational map, and cheaper)."""
+    q = np.asarray(derivatives, float)
+    count = q.shape[0]
+    raw = [sum(math.comb(k, j) * _bilinear_rotation(q[j], q[k - j]) for j in range(k + 1))
+           for k in range(count)]
+    norm2 = [sum(math.comb(k, j) * float(q[j] @ q[k - j]) for j in range(k + 1))
+             for k in range(count)]
+    return Jet.from_derivatives(raw) * Jet.from_derivatives(norm2).reciprocal().reshape(1, 1)
+
+
+def flat_output(t: float, position: np.ndarray, quaternion: np.ndarray,
+                r_rest: Jet) -> FlatOutput:
+    """y1 at t from derivatives 0..k of the position and of the quaternion components
+    (normalized)."""
+    return FlatOutput(t=t, R_t=quaternion_rotation(quaternion),
+                      p_t=Jet.from_derivatives(position), r_rest=r_rest)

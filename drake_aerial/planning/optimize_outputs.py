@@ -1,0 +1,43 @@
+"""The files of `drake-aerial plan --optimize`: plan.csv and plan.png of the optimized
+trajectory, its knots (trajectory.yaml, readable as a !DrakeTrajectory's knots_file), the
+whole scenario with the trajectory inline (scenario.yaml, for simulate --scenario_file),
+and optimize.json (strict JSON)."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+from pydrake.common.yaml import yaml_dump_typed
+
+from drake_aerial.atomic import atomic_path
+from drake_aerial.planning.optimize import OptimizeResult, optimize_plan
+from drake_aerial.planning.plan import write_plan
+from drake_aerial.scenario import Scenario
+
+
+def optimized_scenario(scenario: Scenario, result: OptimizeResult) -> Scenario:
+    """The scenario with the optimized trajectory and a duration that covers it."""
+    return dataclasses.replace(scenario, trajectory=result.trajectory,
+                               duration=result.duration).validate()
+
+
+def write_optimized(scenario: Scenario, name: str, out_dir: Path, *,
+                    time_step: float | None = None) -> tuple[OptimizeResult, list[Path]]:
+    """Optimizes the scenario's waypoints and writes the five files into ``out_dir``."""
+    result = optimize_plan(scenario, time_step=time_step)
+    paths = list(write_plan(result.plan, out_dir))
+    files = {
+        "trajectory.yaml": yaml_dump_typed(result.trajectory),
+        "scenario.yaml": yaml_dump_typed(optimized_scenario(scenario, result),
+                                         child_name=name),
+        "optimize.json": json.dumps(dict(result.to_json(), scenario=name), indent=2,
+                                    allow_nan=False) + "\n",
+    }
+    for filename, text in files.items():
+        path = out_dir / filename
+        with atomic_path(path) as tmp:
+            Path(tmp).write_text(text)
+        paths.append(path)
+    return result, paths
