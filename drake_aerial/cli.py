@@ -85,12 +85,22 @@ def _wrote(staging: Staging, paths) -> str:
 
 
 def run_plan(args) -> int:
+    from drake_aerial.math.so3 import SingularConfigurationError
+    from drake_aerial.planning.drake_trajectories import DrakeTrajectory
     from drake_aerial.planning.plan import compute_plan, summary_lines, write_plan
+    from drake_aerial.planning.trajectories import WaypointTrajectory
     scenario = _load(args)
     if args.optimize:
         return _run_optimize(args, scenario)
     with publish(args.out, owned={"plan.csv", "plan.png"}) as staging:
-        plan = compute_plan(scenario, time_step=args.time_step)
+        try:
+            plan = compute_plan(scenario, time_step=args.time_step)
+        except SingularConfigurationError as e:
+            if not isinstance(scenario.trajectory, (WaypointTrajectory, DrakeTrajectory)):
+                raise
+            raise SingularConfigurationError(
+                f"{e} (plan --optimize searches a feasible trajectory through the same "
+                "waypoints)") from None
         paths = write_plan(plan, staging.folder)
     model = "custom" if scenario.custom_model is not None else scenario.model
     print(f"planned {len(plan.data)} samples of scenario {args.scenario_name!r} "

@@ -4,6 +4,7 @@ trajectory passes the waypoints, is C^4 and at rest at its ends; time scaling ag
 closed form of a single rest-to-rest segment; the written scenario simulates; bad limits
 and infeasible limits are one line (exit 2, exit 3)."""
 
+import dataclasses
 import json
 import math
 import os
@@ -17,12 +18,13 @@ from drake_aerial.cli import main
 from drake_aerial.math.jet import Jet
 from drake_aerial.math.so3 import SingularConfigurationError
 from drake_aerial.planning import min_snap
-from drake_aerial.planning.constraints import quaternion_rotation
+from drake_aerial.planning.constraints import SampleConstraints, quaternion_rotation
 from drake_aerial.planning.drake_trajectories import (
     DrakeTrajectory, _quaternion_rotation, hermite_spline, knot_continuity)
 from drake_aerial.planning.optimize import InfeasibleTrajectoryError, optimize_plan
 from drake_aerial.planning.optimize_outputs import optimized_scenario
-from drake_aerial.planning.plan import compute_plan
+from drake_aerial.planning.plan import ReferenceSampler, compute_plan
+from drake_aerial.planning.trajectories import evaluate_flat_output
 from drake_aerial.scenario import load_scenario
 from drake_aerial.simulation.outputs import metrics, time_series
 from drake_aerial.simulation.run import simulate
@@ -226,3 +228,20 @@ def test_the_plain_interpolations_closed_loop_diverges():
     # with the net force before the plan's singularity (2.9 s) is even reached.
     result = simulate(load_scenario(scenario_name=NAME, scenario_text="{duration: 2.5}"))
     assert result.diverged and result.sim_time < 2.5
+
+
+def test_the_optimizers_margins_are_the_inverses(shipped):
+    # The optimizer computes the margins without the flatness inverse (so they exist
+    # through a singularity); where the inverse is defined they are its values.
+    sampler = ReferenceSampler(shipped)
+    constraints = SampleConstraints(sampler, shipped.plan_limits)
+    plan = compute_plan(dataclasses.replace(shipped, duration=2.9))
+    pose, references = shipped.flat_output()
+    ours = np.array([constraints.values(evaluate_flat_output(pose, references, t),
+                                        sampler.initial_branches, inputs=False)[0][:4]
+                     for t in plan.column("t")])
+    net = np.hypot(plan.column("F0_z1"), plan.column("F0_z1perp"))
+    np.testing.assert_allclose(ours[:, 0], plan.column("margin_tilt"), atol=1e-12)
+    np.testing.assert_allclose(ours[:, 1], plan.column("margin_force"), atol=1e-12)
+    np.testing.assert_allclose(ours[:, 3], net, rtol=1e-12)
+    assert ours[:, 1].min() < shipped.plan_limits.min_force_margin + 0.05

@@ -366,7 +366,7 @@ def summary_lines(result: OptimizeResult) -> list[str]:
     for m in result.margins:
         word = "min" if m.kind == "min" else "peak"
         relation = ">=" if m.kind == "min" else "<="
-        lines.append(f"  {word} {m.name:<19} {m.minimum:10.4g} {relation} {m.bound:<8g} "
+        lines.append(f"  {word} {m.name:<19} {m.minimum:11.6g} {relation} {m.bound:<8g} "
                      f"at t = {m.time_s:.3f} s  {'ok' if m.satisfied else 'VIOLATED'}")
     scale = ", ".join(f"{s:.4g}" for s in result.time_scale)
     lines.append(f"  time scale per segment: [{scale}] (end at "
