@@ -7,7 +7,6 @@ and infeasible limits are one line (exit 2, exit 3)."""
 import dataclasses
 import json
 import math
-import os
 
 import numpy as np
 import pytest
@@ -26,10 +25,8 @@ from drake_aerial.planning.optimize_outputs import optimized_scenario
 from drake_aerial.planning.plan import ReferenceSampler, compute_plan
 from drake_aerial.planning.trajectories import evaluate_flat_output
 from drake_aerial.scenario import load_scenario
-from drake_aerial.simulation.outputs import metrics, time_series
 from drake_aerial.simulation.run import simulate
 
-SLOW = os.environ.get("DRAKE_AERIAL_SLOW_TESTS") == "1"
 NAME = "steep_waypoints"
 # One rest-to-rest segment (no free shape): a 1.5 m drop in 1 s, level and still.
 DROP = ("{trajectory: !WaypointTrajectory {times: [0, 1], positions: [[1.35, 0, 0], "
@@ -182,24 +179,15 @@ def test_cli_writes_the_set_and_simulate_runs_it(tmp_path, capsys):
                             defaults=DrakeTrajectory())
     assert knots == inline.trajectory
     assert DrakeTrajectory(knots_file=str(out / "trajectory.yaml")).knots() == knots
-    short = "{duration: %g, metrics_window_start: 0.0}" % (9.0 if SLOW else 2.5)
+    # The whole written run (9 s, ~7 s of CPU): nominal tracking from the reference's
+    # start, through the descent, to rest.
     assert main(["simulate", "--scenario_file", str(out / "scenario.yaml"),
-                 "--scenario_name", NAME, "--scenario_text", short,
-                 "--out", str(tmp_path / "sim")]) == 0
+                 "--scenario_name", NAME, "--out", str(tmp_path / "sim")]) == 0
     sim = json.loads((tmp_path / "sim" / "metrics.json").read_text())
-    assert sim["diverged"] is False
-    assert sim["ee_position_error_final_m"] < 1e-3
-    assert sim["ee_attitude_error_final_rad"] < 1e-3
-
-
-@pytest.mark.skipif(not SLOW, reason="a 9 s closed loop: set DRAKE_AERIAL_SLOW_TESTS=1")
-def test_the_optimized_closed_loop_converges_nominally(shipped, optimized):
-    result = simulate(optimized_scenario(shipped, optimized))
-    values = metrics(result, time_series(result))
-    assert not values["diverged"]
-    assert values["ee_position_error_max_m"] < 1e-6
-    assert values["ee_position_error_final_m"] < 1e-6
-    assert values["ee_attitude_error_final_rad"] < 1e-6
+    assert sim["diverged"] is False and sim["sim_time_s"] == inline.duration
+    assert sim["ee_position_error_max_m"] < 1e-6
+    assert sim["ee_position_error_final_m"] < 1e-6
+    assert sim["ee_attitude_error_final_rad"] < 1e-6
 
 
 @pytest.mark.parametrize("text, message", [
