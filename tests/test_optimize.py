@@ -233,3 +233,15 @@ def test_the_optimizers_margins_are_the_inverses(shipped):
     np.testing.assert_allclose(ours[:, 1], plan.column("margin_force"), atol=1e-12)
     np.testing.assert_allclose(ours[:, 3], net, rtol=1e-12)
     assert ours[:, 1].min() < shipped.plan_limits.min_force_margin + 0.05
+
+
+def test_a_limit_broken_at_rest_at_a_waypoint_fails_at_once(shipped):
+    # At the first waypoint the reference is at rest, whatever the shape: its hover torque
+    # (from compute_plan) is fixed, so a joint limit below it cannot be met.
+    hover = abs(float(compute_plan(dataclasses.replace(shipped, duration=0.01)).column(
+        "tau_r_1")[0]))
+    scenario = load_scenario(scenario_name=NAME, scenario_text=(
+        "{plan_limits: {max_joint_torque: [%r, 1.0]}}" % (0.9 * hover)))
+    with pytest.raises(InfeasibleTrajectoryError,
+                       match="at the first waypoint, at rest, tau_r_1 is"):
+        optimize_plan(scenario)

@@ -26,7 +26,7 @@ from drake_aerial.planning.plan import Plan, ReferenceSampler
 from drake_aerial.planning.trajectories import FlatOutput
 
 #: Normalized value given to an input limit where the reference cannot be computed.
-_UNAVAILABLE = -1.0
+UNAVAILABLE = -1.0
 
 
 @dataclass
@@ -39,7 +39,7 @@ class Constraint:
 
     def normalized(self, value: float) -> float:
         if not np.isfinite(value):
-            return _UNAVAILABLE
+            return UNAVAILABLE
         return ((value - self.bound) if self.kind == "min" else (self.bound - value)) \
             / self.scale
 

@@ -25,7 +25,8 @@ from pydrake.solvers import ClarabelSolver, MathematicalProgram, Solve
 from drake_aerial.math.jet import Jet
 from drake_aerial.math.so3 import SingularConfigurationError
 from drake_aerial.planning import min_snap
-from drake_aerial.planning.constraints import SampleConstraints, flat_output, plan_values
+from drake_aerial.planning.constraints import (
+    UNAVAILABLE, SampleConstraints, flat_output, plan_values)
 from drake_aerial.planning.drake_trajectories import DrakeTrajectory, as_joint_references
 from drake_aerial.planning.plan import Plan, ReferenceSampler, compute_plan
 from drake_aerial.planning.trajectories import FLAT_ORDER, WaypointTrajectory
@@ -180,7 +181,8 @@ class _Problem:
                                                  inputs=inputs)
                 step = (self.constraints.normalized(raw) - base) / FD_STEP
                 for r, k in entries:
-                    A[r, j] = step[k] if np.isfinite(step[k]) and base[k] != -1.0 else 0.0
+                    usable = np.isfinite(step[k]) and base[k] != UNAVAILABLE
+                    A[r, j] = step[k] if usable else 0.0
         return A, np.array([g[s, k] for s, k in rows])
 
 
@@ -277,6 +279,7 @@ def optimize_plan(scenario: Scenario, *, time_step: float | None = None) -> Opti
     references = as_joint_references(scenario.joint_reference_list(n), n - 1)
     given = np.diff(waypoints.times)
     scale = np.ones(given.size)
+    _check_ends(waypoints, constraints, references, sampler.initial_branches)
     extra, count = set(), SAMPLES_PER_SEGMENT
     iterations = scalings = refinements = 0
     while True:
@@ -326,6 +329,26 @@ def optimize_plan(scenario: Scenario, *, time_step: float | None = None) -> Opti
         trajectory=trajectory, time_scale=scale.tolist(), iterations=iterations,
         time_scalings=scalings, solver=solver, solve_time_s=time.perf_counter() - start,
         snap_cost=problem.cost(z), margins=margins, plan=plan, duration=duration)
+
+
+def _check_ends(waypoints, constraints, references, branches) -> None:
+    """At rest at the first waypoint (and at the last, when the joint references are
+    constant) the reference is fixed: a limit violated there fails at once."""
+    ends = [(0, 0.0, "first")]
+    if all(getattr(r, "amplitude", 1.0) == 0.0 or getattr(r, "frequency", 1.0) == 0.0
+           for r in references):
+        ends.append((len(waypoints.times) - 2, 1.0, "last"))
+    problem = _Problem(waypoints, waypoints.times, [(i, u) for i, u, _ in ends],
+                       constraints, references, branches)
+    g, _, _ = problem.evaluate(np.zeros(problem.layout.free))
+    for (_, _, which), row in zip(ends, g):
+        k = int(np.argmin(row))
+        if row[k] < 0.0:
+            c = constraints.constraints[k]
+            raise InfeasibleTrajectoryError(
+                f"at the {which} waypoint, at rest, {c.name} is {_value(c, row[k]):.4g} "
+                f"against plan_limits.{_field(c.name)}={c.bound:g}: no trajectory through "
+                "the waypoints can change that (move the waypoint or relax the limit)")
 
 
 def _field(name: str) -> str:
