@@ -43,7 +43,7 @@ PENALTY = 1e3                 # per unit of violation, against the normalized sn
 FD_STEP = 1e-6                # finite-difference step in the scaled free variables
 TRUST_REGION = (0.05, 1e-3, 0.5)   # initial, smallest, largest (scaled variables)
 MAX_ITERATIONS = 40           # QP solves per time scaling
-STALL = (4, 0.05)             # stop after this many solves without this relative progress
+STALL = (6, 0.05)             # stop after this many solves without this relative progress
 TIME_SCALE_STEP = 1.25        # a violating segment is stretched by this factor
 MAX_REFINEMENTS = 4           # final checks that add samples to the grid
 
@@ -232,9 +232,19 @@ def _scp(problem: _Problem, budget: int):
         candidate, solver = _solve_qp(problem, z, rows, A, g0, radius, cost_scale)
         solves += 1
         g_new, branches_new, coefficients_new = problem.evaluate(candidate)
-        if _merit(problem, candidate, g_new, cost_scale) < _merit(problem, z, g, cost_scale):
+        # The trust-region ratio: the merit's actual decrease over the one the linear
+        # model predicts (the rows not linearized are predicted unchanged).
+        merit = _merit(problem, z, g, cost_scale)
+        predicted = g.copy()
+        predicted[tuple(np.array(rows).T)] = g0 + A @ (candidate - z)
+        expected = merit - _merit(problem, candidate, predicted, cost_scale)
+        actual = merit - _merit(problem, candidate, g_new, cost_scale)
+        if actual > 0.0:
             z, g, branches, coefficients = candidate, g_new, branches_new, coefficients_new
-            radius = min(2.0 * radius, TRUST_REGION[2])
+            if expected > 0.0 and actual > 0.75 * expected:
+                radius = min(2.0 * radius, TRUST_REGION[2])
+            elif expected > 0.0 and actual < 0.25 * expected:
+                radius *= 0.5
         else:
             radius *= 0.5
         since += 1
