@@ -179,6 +179,11 @@ def test_cli_writes_the_set_and_simulate_runs_it(tmp_path, capsys):
                             defaults=DrakeTrajectory())
     assert knots == inline.trajectory
     assert DrakeTrajectory(knots_file=str(out / "trajectory.yaml")).knots() == knots
+    # A !DrakeTrajectory's knots are waypoints too: the written one needs no stretch.
+    again = optimize_plan(inline)
+    assert again.trajectory.times == inline.trajectory.times
+    assert again.time_scale == [1.0] * (len(knots.times) - 1)
+    assert all(m.satisfied for m in again.margins)
     # The whole written run (9 s, ~7 s of CPU): nominal tracking from the reference's
     # start, through the descent, to rest.
     assert main(["simulate", "--scenario_file", str(out / "scenario.yaml"),
