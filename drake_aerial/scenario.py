@@ -24,12 +24,13 @@ from drake_aerial.control.config import INFINITE_OK, ControllerConfig
 from drake_aerial.model.parameters import SHIPPED_MODELS, AerialManipulatorParameters
 from drake_aerial.model.plant import shipped_model_url
 from drake_aerial.model.uncertainty import UncertaintyConfig
-from drake_aerial.systems.config import ActuatorConfig, DisturbanceConfig
 from drake_aerial.planning.drake_trajectories import (
     DrakePoseTrajectory, DrakeTrajectory, JointKnots, as_joint_references,
     as_pose_trajectory)
+from drake_aerial.planning.limits import INFINITE_OK as PLAN_INFINITE_OK, PlanLimits
 from drake_aerial.planning.trajectories import (
     JointReference, ScrewTrajectory, WaypointTrajectory)
+from drake_aerial.systems.config import ActuatorConfig, DisturbanceConfig
 from drake_aerial.validation import check_fields, check_positive
 
 SCENARIOS_FILE = Path(__file__).resolve().parent / "scenarios" / "scenarios.yaml"
@@ -85,6 +86,9 @@ class Scenario:
     duration: float = 10.0
     # Sample interval of `drake-aerial plan` (s).
     plan_time_step: float = 0.01
+    # Margins and input limits that `drake-aerial plan --optimize` keeps the reference
+    # within (drake_aerial/planning/limits.py).
+    plan_limits: PlanLimits = field(default_factory=PlanLimits)
     # Drake's simulator settings (integrator, accuracy, real-time rate). By default
     # fixed-step RK3, one step per 1024 Hz control tick (cut at the other events): within
     # 1e-4 relative of an RK3 run at accuracy 1e-8 on every metric (tests/test_accuracy.py).
@@ -139,7 +143,7 @@ class Scenario:
     def validate(self) -> "Scenario":
         """Raises ValueError naming the first bad field; numpy scalars and arrays are
         converted in place to the Python numbers and lists of the schema."""
-        check_fields(self, infinite_ok=INFINITE_OK)
+        check_fields(self, infinite_ok=INFINITE_OK | PLAN_INFINITE_OK)
         _check_simulator_config(self.simulator_config)
         n = self.parameters().n
         check_positive("duration", self.duration)
@@ -170,6 +174,7 @@ class Scenario:
                              f"{self.disturbance.sample_interval!r} needs more than "
                              f"{MAX_DISTURBANCE_SAMPLES:.0e} disturbance samples")
         self.uncertainty.validate(n)
+        self.plan_limits.validate(n)
         for name in ("initial_base_position", "initial_base_rpy",
                      "initial_base_angular_velocity"):
             if len(getattr(self, name)) != 3:
