@@ -13,12 +13,12 @@ violated.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from drake_aerial.math.jet import Jet
+from drake_aerial.planning import drake_trajectory_kernels as kernels
 from drake_aerial.math.so3 import SingularConfigurationError
 from drake_aerial.planning.flatness import arm_geometry
 from drake_aerial.planning.limits import PlanLimits
@@ -112,30 +112,12 @@ def plan_values(plan: Plan, constraints: list[Constraint], weight: float) -> np.
                      for c in constraints], axis=1)
 
 
-def _bilinear_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """The symmetric bilinear form B with B(q, q) = |q|^2 R(q / |q|), q = (w, x, y, z)."""
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return np.array([
-        [aw * bw + ax * bx - ay * by - az * bz, ax * by + ay * bx - aw * bz - az * bw,
-         ax * bz + az * bx + aw * by + ay * bw],
-        [ax * by + ay * bx + aw * bz + az * bw, aw * bw - ax * bx + ay * by - az * bz,
-         ay * bz + az * by - aw * bx - ax * bw],
-        [ax * bz + az * bx - aw * by - ay * bw, ay * bz + az * by + aw * bx + ax * bw,
-         aw * bw - ax * bx - ay * by + az * bz]])
-
-
 def quaternion_rotation(derivatives: np.ndarray) -> Jet:
     """R(q / |q|) as a jet from derivatives 0..k of the quaternion components q(t), shape
-    (k + 1, 4): the quadratic forms |q|^2 R and |q|^2 differentiated by Leibniz' rule,
-    then divided (exact to order k, like drake_trajectories' rational map, and cheaper)."""
-    q = np.asarray(derivatives, float)
-    count = q.shape[0]
-    raw = [sum(math.comb(k, j) * _bilinear_rotation(q[j], q[k - j]) for j in range(k + 1))
-           for k in range(count)]
-    norm2 = [sum(math.comb(k, j) * float(q[j] @ q[k - j]) for j in range(k + 1))
-             for k in range(count)]
-    return Jet.from_derivatives(raw) * Jet.from_derivatives(norm2).reciprocal().reshape(1, 1)
+    (k + 1, 4): the compiled rational map (`drake_trajectory_kernels`; its readable
+    definition is drake_trajectories' on jets)."""
+    q = np.ascontiguousarray(derivatives, dtype=float)
+    return Jet.from_derivatives(kernels.quaternion_rotation(q).reshape(q.shape[0], 3, 3))
 
 
 def flat_output(t: float, position: np.ndarray, quaternion: np.ndarray,
