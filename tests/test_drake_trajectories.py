@@ -370,7 +370,7 @@ def test_a_bspline_is_as_continuous_as_its_knot_multiplicities_say():
               for i in range(basis.num_basis_functions())]
     spline = BsplineTrajectory(basis, points)
     assert knot_continuity(spline) == [(2.0, 3)]
-    with pytest.raises(ContinuityError, match="only C\\^3 at its knot t=2 s"):
+    with pytest.raises(ContinuityError, match="only C\\^3 at its knot t=2 s \\(a repeated knot\\)"):
         DrakePoseTrajectory(spline, _still(), min_continuity=4).validate()
     # The knot test agrees with the derivatives on both sides of the doubled knot.
     left, right = spline.EvalDerivative(2.0 - 1e-9, 4), spline.EvalDerivative(2.0, 4)

@@ -142,14 +142,16 @@ def _compare_sides(breaks, max_order: int, left, right) -> list[tuple[float, int
 def _check_knots(trajectory, what: str, min_continuity: int) -> None:
     for t, j in knot_continuity(trajectory, max_order=min_continuity):
         if j < min_continuity:
-            segments = trajectory.get_segment_times() if hasattr(
-                trajectory, "get_segment_times") else [t]
-            i = int(np.argmin(np.abs(np.asarray(segments) - t)))
+            if hasattr(trajectory, "get_segment_times"):
+                i = int(np.argmin(np.abs(np.asarray(trajectory.get_segment_times()) - t)))
+                where = f" (between segments {i - 1} and {i})"
+            else:  # a B-spline: its knot vector, not segments
+                where = " (a repeated knot)"
             level = "discontinuous" if j < 0 else f"only C^{j}"
             raise ContinuityError(
-                f"{what} is {level} at its knot t={t:.6g} s "
-                f"(between segments {i - 1} and {i}), below min_continuity={min_continuity}: "
-                f"{_consequence(j + 1)} there (smooth it, or lower min_continuity)")
+                f"{what} is {level} at its knot t={t:.6g} s{where}, below "
+                f"min_continuity={min_continuity}: {_consequence(j + 1)} there (smooth it, "
+                "or lower min_continuity)")
 
 
 def _consequence(order: int) -> str:
