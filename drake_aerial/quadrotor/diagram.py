@@ -22,7 +22,7 @@ from drake_aerial.quadrotor.reference import check_planar_arm
 from drake_aerial.quadrotor.systems import GeometricController, QuadrotorReferenceSource
 from drake_aerial.scenario import Scenario
 from drake_aerial.simulation.diagram import (
-    add_actuation, add_loggers, hover_trim, initial_plant_state)
+    add_actuation, add_loggers, hover_trim, initial_plant_state, logged_ports)
 from drake_aerial.systems.trajectory_source import FlatOutputTrajectorySource
 
 DIAGRAM_NAME = "quadrotor_closed_loop"
@@ -86,14 +86,8 @@ def build_quadrotor_diagram(scenario: Scenario,
     builder.Connect(reference.get_output_port(), controller.GetInputPort("reference"))
     actuation = add_actuation(builder, scenario, plant, parameters,
                               controller.GetOutputPort("u"), trim=trim)
-    logged = {
-        "plant_state": state,
-        "command": controller.GetOutputPort("u"),
-        "applied": actuation.actuators.GetOutputPort("applied"),
-        "disturbance": actuation.disturbance.get_output_port(),
-        "R_WE_desired": source.GetOutputPort("R_WE_derivatives"),
-        "p_WE_desired": source.GetOutputPort("p_WE_derivatives"),
-    }
+    logged = logged_ports(state=state, command=controller.GetOutputPort("u"),
+                          actuation=actuation, source=source)
     loggers = add_loggers(builder, logged, scenario.log_period)
     diagram = builder.Build()
     diagram.set_name(DIAGRAM_NAME)

@@ -180,6 +180,20 @@ def add_observer(builder: DiagramBuilder, scenario: Scenario, controller_paramet
     return observer
 
 
+def logged_ports(*, state, command, actuation, source, diagnostics=None) -> dict:
+    """{name: output port} of what the figures and metrics read: the plant state, the
+    command and the applied input, the shape law's diagnostics (when the controller has
+    them), the disturbance and the desired end-effector pose."""
+    ports = {"plant_state": state, "command": command,
+             "applied": actuation.actuators.GetOutputPort("applied")}
+    if diagnostics is not None:
+        ports["shape_diagnostics"] = diagnostics
+    ports.update(disturbance=actuation.disturbance.get_output_port(),
+                 R_WE_desired=source.GetOutputPort("R_WE_derivatives"),
+                 p_WE_desired=source.GetOutputPort("p_WE_derivatives"))
+    return ports
+
+
 def add_loggers(builder: DiagramBuilder, ports: dict, period: float) -> dict:
     """{name: VectorLogSink named ``log_<name>``} of every {name: output port}."""
     loggers = {}
@@ -270,15 +284,9 @@ def build_diagram(scenario: Scenario, *, meshcat=None, trajectory=None,
                                           duration=scenario.duration)
     # Loggers of everything the figures and metrics need.
     period = scenario.log_period
-    logged = {
-        "plant_state": state,
-        "command": controller.GetOutputPort("u"),
-        "applied": actuation.actuators.GetOutputPort("applied"),
-        "shape_diagnostics": controller.GetOutputPort("shape_diagnostics"),
-        "disturbance": actuation.disturbance.get_output_port(),
-        "R_WE_desired": source.GetOutputPort("R_WE_derivatives"),
-        "p_WE_desired": source.GetOutputPort("p_WE_derivatives"),
-    }
+    logged = logged_ports(state=state, command=controller.GetOutputPort("u"),
+                          actuation=actuation, source=source,
+                          diagnostics=controller.GetOutputPort("shape_diagnostics"))
     if observer is not None:
         logged["wrench_estimate"] = observer.GetOutputPort("wrench_estimate")
     loggers = add_loggers(builder, logged, period)
