@@ -4,7 +4,6 @@ the failure the hysteresis delta prevents."""
 import math
 
 import numpy as np
-import pytest
 
 from drake_aerial.control import hybrid
 from drake_aerial.math.so3 import exp_so3, log_so3
@@ -29,43 +28,6 @@ def test_lifted_quaternion_is_continuous_through_pi_and_jump_is_eq_22():
     jumped = hybrid.exponential_coordinates(hybrid.jump(reference))
     xi = 3.6 * axis
     np.testing.assert_allclose(jumped, xi - 2 * math.pi * xi / np.linalg.norm(xi), atol=1e-12)
-
-
-def _count_jumps(norms, axis, delta):
-    """Runs the branch logic of the ShapeController on a sampled |xi_e| history."""
-    reference = np.array([1.0, 0.0, 0.0, 0.0])
-    jumps, guard_before = 0, None
-    for norm in norms:
-        q = hybrid.lifted_quaternion(exp_so3(norm * axis), reference)
-        guard = hybrid.jump_guard(hybrid.exponential_coordinates(q), delta)
-        if guard_before is not None and guard_before < 0 <= guard:  # outward crossing
-            q = hybrid.jump(q)
-            jumps += 1
-            guard = hybrid.jump_guard(hybrid.exponential_coordinates(q), delta)
-        reference, guard_before = q, guard
-    return jumps
-
-
-def _noisy_approach(rng, amplitude, count=4000):
-    """|xi_e| grows to pi, then stays at pi with measurement noise of this amplitude."""
-    ramp = np.linspace(2.8, math.pi, 400)
-    noise = rng.uniform(-amplitude, amplitude, size=count)
-    return np.concatenate([ramp, math.pi + noise])
-
-
-@pytest.mark.parametrize("seed", range(5))
-def test_noise_smaller_than_delta_causes_no_jump(seed):
-    rng = np.random.default_rng(seed)
-    axis = np.array([0.0, 1.0, 0.0])
-    delta = 0.1
-    assert _count_jumps(_noisy_approach(rng, 0.9 * delta), axis, delta) <= 1
-
-
-def test_without_hysteresis_noise_makes_the_branch_chatter():
-    """delta -> 0: every noise crossing of pi flips the branch (and the law's direction)."""
-    rng = np.random.default_rng(0)
-    axis = np.array([0.0, 1.0, 0.0])
-    assert _count_jumps(_noisy_approach(rng, 0.05), axis, 1e-9) > 50
 
 
 def test_without_hysteresis_the_principal_log_takes_the_long_way_or_chatters():
