@@ -63,7 +63,9 @@ def hermite_spline(times, derivatives) -> PiecewisePolynomial:
     factorials = np.array([math.factorial(k) for k in range(degree + 1)], float)
     # In u = (t - t_i) / h: the lower coefficients are the left knot's Taylor
     # coefficients; the upper ones close the gap to the right knot's derivatives
-    # (derivatives in u are h^k times those in t).
+    # (derivatives in u are h^k times those in t). The gap is formed from the data before
+    # the solve: the same interpolant as a linear map of the data (min_snap.hermite_matrix,
+    # which the optimizer needs) loses about four digits of the snap at degree 13.
     upper = np.array([[factorials[j] / factorials[j - k] for j in range(count, degree + 1)]
                       for k in range(count)])
     segments = []

@@ -15,8 +15,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from drake_aerial.planning.drake_trajectory_kernels import (
+    polynomial_derivatives as polynomial_kernel)
+
 ORDERS = 5            # derivatives 0..4 at every knot
 DEGREE = 2 * ORDERS - 1
+_ONE_SEGMENT = np.array([0.0, np.inf])  # breaks: tau >= 0, never held
 _FACTORIALS = np.array([math.factorial(k) for k in range(DEGREE + 1)], float)
 
 
@@ -54,13 +58,10 @@ def snap_gram(h: float) -> np.ndarray:
 
 def polynomial_derivatives(coefficients: np.ndarray, tau: float, order: int) -> np.ndarray:
     """Derivatives 0..order at tau of the polynomials whose coefficients are the columns
-    of ``coefficients`` (shape (DEGREE + 1, components)): shape (order + 1, components)."""
-    result = np.empty((order + 1, coefficients.shape[1]))
-    for k in range(order + 1):
-        j = np.arange(k, DEGREE + 1)
-        weights = _FACTORIALS[j] / _FACTORIALS[j - k] * tau ** (j - k)
-        result[k] = weights @ coefficients[k:]
-    return result
+    of ``coefficients`` (shape (DEGREE + 1, components)): shape (order + 1, components).
+    The compiled piecewise-polynomial evaluation, on one segment starting at 0."""
+    table = np.ascontiguousarray(coefficients, dtype=float)[np.newaxis]
+    return polynomial_kernel(float(tau), _ONE_SEGMENT, table, order + 1)
 
 
 @dataclass

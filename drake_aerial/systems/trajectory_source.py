@@ -111,8 +111,7 @@ def compiled_flat_output(pose_trajectory, joints: list):
             return packed
     if not all(isinstance(j, JointReference) for j in joints):
         return lambda t: _packed(evaluate_flat_output(pose_trajectory, joints, t))
-    joint_parameters = np.array([[j.value, j.amplitude, j.frequency, j.phase]
-                                 for j in joints], float).reshape(len(joints), 4)
+    joint_parameters = _sinusoid_parameters(joints)
     if isinstance(pose_trajectory, ScrewTrajectory):
         screw = pose_trajectory
         axis = np.asarray(screw.attitude_axis, float)
@@ -144,11 +143,13 @@ def compiled_flat_output(pose_trajectory, joints: list):
 def _compiled_joints(joints: list):
     """t -> r2..rn derivatives (K, n - 1) as compiled calls (sinusoid references and
     piecewise-polynomial ones), or None if some joint has no compiled form."""
+    if all(isinstance(joint, JointReference) for joint in joints):  # one call for all
+        parameters = _sinusoid_parameters(joints)
+        return lambda t: trajectory_kernels.joint_references(t, parameters, DERIVATIVE_COUNT)
     blocks = []
     for joint in joints:
         if isinstance(joint, JointReference):
-            parameters = np.array([[joint.value, joint.amplitude, joint.frequency,
-                                    joint.phase]])
+            parameters = _sinusoid_parameters([joint])
             blocks.append(lambda t, parameters=parameters: trajectory_kernels.joint_references(
                 t, parameters, DERIVATIVE_COUNT))
             continue
@@ -157,10 +158,13 @@ def _compiled_joints(joints: list):
         if block is None:
             return None
         blocks.append(block)
-    if not blocks:
-        empty = np.zeros((DERIVATIVE_COUNT, 0))
-        return lambda t: empty
     return lambda t: np.concatenate([block(t) for block in blocks], axis=1)
+
+
+def _sinusoid_parameters(joints: list) -> np.ndarray:
+    """(n - 1, 4) = (value, amplitude, frequency, phase) per JointReference."""
+    return np.array([[j.value, j.amplitude, j.frequency, j.phase] for j in joints],
+                    float).reshape(len(joints), 4)
 
 
 def _packed(flat: FlatOutput) -> np.ndarray:
