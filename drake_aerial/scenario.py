@@ -22,6 +22,7 @@ from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from drake_aerial.control.compensation import CompensationConfig
 from drake_aerial.control.config import INFINITE_OK, ControllerConfig
+from drake_aerial.model.environment import EnvironmentConfig
 from drake_aerial.model.joint_stops import JointStopConfig
 from drake_aerial.model.model_file import LoadedModel, ModelFile, load_model_file
 from drake_aerial.model.parameters import SHIPPED_MODELS, AerialManipulatorParameters
@@ -95,6 +96,9 @@ class Scenario:
     # Spring-damper stops at the model file's joint limits (drake_aerial/model/
     # joint_stops.py): off by default, when the limits are only reported.
     joint_stops: JointStopConfig = field(default_factory=JointStopConfig)
+    # A world to touch: walls, pipes and a tool on the end effector with a wrist force
+    # sensor (drake_aerial/model/environment.py). Empty by default: nothing added.
+    environment: EnvironmentConfig = field(default_factory=EnvironmentConfig)
     # Errors of the controller's model (masses and inertias).
     uncertainty: UncertaintyConfig = field(default_factory=UncertaintyConfig)
     # Start of the window over which RMS and max errors are reported (s); the window
@@ -233,6 +237,7 @@ class Scenario:
                                 f"{self.disturbance.sample_interval!r} needs more than "
                                 f"{MAX_DISTURBANCE_SAMPLES:.0e} disturbance samples")
         self.uncertainty.validate(n)
+        self.environment.validate()
         self.plan_limits.validate(n)
         for name in ("initial_base_position", "initial_base_rpy",
                      "initial_base_angular_velocity"):

@@ -17,6 +17,7 @@ from pydrake.multibody.tree import ModelInstanceIndex
 from drake_aerial.math.layout import Layout
 from drake_aerial.math.so3 import rotation_from_quaternion
 from drake_aerial.model import sdf
+from drake_aerial.model.environment import EnvironmentConfig, add_environment
 from drake_aerial.model.layouts import positions_layout, state_layout, velocities_layout
 from drake_aerial.model.parameters import SHIPPED_MODELS, AerialManipulatorParameters
 from drake_aerial.validation import BadInputError
@@ -89,12 +90,14 @@ def make_plant(parameters: AerialManipulatorParameters, *, url: str | None = Non
 
 
 def add_plant_with_scene_graph(builder, parameters: AerialManipulatorParameters, *,
-                               url: str | None = None, model_file: ModelSource | None = None):
+                               url: str | None = None, model_file: ModelSource | None = None,
+                               environment: EnvironmentConfig | None = None):
     """The aerial manipulator as a finalized, continuous plant registered with a SceneGraph
     (``AddMultibodyPlant``: systems named ``plant`` and ``scene_graph``), so that its
     visual geometry can be drawn (Meshcat). With ``model_file`` (a model file's
     ``LoadedModel``, whose parameters are ``parameters``) the plant is parsed from that
-    file itself. Returns (plant, scene_graph)."""
+    file itself. ``environment`` adds walls, pipes and a tool (``model.environment``;
+    nothing when it is empty). Returns (plant, scene_graph)."""
     plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(time_step=0.0), builder)
     if model_file is None:
         add_aerial_manipulator(plant, parameters, url=url)
@@ -103,6 +106,8 @@ def add_plant_with_scene_graph(builder, parameters: AerialManipulatorParameters,
         model_file.add_to(plant)
         plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -parameters.gravity])
         names = model_file.names
+    if environment is not None:
+        add_environment(plant, environment, names.end_effector_frame)
     plant.Finalize()
     check_layout(plant, parameters.n, names)
     return plant, scene_graph

@@ -50,6 +50,7 @@ from drake_aerial.systems.rotors import (
 from drake_aerial.systems.shape_controller import ShapeController
 from drake_aerial.systems.trajectory_source import FlatOutputTrajectorySource
 from drake_aerial.systems.wrench_observer import WrenchObserver
+from drake_aerial.systems.wrist_sensor import ToolContactForce, ToolTip, WristSensor
 from drake_aerial.validation import BadInputError
 
 DIAGRAM_NAME = "aerial_manipulator_closed_loop"
@@ -275,6 +276,32 @@ def add_observer(builder: DiagramBuilder, scenario: Scenario, controller_paramet
     return observer
 
 
+def add_contact_outputs(builder: DiagramBuilder, scenario: Scenario, plant) -> dict:
+    """The tool's contact outputs, when the environment has a tool: the wrist sensor
+    (``wrist_sensor``: the force the environment exerts on the tool, in the world, as the
+    sensor at the weld reads it, filtered and noisy if configured), the same force from
+    MultibodyPlant's contact results (``contact_force``) and the tool tip's position
+    (``tool_tip``). Returns {"contact_force_W", "contact_force_true_W", "tool_tip_W":
+    output port}; {} without a tool."""
+    environment = scenario.environment
+    if environment.tool is None:
+        return {}
+    sensor = builder.AddNamedSystem("wrist_sensor", WristSensor(
+        plant=plant, config=environment.sensor, seed=scenario.random_seed,
+        duration=scenario.duration))
+    builder.Connect(plant.get_reaction_forces_output_port(),
+                    sensor.GetInputPort("reaction_forces"))
+    builder.Connect(plant.get_body_poses_output_port(), sensor.GetInputPort("body_poses"))
+    true_force = builder.AddNamedSystem("contact_force", ToolContactForce(plant))
+    builder.Connect(plant.get_contact_results_output_port(),
+                    true_force.GetInputPort("contact_results"))
+    tip = builder.AddNamedSystem("tool_tip", ToolTip(plant, environment.tool))
+    builder.Connect(plant.get_body_poses_output_port(), tip.GetInputPort("body_poses"))
+    return {"contact_force_W": sensor.GetOutputPort("contact_force_W"),
+            "contact_force_true_W": true_force.GetOutputPort("force_W"),
+            "tool_tip_W": tip.GetOutputPort("p_WTip")}
+
+
 def logged_ports(*, state, command, actuation, source, diagnostics=None) -> dict:
     """{name: output port} of what the figures and metrics read: the plant state, the
     command and the applied input, the shape law's diagnostics (when the controller has
@@ -359,6 +386,9 @@ class ClosedLoop(ClosedLoopBase):
     inverse: FlatnessInverse
     scene_graph: object = None
     visualization: object = None  # drake_aerial.visualization.scene.Visualization or None
+    #: {name: output port} of the contact with the environment (add_contact_outputs):
+    #: empty without a tool.
+    ports: dict = dataclasses.field(default_factory=dict)
 
     stops_diverged_runs: typing.ClassVar[bool] = True  # the shape controller does
     has_shape_law: typing.ClassVar[bool] = True
@@ -416,7 +446,9 @@ def build_diagram(scenario: Scenario, *, meshcat=None, trajectory=None,
     controller_parameters = parameters.scaled(factors)
     builder = DiagramBuilder()
     plant, scene_graph = add_plant_with_scene_graph(
-        builder, parameters, url=scenario.model_url(), model_file=scenario.loaded_model())
+        builder, parameters, url=scenario.model_url(), model_file=scenario.loaded_model(),
+        environment=scenario.environment)
+    contact_ports = add_contact_outputs(builder, scenario, plant)
     q0, v0 = initial_plant_state(scenario)
     plant.SetDefaultPositions(q0)
     trim = hover_trim(controller_parameters, q0)
@@ -463,7 +495,8 @@ def build_diagram(scenario: Scenario, *, meshcat=None, trajectory=None,
                                           pose_trajectory=pose_trajectory,
                                           duration=scenario.duration,
                                           end_effector_frame=(
-                                              scenario.model_names().end_effector_frame))
+                                              scenario.model_names().end_effector_frame),
+                                          contact=scenario.environment.enabled)
     # Loggers of everything the figures and metrics need.
     period = scenario.log_period
     logged = logged_ports(state=state, command=controller.GetOutputPort("u"),
@@ -471,6 +504,7 @@ def build_diagram(scenario: Scenario, *, meshcat=None, trajectory=None,
                           diagnostics=controller.GetOutputPort("shape_diagnostics"))
     if observer is not None:
         logged["wrench_estimate"] = observer.GetOutputPort("wrench_estimate")
+    logged.update(contact_ports)
     loggers = add_loggers(builder, logged, period)
     diagram = builder.Build()
     diagram.set_name(DIAGRAM_NAME)
@@ -479,4 +513,4 @@ def build_diagram(scenario: Scenario, *, meshcat=None, trajectory=None,
         controller_parameters=controller_parameters, inertia_factors=factors, plant=plant,
         source=source, inverse=inverse, controller=controller, actuation=actuation,
         loggers=loggers, initial_state=(q0, v0), trim=trim, scene_graph=scene_graph,
-        visualization=visualization)
+        visualization=visualization, ports=contact_ports)

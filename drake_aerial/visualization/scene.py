@@ -18,6 +18,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.geometry import (
     Cylinder, Meshcat, MeshcatParams, MeshcatVisualizer, MeshcatVisualizerParams, Rgba)
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
 from pydrake.systems.framework import LeafSystem
 
 from drake_aerial.atomic import atomic_path
@@ -173,10 +174,12 @@ def reference_path(pose_trajectory, duration: float) -> np.ndarray:
 
 def add_visualization(builder, *, meshcat: Meshcat, plant, scene_graph, source,
                       pose_trajectory, duration: float,
-                      end_effector_frame: str = sdf.END_EFFECTOR_FRAME) -> Visualization:
+                      end_effector_frame: str = sdf.END_EFFECTOR_FRAME,
+                      contact: bool = False) -> Visualization:
     """A MeshcatVisualizer of the illustration geometry and the end-effector paths,
     named ``meshcat_visualizer`` and ``end_effector_paths`` (``end_effector_frame``: its
-    name in the plant)."""
+    name in the plant); with ``contact``, Drake's ContactVisualizer of the plant's contact
+    forces (``contact_visualizer``)."""
     params = MeshcatVisualizerParams(publish_period=PUBLISH_PERIOD)
     visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, params)
     visualizer.set_name("meshcat_visualizer")
@@ -187,6 +190,11 @@ def add_visualization(builder, *, meshcat: Meshcat, plant, scene_graph, source,
     builder.Connect(plant.get_body_poses_output_port(), paths.GetInputPort("body_poses"))
     for name in ("R_WE_derivatives", "p_WE_derivatives"):
         builder.Connect(source.GetOutputPort(name), paths.GetInputPort(name))
+    if contact:
+        ContactVisualizer.AddToBuilder(
+            builder, plant, meshcat,
+            ContactVisualizerParams(publish_period=PUBLISH_PERIOD)).set_name(
+                "contact_visualizer")
     return Visualization(meshcat=meshcat, visualizer=visualizer, paths=paths)
 
 
