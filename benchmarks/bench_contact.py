@@ -16,7 +16,7 @@ the wall get the same stiffness 2k (so the pair's is k) and dissipation.
 
 Reported over [4 s, duration]: the mean normal force, its standard deviation (noise),
 the standard deviation of its part above 20 Hz (ringing: the force less its 50 ms moving
-average), the peak force over the run, the largest |sensor - contact results|, the run's
+average), the same over [1 s, 4 s] (the impact), the peak force over the run, the largest |sensor - contact results|, the run's
 wall time (median of --runs), and the analytic contact frequency sqrt(k / m_eff) dt.
 """
 
@@ -26,6 +26,7 @@ import statistics
 import time
 
 import numpy as np
+from pydrake.multibody.tree import JacobianWrtVariable
 
 from drake_aerial.scenario import load_scenario
 from drake_aerial.simulation.run import simulate
@@ -47,11 +48,29 @@ NO_INTEGRAL = "controller: {ki: [0.0, 0.0, 0.0], ki_r: [0.0, 0.0]},"
 
 
 def rig_scenario(k: float, *, duration: float, model: str, max_step: float,
-                 integral: bool, dissipation: float, stiction: float, modulus: float):
+                 integral: bool, dissipation: float, stiction: float, modulus: float,
+                 face_x: float = FACE_X):
     text = RIG.format(duration=duration, gains="" if integral else NO_INTEGRAL,
                       max_step=max_step, model=model, stiction=stiction,
-                      wall_x=FACE_X + 0.05, k2=2 * k, d=dissipation, modulus=modulus)
+                      wall_x=face_x + 0.05, k2=2 * k, d=dissipation, modulus=modulus)
     return load_scenario(scenario_name="paper", scenario_text=text)
+
+
+def effective_mass(closed_loop) -> float:
+    """The plant's effective mass (kg) at the tool tip along the wall's normal (x) at the
+    start, 1 / (n^T J M^-1 J^T n) (J the tip's translational Jacobian), and the smallest
+    over all directions."""
+    plant = closed_loop.plant
+    context = plant.CreateDefaultContext()
+    tip = closed_loop.scenario.environment.tool
+    from drake_aerial.model.environment import tool_tip_in_tool_frame
+    J = plant.CalcJacobianTranslationalVelocity(
+        context, JacobianWrtVariable.kV, plant.GetBodyByName("tool").body_frame(),
+        tool_tip_in_tool_frame(tip), plant.world_frame(), plant.world_frame())
+    M = plant.CalcMassMatrix(context)
+    n = np.array([1.0, 0.0, 0.0])
+    mobility = J @ np.linalg.solve(M, J.T)
+    return float(1.0 / (n @ mobility @ n)), float(1.0 / np.max(np.linalg.eigvalsh(mobility)))
 
 
 def force_statistics(result, window_start: float) -> dict:
@@ -62,8 +81,12 @@ def force_statistics(result, window_start: float) -> dict:
     width = max(1, int(round(0.05 / (t[1] - t[0]))))
     smooth = np.convolve(normal, np.ones(width) / width, mode="same")
     core = slice(width, len(normal) - width)
+    onset = (t >= 1.0) & (t < window_start)
+    approach = sensed[onset, 0]
+    approach_smooth = np.convolve(approach, np.ones(width) / width, mode="same")
     return {"mean_normal_N": float(np.mean(normal)), "std_normal_N": float(np.std(normal)),
             "ringing_std_N": float(np.std((normal - smooth)[core])),
+            "onset_ringing_std_N": float(np.std((approach - approach_smooth)[core])),
             "peak_N": float(np.max(np.linalg.norm(sensed, axis=1))),
             "sensor_minus_true_max_N": float(np.max(np.abs(sensed - true))),
             "diverged": bool(result.diverged), "sim_time": float(result.sim_time)}
@@ -79,6 +102,8 @@ def main():
     parser.add_argument("--stiction", type=float, default=0.01)
     parser.add_argument("--modulus", type=float, default=1e6)
     parser.add_argument("--integral", action="store_true")
+    parser.add_argument("--face_x", type=float, default=FACE_X,
+                        help="the wall's face (m); beyond 1.44 the tool never touches it")
     parser.add_argument("--runs", type=int, default=1)
     parser.add_argument("--out")
     args = parser.parse_args()
@@ -87,7 +112,7 @@ def main():
         scenario = rig_scenario(k, duration=args.duration, model=args.contact_model,
                                 max_step=args.max_step, integral=args.integral,
                                 dissipation=args.dissipation, stiction=args.stiction,
-                                modulus=args.modulus)
+                                modulus=args.modulus, face_x=args.face_x)
         walls = []
         for _ in range(args.runs):
             start = time.perf_counter()
@@ -98,7 +123,10 @@ def main():
                 break
             walls.append(time.perf_counter() - start)
         else:
+            m_eff, m_min = effective_mass(result.closed_loop)
             row = {"stiffness": k, "wall_time_s": statistics.median(walls),
+                   "m_eff_kg": m_eff, "m_eff_min_kg": m_min,
+                   "omega_dt": float(np.sqrt(k / m_eff) * args.max_step),
                    **force_statistics(result, min(4.0, 0.5 * args.duration))}
         row.update(contact_model=args.contact_model, max_step=args.max_step,
                    dissipation=args.dissipation, stiction=args.stiction)
