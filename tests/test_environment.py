@@ -4,15 +4,16 @@ sensor's meaning for a tool with mass in motion, a short closed-loop push, bad i
 
 import numpy as np
 import pytest
-from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.math import RollPitchYaw
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_aerial.cli import main
+from drake_aerial.experiments.sampling import draw_samples, load_sweep
 from drake_aerial.model.environment import (
     EnvironmentConfig, ToolConfig, WallConfig, tool_tip_position)
 from drake_aerial.model.parameters import SHIPPED_MODELS
 from drake_aerial.model.plant import add_plant_with_scene_graph, shipped_model_url
-from drake_aerial.scenario import load_scenario
+from drake_aerial.scenario import Scenario, load_named, load_scenario
 from drake_aerial.simulation.diagram import build_diagram
 from drake_aerial.simulation.run import simulate
 from drake_aerial.systems.wrist_sensor import ToolContactForce, WristReading
@@ -211,3 +212,33 @@ def test_meshcat_draws_the_environment_and_the_contact_forces():
     assert meshcat.HasPath("/drake/visualizer/aerial_manipulator/tool")
     assert meshcat.HasPath("/drake/visualizer/wall_0_visual")
     assert meshcat.HasPath("/drake/contact_forces/point")  # drawn once in contact
+
+
+def test_the_walls_sweep_moves_walls_along_their_normals_and_scales_their_stiffness(
+        tmp_path):
+    text = ("{environment: {walls: [{position: [1.5, 0, 0], rpy: [0, 0, 0.5], stiffness: "
+            "3.0e4}, {position: [0, 0, -1], rpy: [0, 1.5707963267948966, 0]}]}}")
+    scenario = load_scenario(scenario_text=text)
+    sweep = load_sweep(sweep_name="walls_perturbed")
+    samples = draw_samples(scenario, sweep, 40)
+    offsets, factors = [], []
+    for sample in samples:
+        path = tmp_path / f"{sample.name}.yaml"
+        path.write_text(sample.scenario_yaml)
+        run = load_named(Scenario, "scenario", path, sample.name).validate()
+        for i, (wall, base) in enumerate(zip(run.environment.walls,
+                                             scenario.environment.walls)):
+            normal = RollPitchYaw(base.rpy).ToRotationMatrix().matrix()[:, 0]
+            offset = sample.parameters["wall_offsets_m"][i]
+            factor = sample.parameters["wall_stiffness_factors"][i]
+            np.testing.assert_allclose(wall.position, np.add(base.position, offset * normal),
+                                       atol=1e-15)
+            assert wall.stiffness == pytest.approx(base.stiffness * factor, rel=1e-15)
+            offsets.append(offset)
+            factors.append(factor)
+        assert run.trajectory == scenario.trajectory  # the controller's task: unchanged
+    assert max(np.abs(offsets)) <= 0.02 and max(np.abs(offsets)) > 0.015
+    assert 0.5 <= min(factors) < 0.6 and 1.4 < max(factors) <= 1.5
+    # Without walls (and in the other sweeps) nothing of the environment is drawn.
+    plain = draw_samples(load_scenario(), sweep, 2)
+    assert "wall_offsets_m" not in plain[0].parameters

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.common.yaml import yaml_dump_typed
+from pydrake.math import RollPitchYaw
 
 from drake_aerial.model.model_file import ModelFile, resolve_path
 from drake_aerial.model.uncertainty import inertial_factors
@@ -31,7 +32,7 @@ from drake_aerial.validation import BadInputError, check_fields
 SWEEPS_FILE = Path(__file__).resolve().parent.parent / "scenarios" / "sweeps.yaml"
 DEFAULT_SWEEP_NAME = "perturbed"
 #: The random streams of a sample (the third entry of its numpy seed).
-_SEED_STREAM, _INERTIA_STREAM, _STATE_STREAM, _GAIN_STREAM = range(4)
+_SEED_STREAM, _INERTIA_STREAM, _STATE_STREAM, _GAIN_STREAM, _WALL_STREAM = range(5)
 
 
 @dataclass
@@ -64,14 +65,22 @@ class Sweep:
     joints: float = 0.0
     # Controller gains to sample (ranges or grids).
     gains: list[GainSampling] = field(default_factory=list)
+    # The scenario's walls (environment.walls: the plant's world, which the controller
+    # does not model), each perturbed on its own: moved along its normal (its own x
+    # axis) uniformly in [-a, a] (m), its stiffness scaled uniformly in [1 - s, 1 + s].
+    wall_offset: float = 0.0
+    wall_stiffness: float = 0.0
 
     def validate(self) -> "Sweep":
         check_fields(self, "sweep.")
         if not 0 <= self.seed <= MAX_SEED:
             raise BadInputError(f"sweep.seed={self.seed!r} must be in [0, 2^32 - 1]")
-        for name in ("base_position", "base_rpy", "joints"):
+        for name in ("base_position", "base_rpy", "joints", "wall_offset"):
             if getattr(self, name) < 0:
                 raise BadInputError(f"sweep.{name}={getattr(self, name)!r} must be >= 0")
+        if not 0 <= self.wall_stiffness < 1:
+            raise BadInputError(f"sweep.wall_stiffness={self.wall_stiffness!r} must be in "
+                                "[0, 1) (a factor in [1 - s, 1 + s] keeps walls stiff)")
         gain_names = {f.name for f in dataclasses.fields(_controller_type())}
         for i, gain in enumerate(self.gains):
             if gain.name not in gain_names:
@@ -241,8 +250,24 @@ def draw_samples(scenario: Scenario, sweep: Sweep, count: int) -> list[Sample]:
                       "inertia_factors": list(run.uncertainty.factors),
                       **{key: [float(v) for v in value] for key, value in offsets.items()},
                       "gains": gains}
+        if (sweep.wall_offset > 0 or sweep.wall_stiffness > 0) and run.environment.walls:
+            parameters.update(_perturb_walls(run, sweep, rng(_WALL_STREAM)))
         samples.append(_sample(index, f"sample_{index:04d}", run, parameters, inputs))
     return samples
+
+
+def _perturb_walls(run: Scenario, sweep: Sweep, draws) -> dict:
+    """Moves each wall of ``run`` along its normal and scales its stiffness (in place);
+    returns what was drawn."""
+    offsets, factors = [], []
+    for wall in run.environment.walls:
+        offset, factor = draws.uniform(-1, 1, 2) * [sweep.wall_offset, sweep.wall_stiffness]
+        normal = RollPitchYaw(wall.rpy).ToRotationMatrix().matrix()[:, 0]
+        wall.position = [float(v) for v in np.add(wall.position, offset * normal)]
+        wall.stiffness = float(wall.stiffness * (1.0 + factor))
+        offsets.append(float(offset))
+        factors.append(float(1.0 + factor))
+    return {"wall_offsets_m": offsets, "wall_stiffness_factors": factors}
 
 
 def factor_columns(samples_parameters: list[dict]) -> dict:
@@ -265,6 +290,9 @@ def factor_columns(samples_parameters: list[dict]) -> dict:
                        ("joint_offsets_rad", [f"joint {i + 1} offset (rad)"
                                               for i in range(width("joint_offsets_rad"))])):
         columns.update({name: column(key, i) for i, name in enumerate(names)})
+    for key, what in (("wall_offsets_m", "offset (m)"),
+                      ("wall_stiffness_factors", "stiffness factor")):
+        columns.update({f"wall {i} {what}": column(key, i) for i in range(width(key))})
     for name in sorted({g for p in samples_parameters for g in p.get("gains") or {}}):
         columns[f"gain {name}"] = [(p.get("gains") or {}).get(name, math.nan)
                                    for p in samples_parameters]

@@ -87,7 +87,8 @@ class WallConfig(ContactProperties):
     # The box's centre in the world (m) and its attitude, roll-pitch-yaw (rad).
     position: list[float] = field(default_factory=lambda: [1.0, 0.0, 0.0])
     rpy: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
-    # Its sides along its own x, y, z (m).
+    # Its sides along its own x, y, z (m); its own x is the wall's normal (the side
+    # size[0] its thickness), along which sweeps move it.
     size: list[float] = field(default_factory=lambda: [0.1, 1.0, 1.0])
 
 

@@ -23,3 +23,10 @@ gains:
   gains:
     - {name: k_xi, values: [12.0, 20.0, 28.0]}
     - {name: k_r, low: 1.5, high: 2.5}
+
+# The environment unknown to the controller: every wall of the scenario's environment
+# moved by up to 2 cm along its normal and its stiffness scaled by 0.5 to 1.5, with the
+# disturbance seeds and model-error factors (a scenario with walls: --scenario_text).
+walls_perturbed:
+  wall_offset: 0.02
+  wall_stiffness: 0.5
