@@ -242,3 +242,33 @@ def test_the_walls_sweep_moves_walls_along_their_normals_and_scales_their_stiffn
     # Without walls (and in the other sweeps) nothing of the environment is drawn.
     plain = draw_samples(load_scenario(), sweep, 2)
     assert "wall_offsets_m" not in plain[0].parameters
+
+
+def test_sensor_noise_and_filter():
+    """Noise: the reading less the contact results is the seeded draw, sample by sample
+    (noise_samples, held per period). Filter: the reading obeys tau y' = u - y, checked
+    by the trapezoidal rule on the logged (1024 Hz) samples."""
+    from drake_aerial.systems.wrist_sensor import noise_samples
+    text = PUSH.replace("tool: {", "sensor: {noise_standard_deviation: 0.2}, tool: {")
+    scenario = load_scenario(scenario_name="paper", scenario_text=text)
+    result = simulate(scenario)
+    t, sensed = result.logs["contact_force_W"]
+    _, true = result.logs["contact_force_true_W"]
+    config = scenario.environment.sensor
+    draw = noise_samples(config, scenario.random_seed, scenario.duration)
+    index = np.floor(t / config.noise_sample_period + 1e-9).astype(int)
+    np.testing.assert_allclose(sensed - true, draw[index], rtol=0, atol=1e-9)
+    assert np.std(draw) == pytest.approx(0.2, rel=0.05)
+    tau = 0.02
+    text = PUSH.replace("tool: {", f"sensor: {{filter_time_constant: {tau}}}, tool: {{")
+    result = simulate(load_scenario(scenario_name="paper", scenario_text=text))
+    t, y = result.logs["contact_force_W"]
+    _, u = result.logs["contact_force_true_W"]
+    late = t > 1.1   # in contact: the force is smooth (no impact)
+    dt = np.diff(t[late])
+    y, u = y[late], u[late]
+    dy = np.diff(y, axis=0).ravel()
+    rhs = (0.5 * dt[:, None] * (u[1:] + u[:-1] - y[1:] - y[:-1])).ravel()
+    tau_fit = float(dy @ rhs / (dy @ dy))  # least squares of tau dy = rhs
+    assert tau_fit == pytest.approx(tau, rel=1e-3)
+    assert np.max(np.abs(y - u)) > 1e-3  # the filter is there

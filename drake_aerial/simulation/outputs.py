@@ -67,6 +67,9 @@ def time_series(result: SimulationResult) -> dict:
                       rotor_thrusts=logs.get("rotor_thrusts", logs["rotor_thrust_commands"]),
                       allocation_status=logs["allocation_status"],
                       rotor_thrust_bounds=np.vstack(closed_loop.scenario.platform.thrust_bounds()))
+    for name in ("contact_force_W", "contact_force_true_W", "tool_tip_W"):  # a tool
+        if name in logs:
+            series[name] = logs[name]
     if closed_loop.has_shape_law:  # its diagnostics (the quadrotor baseline has none)
         diagnostics = logs["shape_diagnostics"]
 
