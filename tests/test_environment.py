@@ -10,7 +10,7 @@ from pydrake.systems.framework import DiagramBuilder
 from drake_aerial.cli import main
 from drake_aerial.experiments.sampling import draw_samples, load_sweep
 from drake_aerial.model.environment import (
-    EnvironmentConfig, ToolConfig, WallConfig, tool_tip_position)
+    EnvironmentConfig, PipeConfig, ToolConfig, WallConfig, tool_tip_position)
 from drake_aerial.model.parameters import SHIPPED_MODELS
 from drake_aerial.model.plant import add_plant_with_scene_graph, shipped_model_url
 from drake_aerial.scenario import Scenario, load_named, load_scenario
@@ -272,3 +272,56 @@ def test_sensor_noise_and_filter():
     tau_fit = float(dy @ rhs / (dy @ dy))  # least squares of tau dy = rhs
     assert tau_fit == pytest.approx(tau, rel=1e-3)
     assert np.max(np.abs(y - u)) > 1e-3  # the filter is there
+
+
+def _set_tool_centre(plant, plant_context, q, target):
+    """Moves the base so that the tool's sphere centre is at ``target``."""
+    plant.SetPositions(plant_context, q)
+    centre = plant.GetBodyByName("tool").EvalPoseInWorld(plant_context) @ np.array(
+        [TOOL_OFFSET, 0.0, 0.0])
+    q = q.copy()
+    q[4:7] += np.asarray(target) - centre
+    plant.SetPositions(plant_context, q)
+
+
+def test_a_pipe_pushes_along_the_line_from_its_axis():
+    """The tool's sphere on a horizontal pipe (axis along world y: rpy roll pi/2), off
+    the top: the contact results give k_pair (r_pipe + r_tool - d) along the line from
+    the axis to the sphere's centre (d its distance), and the massless tool's reading
+    equals them."""
+    radius, depth, angle = 0.05, 3e-4, 0.4
+    environment = EnvironmentConfig(tool=_tool(mass=0.0), pipes=[PipeConfig(
+        position=[0.2, 0.0, 0.0], rpy=[np.pi / 2, 0.0, 0.0], radius=radius, length=1.0,
+        stiffness=K_FLOOR)])
+    _, diagram, plant, reading, true, context = _rig(environment)
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    normal = np.array([np.sin(angle), 0.0, np.cos(angle)])
+    centre = np.array([0.2, 0.1, 0.0]) + (radius + TOOL_RADIUS - depth) * normal
+    _set_tool_centre(plant, plant_context, _hanging_q(plant, context), centre)
+    plant.get_actuation_input_port().FixValue(plant_context, np.zeros(2))
+    contact = true.GetOutputPort("force_W").Eval(true.GetMyContextFromRoot(context))
+    sensed = reading.GetOutputPort("force_W").Eval(reading.GetMyContextFromRoot(context))
+    # k_pair depth ~ 3 N from coordinates O(1 m): ~1e4 * 1e-16 m of rounding.
+    np.testing.assert_allclose(contact, K_PAIR * depth * normal, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(sensed, contact, rtol=0, atol=1e-9)
+
+
+def test_hydroelastic_contact_reads_the_same_on_both_ports():
+    """Hydroelastic contact (a compliant tool on a rigid floor): the massless tool's
+    reading equals the contact results' surface force, which pushes up."""
+    tool = _tool(mass=0.0)
+    tool.hydroelastic_modulus = 1e6
+    environment = EnvironmentConfig(contact_model="hydroelastic", tool=tool, walls=[
+        WallConfig(position=[0.0, 0.0, 0.0], size=[1.0, 1.0, 0.2],
+                   hydroelastic_modulus=0.0)])
+    _, diagram, plant, reading, true, context = _rig(environment)
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    _set_tool_centre(plant, plant_context, _hanging_q(plant, context),
+                     [0.0, 0.0, 0.1 + TOOL_RADIUS - 1e-3])
+    plant.get_actuation_input_port().FixValue(plant_context, np.zeros(2))
+    results = plant.get_contact_results_output_port().Eval(plant_context)
+    assert results.num_hydroelastic_contacts() == 1
+    contact = true.GetOutputPort("force_W").Eval(true.GetMyContextFromRoot(context))
+    sensed = reading.GetOutputPort("force_W").Eval(reading.GetMyContextFromRoot(context))
+    assert contact[2] > 1.0 and abs(contact[0]) < 1e-6 * contact[2]
+    np.testing.assert_allclose(sensed, contact, rtol=0, atol=1e-9)
