@@ -15,6 +15,7 @@ a platform of the paper's class can hold sideways for the stiffer walls). The to
 the wall get the same stiffness 2k (so the pair's is k) and dissipation.
 
 Reported over [4 s, duration]: the mean normal force, its standard deviation (noise),
+the frequency of its largest Fourier component,
 the standard deviation of its part above 20 Hz (ringing: the force less its 50 ms moving
 average), the same over [1 s, 4 s] (the impact), the peak force over the run, the largest |sensor - contact results|, the run's
 wall time (median of --runs), and the analytic contact frequency sqrt(k / m_eff) dt.
@@ -84,7 +85,10 @@ def force_statistics(result, window_start: float) -> dict:
     onset = (t >= 1.0) & (t < window_start)
     approach = sensed[onset, 0]
     approach_smooth = np.convolve(approach, np.ones(width) / width, mode="same")
+    spectrum = np.abs(np.fft.rfft(normal - np.mean(normal)))
+    frequencies = np.fft.rfftfreq(len(normal), t[1] - t[0])
     return {"mean_normal_N": float(np.mean(normal)), "std_normal_N": float(np.std(normal)),
+            "dominant_hz": float(frequencies[np.argmax(spectrum)]),
             "ringing_std_N": float(np.std((normal - smooth)[core])),
             "onset_ringing_std_N": float(np.std((approach - approach_smooth)[core])),
             "peak_N": float(np.max(np.linalg.norm(sensed, axis=1))),
@@ -126,6 +130,7 @@ def main():
             m_eff, m_min = effective_mass(result.closed_loop)
             row = {"stiffness": k, "wall_time_s": statistics.median(walls),
                    "m_eff_kg": m_eff, "m_eff_min_kg": m_min,
+                   "contact_hz": float(np.sqrt(k / m_eff) / (2 * np.pi)),
                    "omega_dt": float(np.sqrt(k / m_eff) * args.max_step),
                    **force_statistics(result, min(4.0, 0.5 * args.duration))}
         row.update(contact_model=args.contact_model, max_step=args.max_step,
