@@ -133,6 +133,19 @@ def test_sensor_in_motion_reads_the_contact_force_less_the_tools_inertia(mass):
     w = tool.EvalSpatialVelocityInWorld(plant_context).rotational()
     a = A_WT.translational() + np.cross(A_WT.rotational(), p) + np.cross(w, np.cross(w, p))
     np.testing.assert_allclose(sensed, contact - mass * a, rtol=0, atol=1e-9)
+    # compensate_inertia adds m a back: the contact force, with the plant's own ports.
+    compensated = WristReading(plant, compensate_inertia=True)
+    compensated_context = compensated.CreateDefaultContext()
+    for name, port in (
+            ("reaction_forces", plant.get_reaction_forces_output_port()),
+            ("body_poses", plant.get_body_poses_output_port()),
+            ("body_spatial_velocities", plant.get_body_spatial_velocities_output_port()),
+            ("body_spatial_accelerations",
+             plant.get_body_spatial_accelerations_output_port())):
+        compensated.GetInputPort(name).FixValue(compensated_context, port.Eval(plant_context))
+    np.testing.assert_allclose(
+        compensated.GetOutputPort("force_W").Eval(compensated_context), contact, rtol=0,
+        atol=1e-9)
 
 
 def test_no_environment_adds_nothing():
@@ -325,3 +338,19 @@ def test_hydroelastic_contact_reads_the_same_on_both_ports():
     sensed = reading.GetOutputPort("force_W").Eval(reading.GetMyContextFromRoot(context))
     assert contact[2] > 1.0 and abs(contact[0]) < 1e-6 * contact[2]
     np.testing.assert_allclose(sensed, contact, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("compensate", [False, True])
+def test_closed_loop_tool_with_mass(compensate):
+    """A 50 g tool on the closed-loop push: the reading equals the contact results
+    throughout with compensate_inertia, and misses them by the tool's m a without."""
+    text = PUSH.replace("tool: {", f"sensor: {{compensate_inertia: {str(compensate).lower()}}}"
+                        ", tool: {mass: 0.05, ").replace("duration: 1.5", "duration: 1.2")
+    result = simulate(load_scenario(scenario_name="paper", scenario_text=text))
+    _, sensed = result.logs["contact_force_W"]
+    _, true = result.logs["contact_force_true_W"]
+    gap = np.max(np.abs(sensed - true))
+    if compensate:
+        assert gap < 1e-9
+    else:
+        assert gap > 1e-3

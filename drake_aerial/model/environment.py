@@ -121,6 +121,10 @@ class WristSensorConfig:
     # scenario's seed and held for ``noise_sample_period`` (s); 0: none.
     noise_standard_deviation: float = 0.0
     noise_sample_period: float = 1.0 / 1024.0
+    # Add back the tool's inertia m a (a: its centre of mass's acceleration, as an ideal
+    # accelerometer on the tool would give it), so that a tool with mass reads the
+    # contact force in motion too; off: the reading is short by m a.
+    compensate_inertia: bool = False
 
     def validate(self) -> None:
         for key in ("filter_time_constant", "noise_standard_deviation"):

@@ -292,6 +292,11 @@ def add_contact_outputs(builder: DiagramBuilder, scenario: Scenario, plant) -> d
     builder.Connect(plant.get_reaction_forces_output_port(),
                     sensor.GetInputPort("reaction_forces"))
     builder.Connect(plant.get_body_poses_output_port(), sensor.GetInputPort("body_poses"))
+    if environment.sensor.compensate_inertia:
+        builder.Connect(plant.get_body_spatial_velocities_output_port(),
+                        sensor.GetInputPort("body_spatial_velocities"))
+        builder.Connect(plant.get_body_spatial_accelerations_output_port(),
+                        sensor.GetInputPort("body_spatial_accelerations"))
     true_force = builder.AddNamedSystem("contact_force", ToolContactForce(plant))
     builder.Connect(plant.get_contact_results_output_port(),
                     true_force.GetInputPort("contact_results"))

@@ -8,7 +8,9 @@ Newton equation m a = F_contact + F_CJc + m g, so the force the tool transmits t
 link is -F_CJc = F_contact + m g - m a. The sensor reports -F_CJc - m g: the tool's known
 weight is subtracted, its inertia is not. So the reading is the contact force exactly for
 a massless tool, and at rest for any tool; a tool of mass m accelerating at a (its centre
-of mass) reads m a less than the contact force.
+of mass) reads m a less than the contact force. With ``compensate_inertia`` the reading
+adds m a back (a from the plant's accelerations: an ideal accelerometer on the tool) and
+is the contact force in motion too.
 """
 
 import math
@@ -16,7 +18,7 @@ import math
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
-from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.math import SpatialAcceleration, SpatialForce, SpatialVelocity
 from pydrake.multibody.plant import ContactResults
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import Adder, FirstOrderLowPassFilter, TrajectorySource
@@ -30,7 +32,8 @@ NOISE_STREAM = 2
 
 
 class WristReading(LeafSystem):
-    """The ideal wrist reading -F_CJc - m g in the world (see the module's docstring).
+    """The ideal wrist reading -F_CJc - m g in the world (see the module's docstring),
+    plus m a with ``compensate_inertia`` (then with the inputs in brackets).
 
     .. pydrake_system::
 
@@ -38,11 +41,13 @@ class WristReading(LeafSystem):
         input_ports:
         - reaction_forces
         - body_poses
+        - (body_spatial_velocities)
+        - (body_spatial_accelerations)
         output_ports:
         - force_W
     """
 
-    def __init__(self, plant):
+    def __init__(self, plant, compensate_inertia: bool = False):
         super().__init__()
         tool = plant.GetBodyByName(TOOL_BODY)
         joint = plant.GetJointByName(TOOL_JOINT)
@@ -51,17 +56,37 @@ class WristReading(LeafSystem):
         # Jc, the joint's frame on the tool, in the tool's body frame.
         self._R_TJc = joint.frame_on_child().GetFixedPoseInBodyFrame().rotation().matrix()
         gravity = np.asarray(plant.gravity_field().gravity_vector(), float)
-        self._weight = tool.default_mass() * gravity
+        self._mass = tool.default_mass()
+        self._weight = self._mass * gravity
+        self._p_TCm = np.asarray(tool.default_com(), float)
         self._reaction = self.DeclareAbstractInputPort(
             "reaction_forces", AbstractValue.Make([SpatialForce()]))
         self._poses = self.DeclareAbstractInputPort(
             "body_poses", AbstractValue.Make([RigidTransform()]))
+        self._compensate = compensate_inertia
+        if compensate_inertia:
+            self._velocities = self.DeclareAbstractInputPort(
+                "body_spatial_velocities", AbstractValue.Make([SpatialVelocity()]))
+            self._accelerations = self.DeclareAbstractInputPort(
+                "body_spatial_accelerations", AbstractValue.Make([SpatialAcceleration()]))
         self.DeclareVectorOutputPort("force_W", 3, self._calc)
 
     def _calc(self, context, output):
         F_CJc_Jc = self._reaction.Eval(context)[self._joint].translational()
         R_WT = self._poses.Eval(context)[self._body].rotation().matrix()
-        output.SetFromVector(-(R_WT @ (self._R_TJc @ F_CJc_Jc)) - self._weight)
+        force = -(R_WT @ (self._R_TJc @ F_CJc_Jc)) - self._weight
+        if self._compensate:
+            A = self._accelerations.Eval(context)[self._body]
+            w = self._velocities.Eval(context)[self._body].rotational()
+            p = R_WT @ self._p_TCm   # the centre of mass from the tool's origin
+            a = A.translational() + _cross(A.rotational(), p) + _cross(w, _cross(w, p))
+            force = force + self._mass * a
+        output.SetFromVector(force)
+
+
+def _cross(a, b) -> np.ndarray:
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
 
 
 class ToolContactForce(LeafSystem):
@@ -146,7 +171,8 @@ def noise_samples(config: WristSensorConfig, seed: int, duration: float) -> np.n
 
 class WristSensor(Diagram):
     """wrist_reading -> [low-pass filter] -> [+ noise]: the wrist force sensor, the force
-    the environment exerts on the tool as sensed at the weld, in the world (N).
+    the environment exerts on the tool as sensed at the weld, in the world (N). The
+    bracketed inputs exist only with ``config.compensate_inertia``.
 
     .. pydrake_system::
 
@@ -154,6 +180,8 @@ class WristSensor(Diagram):
         input_ports:
         - reaction_forces
         - body_poses
+        - (body_spatial_velocities)
+        - (body_spatial_accelerations)
         output_ports:
         - contact_force_W
     """
@@ -162,8 +190,12 @@ class WristSensor(Diagram):
                  duration: float = 10.0):
         super().__init__()
         builder = DiagramBuilder()
-        reading = builder.AddNamedSystem("wrist_reading", WristReading(plant))
-        for name in ("reaction_forces", "body_poses"):
+        reading = builder.AddNamedSystem("wrist_reading", WristReading(
+            plant, compensate_inertia=config.compensate_inertia))
+        names = ["reaction_forces", "body_poses"]
+        if config.compensate_inertia:
+            names += ["body_spatial_velocities", "body_spatial_accelerations"]
+        for name in names:
             builder.ExportInput(reading.GetInputPort(name), name)
         force = reading.GetOutputPort("force_W")
         if config.filter_time_constant > 0:
