@@ -72,6 +72,11 @@ def test_static_balance_on_a_floor():
     q = _hanging_q(plant, context)
     plant.SetPositions(plant_context, q)
     tip = tool_tip_position(plant, plant_context, environment.tool)
+    # The tip hangs straight below the base, the arm's and the tool's length down; read
+    # from the plant's geometry without the ToolConfig, the same point.
+    length = sum(link.length for link in parameters.links) + TOOL_OFFSET + TOOL_RADIUS
+    np.testing.assert_allclose(tip, [0.0, 0.0, 1.0 - length], atol=1e-12)
+    np.testing.assert_allclose(tool_tip_position(plant, plant_context), tip, atol=1e-15)
     penetration = share / K_PAIR
     q[6] += -penetration - (tip[2] - 0.1)   # the floor's top face is at z = 0.1
     plant.SetPositions(plant_context, q)

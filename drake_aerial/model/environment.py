@@ -278,8 +278,17 @@ def tool_tip_in_tool_frame(tool: ToolConfig) -> np.ndarray:
     return np.asarray(tool.offset, float) + tool.radius * tool_axis(tool)
 
 
-def tool_tip_position(plant, context, tool: ToolConfig) -> np.ndarray:
+def tool_tip_position(plant, context, tool: ToolConfig | None = None) -> np.ndarray:
     """p_WTip (m): the tool tip (``tool_tip_in_tool_frame``) in the world at the plant
-    ``context``; ``tool`` is the environment's ToolConfig."""
-    X_WT = plant.GetBodyByName(TOOL_BODY).EvalPoseInWorld(context)
+    ``context``. ``tool`` is the environment's ToolConfig; without it the sphere is read
+    from the plant's tool geometry (the context must then be part of a diagram with the
+    plant's SceneGraph, as the closed loop's is)."""
+    body = plant.GetBodyByName(TOOL_BODY)
+    X_WT = body.EvalPoseInWorld(context)
+    if tool is None:
+        inspector = plant.get_geometry_query_input_port().Eval(context).inspector()
+        (geometry,) = plant.GetCollisionGeometriesForBody(body)
+        offset = inspector.GetPoseInFrame(geometry).translation()
+        tool = ToolConfig(radius=inspector.GetShape(geometry).radius(),
+                          offset=list(offset))
     return X_WT @ tool_tip_in_tool_frame(tool)
