@@ -44,9 +44,11 @@ def _numbers(values: dict) -> np.ndarray:
     return np.array(flat)
 
 
-def _plant_without_geometry(builder, parameters, *, url=None, model_file=None):
+def _plant_without_geometry(builder, parameters, *, url=None, model_file=None,
+                            environment=None):
     """The plant as built before it had geometry: a plain MultibodyPlant of the model with
-    every <visual> removed, and no SceneGraph."""
+    every <visual> removed, and no SceneGraph (and no environment)."""
+    assert environment is None or not environment.enabled
     plant = MultibodyPlant(0.0)
     text = re.sub(r"\s*<visual .*?</visual>", "", sdf.to_sdf(parameters), flags=re.S)
     assert "<visual" not in text and "<inertial>" in text
