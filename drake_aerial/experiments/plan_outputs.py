@@ -9,7 +9,7 @@ import numpy as np
 
 from drake_aerial.atomic import atomic_path
 from drake_aerial.planning.branches import reference_branches
-from drake_aerial.planning.plan import Plan, compute_plan
+from drake_aerial.planning.plan import Plan, base_rates, compute_plan, rotation_steps
 from drake_aerial.planning.trajectories import evaluate_flat_output
 from drake_aerial.scenario import Scenario
 
@@ -30,12 +30,27 @@ def plan_arguments(scenario: Scenario, time_step: float | None = None, *,
     """The keyword arguments of planning.plan.compute_plan (and optimize_plan) that a
     scenario gives: its model (parameters and shipped URL), the branches its reference
     starts on (scenario_branches), its duration and plan_time_step (or
-    ``time_step``)."""
+    ``time_step``), and its rotor platform's allocation (scenario_allocator)."""
     parameters = scenario.parameters()
     return {"parameters": parameters, "duration": scenario.duration,
             "time_step": scenario.plan_time_step if time_step is None else time_step,
             "initial_branches": scenario_branches(scenario, trajectory, joint_references),
-            "model_url": scenario.model_url()}
+            "model_url": scenario.model_url(), "allocator": scenario_allocator(scenario)}
+
+
+def scenario_allocator(scenario: Scenario):
+    """The allocation of the scenario's rotor platform (None: the ideal wrench)."""
+    if scenario.platform is None:
+        return None
+    from drake_aerial.systems.rotors import make_allocator
+    return make_allocator(scenario.platform, scenario.parameters())
+
+
+def scenario_limits(scenario: Scenario):
+    """The scenario's plan_limits with the derived entries resolved for its model and
+    platform (PlanLimits.resolved)."""
+    return scenario.plan_limits.resolved(scenario.parameters(),
+                                         rotors=scenario.platform is not None)
 
 
 def scenario_plan(scenario: Scenario, *, time_step: float | None = None, trajectory=None,
@@ -44,7 +59,7 @@ def scenario_plan(scenario: Scenario, *, time_step: float | None = None, traject
     scenario's (Scenario.flat_output); raises SingularConfigurationError at a
     singularity."""
     n = scenario.parameters().n
-    return compute_plan(
+    plan = compute_plan(
         trajectory=scenario.trajectory if trajectory is None else trajectory,
         joint_references=(scenario.joint_reference_list(n) if joint_references is None
                           else joint_references),
@@ -52,6 +67,8 @@ def scenario_plan(scenario: Scenario, *, time_step: float | None = None, traject
         joint_limits=scenario.joint_limits(),
         **plan_arguments(scenario, time_step, trajectory=trajectory,
                          joint_references=joint_references))
+    plan.limits = scenario_limits(scenario)
+    return plan
 
 
 def summary_lines(plan: Plan) -> list[str]:
@@ -65,6 +82,8 @@ def summary_lines(plan: Plan) -> list[str]:
     i = int(np.argmin(net_force))
     lines.append(f"  min |F_d - m g|   {net_force[i]:10.4g} N at t = {t[i]:.3f} s")
     lines.extend(limit_lines(plan))
+    lines.extend(rotor_lines(plan))
+    lines.extend(plan_limit_lines(plan))
     for name in plan.columns:
         if name.startswith(("F0_", "tau0_", "tau_r_")):
             i = int(np.argmax(np.abs(plan.column(name))))
@@ -90,6 +109,72 @@ def limit_lines(plan: Plan) -> list[str]:
                          f"to {-margin[i]:.4g} rad at t = {t[i]:.3f} s")
         else:
             lines.append(f"  min {name:<13} {margin[i]:10.4g} rad at t = {t[i]:.3f} s")
+    return lines
+
+
+def rotor_lines(plan: Plan) -> list[str]:
+    """On a rotor platform: the least margin of the thrusts to their bounds, or where the
+    reference's wrench first leaves the envelope, which rotor, and by how much at most
+    (N; margin_rotor: the best exact solution's, planning.rotor_envelope)."""
+    if "margin_rotor" not in plan.columns:
+        return []
+    t, margin = plan.column("t"), plan.column("margin_rotor")
+    thrusts = plan.block("thrust_")
+    i = int(np.argmin(margin))
+    lines = [f"  peak thrust        {thrusts.max():10.4g} N at t = "
+             f"{t[int(np.argmax(thrusts.max(axis=1)))]:.3f} s (rotor "
+             f"{int(np.argmax(thrusts.max(axis=0))) + 1})"]
+    outside = np.flatnonzero(margin < 0.0)
+    if outside.size:
+        first = outside[0]
+        lines.append(f"  the wrench leaves the rotor envelope at t = {t[first]:.3f} s (rotor "
+                     f"{_binding_rotor(plan, first)}), by up to {-margin[i]:.4g} N at t = "
+                     f"{t[i]:.3f} s (rotor {_binding_rotor(plan, i)}); {outside.size} of "
+                     f"{len(t)} samples outside (the thrusts there are the allocation's)")
+    else:
+        lines.append(f"  min margin_rotor   {margin[i]:10.4g} N at t = {t[i]:.3f} s (rotor "
+                     f"{_binding_rotor(plan, i)})")
+    return lines
+
+
+def _binding_rotor(plan: Plan, row: int) -> int:
+    """The (1-based) rotor of the allocation's thrusts nearest its bound at a sample (at
+    it, outside the envelope)."""
+    f_min, f_max = plan.thrust_bounds
+    f = plan.block("thrust_")[row]
+    return int(np.argmin(np.minimum(f - f_min, f_max - f))) + 1
+
+
+def plan_limit_lines(plan: Plan) -> list[str]:
+    """Each finite input limit and the base rate of the plan's (resolved) plan_limits:
+    its peak against the bound, "ok" or where it is first exceeded (`plan` does not
+    refuse these; `plan --optimize` keeps them)."""
+    limits = plan.limits
+    if limits is None:
+        return []
+    t = plan.column("t")
+    steps = rotation_steps(plan)
+    dt = np.diff(t)
+    checks = [("|F0|", "N", np.hypot(plan.column("F0_z1"), plan.column("F0_z1perp")),
+               limits.max_base_force, "max_base_force"),
+              ("|tau0|", "N m", np.linalg.norm(plan.block("tau0_"), axis=1),
+               limits.max_base_torque, "max_base_torque"),
+              ("|w_WB|", "rad/s", base_rates(plan), limits.max_base_rate, "max_base_rate"),
+              ("step/dt", "rad/s", np.concatenate([[0.0], steps / dt]) if dt.size else
+               np.zeros(1), limits.max_base_rate, "max_base_rate")]
+    for j, bound in enumerate(limits.joint_torque(len(plan.block("tau_r_")[0]))):
+        checks.append((f"|tau_r_{j + 1}|", "N m", np.abs(plan.column(f"tau_r_{j + 1}")),
+                       bound, "max_joint_torque"))
+    lines = []
+    for label, unit, values, bound, field in checks:
+        if not np.isfinite(bound):
+            continue
+        i = int(np.argmax(values))
+        over = np.flatnonzero(values > bound)
+        verdict = ("ok" if not over.size else
+                   f"EXCEEDS plan_limits.{field} from t = {t[over[0]]:.3f} s")
+        lines.append(f"  peak {label:<13} {values[i]:10.4g} {unit:<5} <= {bound:<8.4g} at "
+                     f"t = {t[i]:.3f} s  {verdict}")
     return lines
 
 

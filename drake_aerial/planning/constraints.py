@@ -8,7 +8,10 @@ the COM and n = (F_d - m g) / |F_d - m g|, F_d - m g = m (c'' + g e_z), the tilt
 1 + z1^T R1 z1 (Lemma 1), and since R0l z1 = R1 z1 the force margin |f_perp| / |f| of
 Theorem 1 is sqrt(1 - (n . R1 z1)^2). The input limits need the whole reference (the
 inverse and the feed-forward of `ReferenceSampler`); where it is singular they read as
-violated.
+violated. So do the base rate |w_WB| and, on a rotor platform, the thrusts' margin
+(rotor_envelope: margin_rotor >= 0, every rotor within its bounds). The base's rotation
+between consecutive samples (at most max_base_rate times their interval) is checked on
+a Plan only (`plan_checks`): the optimizer's grid holds the rate itself.
 """
 
 from __future__ import annotations
@@ -22,7 +25,8 @@ from drake_aerial.planning import drake_trajectory_kernels as kernels
 from drake_aerial.math.so3 import SingularConfigurationError
 from drake_aerial.planning.flatness import arm_geometry
 from drake_aerial.planning.limits import PlanLimits
-from drake_aerial.planning.plan import Plan, ReferenceSampler
+from drake_aerial.planning.plan import Plan, ReferenceSampler, base_rates, rotation_steps
+from drake_aerial.planning.rotor_envelope import RotorEnvelope
 from drake_aerial.planning.trajectories import FlatOutput
 
 #: Normalized value given to an input limit where the reference cannot be computed.
@@ -44,8 +48,11 @@ class Constraint:
             / self.scale
 
 
-def plan_constraints(limits: PlanLimits, n: int, weight: float) -> list[Constraint]:
-    """The active constraints: the three margins always, each finite input limit."""
+def plan_constraints(limits: PlanLimits, n: int, weight: float,
+                     envelope: RotorEnvelope | None = None) -> list[Constraint]:
+    """The active constraints: the three margins always, each finite input limit (of
+    resolved limits: PlanLimits.resolved), the base rate, the rotors' margin on a
+    platform."""
     result = [Constraint("margin_tilt", limits.min_tilt_margin, "min", 1.0, False),
               Constraint("margin_force", limits.min_force_margin, "min", 1.0, False),
               Constraint("net_force_fraction", limits.min_net_force_fraction, "min", 1.0,
@@ -60,17 +67,35 @@ def plan_constraints(limits: PlanLimits, n: int, weight: float) -> list[Constrai
         if np.isfinite(bound):
             result.append(Constraint(f"tau_r_{j + 1}", float(bound), "max", float(bound),
                                      True))
+    if np.isfinite(limits.max_base_rate):
+        result.append(Constraint("base_rate", limits.max_base_rate, "max",
+                                 limits.max_base_rate, True))
+    if envelope is not None:
+        result.append(Constraint("margin_rotor", 0.0, "min", envelope.scale, True))
     return result
+
+
+def step_constraint(limits: PlanLimits) -> list[Constraint]:
+    """The plan-only check: the rotation from the previous sample over the interval."""
+    if not np.isfinite(limits.max_base_rate):
+        return []
+    return [Constraint("base_step_rate", limits.max_base_rate, "max", limits.max_base_rate,
+                       True)]
 
 
 class SampleConstraints:
     """g(sample) for the constraints of a scenario's PlanLimits."""
 
-    def __init__(self, sampler: ReferenceSampler, limits: PlanLimits):
+    def __init__(self, sampler: ReferenceSampler, limits: PlanLimits,
+                 envelope: RotorEnvelope | None = None):
+        """``limits``: resolved (PlanLimits.resolved); ``envelope``: a rotor platform's."""
         self.sampler = sampler
         self.parameters = p = sampler.parameters
         self.weight = p.total_mass * p.gravity
-        self.constraints = plan_constraints(limits, p.n, self.weight)
+        self.envelope = envelope
+        self.constraints = plan_constraints(limits, p.n, self.weight, envelope)
+        #: What a Plan is checked against: the grid's constraints and the rotation step.
+        self.plan_checks = self.constraints + step_constraint(limits)
         self.needs_inputs = any(c.needs_inputs for c in self.constraints)
 
     def values(self, flat: FlatOutput, branches, inputs: bool = True):
@@ -89,9 +114,12 @@ class SampleConstraints:
                   "net_force_fraction": norm / self.weight, "base_force": norm}
         if self.needs_inputs and inputs:
             try:
-                reference, _, tau0, tau_r = self.sampler.sample(flat, branches)
+                reference, F0, tau0, tau_r = self.sampler.sample(flat, branches)
                 branches = (float(reference.r1a.value), float(reference.phi.value))
                 values["base_torque"] = float(np.linalg.norm(tau0))
+                values["base_rate"] = float(np.linalg.norm(reference.w_WB_B))
+                if self.envelope is not None:
+                    values["margin_rotor"] = self.envelope.margin(np.concatenate([F0, tau0]))
                 values.update({f"tau_r_{j + 1}": abs(float(v)) for j, v in enumerate(tau_r)})
             except SingularConfigurationError:
                 pass
@@ -104,10 +132,17 @@ class SampleConstraints:
 def plan_values(plan: Plan, constraints: list[Constraint], weight: float) -> np.ndarray:
     """The constrained quantities at every sample of a Plan, (samples, constraints)."""
     net = np.hypot(plan.column("F0_z1"), plan.column("F0_z1perp"))
+    t = plan.column("t")
+    steps = rotation_steps(plan) / np.diff(t) if len(t) > 1 else np.zeros(0)
     columns = {"margin_tilt": plan.column("margin_tilt"),
                "margin_force": plan.column("margin_force"),
                "net_force_fraction": net / weight, "base_force": net,
-               "base_torque": np.linalg.norm(plan.block("tau0_"), axis=1)}
+               "base_torque": np.linalg.norm(plan.block("tau0_"), axis=1),
+               "base_rate": base_rates(plan),
+               # At each sample, the rotation from the previous one over the interval.
+               "base_step_rate": np.concatenate([[0.0], steps])}
+    if "margin_rotor" in plan.columns:
+        columns["margin_rotor"] = plan.column("margin_rotor")
     return np.stack([columns[c.name] if c.name in columns else np.abs(plan.column(c.name))
                      for c in constraints], axis=1)
 

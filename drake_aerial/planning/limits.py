@@ -1,10 +1,20 @@
 """The bounds `drake-aerial plan --optimize` keeps the reference within (typed, for the
-Scenario): singularity margins with a safety distance, and input limits.
+Scenario): singularity margins with a safety distance, input limits and a base rate.
 
-Only the optimizer reads them; `plan` and `simulate` refuse a trajectory only at the
-singularities themselves (TILT_MARGIN_MIN, FORCE_MARGIN_MIN, NET_FORCE_MIN_FRACTION).
+The optimizer keeps them; `plan` reports them (a verdict per limit), and `plan` and
+`simulate` refuse a trajectory only at the singularities themselves (TILT_MARGIN_MIN,
+FORCE_MARGIN_MIN, NET_FORCE_MIN_FRACTION). `simulate` never reads them.
+
+The input limits' default, 0, stands for a bound derived from the model's size
+(`resolved`; docs/design.md §12): on the ideal platform, a thrust-to-weight ratio of
+THRUST_TO_WEIGHT for |F0|; for |tau0| the thrust beyond hover, (THRUST_TO_WEIGHT - 1) m g,
+at an arm of the base's size (the radius sqrt(tr I0 / (2 m0)) of the planar ring with the
+base's inertia); per joint, the static torque of the links outboard of it stretched
+straight out at THRUST_TO_WEIGHT g. On a rotor platform the rotors' thrust bounds replace
+the base force and torque limits (0 there means off). .inf: off.
 """
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -16,7 +26,11 @@ from drake_aerial.validation import BadInputError
 
 #: Limits where +inf means "off", as dotted scenario paths.
 INFINITE_OK = frozenset({"plan_limits.max_base_force", "plan_limits.max_base_torque",
-                         "plan_limits.max_joint_torque"})
+                         "plan_limits.max_joint_torque", "plan_limits.max_base_rate"})
+#: The derived input limits' thrust-to-weight ratio.
+THRUST_TO_WEIGHT = 2.0
+#: The default base rate bound (rad/s): one turn per second.
+DEFAULT_BASE_RATE = 2.0 * math.pi
 
 
 @dataclass
@@ -30,10 +44,15 @@ class PlanLimits:
     # attitude turns fast; at 0 it is undefined: a fall at gravity).
     min_net_force_fraction: float = 0.2
     # Input limits: |F0| (N), |tau0| (N m), and |tau_r,j| per joint (N m; one value for
-    # all joints, or one per joint). +inf (.inf in YAML): off.
-    max_base_force: float = math.inf
-    max_base_torque: float = math.inf
-    max_joint_torque: list[float] = field(default_factory=lambda: [math.inf])
+    # all joints, or one per joint). 0 (the default): derived from the model's size
+    # (thrust-to-weight 2; this module's docstring); on a rotor platform the base's
+    # limits are its rotors' thrust bounds instead. +inf (.inf in YAML): off.
+    max_base_force: float = 0.0
+    max_base_torque: float = 0.0
+    max_joint_torque: list[float] = field(default_factory=lambda: [0.0])
+    # |w_WB| of the reference's base (rad/s), and its rotation between consecutive plan
+    # samples at most this times their interval. +inf: off.
+    max_base_rate: float = DEFAULT_BASE_RATE
     # When no trajectory meets these at the waypoint times, segments are stretched; no
     # segment becomes longer than this factor times its given duration.
     max_time_scale: float = 4.0
@@ -49,13 +68,17 @@ class PlanLimits:
                 raise BadInputError(f"plan_limits.{name}={value!r} must be in [{low:g}, "
                                     f"{high:g}) (the singularity itself is at {low:g})")
         for name in ("max_base_force", "max_base_torque"):
-            if not getattr(self, name) > 0:
+            if not getattr(self, name) >= 0:
                 raise BadInputError(f"plan_limits.{name}={getattr(self, name)!r} must be "
-                                    "positive (.inf: off)")
+                                    "positive (0: derived from the model, .inf: off)")
+        if not self.max_base_rate > 0:
+            raise BadInputError(f"plan_limits.max_base_rate={self.max_base_rate!r} must be "
+                                "positive (rad/s; .inf: off)")
         torque = np.asarray(self.max_joint_torque, float)
-        if torque.shape not in ((n,), (1,)) or np.any(~(torque > 0)):
+        if torque.shape not in ((n,), (1,)) or np.any(~(torque >= 0)):
             raise BadInputError(f"plan_limits.max_joint_torque={self.max_joint_torque!r} must "
-                                f"be {n} positive limits (one per joint) or one (.inf: off)")
+                                f"be {n} positive limits (one per joint) or one (0: derived "
+                                "from the model, .inf: off)")
         if not (math.isfinite(self.max_time_scale) and self.max_time_scale >= 1.0):
             raise BadInputError(f"plan_limits.max_time_scale={self.max_time_scale!r} must be "
                                 "a finite factor >= 1 (1: no time scaling)")
@@ -63,3 +86,36 @@ class PlanLimits:
 
     def joint_torque(self, n: int) -> np.ndarray:
         return np.broadcast_to(np.asarray(self.max_joint_torque, float), (n,)).copy()
+
+    def resolved(self, parameters, *, rotors: bool = False) -> "PlanLimits":
+        """A copy with each 0 (derived) input limit replaced by the model's bound
+        (derived_limits); ``rotors``: on a rotor platform, whose thrust bounds replace
+        the base force and torque limits (a 0 there: off)."""
+        force, torque, joints = derived_limits(parameters)
+        if rotors:
+            force = torque = math.inf
+        given = self.joint_torque(parameters.n)
+        return dataclasses.replace(
+            self, max_base_force=self.max_base_force or force,
+            max_base_torque=self.max_base_torque or torque,
+            max_joint_torque=np.where(given == 0.0, joints, given).tolist())
+
+
+def derived_limits(parameters) -> tuple[float, float, np.ndarray]:
+    """(|F0|, |tau0|, |tau_r| per joint) of a platform of the model's size: thrust to
+    weight THRUST_TO_WEIGHT; the thrust beyond hover at an arm of the base's size; each
+    joint's outboard links stretched straight out at THRUST_TO_WEIGHT g."""
+    weight = parameters.total_mass * parameters.gravity
+    base = parameters.base
+    arm = math.sqrt(float(np.sum(base.inertia)) / (2.0 * base.mass))
+    force = THRUST_TO_WEIGHT * weight
+    torque = (THRUST_TO_WEIGHT - 1.0) * weight * arm
+    links = parameters.links
+    joints = np.zeros(len(links))
+    for j in range(len(links)):
+        reach = 0.0      # joint j to link k's joint, stretched out
+        for k in range(j, len(links)):
+            lever = reach + float(np.linalg.norm(links[k].com_position()))
+            joints[j] += links[k].mass * lever
+            reach += float(np.linalg.norm(links[k].offset()))
+    return force, torque, THRUST_TO_WEIGHT * parameters.gravity * joints

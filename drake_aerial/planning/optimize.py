@@ -31,6 +31,7 @@ from drake_aerial.planning.constraints import (
 from drake_aerial.planning.drake_trajectories import PoseKnots, as_joint_references
 from drake_aerial.planning.limits import PlanLimits
 from drake_aerial.planning.plan import Plan, ReferenceSampler, compute_plan
+from drake_aerial.planning.rotor_envelope import RotorEnvelope
 from drake_aerial.planning.trajectories import FLAT_ORDER, WaypointTrajectory
 from drake_aerial.validation import BadInputError
 
@@ -282,16 +283,20 @@ def _segment_of(times, t) -> tuple[int, float]:
 def optimize_plan(parameters: AerialManipulatorParameters, trajectory, joint_references,
                   limits: PlanLimits, *, duration: float, time_step: float,
                   initial_branches: tuple[float, float],
-                  model_url: str | None = None) -> OptimizeResult:
+                  model_url: str | None = None, allocator=None) -> OptimizeResult:
     """The optimized trajectory through the waypoints of ``trajectory`` (a
     WaypointTrajectory or PoseKnots) within ``limits``, the plan over at least
     [0, duration] checked on samples ``time_step`` apart (the other arguments as
-    plan.compute_plan's); raises ValueError on bad input and InfeasibleTrajectoryError
-    (one line) when no trajectory meets the limits."""
+    plan.compute_plan's; ``allocator``: a rotor platform's, whose every rotor is kept
+    within its thrust bounds on every sample); raises ValueError on bad input and
+    InfeasibleTrajectoryError (one line) when no trajectory meets the limits. The
+    limits' 0 entries are derived from the model (PlanLimits.resolved)."""
     start = time.perf_counter()
     waypoints = trajectory_waypoints(trajectory)
     sampler = ReferenceSampler(parameters, initial_branches, model_url=model_url)
-    constraints = SampleConstraints(sampler, limits)
+    limits = limits.resolved(sampler.parameters, rotors=allocator is not None)
+    envelope = None if allocator is None else RotorEnvelope(allocator)
+    constraints = SampleConstraints(sampler, limits, envelope)
     n = sampler.parameters.n
     references = as_joint_references(joint_references, n - 1)
     given = np.diff(waypoints.times)
@@ -311,7 +316,8 @@ def optimize_plan(parameters: AerialManipulatorParameters, trajectory, joint_ref
             try:
                 plan = compute_plan(parameters, knots, references, duration=covered,
                                     time_step=time_step, initial_branches=initial_branches,
-                                    model_url=model_url)
+                                    model_url=model_url, allocator=allocator)
+                plan.limits = limits
             except SingularConfigurationError:
                 plan = None
             violated = _plan_violations(plan, constraints)
@@ -335,7 +341,7 @@ def optimize_plan(parameters: AerialManipulatorParameters, trajectory, joint_ref
             i, u = problem.grid[worst[0]]
             at = times[i] + u * (times[i + 1] - times[i])
             raise InfeasibleTrajectoryError(
-                f"no trajectory meets plan_limits.{_field(c.name)} within max_time_scale="
+                f"no trajectory meets {_field(c.name)} within max_time_scale="
                 f"{limits.max_time_scale:g}: {c.name} reaches {_value(c, g[worst]):.4g} "
                 f"against {c.bound:g} in segment {i} at t={at:.4g} s "
                 f"(stretch the waypoint times or relax the limit)")
@@ -365,14 +371,19 @@ def _check_ends(waypoints, constraints, references, branches) -> None:
             c = constraints.constraints[k]
             raise InfeasibleTrajectoryError(
                 f"at the {which} waypoint, at rest, {c.name} is {_value(c, row[k]):.4g} "
-                f"against plan_limits.{_field(c.name)}={c.bound:g}: no trajectory through "
+                f"against {_field(c.name)}={c.bound:g}: no trajectory through "
                 "the waypoints can change that (move the waypoint or relax the limit)")
 
 
 def _field(name: str) -> str:
-    return {"margin_tilt": "min_tilt_margin", "margin_force": "min_force_margin",
-            "net_force_fraction": "min_net_force_fraction", "base_force": "max_base_force",
-            "base_torque": "max_base_torque"}.get(name, "max_joint_torque")
+    """The limit a constraint keeps, as the scenario names it."""
+    if name == "margin_rotor":
+        return "the rotors' thrust bounds (platform.rotors[*].thrust_min, thrust_max)"
+    return "plan_limits." + {
+        "margin_tilt": "min_tilt_margin", "margin_force": "min_force_margin",
+        "net_force_fraction": "min_net_force_fraction", "base_force": "max_base_force",
+        "base_torque": "max_base_torque", "base_rate": "max_base_rate",
+        "base_step_rate": "max_base_rate"}.get(name, "max_joint_torque")
 
 
 def _value(constraint, g: float) -> float:
@@ -385,17 +396,17 @@ def _value(constraint, g: float) -> float:
 def _plan_violations(plan, constraints: SampleConstraints) -> np.ndarray:
     if plan is None:
         return np.zeros(0, int)
-    values = plan_values(plan, constraints.constraints, constraints.weight)
-    ok = np.array([[c.normalized(v) >= 0.0 for c, v in zip(constraints.constraints, row)]
+    values = plan_values(plan, constraints.plan_checks, constraints.weight)
+    ok = np.array([[c.normalized(v) >= 0.0 for c, v in zip(constraints.plan_checks, row)]
                    for row in values])
     return np.flatnonzero(~np.all(ok, axis=1))
 
 
 def _margins(plan: Plan, constraints: SampleConstraints) -> list:
-    values = plan_values(plan, constraints.constraints, constraints.weight)
+    values = plan_values(plan, constraints.plan_checks, constraints.weight)
     t = plan.column("t")
     result = []
-    for k, c in enumerate(constraints.constraints):
+    for k, c in enumerate(constraints.plan_checks):
         i = int(np.argmin(values[:, k]) if c.kind == "min" else np.argmax(values[:, k]))
         result.append(MarginReport(name=c.name, extreme=float(values[i, k]),
                                    bound=c.bound, kind=c.kind, time_s=float(t[i])))

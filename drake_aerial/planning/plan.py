@@ -17,13 +17,15 @@ from drake_aerial.planning.branches import Branches, limit_bounds, limit_margin
 from drake_aerial.planning.drake_trajectories import checked_flat_output
 from drake_aerial.planning.feedforward import feedforward_input
 from drake_aerial.planning.flatness import flatness_inverse
+from drake_aerial.planning.rotor_envelope import RotorEnvelope, rotor_columns
 from drake_aerial.planning.trajectories import evaluate_flat_output
 from drake_aerial.validation import BadInputError
 
 
-def plan_columns(n: int, limited=()) -> list[str]:
+def plan_columns(n: int, limited=(), rotors: int = 0) -> list[str]:
     """The plan's columns; ``limited``: the (1-based) joints with finite limits, each with
-    a column margin_limit_rJ at the end."""
+    a column margin_limit_rJ; ``rotors``: on a rotor platform, its rotor count: columns
+    thrust_1..thrust_N, rotor_outside and margin_rotor (rotor_envelope) at the end."""
     joints = range(1, n + 1)
     return (["t", "p_WB_x", "p_WB_y", "p_WB_z", "q_WB_w", "q_WB_x", "q_WB_y", "q_WB_z"]
             + [f"r_{i}" for i in joints]
@@ -32,13 +34,18 @@ def plan_columns(n: int, limited=()) -> list[str]:
             + ["F0_z1", "F0_z1perp", "tau0_x", "tau0_y", "tau0_z"]
             + [f"tau_r_{i}" for i in joints]
             + ["margin_tilt", "margin_force"]
-            + [f"margin_limit_r{j}" for j in limited])
+            + [f"margin_limit_r{j}" for j in limited]
+            + (rotor_columns(rotors) if rotors else []))
 
 
 @dataclass
 class Plan:
     columns: list[str]
     data: np.ndarray  # one row per sample
+    #: The (resolved) PlanLimits the plan's summary judges it by (None: none).
+    limits: object = None
+    #: (f_min, f_max) of a rotor platform's thrusts (None: the ideal wrench).
+    thrust_bounds: object = None
 
     def column(self, name: str) -> np.ndarray:
         return self.data[:, self.columns.index(name)]
@@ -62,7 +69,7 @@ def sample_times(duration: float, time_step: float, name: str = "time_step") -> 
 def compute_plan(parameters: AerialManipulatorParameters, trajectory, joint_references, *,
                  duration: float, time_step: float, initial_branches: tuple[float, float],
                  model_url: str | None = None, time_step_field: str = "time_step",
-                 joint_limits=()) -> Plan:
+                 joint_limits=(), allocator=None) -> Plan:
     """The reference at every sample of [0, duration], ``time_step`` apart (at most
     bounds.MAX_PLAN_SAMPLES; a BadInputError names ``time_step_field``); raises
     SingularConfigurationError at a singularity.
@@ -75,13 +82,16 @@ def compute_plan(parameters: AerialManipulatorParameters, trajectory, joint_refe
     ``model_url``: the shipped model's package URL the plant is parsed from (None:
     generated from ``parameters``); ``joint_limits``: (lower, upper) per joint (rad, or
     JointLimit entries), a column margin_limit_rJ for each joint with finite ones (the
-    distance to the nearer limit, negative outside)."""
+    distance to the nearer limit, negative outside); ``allocator``: a rotor platform's
+    allocation (control.allocation.Allocator; None: the ideal wrench), the thrusts of the
+    feed-forward (F0, tau0) and their margin as columns (rotor_envelope)."""
     n = parameters.n
     bounds = [limit_bounds(limit) for limit in joint_limits]
     limited = [j for j, (lo, hi) in enumerate(bounds) if math.isfinite(lo) or
                math.isfinite(hi)]
     times = sample_times(duration, time_step, time_step_field)
     sampler = ReferenceSampler(parameters, initial_branches, model_url=model_url)
+    envelope = None if allocator is None else RotorEnvelope(allocator)
     branches = sampler.initial_branches
     rows, previous_quaternion, previous_net_force = [], None, None
     pose_trajectory, references = checked_flat_output(trajectory, joint_references, n - 1,
@@ -102,8 +112,12 @@ def compute_plan(parameters: AerialManipulatorParameters, trajectory, joint_refe
             [t], reference.p_WB, quaternion, reference.r, reference.w_WB_B,
             reference.v_WB_W, reference.rdot, F0, tau0, tau_r,
             [reference.margin_tilt, reference.margin_force],
-            [limit_margin(reference.r[j], *bounds[j]) for j in limited]]))
-    return Plan(columns=plan_columns(n, [j + 1 for j in limited]), data=np.array(rows))
+            [limit_margin(reference.r[j], *bounds[j]) for j in limited],
+            [] if envelope is None else envelope.rotor_columns(np.concatenate([F0, tau0]))]))
+    return Plan(columns=plan_columns(n, [j + 1 for j in limited],
+                                     0 if envelope is None else envelope.count),
+                data=np.array(rows),
+                thrust_bounds=None if envelope is None else (envelope.f_min, envelope.f_max))
 
 
 class ReferenceSampler:
@@ -138,3 +152,19 @@ def _quaternion_wxyz(R, previous) -> np.ndarray:
     if previous is not None and float(q @ previous) < 0:
         q = -q
     return q
+
+
+def rotation_steps(plan: Plan) -> np.ndarray:
+    """The base's rotation angle (rad) from each sample to the next (its quaternions;
+    one fewer than the samples)."""
+    q = plan.block("q_WB_")
+    # Unit quaternions an angle a apart on the sphere are 2 sin(a / 2) apart, and the
+    # rotation between them is 2 a (well conditioned at small angles, unlike acos).
+    chord = np.minimum(np.linalg.norm(q[1:] - q[:-1], axis=1),
+                       np.linalg.norm(q[1:] + q[:-1], axis=1))
+    return 4.0 * np.arcsin(np.clip(0.5 * chord, 0.0, 1.0))
+
+
+def base_rates(plan: Plan) -> np.ndarray:
+    """|w_WB| of each sample (rad/s)."""
+    return np.linalg.norm(plan.block("w_WB_B_"), axis=1)
