@@ -1,0 +1,215 @@
+"""Physical limits in `plan` and `plan --optimize`: the rotor thrusts of the reference's
+feed-forward and their margin to the bounds (against the rotors' own wrench sum and a
+linear program), the derived input limits (against MultibodyPlant's gravity torques),
+the plan's verdict where the wrench leaves the envelope, and the acceptance case: a
+descent faster than free fall, optimized within the limits on the rotor platform and on
+the ideal one, every sample checked and the written scenario simulated."""
+
+import dataclasses
+import json
+import math
+
+import numpy as np
+import pytest
+from pydrake.math import RotationMatrix
+from pydrake.common.eigen_geometry import Quaternion
+
+from drake_aerial.cli import main
+from drake_aerial.experiments.plan_outputs import (
+    scenario_allocator, scenario_plan, summary_lines)
+from drake_aerial.math.so3 import SingularConfigurationError
+from drake_aerial.model.plant import StateLayout, make_plant
+from drake_aerial.planning.constraints import plan_constraints
+from drake_aerial.planning.limits import DEFAULT_BASE_RATE, derived_limits
+from drake_aerial.planning.rotor_envelope import RotorEnvelope
+from drake_aerial.scenario import load_scenario
+
+# The rest-to-rest descent of 3 m in 1.4 s through a waypoint (with a yaw of 0.3 rad
+# there): its interpolation accelerates downward faster than gravity.
+DESCENT = ("trajectory: !WaypointTrajectory {times: [0, 0.7, 1.4], positions: "
+           "[[1.35, 0, 0], [1.35, 0, -1.5], [1.35, 0, -3.0]], rpy: [[0, 0, 0], "
+           "[0, 0, 0.3], [0, 0, 0]]}, initial_base_position: [0.9693571211807412, 0.0, "
+           "0.03246256865191301], initial_joints: [-0.2, 0.2], disturbance: {enabled: "
+           "false}, uncertainty: {enabled: false}, duration: 2.5, metrics_window_start: 2.0")
+# The defaults of plan_limits but for the net force's fraction and the stretch.
+DEFAULT_LIMITS = ("plan_limits: {min_tilt_margin: 0.1, min_force_margin: 0.1, "
+                  "min_net_force_fraction: 0.2, max_base_force: 0, max_base_torque: 0, "
+                  "max_joint_torque: [0], max_base_rate: %r, max_time_scale: 4}"
+                  % DEFAULT_BASE_RATE)
+
+
+def rotor_wrench(platform, thrusts) -> np.ndarray:
+    """(<F0, z1>, <F0, z1_perp>, tau0) of the thrusts, summed rotor by rotor (the paper
+    model: z1 = -y, z1_perp = z in the base frame)."""
+    force, torque = np.zeros(3), np.zeros(3)
+    for rotor, f in zip(platform.rotors, thrusts):
+        d = np.asarray(rotor.direction)
+        drag = -rotor.spin * rotor.drag_coefficient / rotor.thrust_coefficient
+        force += f * d
+        torque += np.cross(rotor.position, f * d) + drag * f * d
+    return np.concatenate([[-force[1], force[2]], torque])
+
+
+@pytest.fixture(scope="module")
+def rotors():
+    scenario = load_scenario(scenario_name="paper_rotors")
+    p = scenario.parameters()
+    assert np.allclose(p.z1, [0, -1, 0]) and np.allclose(p.z1_perp, [0, 0, 1])
+    return scenario, RotorEnvelope(scenario_allocator(scenario))
+
+
+def test_the_margin_is_the_best_exact_solutions(rotors):
+    scenario, envelope = rotors
+    rng = np.random.default_rng(5)
+    hover = envelope.B @ np.full(6, 5.0)
+    inside = outside = 0
+    for _ in range(60):
+        w = hover + rng.normal(scale=[6.0, 8.0, 1.5, 1.5, 0.3])
+        margin, f = envelope.best(w)
+        lp_margin, _ = envelope._linear_program(w, envelope.pinv @ w)   # Drake's LP
+        assert margin == pytest.approx(lp_margin, abs=1e-7)
+        np.testing.assert_allclose(rotor_wrench(scenario.platform, f), w, atol=1e-9)
+        exact = envelope.allocator.exact(w)
+        if abs(margin) > 1e-9:
+            assert (margin > 0) == (exact is not None)
+        if exact is not None:       # the allocation's thrusts: no farther inside
+            assert np.min(np.minimum(exact - envelope.f_min, envelope.f_max - exact)) \
+                <= margin + 1e-9
+        inside += margin > 0
+        outside += margin < 0
+    assert inside > 5 and outside > 5
+
+
+def test_the_plans_thrusts_make_the_feedforward_wrench(rotors):
+    scenario, envelope = rotors
+    plan = scenario_plan(dataclasses.replace(scenario, duration=2.0))
+    thrusts = plan.block("thrust_")
+    assert thrusts.shape == (len(plan.data), 6)
+    w = np.column_stack([plan.column("F0_z1"), plan.column("F0_z1perp"),
+                         plan.block("tau0_")])
+    assert np.all(plan.column("rotor_outside") == 0.0)
+    assert np.all(plan.column("margin_rotor") > 0.0)
+    for f, wrench in zip(thrusts, w):
+        assert np.all((f >= 0.0) & (f <= 10.0))
+        np.testing.assert_allclose(rotor_wrench(scenario.platform, f), wrench, atol=1e-8)
+
+
+def test_plan_reports_where_the_wrench_leaves_the_envelope(rotors):
+    scenario, _ = rotors
+    # The screw asks up to 7.5 N of some rotor: with 6.5 N it leaves the envelope.
+    platform = dataclasses.replace(scenario.platform, rotors=[
+        dataclasses.replace(r, thrust_max=6.5) for r in scenario.platform.rotors])
+    low = dataclasses.replace(scenario, platform=platform, duration=5.0).validate()
+    plan = scenario_plan(low)
+    margin, flag = plan.column("margin_rotor"), plan.column("rotor_outside")
+    envelope = RotorEnvelope(scenario_allocator(low))
+    w = np.column_stack([plan.column("F0_z1"), plan.column("F0_z1perp"),
+                         plan.block("tau0_")])
+    # The flag is the allocation's own verdict; the margin's sign agrees with it.
+    exact = np.array([envelope.allocator.exact(x) is None for x in w])
+    np.testing.assert_array_equal(flag == 1.0, exact)
+    clear = np.abs(margin) > 1e-9
+    np.testing.assert_array_equal((margin < 0)[clear], exact[clear])
+    assert exact.any() and not exact.all()
+    thrusts = plan.block("thrust_")
+    assert np.all((thrusts >= -1e-9) & (thrusts <= 6.5 + 1e-9))
+    first = plan.column("t")[np.flatnonzero(margin < 0)[0]]
+    (line,) = [x for x in summary_lines(plan) if "leaves the rotor envelope" in x]
+    assert f"at t = {first:.3f} s" in line and f"by up to {-margin.min():.4g} N" in line
+
+
+def test_the_derived_limits_against_the_plants_gravity_torques():
+    scenario = load_scenario(scenario_name="paper")
+    p = scenario.parameters()
+    force, torque, joints = derived_limits(p)
+    weight = p.total_mass * p.gravity
+    assert force == pytest.approx(2.0 * weight, rel=1e-15)
+    # The base's ring radius: sqrt(tr I0 / (2 m0)).
+    assert torque == pytest.approx(weight * math.sqrt(sum(p.base.inertia) / 3.0),
+                                   rel=1e-15)
+    # The arm stretched along the level base's x axis (r = 0: both links along x): the
+    # gravity torques MultibodyPlant computes at each joint, at twice the gravity.
+    plant = make_plant(p)
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, StateLayout.make_q(np.eye(3), np.zeros(3), np.zeros(2)))
+    tau_g = plant.CalcGravityGeneralizedForces(context)[-2:]
+    np.testing.assert_allclose(joints, 2.0 * np.abs(tau_g), rtol=1e-12)
+    # .inf stays off; 0 is derived.
+    off = load_scenario(scenario_name="paper", scenario_text=(
+        "{plan_limits: {max_base_force: .inf, max_base_torque: 3.0, max_joint_torque: "
+        "[0, .inf], max_base_rate: .inf}}")).plan_limits.resolved(p)
+    assert off.max_base_force == math.inf and off.max_base_torque == 3.0
+    assert off.max_joint_torque == [joints[0], math.inf]
+    names = [c.name for c in plan_constraints(off, 2, weight)]
+    assert "base_force" not in names and "base_rate" not in names and "tau_r_2" not in names
+    on_rotors = load_scenario(scenario_name="paper").plan_limits.resolved(p, rotors=True)
+    assert on_rotors.max_base_force == on_rotors.max_base_torque == math.inf
+
+
+def _angle(q0, q1) -> float:
+    R0 = RotationMatrix(Quaternion(wxyz=q0 / np.linalg.norm(q0)))
+    R1 = RotationMatrix(Quaternion(wxyz=q1 / np.linalg.norm(q1)))
+    return R0.inverse().multiply(R1).ToAngleAxis().angle()
+
+
+@pytest.mark.parametrize("name", ["paper_rotors", "steep_waypoints"])
+def test_a_descent_faster_than_free_fall_is_optimized_within_the_limits(
+        name, tmp_path, capsys):
+    text = "{%s, %s}" % (DESCENT, DEFAULT_LIMITS)
+    scenario = load_scenario(scenario_name=name, scenario_text=text)
+    p = scenario.parameters()
+    # As interpolated (at rest at the waypoint), the descent accelerates downward beyond
+    # gravity: the net force reverses.
+    with pytest.raises(SingularConfigurationError, match="net force F_d - m g"):
+        scenario_plan(scenario)
+    out = tmp_path / "opt"
+    code = main(["plan", "--optimize", "--scenario_name", name, "--scenario_text", text,
+                 "--out", str(out)])
+    captured = capsys.readouterr()
+    if code == 3:       # allowed: one line, at the time cap
+        lines = captured.err.strip().splitlines()
+        assert len(lines) == 1 and "max_time_scale=4" in lines[0]
+        pytest.fail(f"infeasible (allowed by the acceptance, but not expected): {lines[0]}")
+    assert code == 0, captured.err
+    columns = (out / "plan.csv").read_text().splitlines()[0].split(",")
+    data = np.loadtxt(out / "plan.csv", delimiter=",", skiprows=1)
+    col = {c: data[:, i] for i, c in enumerate(columns)}
+    t = col["t"]
+    w = np.column_stack([col["F0_z1"], col["F0_z1perp"], col["tau0_x"], col["tau0_y"],
+                         col["tau0_z"]])
+    weight = p.total_mass * p.gravity
+    if scenario.platform is not None:
+        thrusts = np.column_stack([col[f"thrust_{i}"] for i in range(1, 7)])
+        f_min = np.array([r.thrust_min for r in scenario.platform.rotors])
+        f_max = np.array([r.thrust_max for r in scenario.platform.rotors])
+        assert np.all(col["rotor_outside"] == 0.0) and np.all(col["margin_rotor"] >= 0.0)
+        assert np.all((thrusts >= f_min) & (thrusts <= f_max))
+        for f, wrench in zip(thrusts, w):   # the thrusts make the feed-forward exactly
+            np.testing.assert_allclose(rotor_wrench(scenario.platform, f), wrench,
+                                       atol=1e-8)
+    else:
+        force, torque, joints = derived_limits(p)
+        assert np.hypot(w[:, 0], w[:, 1]).max() <= force
+        assert np.linalg.norm(w[:, 2:], axis=1).max() <= torque
+        for j in (1, 2):
+            assert np.abs(col[f"tau_r_{j}"]).max() <= joints[j - 1]
+    rates = np.linalg.norm(np.column_stack([col["w_WB_B_x"], col["w_WB_B_y"],
+                                            col["w_WB_B_z"]]), axis=1)
+    assert rates.max() <= DEFAULT_BASE_RATE
+    q = np.column_stack([col[f"q_WB_{c}"] for c in "wxyz"])
+    steps = np.array([_angle(q[k], q[k + 1]) for k in range(len(q) - 1)])
+    assert np.all(steps <= DEFAULT_BASE_RATE * np.diff(t) + 1e-12)
+    result = json.loads((out / "optimize.json").read_text())
+    assert all(m["satisfied"] for m in result["margins"])
+    # The written scenario tracks nominally (disturbance and uncertainty off).
+    sim = tmp_path / "sim"
+    assert main(["simulate", "--scenario_file", str(out / "scenario.yaml"),
+                 "--scenario_name", name, "--out", str(sim)]) == 0
+    metrics = json.loads((sim / "metrics.json").read_text())
+    print(f"{name}: time scale {result['time_scale']}, peak rate {rates.max():.4g} rad/s, "
+          f"peak step {steps.max():.4g} rad, peak |tau0| "
+          f"{np.linalg.norm(w[:, 2:], axis=1).max():.4g} N m, final EE error "
+          f"{metrics['ee_position_error_final_m']:.3g} m")
+    assert metrics["diverged"] is False
+    assert metrics["ee_position_error_final_m"] < 1e-3
+    assert metrics["ee_attitude_error_final_rad"] < 1e-3
