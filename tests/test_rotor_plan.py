@@ -213,3 +213,69 @@ def test_a_descent_faster_than_free_fall_is_optimized_within_the_limits(
     assert metrics["diverged"] is False
     assert metrics["ee_position_error_final_m"] < 1e-3
     assert metrics["ee_attitude_error_final_rad"] < 1e-3
+
+
+def test_thrust_bounds_broken_at_rest_fail_at_once_in_one_line(rotors):
+    # Hover needs 4.85 N per rotor (the paper model on the shipped layout): with 4 N
+    # the reference at rest at the first waypoint is outside the envelope.
+    from drake_aerial.experiments.optimize_outputs import optimize_scenario
+    from drake_aerial.planning.optimize import InfeasibleTrajectoryError
+    scenario = load_scenario(scenario_name="paper_rotors", scenario_text="{%s}" % DESCENT)
+    platform = dataclasses.replace(scenario.platform, rotors=[
+        dataclasses.replace(r, thrust_max=4.0) for r in scenario.platform.rotors])
+    low = dataclasses.replace(scenario, platform=platform).validate()
+    with pytest.raises(InfeasibleTrajectoryError) as error:
+        optimize_scenario(low)
+    message = str(error.value)
+    assert "\n" not in message
+    assert message.startswith("at the first waypoint, at rest, margin_rotor is -")
+    assert "the rotors' thrust bounds" in message
+
+
+def test_thrust_bounds_unmet_at_the_time_cap_exit_3_with_one_line(tmp_path, capsys):
+    # With 7 N per rotor the rest at both ends fits (6.25 N at most) but the braking at
+    # the bottom does not, even stretched 1.25 times.
+    from pydrake.common.yaml import yaml_dump_typed
+    scenario = load_scenario(scenario_name="paper_rotors", scenario_text=(
+        "{%s, plan_limits: {min_net_force_fraction: 0.2, max_time_scale: 1.25}}"
+        % DESCENT))
+    platform = dataclasses.replace(scenario.platform, rotors=[
+        dataclasses.replace(r, thrust_max=7.0) for r in scenario.platform.rotors])
+    path = tmp_path / "low.yaml"
+    path.write_text(yaml_dump_typed(dataclasses.replace(scenario, platform=platform),
+                                    child_name="low"))
+    out = tmp_path / "out"
+    assert main(["plan", "--optimize", "--scenario_file", str(path), "--scenario_name",
+                 "low", "--out", str(out)]) == 3
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1, lines
+    assert "the rotors' thrust bounds" in lines[0] and "max_time_scale=1.25" in lines[0]
+    assert "margin_rotor reaches -" in lines[0]
+    assert not out.exists()
+
+
+def test_the_verdicts_catch_a_flip_between_samples_that_the_rates_miss():
+    # A synthetic plan, level and still but for a 165 deg turn about x between the
+    # samples at 0.03 and 0.04 s (its sampled rates all zero).
+    from drake_aerial.planning.limits import PlanLimits
+    from drake_aerial.planning.plan import Plan, plan_columns, rotation_steps
+    from drake_aerial.experiments.plan_outputs import plan_limit_lines
+    columns = plan_columns(2)
+    data = np.zeros((8, len(columns)))
+    data[:, 0] = 0.01 * np.arange(8)
+    angle = math.radians(165.0)
+    turned = RotationMatrix.MakeXRotation(angle).ToQuaternion().wxyz()
+    q = columns.index("q_WB_w")
+    data[:, q] = 1.0
+    data[4:, q:q + 4] = turned
+    data[:, columns.index("F0_z1perp")] = 16.0
+    limits = PlanLimits().resolved(load_scenario(scenario_name="paper").parameters())
+    plan = Plan(columns=columns, data=data, limits=limits)
+    steps = rotation_steps(plan)
+    np.testing.assert_allclose(steps, [0, 0, 0, angle, 0, 0, 0], atol=1e-12)
+    lines = plan_limit_lines(plan)
+    (rate,) = [x for x in lines if "|w_WB|" in x]
+    (step,) = [x for x in lines if "step/dt" in x]
+    assert rate.endswith("ok")
+    assert "EXCEEDS plan_limits.max_base_rate from t = 0.040 s" in step
+    assert f"{angle / 0.01:.4g}" in step

@@ -371,8 +371,15 @@ def _check_ends(waypoints, constraints, references, branches) -> None:
             c = constraints.constraints[k]
             raise InfeasibleTrajectoryError(
                 f"at the {which} waypoint, at rest, {c.name} is {_value(c, row[k]):.4g} "
-                f"against {_field(c.name)}={c.bound:g}: no trajectory through "
+                f"against {_limit(c)}: no trajectory through "
                 "the waypoints can change that (move the waypoint or relax the limit)")
+
+
+def _limit(constraint) -> str:
+    """The limit and its bound, as the scenario gives them."""
+    if constraint.name == "margin_rotor":
+        return _field(constraint.name)
+    return f"{_field(constraint.name)}={constraint.bound:g}"
 
 
 def _field(name: str) -> str:
