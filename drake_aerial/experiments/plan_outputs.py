@@ -204,7 +204,11 @@ def _plot(plan: Plan, filename: str) -> None:
         ("torques tau0, tau_r (N m)", ("tau0_", "tau_r_"), None),
         ("singularity margins", ("margin_tilt", "margin_force"), "log"),
     ]
-    fig, axes = plt.subplots(3, 2, figsize=(13, 9), sharex=True)
+    if "margin_rotor" in plan.columns:   # a rotor platform: its thrusts and their margin
+        panels += [("rotor thrusts (N; the allocation's)", "thrust_", None),
+                   ("margin_rotor (N; < 0: outside the envelope)", "margin_rotor", None)]
+    rows = len(panels) // 2
+    fig, axes = plt.subplots(rows, 2, figsize=(13, 3 * rows), sharex=True)
     for ax, (title, prefixes, scale) in zip(axes.ravel(), panels):
         prefixes = (prefixes,) if isinstance(prefixes, str) else prefixes
         for i, name in enumerate(plan.columns):
