@@ -116,9 +116,3 @@ def _least_distance(f, f_min, f_max) -> float:
 def rotor_columns(count: int) -> list[str]:
     return [f"thrust_{i}" for i in range(1, count + 1)] + ["rotor_outside", "margin_rotor"]
 
-
-def binding_rotor(envelope: RotorEnvelope, w) -> int:
-    """The (1-based) rotor whose bound is nearest (or farthest past) in the best exact
-    solution of w."""
-    _, f = envelope.best(w)
-    return int(np.argmin(np.minimum(f - envelope.f_min, envelope.f_max - f))) + 1
