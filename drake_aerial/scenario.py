@@ -233,7 +233,8 @@ class Scenario:
                                 f"{self.disturbance.sample_interval!r} needs more than "
                                 f"{MAX_DISTURBANCE_SAMPLES:.0e} disturbance samples")
         self.uncertainty.validate(n)
-        self.plan_limits.validate(n)
+        self.plan_limits.validate(n, None if self.platform is None else np.subtract(
+            *self.platform.thrust_bounds()[::-1]))
         for name in ("initial_base_position", "initial_base_rpy",
                      "initial_base_angular_velocity"):
             if len(getattr(self, name)) != 3:

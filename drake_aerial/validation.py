@@ -64,6 +64,9 @@ def _checked(value, hint, name: str, infinite_ok):
             if isinstance(option, type) and dataclasses.is_dataclass(option) \
                     and isinstance(value, option):
                 return check_fields(value, f"{name}.", infinite_ok=infinite_ok)
+        plain = [o for o in options if o is not type(None)]
+        if len(plain) == 1 and not dataclasses.is_dataclass(plain[0]):   # Optional[x]
+            return _checked(value, plain[0], name, infinite_ok)
         names = ", ".join(getattr(o, "__name__", str(o)) for o in options)
         raise BadInputError(f"{name} must be one of {names}, got {type(value).__name__}")
     if origin is list:

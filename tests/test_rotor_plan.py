@@ -21,8 +21,11 @@ from drake_aerial.math.so3 import SingularConfigurationError
 from drake_aerial.model.plant import StateLayout, make_plant
 from drake_aerial.planning.constraints import plan_constraints
 from drake_aerial.planning.limits import DEFAULT_BASE_RATE, derived_limits
+from drake_aerial.validation import BadInputError
 from drake_aerial.planning.rotor_envelope import RotorEnvelope
 from drake_aerial.scenario import load_scenario
+from drake_aerial.simulation.outputs import time_series
+from drake_aerial.simulation.run import simulate
 
 # The rest-to-rest descent of 3 m in 1.4 s through a waypoint (with a yaw of 0.3 rad
 # there): its interpolation accelerates downward faster than gravity.
@@ -182,8 +185,13 @@ def test_a_descent_faster_than_free_fall_is_optimized_within_the_limits(
         thrusts = np.column_stack([col[f"thrust_{i}"] for i in range(1, 7)])
         f_min = np.array([r.thrust_min for r in scenario.platform.rotors])
         f_max = np.array([r.thrust_max for r in scenario.platform.rotors])
-        assert np.all(col["rotor_outside"] == 0.0) and np.all(col["margin_rotor"] >= 0.0)
-        assert np.all((thrusts >= f_min) & (thrusts <= f_max))
+        # The default headroom: a tenth of the 0..10 N range, on every sample (with it
+        # the descent stretches; without it the thrusts end at their bounds).
+        headroom = 0.1 * 10.0
+        assert np.all(col["rotor_outside"] == 0.0)
+        assert np.all(col["margin_rotor"] >= headroom)
+        assert np.all((thrusts >= f_min + headroom) & (thrusts <= f_max - headroom))
+        assert max(result_time_scale(out)) > 1.0
         for f, wrench in zip(thrusts, w):   # the thrusts make the feed-forward exactly
             np.testing.assert_allclose(rotor_wrench(scenario.platform, f), wrench,
                                        atol=1e-8)
@@ -201,6 +209,14 @@ def test_a_descent_faster_than_free_fall_is_optimized_within_the_limits(
     assert np.all(steps <= DEFAULT_BASE_RATE * np.diff(t) + 1e-12)
     result = json.loads((out / "optimize.json").read_text())
     assert all(m["satisfied"] for m in result["margins"])
+    if scenario.platform is not None:
+        (rotor,) = [m for m in result["margins"] if m["name"] == "margin_rotor"]
+        assert rotor["bound"] == headroom and rotor["extreme"] >= headroom
+        _the_rotor_descent_converges(out, name, scenario, (
+            f"{name}: time scale {result['time_scale']}, peak thrust {thrusts.max():.4g} N, "
+            f"min margin_rotor {col['margin_rotor'].min():.4g} N, peak rate "
+            f"{rates.max():.4g} rad/s"))
+        return
     # The written scenario tracks nominally (disturbance and uncertainty off).
     sim = tmp_path / "sim"
     assert main(["simulate", "--scenario_file", str(out / "scenario.yaml"),
@@ -213,6 +229,95 @@ def test_a_descent_faster_than_free_fall_is_optimized_within_the_limits(
     assert metrics["diverged"] is False
     assert metrics["ee_position_error_final_m"] < 1e-3
     assert metrics["ee_attitude_error_final_rad"] < 1e-3
+
+
+def result_time_scale(out) -> list:
+    return json.loads((out / "optimize.json").read_text())["time_scale"]
+
+
+#: The rotor platform's run: long enough for its slowest mode to settle, logged at every
+#: control tick (the allocation's input changes at ticks only).
+SETTLE_DURATION = 20.0
+
+
+def _the_rotor_descent_converges(out, name, scenario, numbers: str):
+    """The optimized descent simulated on the rotor platform: the allocation exact on
+    every control tick, and the EE error decaying, once the trajectory is at rest, at
+    the rate of the slowest root of the position loop with integral action,
+    s^3 + kv s^2 + kp s + ki (the motors' and the joints' lags and the integral state
+    leave a transient that the ideal platform, without them, does not have)."""
+    period = scenario.controller.control_period
+    run = load_scenario(filename=out / "scenario.yaml", scenario_name=name, scenario_text=(
+        "{duration: %r, log_period: %r, metrics_window_start: %r}"
+        % (SETTLE_DURATION, period, SETTLE_DURATION - 1.0)))
+    sim = simulate(run)
+    assert not sim.diverged and sim.sim_time == pytest.approx(SETTLE_DURATION)
+    times, status = sim.logs["allocation_status"]
+    assert len(times) >= SETTLE_DURATION / period
+    assert np.all(status[:, 0] == 0.0) and np.all(status[:, 1] == 1.0)   # exact, s = 1
+    # The EE error every 8th tick (1/128 s; the plant's pose at each is costly).
+    series = time_series(dataclasses.replace(sim, logs={
+        key: (when[::8], data[::8]) for key, (when, data) in sim.logs.items()}))
+    t, e_p, e_R = series["t"], series["ee_position_error"], series["ee_attitude_error"]
+    c = scenario.controller
+    assert len(set(c.kp)) == len(set(c.kv)) == len(set(c.ki)) == 1
+    slowest = -max(np.roots([1.0, c.kv[0], c.kp[0], c.ki[0]]).real)
+    # The tail's decay rate: a least-squares line through log e over the last 10 s.
+    late = t >= SETTLE_DURATION - 10.0
+    rate = -np.polyfit(t[late], np.log(e_p[late]), 1)[0]
+    print(f"{numbers}, EE error {e_p[np.searchsorted(t, 2.5)]:.3g} m at 2.5 s, final "
+          f"{e_p[-1]:.3g} m and {e_R[-1]:.3g} rad at {SETTLE_DURATION:g} s, decaying at "
+          f"{rate:.4g}/s (slowest root {slowest:.4g}/s)")
+    assert rate == pytest.approx(slowest, rel=0.1)
+    assert e_p[-1] < 1e-8 and e_R[-1] < 1e-8
+
+
+def test_the_rotor_headroom_default_validation_and_verdict(rotors):
+    scenario, envelope = rotors
+    # Unset: a tenth of the narrowest range (every shipped rotor: 0..10 N); 0 is kept.
+    assert scenario.plan_limits.min_rotor_margin is None
+    f_min, f_max = scenario.platform.thrust_bounds()
+    ranges = f_max - f_min
+    assert scenario.plan_limits.resolved(scenario.parameters(), thrust_ranges=ranges) \
+        .min_rotor_margin == pytest.approx(0.1 * 10.0)
+    narrow = dataclasses.replace(scenario.platform, rotors=[
+        dataclasses.replace(r, thrust_min=2.0, thrust_max=2.0 + 3.0 + i)
+        for i, r in enumerate(scenario.platform.rotors)])
+    f_min, f_max = narrow.thrust_bounds()
+    assert scenario.plan_limits.resolved(scenario.parameters(), thrust_ranges=f_max - f_min) \
+        .min_rotor_margin == pytest.approx(0.3)
+    none = load_scenario(scenario_name="paper_rotors",
+                         scenario_text="{plan_limits: {min_rotor_margin: 0}}")
+    assert none.plan_limits.resolved(none.parameters(), thrust_ranges=ranges) \
+        .min_rotor_margin == 0.0
+    # On the ideal platform it stays unset and constrains nothing.
+    ideal = load_scenario(scenario_name="paper").plan_limits.resolved(
+        load_scenario(scenario_name="paper").parameters())
+    assert ideal.min_rotor_margin is None
+    for text, words in [("-0.5", "must be >= 0"), ("5.0", "below half the narrowest"),
+                        (".inf", "must be finite"), ("abc", "must be a number")]:
+        with pytest.raises(BadInputError) as error:
+            load_scenario(scenario_name="paper_rotors",
+                          scenario_text="{plan_limits: {min_rotor_margin: %s}}" % text)
+        assert "\n" not in str(error.value)
+        assert "min_rotor_margin" in str(error.value) and words in str(error.value)
+    # The plan's verdict: the shipped screw's least margin (0.33 N, accelerating from
+    # rest at the start) is below the default 1 N, from the first sample under it, and
+    # above 0.3 N.
+    short = dataclasses.replace(scenario, duration=2.0)
+    plan = scenario_plan(short)
+    margin, t = plan.column("margin_rotor"), plan.column("t")
+    assert 0.3 < margin.min() < 1.0
+    (line,) = [x for x in summary_lines(plan) if "plan_limits.min_rotor_margin" in x]
+    below = np.flatnonzero(margin < 1.0)
+    assert "= 1 N" in line
+    assert f"BELOW plan_limits.min_rotor_margin from t = {t[below[0]]:.3f} s" in line
+    assert f"({below.size} of {len(t)} samples)" in line
+    loose = dataclasses.replace(short, plan_limits=dataclasses.replace(
+        scenario.plan_limits, min_rotor_margin=0.3)).validate()
+    (line,) = [x for x in summary_lines(scenario_plan(loose))
+               if "plan_limits.min_rotor_margin" in x]
+    assert line.endswith("ok") and "= 0.3 N" in line
 
 
 def test_thrust_bounds_broken_at_rest_fail_at_once_in_one_line(rotors):

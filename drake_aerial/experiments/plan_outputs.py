@@ -50,7 +50,15 @@ def scenario_limits(scenario: Scenario):
     """The scenario's plan_limits with the derived entries resolved for its model and
     platform (PlanLimits.resolved)."""
     return scenario.plan_limits.resolved(scenario.parameters(),
-                                         rotors=scenario.platform is not None)
+                                         thrust_ranges=thrust_ranges(scenario))
+
+
+def thrust_ranges(scenario: Scenario):
+    """f_max - f_min per rotor of the scenario's platform (N; None: the ideal wrench)."""
+    if scenario.platform is None:
+        return None
+    f_min, f_max = scenario.platform.thrust_bounds()
+    return f_max - f_min
 
 
 def scenario_plan(scenario: Scenario, *, time_step: float | None = None, trajectory=None,
@@ -115,7 +123,8 @@ def limit_lines(plan: Plan) -> list[str]:
 def rotor_lines(plan: Plan) -> list[str]:
     """On a rotor platform: the least margin of the thrusts to their bounds, or where the
     reference's wrench first leaves the envelope, which rotor, and by how much at most
-    (N; margin_rotor: the best exact solution's, planning.rotor_envelope)."""
+    (N; margin_rotor: the best exact solution's, planning.rotor_envelope), and the
+    verdict against the (resolved) plan_limits.min_rotor_margin."""
     if "margin_rotor" not in plan.columns:
         return []
     t, margin = plan.column("t"), plan.column("margin_rotor")
@@ -134,6 +143,14 @@ def rotor_lines(plan: Plan) -> list[str]:
     else:
         lines.append(f"  min margin_rotor   {margin[i]:10.4g} N at t = {t[i]:.3f} s (rotor "
                      f"{_binding_rotor(plan, i)})")
+    bound = None if plan.limits is None else plan.limits.min_rotor_margin
+    if bound is not None:       # the headroom plan --optimize keeps for the feedback
+        below = np.flatnonzero(margin < bound)
+        verdict = ("ok" if not below.size else
+                   f"BELOW plan_limits.min_rotor_margin from t = {t[below[0]]:.3f} s "
+                   f"({below.size} of {len(t)} samples)")
+        lines.append(f"  margin_rotor >= plan_limits.min_rotor_margin = {bound:.4g} N  "
+                     f"{verdict}")
     return lines
 
 

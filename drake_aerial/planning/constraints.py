@@ -9,7 +9,8 @@ the COM and n = (F_d - m g) / |F_d - m g|, F_d - m g = m (c'' + g e_z), the tilt
 Theorem 1 is sqrt(1 - (n . R1 z1)^2). The input limits need the whole reference (the
 inverse and the feed-forward of `ReferenceSampler`); where it is singular they read as
 violated. So do the base rate |w_WB| and, on a rotor platform, the thrusts' margin
-(rotor_envelope: margin_rotor >= 0, every rotor within its bounds). The base's rotation
+(rotor_envelope: margin_rotor >= min_rotor_margin >= 0, every rotor within its bounds
+with headroom for the feedback). The base's rotation
 between consecutive samples (at most max_base_rate times their interval) is checked on
 a Plan only (`plan_checks`): the optimizer's grid holds the rate itself.
 """
@@ -71,7 +72,8 @@ def plan_constraints(limits: PlanLimits, n: int, weight: float,
         result.append(Constraint("base_rate", limits.max_base_rate, "max",
                                  limits.max_base_rate, True))
     if envelope is not None:
-        result.append(Constraint("margin_rotor", 0.0, "min", envelope.scale, True))
+        result.append(Constraint("margin_rotor", float(limits.min_rotor_margin or 0.0),
+                                 "min", envelope.scale, True))
     return result
 
 

@@ -12,6 +12,11 @@ at an arm of the base's size (the radius sqrt(tr I0 / (2 m0)) of the planar ring
 base's inertia); per joint, the static torque of the links outboard of it stretched
 straight out at THRUST_TO_WEIGHT g. On a rotor platform the rotors' thrust bounds replace
 the base force and torque limits (0 there means off). .inf: off.
+
+On a rotor platform the reference's margin_rotor (planning.rotor_envelope) stays at or
+above min_rotor_margin (N), the headroom the feedback has on top of the feed-forward
+before the allocation saturates; unset, it is ROTOR_MARGIN_FRACTION of the narrowest
+rotor's thrust range (docs/design.md §12).
 """
 
 import dataclasses
@@ -31,6 +36,10 @@ INFINITE_OK = frozenset({"plan_limits.max_base_force", "plan_limits.max_base_tor
 THRUST_TO_WEIGHT = 2.0
 #: The default base rate bound (rad/s): one turn per second.
 DEFAULT_BASE_RATE = 2.0 * math.pi
+#: The default min_rotor_margin as a fraction of the narrowest rotor's thrust range
+#: (f_max - f_min): 10 %, about three times the thrust the feedback adds to the
+#: feed-forward on the shipped platform's descent (docs/design.md §12).
+ROTOR_MARGIN_FRACTION = 0.1
 
 
 @dataclass
@@ -53,12 +62,17 @@ class PlanLimits:
     # |w_WB| of the reference's base (rad/s), and its rotation between consecutive plan
     # samples at most this times their interval. +inf: off.
     max_base_rate: float = DEFAULT_BASE_RATE
+    # On a rotor platform: margin_rotor (N; the best exact thrusts' least distance to a
+    # bound) stays at or above this on every sample, headroom for the feedback. None
+    # (unset): ROTOR_MARGIN_FRACTION of the narrowest rotor's thrust range; 0: none.
+    min_rotor_margin: float | None = None
     # When no trajectory meets these at the waypoint times, segments are stretched; no
     # segment becomes longer than this factor times its given duration.
     max_time_scale: float = 4.0
 
-    def validate(self, n: int) -> "PlanLimits":
-        """Raises a one-line BadInputError naming the field (check_fields ran before)."""
+    def validate(self, n: int, thrust_ranges=None) -> "PlanLimits":
+        """Raises a one-line BadInputError naming the field (check_fields ran before);
+        ``thrust_ranges``: a rotor platform's f_max - f_min per rotor (N)."""
         bounds = (("min_tilt_margin", TILT_MARGIN_MIN, 2.0),
                   ("min_force_margin", FORCE_MARGIN_MIN, 1.0),
                   ("min_net_force_fraction", NET_FORCE_MIN_FRACTION, math.inf))
@@ -74,6 +88,17 @@ class PlanLimits:
         if not self.max_base_rate > 0:
             raise BadInputError(f"plan_limits.max_base_rate={self.max_base_rate!r} must be "
                                 "positive (rad/s; .inf: off)")
+        if self.min_rotor_margin is not None:
+            if not self.min_rotor_margin >= 0:
+                raise BadInputError(f"plan_limits.min_rotor_margin={self.min_rotor_margin!r} "
+                                    "must be >= 0 (N; unset: a tenth of the thrust range)")
+            if thrust_ranges is not None and \
+                    not self.min_rotor_margin < 0.5 * float(np.min(thrust_ranges)):
+                raise BadInputError(
+                    f"plan_limits.min_rotor_margin={self.min_rotor_margin!r} must be below "
+                    f"half the narrowest rotor's thrust range, "
+                    f"{0.5 * float(np.min(thrust_ranges)):g} N (no thrust is that far from "
+                    "both bounds)")
         torque = np.asarray(self.max_joint_torque, float)
         if torque.shape not in ((n,), (1,)) or np.any(~(torque >= 0)):
             raise BadInputError(f"plan_limits.max_joint_torque={self.max_joint_torque!r} must "
@@ -87,18 +112,27 @@ class PlanLimits:
     def joint_torque(self, n: int) -> np.ndarray:
         return np.broadcast_to(np.asarray(self.max_joint_torque, float), (n,)).copy()
 
-    def resolved(self, parameters, *, rotors: bool = False) -> "PlanLimits":
+    def resolved(self, parameters, *, rotors: bool = False,
+                 thrust_ranges=None) -> "PlanLimits":
         """A copy with each 0 (derived) input limit replaced by the model's bound
-        (derived_limits); ``rotors``: on a rotor platform, whose thrust bounds replace
-        the base force and torque limits (a 0 there: off)."""
+        (derived_limits); ``rotors`` (or ``thrust_ranges``, a rotor platform's
+        f_max - f_min per rotor, N): on a rotor platform, whose thrust bounds replace
+        the base force and torque limits (a 0 there: off), and an unset
+        min_rotor_margin becomes ROTOR_MARGIN_FRACTION of the narrowest range (0
+        without ``thrust_ranges``)."""
         force, torque, joints = derived_limits(parameters)
-        if rotors:
+        margin = self.min_rotor_margin
+        if rotors or thrust_ranges is not None:
             force = torque = math.inf
+            if margin is None:
+                margin = (0.0 if thrust_ranges is None else
+                          ROTOR_MARGIN_FRACTION * float(np.min(thrust_ranges)))
         given = self.joint_torque(parameters.n)
         return dataclasses.replace(
             self, max_base_force=self.max_base_force or force,
             max_base_torque=self.max_base_torque or torque,
-            max_joint_torque=np.where(given == 0.0, joints, given).tolist())
+            max_joint_torque=np.where(given == 0.0, joints, given).tolist(),
+            min_rotor_margin=margin)
 
 
 def derived_limits(parameters) -> tuple[float, float, np.ndarray]:

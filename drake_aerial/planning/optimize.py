@@ -288,14 +288,16 @@ def optimize_plan(parameters: AerialManipulatorParameters, trajectory, joint_ref
     WaypointTrajectory or PoseKnots) within ``limits``, the plan over at least
     [0, duration] checked on samples ``time_step`` apart (the other arguments as
     plan.compute_plan's; ``allocator``: a rotor platform's, whose every rotor is kept
-    within its thrust bounds on every sample); raises ValueError on bad input and
+    within its thrust bounds on every sample, margin_rotor >= limits.min_rotor_margin);
+    raises ValueError on bad input and
     InfeasibleTrajectoryError (one line) when no trajectory meets the limits. The
     limits' 0 entries are derived from the model (PlanLimits.resolved)."""
     start = time.perf_counter()
     waypoints = trajectory_waypoints(trajectory)
     sampler = ReferenceSampler(parameters, initial_branches, model_url=model_url)
-    limits = limits.resolved(sampler.parameters, rotors=allocator is not None)
     envelope = None if allocator is None else RotorEnvelope(allocator)
+    limits = limits.resolved(sampler.parameters, thrust_ranges=None if envelope is None
+                             else envelope.f_max - envelope.f_min)
     constraints = SampleConstraints(sampler, limits, envelope)
     n = sampler.parameters.n
     references = as_joint_references(joint_references, n - 1)
@@ -377,15 +379,14 @@ def _check_ends(waypoints, constraints, references, branches) -> None:
 
 def _limit(constraint) -> str:
     """The limit and its bound, as the scenario gives them."""
-    if constraint.name == "margin_rotor":
-        return _field(constraint.name)
     return f"{_field(constraint.name)}={constraint.bound:g}"
 
 
 def _field(name: str) -> str:
     """The limit a constraint keeps, as the scenario names it."""
     if name == "margin_rotor":
-        return "the rotors' thrust bounds (platform.rotors[*].thrust_min, thrust_max)"
+        return ("the rotors' thrust bounds (platform.rotors[*].thrust_min, thrust_max) "
+                "with plan_limits.min_rotor_margin")
     return "plan_limits." + {
         "margin_tilt": "min_tilt_margin", "margin_force": "min_force_margin",
         "net_force_fraction": "min_net_force_fraction", "base_force": "max_base_force",
