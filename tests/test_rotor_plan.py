@@ -5,7 +5,9 @@ the plan's verdict where the wrench leaves the envelope, and the acceptance case
 descent faster than free fall, optimized within the limits on the rotor platform and on
 the ideal one, every sample checked and the written scenario simulated."""
 
+import contextlib
 import dataclasses
+import io
 import json
 import math
 
@@ -155,25 +157,47 @@ def _angle(q0, q1) -> float:
     return R0.inverse().multiply(R1).ToAngleAxis().angle()
 
 
+@pytest.fixture(scope="module")
+def descent(tmp_path_factory):
+    """plan --optimize of the descent on each platform, once for the module's tests:
+    name -> (the scenario, the output folder, the exit code, stderr)."""
+    cache = {}
+
+    def optimized(name):
+        if name not in cache:
+            text = "{%s, %s}" % (DESCENT, DEFAULT_LIMITS)
+            out = tmp_path_factory.mktemp(name) / "opt"
+            err = io.StringIO()
+            with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+                code = main(["plan", "--optimize", "--scenario_name", name,
+                             "--scenario_text", text, "--out", str(out)])
+            cache[name] = (load_scenario(scenario_name=name, scenario_text=text), out,
+                           code, err.getvalue())
+        return cache[name]
+    return optimized
+
+
+def _optimized(descent, name):
+    scenario, out, code, err = descent(name)
+    if code == 3:       # allowed: one line, at the time cap
+        lines = err.strip().splitlines()
+        assert len(lines) == 1 and "max_time_scale=4" in lines[0]
+        pytest.fail(f"infeasible (allowed by the acceptance, but not expected): {lines[0]}")
+    assert code == 0, err
+    return scenario, out
+
+
 @pytest.mark.parametrize("name", ["paper_rotors", "steep_waypoints"])
 def test_a_descent_faster_than_free_fall_is_optimized_within_the_limits(
-        name, tmp_path, capsys):
-    text = "{%s, %s}" % (DESCENT, DEFAULT_LIMITS)
-    scenario = load_scenario(scenario_name=name, scenario_text=text)
+        name, tmp_path, descent):
+    scenario = load_scenario(scenario_name=name, scenario_text="{%s, %s}" % (
+        DESCENT, DEFAULT_LIMITS))
     p = scenario.parameters()
     # As interpolated (at rest at the waypoint), the descent accelerates downward beyond
     # gravity: the net force reverses.
     with pytest.raises(SingularConfigurationError, match="net force F_d - m g"):
         scenario_plan(scenario)
-    out = tmp_path / "opt"
-    code = main(["plan", "--optimize", "--scenario_name", name, "--scenario_text", text,
-                 "--out", str(out)])
-    captured = capsys.readouterr()
-    if code == 3:       # allowed: one line, at the time cap
-        lines = captured.err.strip().splitlines()
-        assert len(lines) == 1 and "max_time_scale=4" in lines[0]
-        pytest.fail(f"infeasible (allowed by the acceptance, but not expected): {lines[0]}")
-    assert code == 0, captured.err
+    scenario, out = _optimized(descent, name)
     columns = (out / "plan.csv").read_text().splitlines()[0].split(",")
     data = np.loadtxt(out / "plan.csv", delimiter=",", skiprows=1)
     col = {c: data[:, i] for i, c in enumerate(columns)}
@@ -191,7 +215,7 @@ def test_a_descent_faster_than_free_fall_is_optimized_within_the_limits(
         assert np.all(col["rotor_outside"] == 0.0)
         assert np.all(col["margin_rotor"] >= headroom)
         assert np.all((thrusts >= f_min + headroom) & (thrusts <= f_max - headroom))
-        assert max(result_time_scale(out)) > 1.0
+        assert max(json.loads((out / "optimize.json").read_text())["time_scale"]) > 1.0
         for f, wrench in zip(thrusts, w):   # the thrusts make the feed-forward exactly
             np.testing.assert_allclose(rotor_wrench(scenario.platform, f), wrench,
                                        atol=1e-8)
@@ -212,11 +236,10 @@ def test_a_descent_faster_than_free_fall_is_optimized_within_the_limits(
     if scenario.platform is not None:
         (rotor,) = [m for m in result["margins"] if m["name"] == "margin_rotor"]
         assert rotor["bound"] == headroom and rotor["extreme"] >= headroom
-        _the_rotor_descent_converges(out, name, scenario, (
-            f"{name}: time scale {result['time_scale']}, peak thrust {thrusts.max():.4g} N, "
-            f"min margin_rotor {col['margin_rotor'].min():.4g} N, peak rate "
-            f"{rates.max():.4g} rad/s"))
-        return
+        print(f"{name}: time scale {result['time_scale']}, peak thrust {thrusts.max():.4g} "
+              f"N, min margin_rotor {col['margin_rotor'].min():.4g} N, peak rate "
+              f"{rates.max():.4g} rad/s")
+        return      # its closed loop: the next test
     # The written scenario tracks nominally (disturbance and uncertainty off).
     sim = tmp_path / "sim"
     assert main(["simulate", "--scenario_file", str(out / "scenario.yaml"),
@@ -231,21 +254,19 @@ def test_a_descent_faster_than_free_fall_is_optimized_within_the_limits(
     assert metrics["ee_attitude_error_final_rad"] < 1e-3
 
 
-def result_time_scale(out) -> list:
-    return json.loads((out / "optimize.json").read_text())["time_scale"]
-
-
 #: The rotor platform's run: long enough for its slowest mode to settle, logged at every
 #: control tick (the allocation's input changes at ticks only).
 SETTLE_DURATION = 20.0
 
 
-def _the_rotor_descent_converges(out, name, scenario, numbers: str):
+def test_the_optimized_rotor_descent_converges_without_saturating(descent):
     """The optimized descent simulated on the rotor platform: the allocation exact on
     every control tick, and the EE error decaying, once the trajectory is at rest, at
     the rate of the slowest root of the position loop with integral action,
     s^3 + kv s^2 + kp s + ki (the motors' and the joints' lags and the integral state
     leave a transient that the ideal platform, without them, does not have)."""
+    name = "paper_rotors"
+    scenario, out = _optimized(descent, name)
     period = scenario.controller.control_period
     run = load_scenario(filename=out / "scenario.yaml", scenario_name=name, scenario_text=(
         "{duration: %r, log_period: %r, metrics_window_start: %r}"
@@ -265,7 +286,7 @@ def _the_rotor_descent_converges(out, name, scenario, numbers: str):
     # The tail's decay rate: a least-squares line through log e over the last 10 s.
     late = t >= SETTLE_DURATION - 10.0
     rate = -np.polyfit(t[late], np.log(e_p[late]), 1)[0]
-    print(f"{numbers}, EE error {e_p[np.searchsorted(t, 2.5)]:.3g} m at 2.5 s, final "
+    print(f"{name}: EE error {e_p[np.searchsorted(t, 2.5)]:.3g} m at 2.5 s, final "
           f"{e_p[-1]:.3g} m and {e_R[-1]:.3g} rad at {SETTLE_DURATION:g} s, decaying at "
           f"{rate:.4g}/s (slowest root {slowest:.4g}/s)")
     assert rate == pytest.approx(slowest, rel=0.1)

@@ -37,8 +37,9 @@ THRUST_TO_WEIGHT = 2.0
 #: The default base rate bound (rad/s): one turn per second.
 DEFAULT_BASE_RATE = 2.0 * math.pi
 #: The default min_rotor_margin as a fraction of the narrowest rotor's thrust range
-#: (f_max - f_min): 10 %, about three times the thrust the feedback adds to the
-#: feed-forward on the shipped platform's descent (docs/design.md §12).
+#: (f_max - f_min): 10 %, 1 N on the shipped rotors, about seven times the largest
+#: thrust the feedback adds to the feed-forward on the descent faster than free fall
+#: of the tests (docs/design.md §12).
 ROTOR_MARGIN_FRACTION = 0.1
 
 
