@@ -10,9 +10,9 @@ Theorem 1 is sqrt(1 - (n . R1 z1)^2). The input limits need the whole reference 
 inverse and the feed-forward of `ReferenceSampler`); where it is singular they read as
 violated. So do the base rate |w_WB| and, on a rotor platform, the thrusts' margin
 (rotor_envelope: margin_rotor >= min_rotor_margin >= 0, every rotor within its bounds
-with headroom for the feedback). The base's rotation
-between consecutive samples (at most max_base_rate times their interval) is checked on
-a Plan only (`plan_checks`): the optimizer's grid holds the rate itself.
+with headroom for the feedback). The base's rotation between consecutive samples (at
+most max_base_rate times their interval) is checked on a Plan only (`plan_checks`): the
+optimizer's grid holds the rate itself.
 """
 
 from __future__ import annotations

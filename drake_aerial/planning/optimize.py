@@ -289,9 +289,9 @@ def optimize_plan(parameters: AerialManipulatorParameters, trajectory, joint_ref
     [0, duration] checked on samples ``time_step`` apart (the other arguments as
     plan.compute_plan's; ``allocator``: a rotor platform's, whose every rotor is kept
     within its thrust bounds on every sample, margin_rotor >= limits.min_rotor_margin);
-    raises ValueError on bad input and
-    InfeasibleTrajectoryError (one line) when no trajectory meets the limits. The
-    limits' 0 entries are derived from the model (PlanLimits.resolved)."""
+    raises ValueError on bad input and InfeasibleTrajectoryError (one line) when no
+    trajectory meets the limits. The limits' 0 entries (and an unset min_rotor_margin)
+    are derived from the model and the platform (PlanLimits.resolved)."""
     start = time.perf_counter()
     waypoints = trajectory_waypoints(trajectory)
     sampler = ReferenceSampler(parameters, initial_branches, model_url=model_url)
