@@ -302,8 +302,11 @@ def test_the_closed_loop_starts_at_hover_and_matches_the_ideal_wrench_unsaturate
                 "time_constant: 0.041}" % (r.position, r.direction, r.spin)
                 for r in shipped_platform().rotors))
     rotors = load_scenario(scenario_name="paper_rotors", scenario_text=wide)
+    # The same integral zone (paper_rotors' is narrower); the anti-windup holds nothing
+    # inside the envelope.
     ideal = load_scenario(scenario_name="paper", scenario_text=(
-        "{duration: 0.4, controller: {lag_compensation_lead: 0.0}}"))
+        "{duration: 0.4, controller: {lag_compensation_lead: 0.0, integral_zone: %r}}"
+        % rotors.controller.integral_zone))
     closed_loop = build_diagram(rotors)
     allocation = closed_loop.diagram.GetSubsystemByName("rotor_allocation")
     assert type(allocation).__name__ == "RotorAllocation"
@@ -404,3 +407,67 @@ def test_compensation_with_a_platform_is_refused(tmp_path, capsys):
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and "compensation needs the ideal wrench" in lines[0], lines
     assert not out.exists()
+
+
+def _locked_at_com_error(anti_windup: bool, error, integral):
+    """A LockedController (the paper's model, paper_rotors' gains) at the scenario's start
+    with the desired COM ``error`` away from the COM (MultibodyPlant's
+    CalcCenterOfMassPositionInWorld) and its integral at ``integral``."""
+    from pydrake.systems.analysis import Simulator
+    from drake_aerial.planning.layouts import y2_layout
+    from drake_aerial.systems.locked_controller import LockedController
+    scenario = load_scenario(scenario_name="paper_rotors")
+    parameters = paper_parameters()
+    locked = LockedController(controller_parameters=parameters, config=scenario.controller,
+                              anti_windup=anti_windup)
+    q, v = initial_plant_state(scenario)
+    plant = make_plant(parameters)
+    plant_context = plant.CreateDefaultContext()
+    plant.SetPositions(plant_context, q)
+    p = plant.CalcCenterOfMassPositionInWorld(plant_context)
+    layout = y2_layout(parameters.n)
+    R0l = np.zeros((layout.count, 3, 3))
+    R0l[0] = np.eye(3)
+    p_d = np.zeros((layout.count, 3))
+    p_d[0] = p - np.asarray(error)
+    simulator = Simulator(locked)
+    context = simulator.get_mutable_context()
+    locked.GetInputPort("plant_state").FixValue(context, np.concatenate([q, v]))
+    locked.GetInputPort("y2_derivatives").FixValue(
+        context, layout.pack(p_d, R0l, np.zeros((layout.count, parameters.n))))
+    context.SetDiscreteState(np.asarray(integral, dtype=float))
+    return locked, simulator
+
+
+@pytest.mark.parametrize("status", [EXACT, TORQUE_KEPT, SCALED])
+def test_the_com_integral_is_held_while_the_allocation_is_outside_its_envelope(status):
+    """Conditional integration: one control tick moves the integral z by h p_e (the
+    closed form of the tick, p_e inside the integral's zone and z far below its clamp)
+    when the allocation is exact, and leaves it bit-identical when it is not."""
+    error, integral = np.array([0.03, -0.02, 0.01]), np.array([0.01, 0.02, -0.03])
+    locked, simulator = _locked_at_com_error(True, error, integral)
+    context = simulator.get_mutable_context()
+    locked.GetInputPort("allocation_status").FixValue(context, [float(status), 0.5])
+    h = locked._config.control_period
+    assert np.max(np.abs(error)) < locked._config.integral_zone
+    simulator.AdvanceTo(0.5 * h)  # the tick at t = 0 only
+    actual = context.get_discrete_state(0).value()
+    if status == EXACT:
+        # The COM of the plant against the controller's: a few ulps of its metres.
+        np.testing.assert_allclose(actual, integral + h * error, rtol=0, atol=1e-12)
+    else:
+        np.testing.assert_array_equal(actual, integral)
+
+
+def test_without_a_platform_the_integral_has_no_saturation_input():
+    """The ideal-wrench path keeps its LockedController: no allocation_status port, and
+    the integral moves as without anti-windup."""
+    error, integral = np.array([0.03, -0.02, 0.01]), np.zeros(3)
+    locked, simulator = _locked_at_com_error(False, error, integral)
+    assert not locked.HasInputPort("allocation_status")
+    simulator.AdvanceTo(0.5 * locked._config.control_period)
+    assert np.any(simulator.get_context().get_discrete_state(0).value() != 0.0)
+    paper = build_diagram(load_scenario(scenario_name="paper"))
+    assert not paper.controller.HasInputPort("allocation_status")
+    rotors = build_diagram(load_scenario(scenario_name="paper_rotors"))
+    assert rotors.controller.HasInputPort("allocation_status")

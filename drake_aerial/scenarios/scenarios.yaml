@@ -180,12 +180,18 @@ paper_urdf:
 # |<F0, z1>| / <F0, z1_perp> of up to 1.21 = tan(50.4 deg) over [3, 10] s. Thrusts in
 # [0, 10] N (hover 4.85 N per rotor, 48 % of f_max), k_m / k_f = 0.016 m (the
 # defaults), motors of 10 ms: the lag the paper's compensated 41 ms chain leaves on F0
-# and tau0 (the lead stays on the joint torques only, whose 41 ms lag stays).
+# and tau0 (the lead stays on the joint torques only, whose 41 ms lag stays). The COM
+# integral is held while the allocation is outside the envelope (always, with a
+# platform) and runs within 10 cm of the reference only (integral_zone; the paper's 0.3
+# m): the rotors' bounded torque (~3 N m against the law's 51 N m near t = 0.56 s)
+# makes the start's recovery last ~1.5 s longer, and a wider zone winds the integral up
+# on it (docs/design.md, "The rotor platform").
 paper_rotors:
   controller:
     kp: [36.0, 36.0, 36.0]
     kv: [12.0, 12.0, 12.0]
     ki: [20.0, 20.0, 20.0]
+    integral_zone: 0.1
     k_xi: 20.0
     k_omega: 3.0
     k_r: [2.0, 2.0]

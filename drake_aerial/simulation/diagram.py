@@ -69,14 +69,18 @@ class CascadeController(Diagram):
         - u
         - shape_diagnostics
         - F_d_derivatives
+
+    With ``anti_windup`` (a rotor platform) the input ``allocation_status`` holds the
+    locked law's integral while the allocation is outside the thrust envelope.
     """
 
-    def __init__(self, *, controller_parameters, config, initial_phi, compensated=False):
+    def __init__(self, *, controller_parameters, config, initial_phi, compensated=False,
+                 anti_windup=False):
         super().__init__()
         builder = DiagramBuilder()
         self.locked = builder.AddNamedSystem("locked_controller", LockedController(
             controller_parameters=controller_parameters, config=config,
-            compensated=compensated))
+            compensated=compensated, anti_windup=anti_windup))
         self.shape = builder.AddNamedSystem("shape_controller", ShapeController(
             controller_parameters=controller_parameters, config=config,
             initial_phi=initial_phi, compensated=compensated, within_bounds=within_bounds))
@@ -87,6 +91,9 @@ class CascadeController(Diagram):
         for name in names:
             builder.ExportInput(self.locked.GetInputPort(name), name)
             builder.ConnectInput(name, self.shape.GetInputPort(name))
+        if anti_windup:
+            builder.ExportInput(self.locked.GetInputPort("allocation_status"),
+                                "allocation_status")
         builder.Connect(self.locked.GetOutputPort("F_d_derivatives"),
                         self.shape.GetInputPort("F_d_derivatives"))
         builder.ExportOutput(self.shape.GetOutputPort("u"), "u")
@@ -435,7 +442,8 @@ def build_diagram(scenario: Scenario, *, meshcat=None, trajectory=None,
     compensated = scenario.compensation.enabled
     controller = builder.AddSystem(CascadeController(
         controller_parameters=controller_parameters, config=scenario.controller,
-        initial_phi=phi0, compensated=compensated))
+        initial_phi=phi0, compensated=compensated,
+        anti_windup=scenario.platform is not None))
     builder.Connect(source.GetOutputPort("y1_derivatives"),
                     inverse.GetInputPort("y1_derivatives"))
     state = plant.get_state_output_port()
@@ -444,6 +452,9 @@ def build_diagram(scenario: Scenario, *, meshcat=None, trajectory=None,
                     controller.GetInputPort("y2_derivatives"))
     actuation = add_actuation(builder, scenario, plant, parameters,
                               controller.GetOutputPort("u"), trim=trim)
+    if actuation.rotors is not None:  # conditional integration (docs/design.md)
+        builder.Connect(actuation.rotors.allocation.GetOutputPort("status"),
+                        controller.GetInputPort("allocation_status"))
     if scenario.joint_stops.enabled:
         stops = builder.AddNamedSystem("joint_stops", JointStops(
             n=parameters.n, config=scenario.joint_stops,

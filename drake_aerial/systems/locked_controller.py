@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from drake_aerial.control import locked_kernel
+from drake_aerial.control.allocation import EXACT
 from drake_aerial.control.config import ControllerConfig
 from drake_aerial.control.layouts import LOCKED_CONSTANTS
 from drake_aerial.math.jet import Jet
@@ -31,11 +32,16 @@ class LockedController(ControllerSystem):
     ``F_d_derivatives`` is (F_d, F_d_dot, F_d_ddot) in the world frame. The COM and the
     mass m come from the controller's own model (``controller_parameters``). With
     ``config.ki`` > 0 the discrete state integrates p_e every control period (clamped).
+    With ``anti_windup`` (a rotor platform) the input port ``allocation_status``
+    (RotorAllocation's ``status``) exists, and the integral is held while the allocation
+    is outside the thrust envelope (status not EXACT): conditional integration, so that
+    the error the rotors cannot correct does not wind the integral up.
     The law is one compiled call per tick (`control.locked_kernel`; the readable
     definition is `control.locked.locked_force`).
     """
 
-    def __new__(cls, *, controller_parameters=None, config=None, compensated=False):
+    def __new__(cls, *, controller_parameters=None, config=None, compensated=False,
+                anti_windup=False):
         # With a continuous integral the system has time derivatives; only then does it
         # override DoCalcTimeDerivatives, which the simulator would otherwise call (in
         # Python) at every derivative evaluation.
@@ -44,9 +50,13 @@ class LockedController(ControllerSystem):
         return super().__new__(cls)
 
     def __init__(self, *, controller_parameters: AerialManipulatorParameters,
-                 config: ControllerConfig, compensated: bool = False):
+                 config: ControllerConfig, compensated: bool = False,
+                 anti_windup: bool = False):
         super().__init__(controller_parameters=controller_parameters, config=config,
                          compensated=compensated)
+        # Read by the integral's update only: F_d does not depend on it (no feedthrough).
+        self._allocation_status = (self.DeclareVectorInputPort("allocation_status", 2)
+                                   if anti_windup else None)
         self._sampled = config.control_period > 0
         if self._sampled:
             self._integral = self.DeclareDiscreteState(3)
@@ -100,7 +110,15 @@ class LockedController(ControllerSystem):
             return context.get_discrete_state().value(self._integral).copy()
         return context.get_continuous_state_vector().CopyToVector()
 
+    def saturated(self, context) -> bool:
+        """Whether the integral is held: the rotor allocation is outside its envelope
+        (always False without ``anti_windup``)."""
+        return (self._allocation_status is not None
+                and self._allocation_status.Eval(context)[0] != EXACT)
+
     def _integrate(self, context, state):
+        if self.saturated(context):
+            return  # the unrestricted update's state starts as the current one: held
         state.get_mutable_discrete_state().set_value(self._integral, self._integral_step(
             context, self._integral_value(context))[1])
 
@@ -119,4 +137,6 @@ class _ContinuousLockedController(LockedController):
 
     def DoCalcTimeDerivatives(self, context, derivatives):
         integral = context.get_continuous_state_vector().CopyToVector()
-        derivatives.get_mutable_vector().SetFromVector(self._integral_step(context, integral)[0])
+        rate = (np.zeros(3) if self.saturated(context)
+                else self._integral_step(context, integral)[0])
+        derivatives.get_mutable_vector().SetFromVector(rate)
