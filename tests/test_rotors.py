@@ -471,3 +471,61 @@ def test_without_a_platform_the_integral_has_no_saturation_input():
     assert not paper.controller.HasInputPort("allocation_status")
     rotors = build_diagram(load_scenario(scenario_name="paper_rotors"))
     assert rotors.controller.HasInputPort("allocation_status")
+
+
+@pytest.mark.parametrize("steps", [1, 3])
+def test_the_sampled_allocation_is_the_allocation_of_the_delayed_command(steps):
+    """RotorAllocation with delay_steps = N, fed the command before the delay, against the
+    feedthrough RotorAllocation after the actuators' delay line of N periods: the same
+    thrusts and status to the bit at every time (a static map commutes with a pure
+    delay), through wrenches inside and outside the envelope."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import Sine
+    from drake_aerial.systems.actuators import delay_line
+    from drake_aerial.systems.rotors import RotorAllocation
+    allocator = allocator_of(shipped_platform())
+    h = 1.0 / 1024.0
+    builder = DiagramBuilder()
+    # Around hover, swinging beyond the envelope on every channel.
+    hover = allocator.B @ allocator.center
+    source = builder.AddSystem(Sine(amplitudes=np.array([8.0, 12.0, 3.0, 4.0, 2.0]),
+                                    frequencies=np.array([7.0, 11.0, 13.0, 17.0, 19.0]),
+                                    phases=np.zeros(5)))
+    offset = builder.AddSystem(ConstantOffset(hover))
+    builder.Connect(source.get_output_port(0), offset.get_input_port())
+    delay = builder.AddSystem(delay_line(steps=steps, size=5, period=h, trim=hover))
+    after = builder.AddSystem(RotorAllocation(allocator))
+    sampled = builder.AddSystem(RotorAllocation(allocator, period=h, delay_steps=steps,
+                                                start=hover))
+    builder.Connect(offset.get_output_port(), delay.get_input_port())
+    builder.Connect(delay.get_output_port(), after.get_input_port())
+    builder.Connect(offset.get_output_port(), sampled.get_input_port())
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    simulator.Initialize()
+    statuses = set()
+    for t in np.arange(0.3 * h, 0.4, 0.37 * h):
+        simulator.AdvanceTo(t)
+        context = simulator.get_context()
+        for port in ("thrusts", "status"):
+            expected = after.GetOutputPort(port).Eval(after.GetMyContextFromRoot(context))
+            actual = sampled.GetOutputPort(port).Eval(sampled.GetMyContextFromRoot(context))
+            np.testing.assert_array_equal(actual, expected)
+        statuses.add(int(expected[0]))  # the status port's, checked last
+    assert statuses >= {EXACT, TORQUE_KEPT}
+
+
+class ConstantOffset:
+    """y = u + offset (Drake's Adder of the input and a ConstantVectorSource)."""
+
+    def __new__(cls, offset):
+        from pydrake.systems.framework import DiagramBuilder
+        from pydrake.systems.primitives import Adder, ConstantVectorSource
+        builder = DiagramBuilder()
+        adder = builder.AddSystem(Adder(2, len(offset)))
+        constant = builder.AddSystem(ConstantVectorSource(np.asarray(offset, float)))
+        builder.Connect(constant.get_output_port(), adder.get_input_port(1))
+        builder.ExportInput(adder.get_input_port(0), "u")
+        builder.ExportOutput(adder.get_output_port(), "y")
+        return builder.Build()

@@ -64,25 +64,38 @@ class Allocator:
         # stays admissible; clipping then moves f by at most this much.
         scale = float(np.max(np.abs(np.concatenate([self.f_min, self.f_max]))))
         self.slack = 8.0 * count * np.finfo(float).eps * max(scale, 1.0)
+        self._precompute()
+
+    def _precompute(self) -> None:
+        """What every allocation of this map reuses (the allocation runs once per control
+        tick): the slackened bounds and, for N = 6, the null vector's split into the
+        rotors it moves (live) and those it does not (flat)."""
+        self._lo, self._hi = self.f_min - self.slack, self.f_max + self.slack
+        if self.null.shape[0] != 1:
+            return
+        n = self.null[0]
+        self._flat = np.abs(n) <= 1e-12 * np.max(np.abs(n))
+        self._any_flat = bool(self._flat.any())
+        self._live = ~self._flat
+        self._n_live = n[self._live]
+        self._lo_live, self._hi_live = self._lo[self._live], self._hi[self._live]
 
     # ----- the closed form ---------------------------------------------------------
     def _rows(self, g, h):
         """Rows (a, b) of the conditions a s <= b on s, for f0(s) = g + s h, that the
         null-space interval be nonempty (all bounds linear in s and in c)."""
-        lo, hi = self.f_min - self.slack, self.f_max + self.slack
+        lo, hi = self._lo, self._hi
         if self.null.shape[0] == 0:
             # f = g + s h within [lo, hi].
             return np.concatenate([h, -h]), np.concatenate([hi - g, g - lo])
-        n = self.null[0]
-        tiny = 1e-12 * np.max(np.abs(n))
-        flat = np.abs(n) <= tiny
+        flat, live = self._flat, self._live
         rows_a, rows_b = [h[flat], -h[flat]], [hi[flat] - g[flat], g[flat] - lo[flat]]
-        live = ~flat
+        n = self._n_live
         # c >= (L - g - s h) / n and c <= (U - g - s h) / n for n > 0 (swapped for n < 0):
         # each bound alpha + beta s.
-        first = (lo[live] - g[live]) / n[live], -h[live] / n[live]
-        second = (hi[live] - g[live]) / n[live], -h[live] / n[live]
-        positive = n[live] > 0
+        first = (self._lo_live - g[live]) / n, -h[live] / n
+        second = (self._hi_live - g[live]) / n, -h[live] / n
+        positive = n > 0
         lower = (np.where(positive, first[0], second[0]), first[1])
         upper = (np.where(positive, second[0], first[0]), first[1])
         # lower_j(s) <= upper_k(s) for every pair: (beta_j - beta_k) s <= alpha_k - alpha_j.
@@ -94,17 +107,17 @@ class Allocator:
         """The admissible interval [c_lo, c_hi] of the null-space coefficient of
         f0 + c n (N = 6), or None when it is empty. N = 5: (0, 0) when f0 is
         admissible."""
-        lo, hi = self.f_min - self.slack, self.f_max + self.slack
+        lo, hi = self._lo, self._hi
         if self.null.shape[0] == 0:
-            return (0.0, 0.0) if np.all((lo <= f0) & (f0 <= hi)) else None
-        n = self.null[0]
-        tiny = 1e-12 * np.max(np.abs(n))
-        flat = np.abs(n) <= tiny
-        if np.any((f0[flat] < lo[flat]) | (f0[flat] > hi[flat])):
-            return None
-        live = ~flat
-        a, b = (lo[live] - f0[live]) / n[live], (hi[live] - f0[live]) / n[live]
-        c_lo, c_hi = float(np.max(np.minimum(a, b))), float(np.min(np.maximum(a, b)))
+            return (0.0, 0.0) if ((lo <= f0) & (f0 <= hi)).all() else None
+        if self._any_flat:
+            flat = self._flat
+            if ((f0[flat] < lo[flat]) | (f0[flat] > hi[flat])).any():
+                return None
+            f0 = f0[self._live]
+        n = self._n_live
+        a, b = (self._lo_live - f0) / n, (self._hi_live - f0) / n
+        c_lo, c_hi = float(np.minimum(a, b).max()), float(np.maximum(a, b).min())
         return (c_lo, c_hi) if c_lo <= c_hi else None
 
     def exact(self, w) -> np.ndarray | None:
@@ -117,9 +130,9 @@ class Allocator:
         if interval is None:
             return None
         if self.null.shape[0] == 0:
-            return np.clip(f0, self.f_min, self.f_max)
+            return np.minimum(np.maximum(f0, self.f_min), self.f_max)
         c = min(max(0.0, interval[0]), interval[1])
-        return np.clip(f0 + c * self.null[0], self.f_min, self.f_max)
+        return np.minimum(np.maximum(f0 + c * self.null[0], self.f_min), self.f_max)
 
     def _exact_polytope(self, f0) -> np.ndarray | None:
         """N >= 7: f0 + N^T c with c the admissible coefficients nearest 0."""

@@ -137,6 +137,8 @@ class RotorActuation:
 
     def set_trim(self, root_context, trim: np.ndarray) -> None:
         """The motors at the hover thrusts of ``trim``, the joint lag at its tau_r."""
+        self.allocation.set_start(
+            self.allocation.GetMyMutableContextFromRoot(root_context), trim[:WRENCH_SIZE])
         if self.motors is not None:
             thrusts = self.allocation.allocator.allocate(trim[:WRENCH_SIZE]).thrusts
             self.motors.GetMyMutableContextFromRoot(root_context).SetContinuousState(thrusts)
@@ -210,7 +212,8 @@ def add_actuation(builder: DiagramBuilder, scenario: Scenario, plant, parameters
     else:
         mapping = builder.AddNamedSystem("input_mapping", RotorInputMapping(
             plant=plant, parameters=parameters, platform=platform, base_body=base_body))
-        rotors = _add_rotors(builder, scenario, parameters, chain.applied, mapping, trim)
+        rotors = _add_rotors(builder, scenario, parameters, chain, command,
+                             config.control_period, mapping, trim)
     builder.Connect(command, chain.command)
     builder.Connect(disturbance.get_output_port(), mapping.GetInputPort("disturbance"))
     builder.Connect(plant.get_body_poses_output_port(), mapping.GetInputPort("body_poses"))
@@ -221,17 +224,29 @@ def add_actuation(builder: DiagramBuilder, scenario: Scenario, plant, parameters
                      disturbance=disturbance, mapping=mapping, rotors=rotors)
 
 
-def _add_rotors(builder: DiagramBuilder, scenario: Scenario, parameters, delayed,
-                mapping, trim) -> RotorActuation:
+def _add_rotors(builder: DiagramBuilder, scenario: Scenario, parameters, chain, command,
+                control_period: float, mapping, trim) -> RotorActuation:
     """command_split, rotor_allocation, motors, joint_lag and applied_input, connected
-    from the delayed command ``delayed`` to ``mapping`` (RotorInputMapping)."""
+    from the actuator ``chain`` to ``mapping`` (RotorInputMapping). With the actuators'
+    delay, rotor_allocation samples (F0, tau0) before the delay and holds the delayed
+    thrusts itself (RotorAllocation: the same values, once per tick); the joint torques
+    take the delayed command."""
     n, platform = parameters.n, scenario.platform
     trim = None if trim is None else np.asarray(trim, dtype=float)
     split = builder.AddNamedSystem("command_split", Demultiplexer([WRENCH_SIZE, n]))
     allocator = make_allocator(platform, parameters)
-    allocation = builder.AddNamedSystem("rotor_allocation", RotorAllocation(allocator))
-    builder.Connect(delayed, split.get_input_port())
-    builder.Connect(split.get_output_port(0), allocation.get_input_port())
+    delay = chain.actuators.delay
+    steps = chain.actuators.delay_steps if delay is not None and control_period > 0 else 0
+    allocation = builder.AddNamedSystem("rotor_allocation", RotorAllocation(
+        allocator, period=control_period, delay_steps=steps,
+        start=None if trim is None else trim[:WRENCH_SIZE]))
+    builder.Connect(chain.applied, split.get_input_port())
+    if steps:
+        sampled = builder.AddNamedSystem("command_sample", Demultiplexer([WRENCH_SIZE, n]))
+        builder.Connect(delay_input(chain, command), sampled.get_input_port())
+        builder.Connect(sampled.get_output_port(0), allocation.get_input_port())
+    else:
+        builder.Connect(split.get_output_port(0), allocation.get_input_port())
     thrusts, motor_system = allocation.GetOutputPort("thrusts"), None
     if not platform.instantaneous_motors:
         hover = None if trim is None else allocator.allocate(trim[:WRENCH_SIZE]).thrusts
@@ -257,6 +272,14 @@ def _add_rotors(builder: DiagramBuilder, scenario: Scenario, parameters, delayed
     builder.Connect(joints, applied.get_input_port(1))
     return RotorActuation(allocation=allocation, motors=motor_system, joint_lag=joint_lag,
                           applied=applied.get_output_port())
+
+
+def delay_input(chain, command):
+    """The output port that feeds the actuators' delay: the lag compensator's, or the
+    ``command`` when there is none."""
+    if chain.compensator is not None:
+        return chain.compensator.get_output_port()
+    return command
 
 
 def add_observer(builder: DiagramBuilder, scenario: Scenario, controller_parameters,

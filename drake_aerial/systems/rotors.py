@@ -41,19 +41,69 @@ class RotorAllocation(LeafSystem):
         - status
 
     ``status`` is (the allocation's status: 0 exact, 1 tau0 kept, 2 scaled; its scale s).
+
+    Two forms with the same outputs. Without ``delay_steps`` the outputs are the
+    allocation of the input (direct feedthrough). With ``delay_steps`` = N >= 1 and a
+    ``period`` h, the input is the command before the actuators' delay of N periods, and
+    the outputs are its allocation N periods ago: the allocation samples the input at
+    each tick, when the delay line does, and holds N samples in its discrete state (a
+    static map commutes with a pure delay: allocate(delayed command) = delayed
+    allocation, sample for sample). The outputs are then state outputs, the allocation
+    runs once per tick, and nothing of it runs at the integrator's derivative
+    evaluations. Every held sample starts at the allocation of ``start``.
     """
 
-    def __init__(self, allocator: Allocator):
+    def __init__(self, allocator: Allocator, *, period: float = 0.0, delay_steps: int = 0,
+                 start=None):
         super().__init__()
         self.allocator = allocator
         self._last = None
+        self.delay_steps = int(delay_steps) if period > 0 else 0
         count = allocator.B.shape[1]
         self._wrench = self.DeclareVectorInputPort("wrench", WRENCH_SIZE)
-        sources = {self._wrench.ticket()}
-        self.DeclareVectorOutputPort("thrusts", count, self._thrusts,
-                                     prerequisites_of_calc=sources)
-        self.DeclareVectorOutputPort("status", 2, self._status,
-                                     prerequisites_of_calc=sources)
+        if self.delay_steps == 0:
+            sources = {self._wrench.ticket()}
+            self.DeclareVectorOutputPort("thrusts", count, self._thrusts,
+                                         prerequisites_of_calc=sources)
+            self.DeclareVectorOutputPort("status", 2, self._status,
+                                         prerequisites_of_calc=sources)
+            return
+        first = self._sample(np.zeros(WRENCH_SIZE) if start is None else start)
+        # The sample the outputs show, and the N - 1 younger ones (oldest first).
+        self._held_thrusts = self.DeclareDiscreteState(first[:count])
+        self._held_status = self.DeclareDiscreteState(first[count:])
+        self._pending = (self.DeclareDiscreteState(np.tile(first, self.delay_steps - 1))
+                         if self.delay_steps > 1 else None)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._tick)
+        self.DeclareStateOutputPort("thrusts", self._held_thrusts)
+        self.DeclareStateOutputPort("status", self._held_status)
+
+    def _sample(self, w) -> np.ndarray:
+        """(thrusts, status, scale) of the allocation of w."""
+        result = self.allocator.allocate(np.asarray(w, dtype=float))
+        return np.concatenate([result.thrusts, [float(result.status), result.scale]])
+
+    def _tick(self, context, discrete_state) -> None:
+        count = self.allocator.B.shape[1]
+        sample = self._sample(self._wrench.Eval(context))
+        if self._pending is not None:
+            pending = context.get_discrete_state(self._pending).value()
+            sample, younger = pending[:count + 2], np.concatenate([pending[count + 2:],
+                                                                   sample])
+            discrete_state.set_value(self._pending, younger)
+        discrete_state.set_value(self._held_thrusts, sample[:count])
+        discrete_state.set_value(self._held_status, sample[count:])
+
+    def set_start(self, context, start) -> None:
+        """Every held sample at the allocation of ``start`` (the sampled form)."""
+        if self.delay_steps == 0:
+            return
+        count = self.allocator.B.shape[1]
+        sample = self._sample(start)
+        context.SetDiscreteState(self._held_thrusts, sample[:count])
+        context.SetDiscreteState(self._held_status, sample[count:])
+        if self._pending is not None:
+            context.SetDiscreteState(self._pending, np.tile(sample, self.delay_steps - 1))
 
     def _allocate(self, context):
         """The allocation of the input, kept for the last input value (a pure function
