@@ -24,6 +24,7 @@ bisection to 1e-12 for N >= 7.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -78,7 +79,13 @@ class Allocator:
         self._any_flat = bool(self._flat.any())
         self._live = ~self._flat
         self._n_live = n[self._live]
+        self._positive = self._n_live > 0
         self._lo_live, self._hi_live = self._lo[self._live], self._hi[self._live]
+        # (index, lower, upper[, null-vector entry]) of the flat and the live rotors.
+        lo, hi = self._lo.tolist(), self._hi.tolist()
+        self._flat_floats = [(i, lo[i], hi[i]) for i in np.flatnonzero(self._flat).tolist()]
+        self._live_floats = [(i, lo[i], hi[i], float(n[i]))
+                             for i in np.flatnonzero(self._live).tolist()]
 
     # ----- the closed form ---------------------------------------------------------
     def _rows(self, g, h):
@@ -88,20 +95,24 @@ class Allocator:
         if self.null.shape[0] == 0:
             # f = g + s h within [lo, hi].
             return np.concatenate([h, -h]), np.concatenate([hi - g, g - lo])
-        flat, live = self._flat, self._live
-        rows_a, rows_b = [h[flat], -h[flat]], [hi[flat] - g[flat], g[flat] - lo[flat]]
+        rows_a, rows_b = [], []
+        if self._any_flat:
+            flat, live = self._flat, self._live
+            rows_a, rows_b = [h[flat], -h[flat]], [hi[flat] - g[flat], g[flat] - lo[flat]]
+            g, h = g[live], h[live]
         n = self._n_live
         # c >= (L - g - s h) / n and c <= (U - g - s h) / n for n > 0 (swapped for n < 0):
         # each bound alpha + beta s.
-        first = (self._lo_live - g[live]) / n, -h[live] / n
-        second = (self._hi_live - g[live]) / n, -h[live] / n
-        positive = n > 0
-        lower = (np.where(positive, first[0], second[0]), first[1])
-        upper = (np.where(positive, second[0], first[0]), first[1])
+        first, second, beta = (self._lo_live - g) / n, (self._hi_live - g) / n, -h / n
+        positive = self._positive
+        lower = np.where(positive, first, second)
+        upper = np.where(positive, second, first)
         # lower_j(s) <= upper_k(s) for every pair: (beta_j - beta_k) s <= alpha_k - alpha_j.
-        rows_a.append((lower[1][:, None] - upper[1][None, :]).ravel())
-        rows_b.append((upper[0][None, :] - lower[0][:, None]).ravel())
-        return np.concatenate(rows_a), np.concatenate(rows_b)
+        pairs_a = (beta[:, None] - beta[None, :]).ravel()
+        pairs_b = (upper[None, :] - lower[:, None]).ravel()
+        if not rows_a:
+            return pairs_a, pairs_b
+        return np.concatenate(rows_a + [pairs_a]), np.concatenate(rows_b + [pairs_b])
 
     def interval(self, f0) -> tuple[float, float] | None:
         """The admissible interval [c_lo, c_hi] of the null-space coefficient of
@@ -110,14 +121,25 @@ class Allocator:
         lo, hi = self._lo, self._hi
         if self.null.shape[0] == 0:
             return (0.0, 0.0) if ((lo <= f0) & (f0 <= hi)).all() else None
-        if self._any_flat:
-            flat = self._flat
-            if ((f0[flat] < lo[flat]) | (f0[flat] > hi[flat])).any():
+        return self._interval_of_floats(f0.tolist())
+
+    def _interval_of_floats(self, f0) -> tuple[float, float] | None:
+        """``interval`` for N = 6 on a list of floats: the flat rotors' bounds checked, the
+        live ones' intervals intersected, in Python floats (the same IEEE operations as
+        numpy's, without its per-call cost on six entries)."""
+        for i, lo, hi in self._flat_floats:
+            if f0[i] < lo or f0[i] > hi:
                 return None
-            f0 = f0[self._live]
-        n = self._n_live
-        a, b = (self._lo_live - f0) / n, (self._hi_live - f0) / n
-        c_lo, c_hi = float(np.minimum(a, b).max()), float(np.maximum(a, b).min())
+        c_lo, c_hi = -math.inf, math.inf
+        for i, lo, hi, n in self._live_floats:
+            f = f0[i]
+            a, b = (lo - f) / n, (hi - f) / n
+            if n < 0.0:
+                a, b = b, a
+            if a > c_lo:
+                c_lo = a
+            if b < c_hi:
+                c_hi = b
         return (c_lo, c_hi) if c_lo <= c_hi else None
 
     def exact(self, w) -> np.ndarray | None:
@@ -142,15 +164,44 @@ class Allocator:
                               self.slack)
         return None if c is None else np.clip(f0 + Nt @ c, self.f_min, self.f_max)
 
+    def _inside(self, w) -> bool:
+        """Whether w is inside the envelope (``exact(w) is not None``, without its
+        thrusts for N <= 6)."""
+        if self.null.shape[0] > 1:
+            return self.exact(w) is not None
+        return self.interval(self.pinv @ w) is not None
+
     def largest_scale(self, anchor, direction) -> float:
         """The largest s in [0, 1] with anchor + s direction inside the envelope (the
         anchor inside it)."""
         if self.null.shape[0] > 1:
             return self._bisected_scale(anchor, direction)
-        a, b = self._rows(self.pinv @ anchor, self.pinv @ direction)
+        g, h = self.pinv @ anchor, self.pinv @ direction
+        if self.null.shape[0] == 1:
+            limit = self._scale_limit_of_floats(g.tolist(), h.tolist())
+            return 1.0 if limit is None else float(min(1.0, max(0.0, limit)))
+        a, b = self._rows(g, h)
         growing = a > 0
         limits = b[growing] / a[growing]
         return float(min(1.0, max(0.0, limits.min()))) if limits.size else 1.0
+
+    def _scale_limit_of_floats(self, g, h) -> float | None:
+        """N = 6: the smallest b / a over ``_rows(g, h)``'s rows with a > 0 (None when
+        there is none), in Python floats: the same rows, the same IEEE operations."""
+        rows = []
+        for i, lo, hi in self._flat_floats:
+            rows += [(h[i], hi - g[i]), (-h[i], g[i] - lo)]
+        # Each live rotor's interval of c is [lower_j(s), upper_j(s)], both alpha + beta s
+        # with the same beta = -h / n; every lower_j <= upper_k.
+        lowers, uppers = [], []
+        for i, lo, hi, n in self._live_floats:
+            first, second, beta = (lo - g[i]) / n, (hi - g[i]) / n, -h[i] / n
+            lowers.append((first if n > 0 else second, beta))
+            uppers.append((second if n > 0 else first, beta))
+        rows += [(beta_j - beta_k, alpha_k - alpha_j)
+                 for alpha_j, beta_j in lowers for alpha_k, beta_k in uppers]
+        limits = [b / a for a, b in rows if a > 0]
+        return min(limits) if limits else None
 
     def _bisected_scale(self, anchor, direction) -> float:
         """N >= 7: the largest admissible s, by bisection (the admissible s are an
@@ -174,7 +225,7 @@ class Allocator:
             return AllocationResult(f, EXACT, 1.0)
         anchor = np.concatenate([self.center_wrench[FORCE], w[TORQUE]])
         status = TORQUE_KEPT
-        if self.exact(anchor) is None:
+        if not self._inside(anchor):
             anchor, status = self.center_wrench, SCALED
         s = self.largest_scale(anchor, w - anchor)
         f = self.exact(anchor + s * (w - anchor))
