@@ -8,17 +8,16 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.multibody.plant import (
-    ExternallyAppliedSpatialForceMultiplexer, MultibodyPlant, Propeller, PropellerInfo)
+from pydrake.multibody.plant import MultibodyPlant, Propeller, PropellerInfo
 from pydrake.systems.framework import BasicVector, Diagram, DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import LinearSystem, MatrixGain
+from pydrake.systems.primitives import Demultiplexer, LinearSystem, MatrixGain, Multiplexer
 
 from drake_aerial.control.allocation import Allocator
 from drake_aerial.model import sdf
-from drake_aerial.model.layouts import command_layout
+from drake_aerial.model.layouts import command_layout, disturbance_layout
 from drake_aerial.model.parameters import AerialManipulatorParameters
 from drake_aerial.model.rotors import WRENCH_SIZE, PlatformConfig, allocation_matrix
-from drake_aerial.systems.input_mapping import InputMapping
+from drake_aerial.systems.input_mapping import wrench_gain
 
 
 def make_allocator(platform: PlatformConfig,
@@ -166,6 +165,11 @@ class RotorInputMapping(Diagram):
         output_ports:
         - applied_spatial_force
         - actuation
+
+    One Propeller carries the N rotors and, after them, InputMapping's six unit
+    thrusters and moment generators along the base axes, which apply the disturbance's
+    base wrench: one system and one force list per derivative evaluation (the same
+    forces, in the same order, as the rotors' Propeller beside an InputMapping).
     """
 
     def __init__(self, *, plant: MultibodyPlant, parameters: AerialManipulatorParameters,
@@ -173,28 +177,34 @@ class RotorInputMapping(Diagram):
         super().__init__()
         n = parameters.n
         base = plant.GetBodyByName(base_body).index()
+        u, d = command_layout(n), disturbance_layout(n)
         builder = DiagramBuilder()
-        rotors = builder.AddNamedSystem("rotors", Propeller(propeller_infos(platform, base)))
-        # u = (0, 0, 0, tau_r): InputMapping applies the joint torques and the disturbance.
-        u = command_layout(n)
-        joints_only = np.zeros((u.size, n))
-        joints_only[u.slice("tau_r")] = np.eye(n)
-        embed = builder.AddNamedSystem("joint_torques", MatrixGain(joints_only))
-        ideal = builder.AddNamedSystem("wrench_mapping", InputMapping(
-            plant=plant, parameters=parameters, base_body=base_body))
-        combine = builder.AddNamedSystem("spatial_forces",
-                                         ExternallyAppliedSpatialForceMultiplexer(2))
-        builder.Connect(embed.get_output_port(), ideal.GetInputPort("u"))
-        builder.Connect(rotors.get_spatial_forces_output_port(), combine.get_input_port(0))
-        builder.Connect(ideal.GetOutputPort("applied_spatial_force"),
-                        combine.get_input_port(1))
-        builder.ExportInput(rotors.get_command_input_port(), "thrusts")
-        builder.ExportInput(embed.get_input_port(), "tau_r")
-        builder.ExportInput(ideal.GetInputPort("disturbance"), "disturbance")
+        # InputMapping's gain with u = (0, 0, 0, tau_r): (tau_r, d) -> (base wrench, joint
+        # torques).
+        D = wrench_gain(parameters)
+        columns = np.r_[np.arange(u.size)[u.slice("tau_r")], u.size + np.arange(d.size)]
+        stack = builder.AddNamedSystem("stack", Multiplexer([n, d.size]))
+        gain = builder.AddNamedSystem("wrench_gain", MatrixGain(D[:, columns]))
+        split = builder.AddNamedSystem("split", Demultiplexer([d.offset("tau_r"), n]))
+        commands = builder.AddNamedSystem("commands", Multiplexer(
+            [platform.count, d.offset("tau_r")]))
+        axes = np.eye(3)
+        infos = (propeller_infos(platform, base)
+                 + [PropellerInfo(base, rotor_frame(np.zeros(3), axes[a]), 1.0, 0.0)
+                    for a in range(3)]
+                 + [PropellerInfo(base, rotor_frame(np.zeros(3), axes[a]), 0.0, 1.0)
+                    for a in range(3)])
+        rotors = builder.AddNamedSystem("rotors", Propeller(infos))
+        builder.Connect(stack.get_output_port(), gain.get_input_port())
+        builder.Connect(gain.get_output_port(), split.get_input_port())
+        builder.Connect(split.get_output_port(0), commands.get_input_port(1))
+        builder.Connect(commands.get_output_port(), rotors.get_command_input_port())
+        builder.ExportInput(commands.get_input_port(0), "thrusts")
+        builder.ExportInput(stack.get_input_port(0), "tau_r")
+        builder.ExportInput(stack.get_input_port(1), "disturbance")
         builder.ExportInput(rotors.get_body_poses_input_port(), "body_poses")
-        builder.ConnectInput("body_poses", ideal.GetInputPort("body_poses"))
-        builder.ExportOutput(combine.get_output_port(), "applied_spatial_force")
-        builder.ExportOutput(ideal.GetOutputPort("actuation"), "actuation")
+        builder.ExportOutput(rotors.get_spatial_forces_output_port(), "applied_spatial_force")
+        builder.ExportOutput(split.get_output_port(1), "actuation")
         builder.BuildInto(self)
 
 
