@@ -83,13 +83,16 @@ class RotorAllocation(LeafSystem):
         return np.concatenate([result.thrusts, [float(result.status), result.scale]])
 
     def _tick(self, context, discrete_state) -> None:
+        if self._pending is None:  # one period: the new sample is the one shown
+            result = self.allocator.allocate(self._wrench.Eval(context))
+            discrete_state.set_value(self._held_thrusts, result.thrusts)
+            discrete_state.set_value(self._held_status, [float(result.status), result.scale])
+            return
         count = self.allocator.B.shape[1]
         sample = self._sample(self._wrench.Eval(context))
-        if self._pending is not None:
-            pending = context.get_discrete_state(self._pending).value()
-            sample, younger = pending[:count + 2], np.concatenate([pending[count + 2:],
-                                                                   sample])
-            discrete_state.set_value(self._pending, younger)
+        pending = context.get_discrete_state(self._pending).value()
+        sample, younger = pending[:count + 2], np.concatenate([pending[count + 2:], sample])
+        discrete_state.set_value(self._pending, younger)
         discrete_state.set_value(self._held_thrusts, sample[:count])
         discrete_state.set_value(self._held_status, sample[count:])
 
