@@ -529,3 +529,31 @@ class ConstantOffset:
         builder.ExportInput(adder.get_input_port(0), "u")
         builder.ExportOutput(adder.get_output_port(), "y")
         return builder.Build()
+
+
+def test_the_null_space_interval_is_the_intersection_of_the_rotors_intervals():
+    """Allocator.interval (N = 6, Python floats over the precomputed bounds) against the
+    intersection of the per-rotor intervals {c : lo_i <= f0_i + c n_i <= hi_i} computed
+    here by numpy on the whole arrays, inside and outside the envelope (empty
+    intersections included); the flat rotors of the hexarotor's null vector are held
+    to their bounds."""
+    allocator = allocator_of(shipped_platform())
+    n = allocator.null[0]
+    lo, hi = allocator.f_min - allocator.slack, allocator.f_max + allocator.slack
+    flat = np.abs(n) <= 1e-12 * np.abs(n).max()
+    assert flat.any() and not flat.all()  # both kinds of rotor are exercised
+    rng = np.random.default_rng(5)
+    empty = 0
+    for _ in range(500):
+        f0 = allocator.pinv @ (allocator.B @ rng.uniform(-5.0, 15.0, 6))
+        bounds = np.sort(np.stack([(lo - f0)[~flat] / n[~flat], (hi - f0)[~flat] / n[~flat]]),
+                         axis=0)
+        c_lo, c_hi = bounds[0].max(), bounds[1].min()
+        inside = np.all((lo[flat] <= f0[flat]) & (f0[flat] <= hi[flat])) and c_lo <= c_hi
+        actual = allocator.interval(f0)
+        if inside:
+            assert actual == (c_lo, c_hi)
+        else:
+            assert actual is None
+            empty += 1
+    assert 50 < empty < 450

@@ -46,7 +46,8 @@ class AllocationResult:
 
 class Allocator:
     """The allocation of one platform: B (5 x N, N >= 5, of full rank 5) and the
-    bounds."""
+    bounds, read when it is built (what every allocation reuses is computed then: build
+    a new Allocator for other bounds)."""
 
     def __init__(self, B, f_min, f_max):
         B = np.asarray(B, dtype=float)
