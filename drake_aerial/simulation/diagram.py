@@ -70,14 +70,18 @@ class CascadeController(Diagram):
         - u
         - shape_diagnostics
         - F_d_derivatives
+
+    With ``anti_windup`` (a rotor platform) the input ``allocation_status`` holds the
+    locked law's integral while the allocation is outside the thrust envelope.
     """
 
-    def __init__(self, *, controller_parameters, config, initial_phi, compensated=False):
+    def __init__(self, *, controller_parameters, config, initial_phi, compensated=False,
+                 anti_windup=False):
         super().__init__()
         builder = DiagramBuilder()
         self.locked = builder.AddNamedSystem("locked_controller", LockedController(
             controller_parameters=controller_parameters, config=config,
-            compensated=compensated))
+            compensated=compensated, anti_windup=anti_windup))
         self.shape = builder.AddNamedSystem("shape_controller", ShapeController(
             controller_parameters=controller_parameters, config=config,
             initial_phi=initial_phi, compensated=compensated, within_bounds=within_bounds))
@@ -88,6 +92,9 @@ class CascadeController(Diagram):
         for name in names:
             builder.ExportInput(self.locked.GetInputPort(name), name)
             builder.ConnectInput(name, self.shape.GetInputPort(name))
+        if anti_windup:
+            builder.ExportInput(self.locked.GetInputPort("allocation_status"),
+                                "allocation_status")
         builder.Connect(self.locked.GetOutputPort("F_d_derivatives"),
                         self.shape.GetInputPort("F_d_derivatives"))
         builder.ExportOutput(self.shape.GetOutputPort("u"), "u")
@@ -131,6 +138,8 @@ class RotorActuation:
 
     def set_trim(self, root_context, trim: np.ndarray) -> None:
         """The motors at the hover thrusts of ``trim``, the joint lag at its tau_r."""
+        self.allocation.set_start(
+            self.allocation.GetMyMutableContextFromRoot(root_context), trim[:WRENCH_SIZE])
         if self.motors is not None:
             thrusts = self.allocation.allocator.allocate(trim[:WRENCH_SIZE]).thrusts
             self.motors.GetMyMutableContextFromRoot(root_context).SetContinuousState(thrusts)
@@ -204,7 +213,8 @@ def add_actuation(builder: DiagramBuilder, scenario: Scenario, plant, parameters
     else:
         mapping = builder.AddNamedSystem("input_mapping", RotorInputMapping(
             plant=plant, parameters=parameters, platform=platform, base_body=base_body))
-        rotors = _add_rotors(builder, scenario, parameters, chain.applied, mapping, trim)
+        rotors = _add_rotors(builder, scenario, parameters, chain, command,
+                             config.control_period, mapping, trim)
     builder.Connect(command, chain.command)
     builder.Connect(disturbance.get_output_port(), mapping.GetInputPort("disturbance"))
     builder.Connect(plant.get_body_poses_output_port(), mapping.GetInputPort("body_poses"))
@@ -215,17 +225,29 @@ def add_actuation(builder: DiagramBuilder, scenario: Scenario, plant, parameters
                      disturbance=disturbance, mapping=mapping, rotors=rotors)
 
 
-def _add_rotors(builder: DiagramBuilder, scenario: Scenario, parameters, delayed,
-                mapping, trim) -> RotorActuation:
+def _add_rotors(builder: DiagramBuilder, scenario: Scenario, parameters, chain, command,
+                control_period: float, mapping, trim) -> RotorActuation:
     """command_split, rotor_allocation, motors, joint_lag and applied_input, connected
-    from the delayed command ``delayed`` to ``mapping`` (RotorInputMapping)."""
+    from the actuator ``chain`` to ``mapping`` (RotorInputMapping). With the actuators'
+    delay, rotor_allocation samples (F0, tau0) before the delay and holds the delayed
+    thrusts itself (RotorAllocation: the same values, once per tick); the joint torques
+    take the delayed command."""
     n, platform = parameters.n, scenario.platform
     trim = None if trim is None else np.asarray(trim, dtype=float)
     split = builder.AddNamedSystem("command_split", Demultiplexer([WRENCH_SIZE, n]))
     allocator = make_allocator(platform, parameters)
-    allocation = builder.AddNamedSystem("rotor_allocation", RotorAllocation(allocator))
-    builder.Connect(delayed, split.get_input_port())
-    builder.Connect(split.get_output_port(0), allocation.get_input_port())
+    delay = chain.actuators.delay
+    steps = chain.actuators.delay_steps if delay is not None and control_period > 0 else 0
+    allocation = builder.AddNamedSystem("rotor_allocation", RotorAllocation(
+        allocator, period=control_period, delay_steps=steps,
+        start=None if trim is None else trim[:WRENCH_SIZE]))
+    builder.Connect(chain.applied, split.get_input_port())
+    if steps:
+        sampled = builder.AddNamedSystem("command_sample", Demultiplexer([WRENCH_SIZE, n]))
+        builder.Connect(delay_input(chain, command), sampled.get_input_port())
+        builder.Connect(sampled.get_output_port(0), allocation.get_input_port())
+    else:
+        builder.Connect(split.get_output_port(0), allocation.get_input_port())
     thrusts, motor_system = allocation.GetOutputPort("thrusts"), None
     if not platform.instantaneous_motors:
         hover = None if trim is None else allocator.allocate(trim[:WRENCH_SIZE]).thrusts
@@ -251,6 +273,14 @@ def _add_rotors(builder: DiagramBuilder, scenario: Scenario, parameters, delayed
     builder.Connect(joints, applied.get_input_port(1))
     return RotorActuation(allocation=allocation, motors=motor_system, joint_lag=joint_lag,
                           applied=applied.get_output_port())
+
+
+def delay_input(chain, command):
+    """The output port that feeds the actuators' delay: the lag compensator's, or the
+    ``command`` when there is none."""
+    if chain.compensator is not None:
+        return chain.compensator.get_output_port()
+    return command
 
 
 def add_observer(builder: DiagramBuilder, scenario: Scenario, controller_parameters,
@@ -472,7 +502,8 @@ def build_diagram(scenario: Scenario, *, meshcat=None, trajectory=None,
     compensated = scenario.compensation.enabled
     controller = builder.AddSystem(CascadeController(
         controller_parameters=controller_parameters, config=scenario.controller,
-        initial_phi=phi0, compensated=compensated))
+        initial_phi=phi0, compensated=compensated,
+        anti_windup=scenario.platform is not None))
     builder.Connect(source.GetOutputPort("y1_derivatives"),
                     inverse.GetInputPort("y1_derivatives"))
     state = plant.get_state_output_port()
@@ -481,6 +512,9 @@ def build_diagram(scenario: Scenario, *, meshcat=None, trajectory=None,
                     controller.GetInputPort("y2_derivatives"))
     actuation = add_actuation(builder, scenario, plant, parameters,
                               controller.GetOutputPort("u"), trim=trim)
+    if actuation.rotors is not None:  # conditional integration (docs/design.md)
+        builder.Connect(actuation.rotors.allocation.GetOutputPort("status"),
+                        controller.GetInputPort("allocation_status"))
     if scenario.joint_stops.enabled:
         stops = builder.AddNamedSystem("joint_stops", JointStops(
             n=parameters.n, config=scenario.joint_stops,

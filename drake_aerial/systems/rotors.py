@@ -8,17 +8,16 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.multibody.plant import (
-    ExternallyAppliedSpatialForceMultiplexer, MultibodyPlant, Propeller, PropellerInfo)
+from pydrake.multibody.plant import MultibodyPlant, Propeller, PropellerInfo
 from pydrake.systems.framework import BasicVector, Diagram, DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import LinearSystem, MatrixGain
+from pydrake.systems.primitives import Demultiplexer, LinearSystem, MatrixGain, Multiplexer
 
 from drake_aerial.control.allocation import Allocator
 from drake_aerial.model import sdf
-from drake_aerial.model.layouts import command_layout
+from drake_aerial.model.layouts import command_layout, disturbance_layout
 from drake_aerial.model.parameters import AerialManipulatorParameters
 from drake_aerial.model.rotors import WRENCH_SIZE, PlatformConfig, allocation_matrix
-from drake_aerial.systems.input_mapping import InputMapping
+from drake_aerial.systems.input_mapping import wrench_gain
 
 
 def make_allocator(platform: PlatformConfig,
@@ -41,19 +40,72 @@ class RotorAllocation(LeafSystem):
         - status
 
     ``status`` is (the allocation's status: 0 exact, 1 tau0 kept, 2 scaled; its scale s).
+
+    Two forms with the same outputs. Without ``delay_steps`` the outputs are the
+    allocation of the input (direct feedthrough). With ``delay_steps`` = N >= 1 and a
+    ``period`` h, the input is the command before the actuators' delay of N periods, and
+    the outputs are its allocation N periods ago: the allocation samples the input at
+    each tick, when the delay line does, and holds N samples in its discrete state (a
+    static map commutes with a pure delay: allocate(delayed command) = delayed
+    allocation, sample for sample). The outputs are then state outputs, the allocation
+    runs once per tick, and nothing of it runs at the integrator's derivative
+    evaluations. Every held sample starts at the allocation of ``start``.
     """
 
-    def __init__(self, allocator: Allocator):
+    def __init__(self, allocator: Allocator, *, period: float = 0.0, delay_steps: int = 0,
+                 start=None):
         super().__init__()
         self.allocator = allocator
         self._last = None
+        self.delay_steps = int(delay_steps) if period > 0 else 0
         count = allocator.B.shape[1]
         self._wrench = self.DeclareVectorInputPort("wrench", WRENCH_SIZE)
-        sources = {self._wrench.ticket()}
-        self.DeclareVectorOutputPort("thrusts", count, self._thrusts,
-                                     prerequisites_of_calc=sources)
-        self.DeclareVectorOutputPort("status", 2, self._status,
-                                     prerequisites_of_calc=sources)
+        if self.delay_steps == 0:
+            sources = {self._wrench.ticket()}
+            self.DeclareVectorOutputPort("thrusts", count, self._thrusts,
+                                         prerequisites_of_calc=sources)
+            self.DeclareVectorOutputPort("status", 2, self._status,
+                                         prerequisites_of_calc=sources)
+            return
+        first = self._sample(np.zeros(WRENCH_SIZE) if start is None else start)
+        # The sample the outputs show, and the N - 1 younger ones (oldest first).
+        self._held_thrusts = self.DeclareDiscreteState(first[:count])
+        self._held_status = self.DeclareDiscreteState(first[count:])
+        self._pending = (self.DeclareDiscreteState(np.tile(first, self.delay_steps - 1))
+                         if self.delay_steps > 1 else None)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._tick)
+        self.DeclareStateOutputPort("thrusts", self._held_thrusts)
+        self.DeclareStateOutputPort("status", self._held_status)
+
+    def _sample(self, w) -> np.ndarray:
+        """(thrusts, status, scale) of the allocation of w."""
+        result = self.allocator.allocate(np.asarray(w, dtype=float))
+        return np.concatenate([result.thrusts, [float(result.status), result.scale]])
+
+    def _tick(self, context, discrete_state) -> None:
+        if self._pending is None:  # one period: the new sample is the one shown
+            result = self.allocator.allocate(self._wrench.Eval(context))
+            discrete_state.set_value(self._held_thrusts, result.thrusts)
+            discrete_state.set_value(self._held_status, [float(result.status), result.scale])
+            return
+        count = self.allocator.B.shape[1]
+        sample = self._sample(self._wrench.Eval(context))
+        pending = context.get_discrete_state(self._pending).value()
+        sample, younger = pending[:count + 2], np.concatenate([pending[count + 2:], sample])
+        discrete_state.set_value(self._pending, younger)
+        discrete_state.set_value(self._held_thrusts, sample[:count])
+        discrete_state.set_value(self._held_status, sample[count:])
+
+    def set_start(self, context, start) -> None:
+        """Every held sample at the allocation of ``start`` (the sampled form)."""
+        if self.delay_steps == 0:
+            return
+        count = self.allocator.B.shape[1]
+        sample = self._sample(start)
+        context.SetDiscreteState(self._held_thrusts, sample[:count])
+        context.SetDiscreteState(self._held_status, sample[count:])
+        if self._pending is not None:
+            context.SetDiscreteState(self._pending, np.tile(sample, self.delay_steps - 1))
 
     def _allocate(self, context):
         """The allocation of the input, kept for the last input value (a pure function
@@ -116,6 +168,11 @@ class RotorInputMapping(Diagram):
         output_ports:
         - applied_spatial_force
         - actuation
+
+    One Propeller carries the N rotors and, after them, InputMapping's six unit
+    thrusters and moment generators along the base axes, which apply the disturbance's
+    base wrench: one system and one force list per derivative evaluation (the same
+    forces, in the same order, as the rotors' Propeller beside an InputMapping).
     """
 
     def __init__(self, *, plant: MultibodyPlant, parameters: AerialManipulatorParameters,
@@ -123,28 +180,34 @@ class RotorInputMapping(Diagram):
         super().__init__()
         n = parameters.n
         base = plant.GetBodyByName(base_body).index()
+        u, d = command_layout(n), disturbance_layout(n)
         builder = DiagramBuilder()
-        rotors = builder.AddNamedSystem("rotors", Propeller(propeller_infos(platform, base)))
-        # u = (0, 0, 0, tau_r): InputMapping applies the joint torques and the disturbance.
-        u = command_layout(n)
-        joints_only = np.zeros((u.size, n))
-        joints_only[u.slice("tau_r")] = np.eye(n)
-        embed = builder.AddNamedSystem("joint_torques", MatrixGain(joints_only))
-        ideal = builder.AddNamedSystem("wrench_mapping", InputMapping(
-            plant=plant, parameters=parameters, base_body=base_body))
-        combine = builder.AddNamedSystem("spatial_forces",
-                                         ExternallyAppliedSpatialForceMultiplexer(2))
-        builder.Connect(embed.get_output_port(), ideal.GetInputPort("u"))
-        builder.Connect(rotors.get_spatial_forces_output_port(), combine.get_input_port(0))
-        builder.Connect(ideal.GetOutputPort("applied_spatial_force"),
-                        combine.get_input_port(1))
-        builder.ExportInput(rotors.get_command_input_port(), "thrusts")
-        builder.ExportInput(embed.get_input_port(), "tau_r")
-        builder.ExportInput(ideal.GetInputPort("disturbance"), "disturbance")
+        # InputMapping's gain with u = (0, 0, 0, tau_r): (tau_r, d) -> (base wrench, joint
+        # torques).
+        D = wrench_gain(parameters)
+        columns = np.r_[np.arange(u.size)[u.slice("tau_r")], u.size + np.arange(d.size)]
+        stack = builder.AddNamedSystem("stack", Multiplexer([n, d.size]))
+        gain = builder.AddNamedSystem("wrench_gain", MatrixGain(D[:, columns]))
+        split = builder.AddNamedSystem("split", Demultiplexer([d.offset("tau_r"), n]))
+        commands = builder.AddNamedSystem("commands", Multiplexer(
+            [platform.count, d.offset("tau_r")]))
+        axes = np.eye(3)
+        infos = (propeller_infos(platform, base)
+                 + [PropellerInfo(base, rotor_frame(np.zeros(3), axes[a]), 1.0, 0.0)
+                    for a in range(3)]
+                 + [PropellerInfo(base, rotor_frame(np.zeros(3), axes[a]), 0.0, 1.0)
+                    for a in range(3)])
+        rotors = builder.AddNamedSystem("rotors", Propeller(infos))
+        builder.Connect(stack.get_output_port(), gain.get_input_port())
+        builder.Connect(gain.get_output_port(), split.get_input_port())
+        builder.Connect(split.get_output_port(0), commands.get_input_port(1))
+        builder.Connect(commands.get_output_port(), rotors.get_command_input_port())
+        builder.ExportInput(commands.get_input_port(0), "thrusts")
+        builder.ExportInput(stack.get_input_port(0), "tau_r")
+        builder.ExportInput(stack.get_input_port(1), "disturbance")
         builder.ExportInput(rotors.get_body_poses_input_port(), "body_poses")
-        builder.ConnectInput("body_poses", ideal.GetInputPort("body_poses"))
-        builder.ExportOutput(combine.get_output_port(), "applied_spatial_force")
-        builder.ExportOutput(ideal.GetOutputPort("actuation"), "actuation")
+        builder.ExportOutput(rotors.get_spatial_forces_output_port(), "applied_spatial_force")
+        builder.ExportOutput(split.get_output_port(1), "actuation")
         builder.BuildInto(self)
 
 
