@@ -1,0 +1,150 @@
+"""A force task on a surface: the scenario's ``force_task:`` section (ForceTaskConfig),
+the desired normal force profile and the end-effector pose reference of its phases.
+
+Phases (times in s, strictly increasing after 0):
+
+    approach  [0, approach_end]           the tool moves from start_position to
+                                          contact_position (on the surface), no force;
+    press     [approach_end, press_end]   held at contact_position, the desired normal
+                                          force ramps from 0 to desired_force over
+                                          force_ramp (C^4 smoothstep), then holds;
+    slide     [press_end, slide_end]      the reference slides by `slide` (a vector in
+                                          the surface) at desired_force;
+    retreat   [slide_end, retreat_end]    the force ramps down over force_ramp, then the
+                                          tool backs off by `standoff` along the normal.
+
+The pose reference is a WaypointTrajectory through these points (C^4, at rest at each),
+with a constant attitude ``rpy``; the normal force loop (`force_admittance`) offsets its
+position along -normal. ``press_window`` is where the force is tracked (metrics).
+
+(No `from __future__ import annotations`: Drake's yaml_load_typed reads field types at run
+time.)
+"""
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from drake_aerial.planning.trajectories import WaypointTrajectory
+from drake_aerial.validation import BadInputError, check_fields
+
+
+def _smoothstep(x: float) -> float:
+    """The C^4 smoothstep on [0, 1] (clipped outside)."""
+    x = min(max(x, 0.0), 1.0)
+    return x**5 * (126 + x * (-420 + x * (540 + x * (-315 + 70 * x))))
+
+
+@dataclass
+class ForceTaskConfig:
+    # Outward unit normal of the surface, world frame (from the surface toward the tool);
+    # normalized when read. The sensed normal force is <normal, F> (F: force of the
+    # environment on the tool), the reference is offset along -normal.
+    normal: list[float] = field(default_factory=lambda: [-1.0, 0.0, 0.0])
+    # Desired normal force during press and slide (N), >= 0.
+    desired_force: float = 2.0
+    # Length of the force's ramps up (at approach_end) and down (at slide_end) (s).
+    force_ramp: float = 0.5
+    # End times of the phases (s).
+    approach_end: float = 2.0
+    press_end: float = 3.5
+    slide_end: float = 7.5
+    retreat_end: float = 9.0
+    # End-effector positions p_WE (m): at t = 0, and on the surface (the press).
+    start_position: list[float] = field(default_factory=lambda: [1.3, 0.0, -0.1])
+    contact_position: list[float] = field(default_factory=lambda: [1.4, 0.0, -0.1])
+    # Displacement of the slide (m), in the surface (orthogonal to normal).
+    slide: list[float] = field(default_factory=lambda: [0.0, 0.2, 0.0])
+    # Distance the tool backs off along the normal in the retreat (m).
+    standoff: float = 0.1
+    # End-effector attitude, roll-pitch-yaw (rad), held over the task.
+    rpy: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # False: track the scenario's own `trajectory` and only add the normal force loop
+    # (the force profile still follows the phase times).
+    pose_from_phases: bool = True
+    # The loop's filter delta = gain / (s (time_constant s + 1)^4) e_F: gain (m/(N s))
+    # and time constant (s) of each of the four lags.
+    gain: float = 0.02
+    time_constant: float = 0.03
+    # Normal force below which the tool counts as out of contact (N).
+    contact_threshold: float = 0.05
+
+    def validate(self, duration: float) -> "ForceTaskConfig":
+        check_fields(self, "force_task.")
+        for name in ("normal", "start_position", "contact_position", "slide", "rpy"):
+            if len(getattr(self, name)) != 3:
+                raise BadInputError(f"force_task.{name}={getattr(self, name)!r} must be a "
+                                    "3-vector")
+        normal = np.asarray(self.normal, float)
+        if not np.linalg.norm(normal) > 1e-9:
+            raise BadInputError(f"force_task.normal={self.normal!r} must be nonzero")
+        n = self.unit_normal()
+        if abs(float(np.dot(n, self.slide))) > 1e-9 * max(1.0, np.linalg.norm(self.slide)):
+            raise BadInputError(f"force_task.slide={self.slide!r} must lie in the surface "
+                                f"(orthogonal to normal={self.normal!r})")
+        if not self.desired_force >= 0:
+            raise BadInputError(f"force_task.desired_force={self.desired_force!r} must be "
+                                ">= 0")
+        for name in ("force_ramp", "gain", "time_constant", "contact_threshold"):
+            if not getattr(self, name) > 0:
+                raise BadInputError(f"force_task.{name}={getattr(self, name)!r} must be "
+                                    "positive")
+        if not self.standoff >= 0:
+            raise BadInputError(f"force_task.standoff={self.standoff!r} must be >= 0")
+        times = [("approach_end", self.approach_end), ("press_end", self.press_end),
+                 ("slide_end", self.slide_end), ("retreat_end", self.retreat_end)]
+        previous_name, previous = "0", 0.0
+        for name, value in times:
+            if not value > previous:
+                raise BadInputError(f"force_task.{name}={value!r} must be after "
+                                    f"{previous_name} ({previous!r} s)")
+            previous_name, previous = f"force_task.{name}", value
+        if not self.press_end - self.approach_end >= self.force_ramp:
+            raise BadInputError(f"force_task.force_ramp={self.force_ramp!r} must fit in the "
+                                f"press (press_end - approach_end = "
+                                f"{self.press_end - self.approach_end!r} s)")
+        if not self.retreat_end - self.slide_end > self.force_ramp:
+            raise BadInputError(f"force_task.force_ramp={self.force_ramp!r} must be shorter "
+                                f"than the retreat (retreat_end - slide_end = "
+                                f"{self.retreat_end - self.slide_end!r} s)")
+        if not self.retreat_end <= duration:
+            raise BadInputError(f"force_task.retreat_end={self.retreat_end!r} is after the "
+                                f"run's end (duration={duration!r})")
+        return self
+
+    def unit_normal(self) -> np.ndarray:
+        normal = np.asarray(self.normal, float)
+        return normal / np.linalg.norm(normal)
+
+    def desired_normal_force(self, t: float) -> float:
+        """f_d(t) (N): 0, ramped up at approach_end, held, ramped down at slide_end."""
+        up = _smoothstep((t - self.approach_end) / self.force_ramp)
+        down = _smoothstep((t - self.slide_end) / self.force_ramp)
+        return self.desired_force * (up - down)
+
+    @property
+    def press_window(self) -> tuple[float, float]:
+        """(start, end) of press and slide: where the force is tracked."""
+        return self.approach_end, self.slide_end
+
+    def pose_trajectory(self) -> WaypointTrajectory:
+        """The phases' end-effector pose reference (before the force loop's offset)."""
+        start = np.asarray(self.start_position, float)
+        contact = np.asarray(self.contact_position, float)
+        slid = contact + np.asarray(self.slide, float)
+        away = slid + self.standoff * self.unit_normal()
+        off = self.slide_end + self.force_ramp
+        times = [0.0, self.approach_end, self.press_end, self.slide_end, off,
+                 self.retreat_end]
+        positions = [start, contact, contact, slid, slid, away]
+        return WaypointTrajectory(times=times, positions=[p.tolist() for p in positions],
+                                  rpy=[list(map(float, self.rpy))] * len(times))
+
+    def reference_position(self, t: float) -> np.ndarray:
+        """The phases' position reference p_WE,d(t) (m), without the force loop."""
+        _, p = self.pose_trajectory().pose(t, 0)
+        return np.asarray(p.value, float)
+
+
+__all__ = ["ForceTaskConfig"]

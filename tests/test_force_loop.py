@@ -1,0 +1,213 @@
+"""The normal-force loop: its filter against Drake's exact discretization and the closed
+form of its step response, the ForceLoop block's reference derivatives against finite
+differences of its simulated offset, and the identity without a force error."""
+
+import math
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import DiscreteTimeApproximation, Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import (
+    ConstantVectorSource, LinearSystem, LogVectorOutput, Sine)
+
+from drake_aerial.control.force_admittance import LAGS, ORDER, ForceAdmittance, expm
+from drake_aerial.control.force_task import ForceTaskConfig
+from drake_aerial.planning.layouts import y1_layout
+from drake_aerial.planning.trajectories import ScrewTrajectory, JointReference
+from drake_aerial.systems.force_loop import ForceLoop
+from drake_aerial.systems.trajectory_source import FlatOutputTrajectorySource
+from drake_aerial.validation import BadInputError
+
+PERIOD = 1.0 / 1024.0
+EPS = np.finfo(float).eps
+
+
+def test_the_transition_is_drakes_exact_zero_order_hold():
+    f = ForceAdmittance(gain=0.02, time_constant=0.03)
+    system = LinearSystem(f.A, f.B.reshape(-1, 1), f.c.reshape(1, -1), np.zeros((1, 1)))
+    for dt in (PERIOD, 0.37 * PERIOD, 0.2):
+        drake = DiscreteTimeApproximation(system, dt)
+        Phi, Gamma = f.transition(dt)
+        # exp(A dt) has entries <= 1; a few ulps per squaring.
+        np.testing.assert_allclose(Phi, drake.A(), rtol=0, atol=1e-13)
+        np.testing.assert_allclose(Gamma, drake.B().ravel(), rtol=0,
+                                   atol=1e-13 * f.gain * max(dt, 1.0))
+
+
+def test_expm_of_a_rotation_generator_is_the_rotation():
+    angle = 7.3   # several squarings
+    M = np.array([[0.0, -angle], [angle, 0.0]])
+    np.testing.assert_allclose(expm(M), [[math.cos(angle), -math.sin(angle)],
+                                         [math.sin(angle), math.cos(angle)]], atol=1e-14)
+
+
+def test_the_step_response_is_the_closed_form_and_the_rate_gain_is_k_i():
+    f = ForceAdmittance(gain=0.05, time_constant=0.04)
+    z, e, times, got = np.zeros(ORDER), -1.5, [], []
+    for k in range(1, 1501):   # 1.46 s = 36 tau, ticks of 1/1024 s
+        z = f.advance(z, e, PERIOD)
+        times.append(k * PERIOD)
+        got.append(f.derivatives(z)[:2])
+    expected = f.step_response(np.array(times), e).T
+    scale = f.gain * abs(e) * times[-1]
+    np.testing.assert_allclose(np.array(got), expected, rtol=0, atol=1e-12 * scale)
+    # At steady state the reference moves at k_i e (the integral's rate gain) and lags
+    # the ramp by the lags' delay 4 tau.
+    t = times[-1]
+    rate = f.derivatives(z)[1]
+    assert rate == pytest.approx(f.gain * e, rel=1e-6)
+    assert f.derivatives(z)[0] == pytest.approx(f.gain * e * (t - LAGS * f.time_constant),
+                                                rel=1e-4)
+    # Relative degree 5: delta and derivatives 1..4 start at zero after one tick's
+    # worth of step, growing as t^(5-k).
+    z1 = f.advance(np.zeros(ORDER), 1.0, PERIOD)
+    for k, value in enumerate(f.derivatives(z1)):
+        leading = f.gain / f.time_constant**LAGS * PERIOD**(ORDER - k) / math.factorial(
+            ORDER - k)
+        assert value == pytest.approx(leading, rel=10 * PERIOD / f.time_constant)
+
+
+def _loop_diagram(config, force, n=2, log_period=None, source=None):
+    builder = DiagramBuilder()
+    loop = builder.AddNamedSystem("force_loop", ForceLoop(config=config, n=n,
+                                                          control_period=PERIOD))
+    size = y1_layout(n).size
+    if source is None:
+        source = builder.AddSystem(ConstantVectorSource(np.zeros(size)))
+    else:
+        source = builder.AddSystem(source)
+    port = (source.GetOutputPort("y1_derivatives") if source.num_output_ports() > 1
+            else source.get_output_port())
+    builder.Connect(port, loop.GetInputPort("y1_derivatives"))
+    builder.Connect(builder.AddSystem(force).get_output_port(0),
+                    loop.GetInputPort("contact_force_W"))
+    loggers = {}
+    if log_period is not None:
+        loggers["y1"] = LogVectorOutput(loop.GetOutputPort("y1_derivatives"), builder,
+                                        log_period)
+        loggers["input"] = LogVectorOutput(port, builder, log_period)
+    return builder.Build(), loop, loggers
+
+
+def _task(**kwargs):
+    base = dict(normal=[0.0, 0.6, -0.8], approach_end=1.0, press_end=2.0, slide_end=3.0,
+                retreat_end=4.0, force_ramp=0.5, desired_force=2.0, gain=0.05,
+                time_constant=0.04, slide=[1.0, 0.0, 0.0])
+    base.update(kwargs)
+    return ForceTaskConfig(**base).validate(duration=10.0)
+
+
+def _p_block(log, n=2):
+    layout = y1_layout(n)
+    return log[layout.slice("p_WE")].reshape(ORDER, 3, -1)   # (order, xyz, time)
+
+
+def test_the_simulated_offset_is_the_step_response_along_the_normal():
+    config = _task()
+    n_hat = config.unit_normal()
+    force = ConstantVectorSource(1.5 * n_hat)   # e_F = 0 - 1.5 N before the press
+    diagram, loop, loggers = _loop_diagram(config, force, log_period=1.0 / 64.0)
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(0.75)
+    log = loggers["y1"].FindLog(simulator.get_context())
+    t, p = log.sample_times(), _p_block(log.data())
+    # The reference moves along -n by delta: out of the surface under too much force.
+    delta = -np.einsum("j,kjt->kt", n_hat, p)
+    expected = loop.admittance.step_response(t, -1.5)
+    np.testing.assert_allclose(delta[:2], expected, rtol=0, atol=1e-12)
+    tangential = p - np.einsum("j,kt->kjt", n_hat, -delta)
+    # Nothing but rounding off the normal (per derivative order: their scales differ).
+    for k in range(ORDER):
+        assert np.max(np.abs(tangential[k])) <= 8 * EPS * np.max(np.abs(p[k]))
+
+
+def test_the_reference_derivatives_are_the_finite_differences_of_the_offset():
+    config = _task()
+    n_hat = config.unit_normal()
+    # A force that varies within and across ticks: e_F is sampled and held.
+    force = Sine(amplitudes=1.2 * n_hat, frequencies=2 * math.pi * 3.0 * np.ones(3),
+                 phases=np.zeros(3))
+    step = PERIOD / 8.0
+    diagram, loop, loggers = _loop_diagram(config, force, log_period=step)
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(0.5)
+    log = loggers["y1"].FindLog(simulator.get_context())
+    t = log.sample_times()
+    delta = -np.einsum("j,kjt->kt", n_hat, _p_block(log.data()))
+    # Central differences at samples whose stencil [t - s, t + s] lies inside one tick's
+    # interval (where delta is analytic; delta^(5) jumps at the ticks).
+    phase = np.round(t / step).astype(int) % 8
+    inside = np.flatnonzero((phase >= 1) & (phase <= 6))
+    inside = inside[(inside >= 1) & (inside < t.size - 1)]
+    assert inside.size > 2000
+    assert np.max(np.abs(delta[4])) > 1e-3   # the chain is exercised to the 4th
+    for k in range(LAGS):
+        fd = (delta[k, inside + 1] - delta[k, inside - 1]) / (2.0 * step)
+        # Truncation s^2/6 |delta^(k+3)|, delta^(k+3) bounded by third differences of
+        # delta^(k+1) inside the intervals; rounding 2 eps |delta^(k)| / (2 s).
+        d3 = np.max(np.abs(np.diff(delta[k + 1], 2)[inside[:-2]])) / step**2
+        tolerance = (step**2 / 6.0 * d3 * 2.0
+                     + 4.0 * EPS * np.max(np.abs(delta[k])) / step)
+        error = np.max(np.abs(fd - delta[k + 1, inside]))
+        assert error < tolerance, (k, error, tolerance)
+    # delta and derivatives 1..4 are continuous across the ticks (the state carries
+    # them; only delta^(5) jumps with the held force error): the steps over a tick are
+    # like those inside, and delta..delta^(3) have no kink there.
+    at_ticks = np.flatnonzero(phase == 0)[1:-1]
+    for k in range(ORDER):
+        across = np.abs(delta[k, at_ticks + 1] - delta[k, at_ticks])
+        within = np.abs(np.diff(delta[k]))[inside]
+        assert np.max(across) < 1.5 * np.max(within)
+        if k < LAGS:
+            kink = np.abs(np.diff(delta[k], 2))[at_ticks - 1]
+            smooth = np.abs(np.diff(delta[k], 2))[inside[1:-1] - 1]
+            assert np.max(kink) < 1.5 * np.max(smooth)
+
+
+def test_without_a_force_error_the_loop_is_the_identity_bit_for_bit():
+    config = _task()
+    source = FlatOutputTrajectorySource(pose_trajectory=ScrewTrajectory(),
+                                        joint_references=[JointReference(value=0.2)])
+    # No contact and no desired force before approach_end: e_F = 0 exactly.
+    diagram, loop, loggers = _loop_diagram(config, ConstantVectorSource(np.zeros(3)),
+                                           log_period=1.0 / 128.0, source=source)
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(0.9)
+    context = simulator.get_context()
+    out = loggers["y1"].FindLog(context).data()
+    given = loggers["input"].FindLog(context).data()
+    assert out.shape[1] > 100 and np.array_equal(out, given)
+    assert np.array_equal(np.signbit(out), np.signbit(given))
+
+
+@pytest.mark.parametrize("change, message", [
+    (dict(normal=[0.0, 0.0, 0.0]), "force_task.normal"),
+    (dict(slide=[0.0, 0.6, -0.8]), "force_task.slide"),
+    (dict(press_end=0.5), "force_task.press_end"),
+    (dict(force_ramp=2.0), "force_task.force_ramp"),
+    (dict(gain=-1.0), "force_task.gain"),
+    (dict(desired_force=float("nan")), "force_task.desired_force"),
+    (dict(retreat_end=20.0), "force_task.retreat_end"),
+    (dict(start_position=[1.0, 2.0]), "force_task.start_position"),
+])
+def test_bad_force_tasks_are_one_line_errors_naming_the_field(change, message):
+    with pytest.raises(BadInputError, match=message) as error:
+        _task(**change)
+    assert "\n" not in str(error.value)
+
+
+def test_the_phases_pose_reference_and_force_profile():
+    config = _task(start_position=[0.0, 0.0, 0.0], contact_position=[0.0, 0.3, -0.4],
+                   standoff=0.1)
+    n_hat = config.unit_normal()
+    contact = np.array([0.0, 0.3, -0.4])
+    slid = contact + [1.0, 0.0, 0.0]
+    for t, expected in ((0.0, [0.0, 0.0, 0.0]), (1.0, contact), (1.7, contact),
+                        (2.0, contact), (3.0, slid), (3.5, slid),
+                        (4.0, slid + 0.1 * n_hat), (9.0, slid + 0.1 * n_hat)):
+        np.testing.assert_allclose(config.reference_position(t), expected, atol=1e-12)
+    for t, expected in ((0.5, 0.0), (1.0, 0.0), (1.25, 1.0), (1.5, 2.0), (2.9, 2.0),
+                        (3.25, 1.0), (3.5, 0.0), (5.0, 0.0)):
+        assert config.desired_normal_force(t) == pytest.approx(expected, abs=1e-12)
+    assert config.press_window == (1.0, 3.0)
