@@ -22,6 +22,7 @@ from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from drake_aerial.control.compensation import CompensationConfig
 from drake_aerial.control.config import INFINITE_OK, ControllerConfig
+from drake_aerial.control.force_task import ForceTaskConfig
 from drake_aerial.model.joint_stops import JointStopConfig
 from drake_aerial.model.model_file import LoadedModel, ModelFile, load_model_file
 from drake_aerial.model.parameters import SHIPPED_MODELS, AerialManipulatorParameters
@@ -95,6 +96,12 @@ class Scenario:
     # Spring-damper stops at the model file's joint limits (drake_aerial/model/
     # joint_stops.py): off by default, when the limits are only reported.
     joint_stops: JointStopConfig = field(default_factory=JointStopConfig)
+    # A force task on a surface (drake_aerial/control/force_task.py): the phases approach,
+    # press, slide, retreat (their pose reference replaces `trajectory` unless
+    # pose_from_phases is false) and the normal force loop (systems/force_loop.py)
+    # between the flat-output source and the flatness inverse. None (the default): no
+    # force loop, the same diagram.
+    force_task: typing.Optional[ForceTaskConfig] = None
     # Errors of the controller's model (masses and inertias).
     uncertainty: UncertaintyConfig = field(default_factory=UncertaintyConfig)
     # Start of the window over which RMS and max errors are reported (s); the window
@@ -182,8 +189,12 @@ class Scenario:
         scenario's own, or the given ones (any Drake pose trajectory, e.g. a PiecewisePose,
         and JointReference or Drake Trajectory references)."""
         n = self.parameters().n
+        if trajectory is None:
+            trajectory = self.trajectory
+            if self.force_task is not None and self.force_task.pose_from_phases:
+                trajectory = self.force_task.pose_trajectory()
         return checked_flat_output(
-            self.trajectory if trajectory is None else trajectory,
+            trajectory,
             self.joint_reference_list(n) if joint_references is None else joint_references,
             n - 1, self.duration)
 
@@ -205,6 +216,11 @@ class Scenario:
         if len(self.joint_references) not in (n - 1, 1):
             raise BadInputError(f"joint_references has {len(self.joint_references)} entries; "
                                 f"{self.model_description()} needs n - 1 = {n - 1} (or one for all)")
+        if self.force_task is not None:
+            self.force_task.validate(self.duration)
+            if not self.controller.control_period > 0:
+                raise BadInputError("force_task needs controller.control_period > 0 (the "
+                                    "force loop samples the force at the control tick)")
         self.flat_output()  # the trajectory and the joint references, over the run
         if len(self.initial_joints) != n:
             raise BadInputError(f"initial_joints has {len(self.initial_joints)} entries; "

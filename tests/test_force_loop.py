@@ -123,7 +123,9 @@ def test_the_simulated_offset_is_the_step_response_along_the_normal():
 
 
 def test_the_reference_derivatives_are_the_finite_differences_of_the_offset():
-    config = _task()
+    # The feed-forward's ramp (C^4 too) inside the run; its ends on ticks.
+    config = _task(approach_end=0.125, press_end=1.0, force_ramp=0.25,
+                   contact_stiffness=50.0)
     n_hat = config.unit_normal()
     # A force that varies within and across ticks: e_F is sampled and held.
     force = Sine(amplitudes=1.2 * n_hat, frequencies=2 * math.pi * 3.0 * np.ones(3),
@@ -210,4 +212,34 @@ def test_the_phases_pose_reference_and_force_profile():
     for t, expected in ((0.5, 0.0), (1.0, 0.0), (1.25, 1.0), (1.5, 2.0), (2.9, 2.0),
                         (3.25, 1.0), (3.5, 0.0), (5.0, 0.0)):
         assert config.desired_normal_force(t) == pytest.approx(expected, abs=1e-12)
-    assert config.press_window == (1.0, 3.0)
+    assert config.press_window == (1.5, 3.0)   # at the full desired force
+    # f_d's derivatives 1..4 are the central differences of the orders below.
+    step = 1e-4
+    smoothstep = np.polynomial.Polynomial([0, 0, 0, 0, 0, 126, -420, 540, -315, 70])
+    x = np.linspace(0.0, 1.0, 10001)
+    for t in np.linspace(1.02, 1.48, 7):
+        d = config.desired_force_derivatives(t)
+        for k in range(4):
+            fd = (config.desired_force_derivatives(t + step)[k]
+                  - config.desired_force_derivatives(t - step)[k]) / (2 * step)
+            # Truncation s^2/6 |f_d^(k+3)| (f_d = 2 N s((t - 1) / 0.5)), rounding.
+            bound = 2.0 * np.max(np.abs(smoothstep.deriv(k + 3)(x))) / 0.5**(k + 3)
+            assert fd == pytest.approx(d[k + 1], abs=2 * step**2 / 6 * bound
+                                       + 1e-12 * abs(d[k]) / step)
+
+
+def test_paper_with_an_idle_force_loop_is_bit_identical():
+    """The block in the paper's loop (no desired force, no contact) changes nothing."""
+    from drake_aerial.scenario import load_scenario
+    from drake_aerial.simulation.run import simulate
+    text = "{duration: 0.5}"
+    idle = ("{duration: 0.5, force_task: {pose_from_phases: false, desired_force: 0.0, "
+            "approach_end: 0.1, press_end: 0.2, slide_end: 0.3, retreat_end: 0.5, "
+            "force_ramp: 0.05}}")
+    plain = simulate(load_scenario(scenario_name="paper", scenario_text=text))
+    looped = simulate(load_scenario(scenario_name="paper", scenario_text=idle))
+    assert looped.closed_loop.force_loop is not None
+    assert plain.closed_loop.force_loop is None
+    for name, (times, data) in plain.logs.items():
+        assert np.array_equal(times, looped.logs[name][0]), name
+        assert np.array_equal(data, looped.logs[name][1]), name

@@ -30,10 +30,19 @@ from drake_aerial.planning.trajectories import WaypointTrajectory
 from drake_aerial.validation import BadInputError, check_fields
 
 
-def _smoothstep(x: float) -> float:
-    """The C^4 smoothstep on [0, 1] (clipped outside)."""
-    x = min(max(x, 0.0), 1.0)
-    return x**5 * (126 + x * (-420 + x * (540 + x * (-315 + 70 * x))))
+#: The C^4 smoothstep s(x) on [0, 1]: s(0) = 0, s(1) = 1, derivatives 1..4 zero at both.
+_SMOOTHSTEP = np.polynomial.Polynomial([0, 0, 0, 0, 0, 126, -420, 540, -315, 70])
+_SMOOTHSTEP_DERIVATIVES = [_SMOOTHSTEP.deriv(k) for k in range(5)]
+
+
+def _smoothstep_derivatives(x: float, length: float) -> np.ndarray:
+    """d^k/dt^k s((t - t0) / length), k = 0..4, at x = (t - t0) / length (held at 0 and 1
+    outside [0, 1])."""
+    if x <= 0.0:
+        return np.zeros(5)
+    if x >= 1.0:
+        return np.array([1.0, 0.0, 0.0, 0.0, 0.0])
+    return np.array([p(x) / length**k for k, p in enumerate(_SMOOTHSTEP_DERIVATIVES)])
 
 
 @dataclass
@@ -69,6 +78,10 @@ class ForceTaskConfig:
     time_constant: float = 0.03
     # Normal force below which the tool counts as out of contact (N).
     contact_threshold: float = 0.05
+    # The contact's stiffness as the loop takes it (N/m): the reference is pushed
+    # f_d(t) / contact_stiffness into the surface ahead of the integral (the desired
+    # force's feed-forward, C^4 as f_d); 0: no feed-forward.
+    contact_stiffness: float = 0.0
 
     def validate(self, duration: float) -> "ForceTaskConfig":
         check_fields(self, "force_task.")
@@ -90,6 +103,9 @@ class ForceTaskConfig:
             if not getattr(self, name) > 0:
                 raise BadInputError(f"force_task.{name}={getattr(self, name)!r} must be "
                                     "positive")
+        if not self.contact_stiffness >= 0:
+            raise BadInputError(f"force_task.contact_stiffness={self.contact_stiffness!r} "
+                                "must be >= 0 (0: no feed-forward)")
         if not self.standoff >= 0:
             raise BadInputError(f"force_task.standoff={self.standoff!r} must be >= 0")
         times = [("approach_end", self.approach_end), ("press_end", self.press_end),
@@ -117,16 +133,30 @@ class ForceTaskConfig:
         normal = np.asarray(self.normal, float)
         return normal / np.linalg.norm(normal)
 
-    def desired_normal_force(self, t: float) -> float:
-        """f_d(t) (N): 0, ramped up at approach_end, held, ramped down at slide_end."""
-        up = _smoothstep((t - self.approach_end) / self.force_ramp)
-        down = _smoothstep((t - self.slide_end) / self.force_ramp)
+    def desired_force_derivatives(self, t: float) -> np.ndarray:
+        """f_d(t) and its derivatives 1..4 (N, N/s, ...): 0, ramped up at approach_end,
+        held, ramped down at slide_end (C^4 smoothsteps)."""
+        ramp = self.force_ramp
+        up = _smoothstep_derivatives((t - self.approach_end) / ramp, ramp)
+        down = _smoothstep_derivatives((t - self.slide_end) / ramp, ramp)
         return self.desired_force * (up - down)
+
+    def desired_normal_force(self, t: float) -> float:
+        """f_d(t) (N)."""
+        return float(self.desired_force_derivatives(t)[0])
+
+    def feedforward_depth_derivatives(self, t: float) -> np.ndarray:
+        """f_d(t) / contact_stiffness and its derivatives 1..4 (m, m/s, ...): how far the
+        reference is pushed into the surface ahead of the loop's integral."""
+        if self.contact_stiffness == 0:
+            return np.zeros(5)
+        return self.desired_force_derivatives(t) / self.contact_stiffness
 
     @property
     def press_window(self) -> tuple[float, float]:
-        """(start, end) of press and slide: where the force is tracked."""
-        return self.approach_end, self.slide_end
+        """(start, end) of the press and slide at the full desired force (after the
+        ramp up, until the ramp down): where the force tracking is measured."""
+        return self.approach_end + self.force_ramp, self.slide_end
 
     def pose_trajectory(self) -> WaypointTrajectory:
         """The phases' end-effector pose reference (before the force loop's offset)."""

@@ -42,6 +42,7 @@ from drake_aerial.systems.joint_stops import JointStops
 from drake_aerial.systems.actuators import Actuators, first_order_lag
 from drake_aerial.systems.disturbance import DisturbanceSource
 from drake_aerial.systems.flatness_inverse import FlatnessInverse
+from drake_aerial.systems.force_loop import ForceLoop
 from drake_aerial.systems.input_mapping import InputMapping
 from drake_aerial.systems.lag_compensator import set_trim
 from drake_aerial.systems.locked_controller import LockedController
@@ -275,6 +276,21 @@ def add_observer(builder: DiagramBuilder, scenario: Scenario, controller_paramet
     return observer
 
 
+def add_force_loop(builder: DiagramBuilder, scenario: Scenario, n: int, y1,
+                   contact_force=None) -> ForceLoop:
+    """flat_output_trajectory's y1 -> force_loop (the scenario's force_task) -> what the
+    flatness inverse reads; ``contact_force`` the sensed force's output port (None: no
+    tool, a zero force)."""
+    loop = builder.AddNamedSystem("force_loop", ForceLoop(
+        config=scenario.force_task, n=n, control_period=scenario.controller.control_period))
+    builder.Connect(y1, loop.GetInputPort("y1_derivatives"))
+    if contact_force is None:
+        contact_force = builder.AddNamedSystem(
+            "no_contact_force", ConstantVectorSource(np.zeros(3))).get_output_port()
+    builder.Connect(contact_force, loop.GetInputPort("contact_force_W"))
+    return loop
+
+
 def logged_ports(*, state, command, actuation, source, diagnostics=None) -> dict:
     """{name: output port} of what the figures and metrics read: the plant state, the
     command and the applied input, the shape law's diagnostics (when the controller has
@@ -359,6 +375,7 @@ class ClosedLoop(ClosedLoopBase):
     inverse: FlatnessInverse
     scene_graph: object = None
     visualization: object = None  # drake_aerial.visualization.scene.Visualization or None
+    force_loop: object = None     # the ForceLoop of a force task, or None
 
     stops_diverged_runs: typing.ClassVar[bool] = True  # the shape controller does
     has_shape_law: typing.ClassVar[bool] = True
@@ -436,8 +453,11 @@ def build_diagram(scenario: Scenario, *, meshcat=None, trajectory=None,
     controller = builder.AddSystem(CascadeController(
         controller_parameters=controller_parameters, config=scenario.controller,
         initial_phi=phi0, compensated=compensated))
-    builder.Connect(source.GetOutputPort("y1_derivatives"),
-                    inverse.GetInputPort("y1_derivatives"))
+    y1, force_loop = source.GetOutputPort("y1_derivatives"), None
+    if scenario.force_task is not None:
+        force_loop = add_force_loop(builder, scenario, parameters.n, y1)
+        y1 = force_loop.GetOutputPort("y1_derivatives")
+    builder.Connect(y1, inverse.GetInputPort("y1_derivatives"))
     state = plant.get_state_output_port()
     builder.Connect(state, controller.GetInputPort("plant_state"))
     builder.Connect(inverse.GetOutputPort("y2_derivatives"),
@@ -471,6 +491,8 @@ def build_diagram(scenario: Scenario, *, meshcat=None, trajectory=None,
                           diagnostics=controller.GetOutputPort("shape_diagnostics"))
     if observer is not None:
         logged["wrench_estimate"] = observer.GetOutputPort("wrench_estimate")
+    if force_loop is not None:
+        logged["force_loop"] = force_loop.GetOutputPort("force_diagnostics")
     loggers = add_loggers(builder, logged, period)
     diagram = builder.Build()
     diagram.set_name(DIAGRAM_NAME)
@@ -479,4 +501,4 @@ def build_diagram(scenario: Scenario, *, meshcat=None, trajectory=None,
         controller_parameters=controller_parameters, inertia_factors=factors, plant=plant,
         source=source, inverse=inverse, controller=controller, actuation=actuation,
         loggers=loggers, initial_state=(q0, v0), trim=trim, scene_graph=scene_graph,
-        visualization=visualization)
+        visualization=visualization, force_loop=force_loop)

@@ -45,6 +45,9 @@ class ForceLoop(LeafSystem):
     tick) is held between ticks anyway. While delta and its derivatives are exactly zero
     (no force error yet) the output is the input, bit for bit.
 
+    delta is the filter's output plus the desired force's feed-forward f_d(t) / k_c
+    (``config.contact_stiffness``; C^4 with f_d, its derivatives in closed form).
+
     ``force_diagnostics`` = (f_d, the sensed normal force at the last tick, delta and its
     derivatives 1..4).
     """
@@ -98,7 +101,8 @@ class ForceLoop(LeafSystem):
 
     def _calc_delta(self, context) -> np.ndarray:
         state = context.get_discrete_state(self._state).get_value()
-        return self._filter.derivatives(self._advanced(context, state))
+        return (self._filter.derivatives(self._advanced(context, state))
+                + self._config.feedforward_depth_derivatives(context.get_time()))
 
     def _calc_y1(self, context, output) -> None:
         y1 = self._y1.Eval(context)
