@@ -22,6 +22,7 @@ from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from drake_aerial.control.compensation import CompensationConfig
 from drake_aerial.control.config import INFINITE_OK, ControllerConfig
+from drake_aerial.model.environment import EnvironmentConfig
 from drake_aerial.control.force_task import ForceTaskConfig
 from drake_aerial.model.joint_stops import JointStopConfig
 from drake_aerial.model.model_file import LoadedModel, ModelFile, load_model_file
@@ -102,6 +103,9 @@ class Scenario:
     # between the flat-output source and the flatness inverse. None (the default): no
     # force loop, the same diagram.
     force_task: typing.Optional[ForceTaskConfig] = None
+    # A world to touch: walls, pipes and a tool on the end effector with a wrist force
+    # sensor (drake_aerial/model/environment.py). Empty by default: nothing added.
+    environment: EnvironmentConfig = field(default_factory=EnvironmentConfig)
     # Errors of the controller's model (masses and inertias).
     uncertainty: UncertaintyConfig = field(default_factory=UncertaintyConfig)
     # Start of the window over which RMS and max errors are reported (s); the window
@@ -249,6 +253,7 @@ class Scenario:
                                 f"{self.disturbance.sample_interval!r} needs more than "
                                 f"{MAX_DISTURBANCE_SAMPLES:.0e} disturbance samples")
         self.uncertainty.validate(n)
+        self.environment.validate()
         self.plan_limits.validate(n)
         for name in ("initial_base_position", "initial_base_rpy",
                      "initial_base_angular_velocity"):

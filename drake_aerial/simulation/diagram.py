@@ -51,6 +51,7 @@ from drake_aerial.systems.rotors import (
 from drake_aerial.systems.shape_controller import ShapeController
 from drake_aerial.systems.trajectory_source import FlatOutputTrajectorySource
 from drake_aerial.systems.wrench_observer import WrenchObserver
+from drake_aerial.systems.wrist_sensor import ToolContactForce, ToolTip, WristSensor
 from drake_aerial.validation import BadInputError
 
 DIAGRAM_NAME = "aerial_manipulator_closed_loop"
@@ -276,6 +277,32 @@ def add_observer(builder: DiagramBuilder, scenario: Scenario, controller_paramet
     return observer
 
 
+def add_contact_outputs(builder: DiagramBuilder, scenario: Scenario, plant) -> dict:
+    """The tool's contact outputs, when the environment has a tool: the wrist sensor
+    (``wrist_sensor``: the force the environment exerts on the tool, in the world, as the
+    sensor at the weld reads it, filtered and noisy if configured), the same force from
+    MultibodyPlant's contact results (``contact_force``) and the tool tip's position
+    (``tool_tip``). Returns {"contact_force_W", "contact_force_true_W", "tool_tip_W":
+    output port}; {} without a tool."""
+    environment = scenario.environment
+    if environment.tool is None:
+        return {}
+    sensor = builder.AddNamedSystem("wrist_sensor", WristSensor(
+        plant=plant, config=environment.sensor, seed=scenario.random_seed,
+        duration=scenario.duration))
+    builder.Connect(plant.get_reaction_forces_output_port(),
+                    sensor.GetInputPort("reaction_forces"))
+    builder.Connect(plant.get_body_poses_output_port(), sensor.GetInputPort("body_poses"))
+    true_force = builder.AddNamedSystem("contact_force", ToolContactForce(plant))
+    builder.Connect(plant.get_contact_results_output_port(),
+                    true_force.GetInputPort("contact_results"))
+    tip = builder.AddNamedSystem("tool_tip", ToolTip(plant, environment.tool))
+    builder.Connect(plant.get_body_poses_output_port(), tip.GetInputPort("body_poses"))
+    return {"contact_force_W": sensor.GetOutputPort("contact_force_W"),
+            "contact_force_true_W": true_force.GetOutputPort("force_W"),
+            "tool_tip_W": tip.GetOutputPort("p_WTip")}
+
+
 def add_force_loop(builder: DiagramBuilder, scenario: Scenario, n: int, y1,
                    contact_force=None) -> ForceLoop:
     """flat_output_trajectory's y1 -> force_loop (the scenario's force_task) -> what the
@@ -376,6 +403,9 @@ class ClosedLoop(ClosedLoopBase):
     scene_graph: object = None
     visualization: object = None  # drake_aerial.visualization.scene.Visualization or None
     force_loop: object = None     # the ForceLoop of a force task, or None
+    #: {name: output port} of the contact with the environment (add_contact_outputs):
+    #: empty without a tool.
+    ports: dict = dataclasses.field(default_factory=dict)
 
     stops_diverged_runs: typing.ClassVar[bool] = True  # the shape controller does
     has_shape_law: typing.ClassVar[bool] = True
@@ -433,7 +463,9 @@ def build_diagram(scenario: Scenario, *, meshcat=None, trajectory=None,
     controller_parameters = parameters.scaled(factors)
     builder = DiagramBuilder()
     plant, scene_graph = add_plant_with_scene_graph(
-        builder, parameters, url=scenario.model_url(), model_file=scenario.loaded_model())
+        builder, parameters, url=scenario.model_url(), model_file=scenario.loaded_model(),
+        environment=scenario.environment)
+    contact_ports = add_contact_outputs(builder, scenario, plant)
     q0, v0 = initial_plant_state(scenario)
     plant.SetDefaultPositions(q0)
     trim = hover_trim(controller_parameters, q0)
@@ -455,7 +487,8 @@ def build_diagram(scenario: Scenario, *, meshcat=None, trajectory=None,
         initial_phi=phi0, compensated=compensated))
     y1, force_loop = source.GetOutputPort("y1_derivatives"), None
     if scenario.force_task is not None:
-        force_loop = add_force_loop(builder, scenario, parameters.n, y1)
+        force_loop = add_force_loop(builder, scenario, parameters.n, y1,
+                                    contact_ports.get("contact_force_W"))
         y1 = force_loop.GetOutputPort("y1_derivatives")
     builder.Connect(y1, inverse.GetInputPort("y1_derivatives"))
     state = plant.get_state_output_port()
@@ -483,7 +516,8 @@ def build_diagram(scenario: Scenario, *, meshcat=None, trajectory=None,
                                           pose_trajectory=pose_trajectory,
                                           duration=scenario.duration,
                                           end_effector_frame=(
-                                              scenario.model_names().end_effector_frame))
+                                              scenario.model_names().end_effector_frame),
+                                          contact=scenario.environment.enabled)
     # Loggers of everything the figures and metrics need.
     period = scenario.log_period
     logged = logged_ports(state=state, command=controller.GetOutputPort("u"),
@@ -493,6 +527,7 @@ def build_diagram(scenario: Scenario, *, meshcat=None, trajectory=None,
         logged["wrench_estimate"] = observer.GetOutputPort("wrench_estimate")
     if force_loop is not None:
         logged["force_loop"] = force_loop.GetOutputPort("force_diagnostics")
+    logged.update(contact_ports)
     loggers = add_loggers(builder, logged, period)
     diagram = builder.Build()
     diagram.set_name(DIAGRAM_NAME)
@@ -501,4 +536,4 @@ def build_diagram(scenario: Scenario, *, meshcat=None, trajectory=None,
         controller_parameters=controller_parameters, inertia_factors=factors, plant=plant,
         source=source, inverse=inverse, controller=controller, actuation=actuation,
         loggers=loggers, initial_state=(q0, v0), trim=trim, scene_graph=scene_graph,
-        visualization=visualization, force_loop=force_loop)
+        visualization=visualization, ports=contact_ports, force_loop=force_loop)
