@@ -221,7 +221,7 @@ class Scenario:
             raise BadInputError(f"joint_references has {len(self.joint_references)} entries; "
                                 f"{self.model_description()} needs n - 1 = {n - 1} (or one for all)")
         if self.force_task is not None:
-            self.force_task.validate(self.duration)
+            self.force_task.validate()
             if not self.controller.control_period > 0:
                 raise BadInputError("force_task needs controller.control_period > 0 (the "
                                     "force loop samples the force at the control tick)")

@@ -95,7 +95,7 @@ def _task(**kwargs):
                 retreat_end=4.0, force_ramp=0.5, desired_force=2.0, gain=0.05,
                 time_constant=0.04, slide=[1.0, 0.0, 0.0])
     base.update(kwargs)
-    return ForceTaskConfig(**base).validate(duration=10.0)
+    return ForceTaskConfig(**base).validate()
 
 
 def _p_block(log, n=2):
@@ -190,7 +190,8 @@ def test_without_a_force_error_the_loop_is_the_identity_bit_for_bit():
     (dict(force_ramp=2.0), "force_task.force_ramp"),
     (dict(gain=-1.0), "force_task.gain"),
     (dict(desired_force=float("nan")), "force_task.desired_force"),
-    (dict(retreat_end=20.0), "force_task.retreat_end"),
+    (dict(retreat_end=3.2), "force_task.force_ramp"),
+    (dict(slide_end=-1.0), "force_task.slide_end"),
     (dict(start_position=[1.0, 2.0]), "force_task.start_position"),
 ])
 def test_bad_force_tasks_are_one_line_errors_naming_the_field(change, message):
@@ -243,3 +244,52 @@ def test_paper_with_an_idle_force_loop_is_bit_identical():
     for name, (times, data) in plain.logs.items():
         assert np.array_equal(times, looped.logs[name][0]), name
         assert np.array_equal(data, looped.logs[name][1]), name
+
+
+def test_contact_losses_and_the_press_metrics_on_a_known_series():
+    from drake_aerial.simulation.force_outputs import contact_losses, force_metrics
+    config = _task()   # press window [1.5, 3.0] s at 2 N
+    t = np.arange(0.0, 4.0, 0.01)
+    desired = np.array([config.desired_normal_force(x) for x in t])
+    force = desired + 0.3 * np.where(np.arange(t.size) % 2, 1.0, -1.0)  # RMS 0.3 N
+    lost = (t > 2.0 - 1e-9) & (t < 2.2 - 1e-9)
+    force[lost] = 0.0
+    in_contact = force > config.contact_threshold
+    series = {"t": t, "normal_force": force, "normal_force_desired": desired,
+              "normal_force_sensed": force, "force_offset": np.zeros(t.size),
+              "tangential_error": np.tile([0.0, 0.003, -0.004], (t.size, 1)),
+              "in_contact": in_contact, "ee_attitude_error": np.full(t.size, 0.01)}
+    window = (t >= 1.5 - 1e-9) & (t <= 3.0 + 1e-9)
+    values = force_metrics(config, series)
+    expected_rms = np.sqrt(np.mean((force - desired)[window] ** 2))
+    assert values["normal_force_error_rms_n"] == pytest.approx(expected_rms, rel=1e-12)
+    assert values["samples"] == window.sum() == 151
+    assert values["contact_held_fraction"] == pytest.approx(1.0 - 20 / 151)
+    assert values["tangential_position_error_rms_m"] == pytest.approx(0.005)
+    assert values["attitude_error_rms_rad"] == pytest.approx(0.01)
+    assert values["contact_lost_at_s"] == pytest.approx([2.0])
+    assert values["contact_regained_at_s"] == pytest.approx([2.2])
+    # Out of contact before the window (approach) is no loss; a loss to the end is open.
+    assert contact_losses(t, t < 2.5, window) == [(pytest.approx(2.5), None)]
+    assert contact_losses(t, t > 1.0, window) == []
+
+
+def test_wall_push_without_perturbations_settles_at_the_desired_force():
+    """The closed loop on the wall: MultibodyPlant's contact force (not the loop's own
+    reading) reaches the desired 2 N, with the reference pushed by the loop."""
+    from drake_aerial.scenario import load_scenario
+    from drake_aerial.simulation.outputs import time_series
+    from drake_aerial.simulation.run import simulate
+    result = simulate(load_scenario(scenario_name="wall_push", scenario_text=(
+        "{duration: 5.5, disturbance: {enabled: false}, uncertainty: {enabled: false}}")))
+    series = time_series(result)
+    t, force = series["t"], series["normal_force"]
+    assert not result.diverged
+    assert np.all(force[t < 1.9] == 0.0)                  # the approach is free
+    settled = (t > 5.0) & (t < 5.5)
+    assert np.all(np.abs(force[settled] - 2.0) < 0.1)
+    assert np.all(series["in_contact"][(t > 3.5) & (t < 5.5)])
+    # The tool tip presses f / k_c into the 150 N/m probe: the end effector is beyond
+    # the contact position along -n by about that.
+    depth = series["p_WE"][settled, 0] - 1.39
+    assert np.mean(depth) == pytest.approx(2.0 / 150.0, rel=0.1)

@@ -83,7 +83,9 @@ class ForceTaskConfig:
     # force's feed-forward, C^4 as f_d); 0: no feed-forward.
     contact_stiffness: float = 0.0
 
-    def validate(self, duration: float) -> "ForceTaskConfig":
+    def validate(self) -> "ForceTaskConfig":
+        """Raises BadInputError naming the first bad field. The phases may run past the
+        run's end (a shorter run stops mid-task)."""
         check_fields(self, "force_task.")
         for name in ("normal", "start_position", "contact_position", "slide", "rpy"):
             if len(getattr(self, name)) != 3:
@@ -124,9 +126,6 @@ class ForceTaskConfig:
             raise BadInputError(f"force_task.force_ramp={self.force_ramp!r} must be shorter "
                                 f"than the retreat (retreat_end - slide_end = "
                                 f"{self.retreat_end - self.slide_end!r} s)")
-        if not self.retreat_end <= duration:
-            raise BadInputError(f"force_task.retreat_end={self.retreat_end!r} is after the "
-                                f"run's end (duration={duration!r})")
         return self
 
     def unit_normal(self) -> np.ndarray:

@@ -261,3 +261,108 @@ inspector:
     desired_acceleration_limit: 100.0
     lag_compensation_lead: 0.041
     lag_compensation_pole: 0.01
+
+# A force task (docs/design.md "Force tasks"): with the paper's perturbations (41 ms lag,
+# 1.5 ms delay, random disturbances, 20 % model error), the tool (a compliant probe: a
+# 3 cm sphere 5 cm ahead of the end effector, 150 N/m, light dissipation and friction)
+# comes to a wall (face at x = 1.47 m, outward normal -x), presses it with 2 N, slides
+# 20 cm along it and retreats. The arm is held straight along the normal (r2 = 0), so the
+# joint-torque disturbances have no lever on the normal force; the momentum observers
+# (paper_compensated, faster) stand in for the slow integrals, which would otherwise wind
+# up against the force loop. The normal force loop (systems/force_loop.py) offsets the
+# position reference along the normal; metrics over the press at the full force.
+wall_push:
+  controller:
+    kp: [36.0, 36.0, 36.0]
+    kv: [12.0, 12.0, 12.0]
+    ki: [0.0, 0.0, 0.0]
+    k_xi: 20.0
+    k_omega: 3.0
+    k_r: [2.0, 2.0]
+    k_rdot: [0.12, 0.08]
+    ki_r: [0.0, 0.0]
+    acceleration_limit: 8.0
+    desired_rate_limit: 10.0
+    desired_acceleration_limit: 100.0
+    lag_compensation_lead: 0.041
+    lag_compensation_pole: 0.01
+  compensation:
+    force_observer: true
+    torque_observer: true
+    time_constant: 0.02
+  joint_references: [{value: 0.0}]
+  initial_base_position: [0.9661, 0.0, 0.0]
+  initial_joints: [0.0, 0.0]
+  environment:
+    walls:
+      - {position: [1.52, 0.1, 0.0], size: [0.1, 1.0, 1.0], static_friction: 0.1,
+         dynamic_friction: 0.1}
+    tool: {radius: 0.03, offset: [0.05, 0.0, 0.0], stiffness: 150.0, dissipation: 2.0,
+           static_friction: 0.1, dynamic_friction: 0.1}
+  force_task:
+    normal: [-1.0, 0.0, 0.0]
+    desired_force: 2.0
+    force_ramp: 1.5
+    approach_end: 2.0
+    press_end: 4.0
+    slide_end: 8.0
+    retreat_end: 10.5
+    start_position: [1.35, 0.0, 0.0]
+    contact_position: [1.39, 0.0, 0.0]
+    slide: [0.0, 0.2, 0.0]
+    standoff: 0.1
+    gain: 0.04
+    time_constant: 0.03
+    contact_stiffness: 150.0
+  duration: 11.0
+  metrics_window_start: 3.0
+
+# Holding a probe on a vertical pipe (radius 5 cm, axis z, its surface at x = 1.47 m on
+# the robot's side) with 2 N for 4 s under the paper's random disturbances of the base
+# and joints, model error, lag and delay: the tool stays on the curved surface while the
+# base is pushed around (the same tool, gains and loop as wall_push).
+pipe_probe:
+  controller:
+    kp: [36.0, 36.0, 36.0]
+    kv: [12.0, 12.0, 12.0]
+    ki: [0.0, 0.0, 0.0]
+    k_xi: 20.0
+    k_omega: 3.0
+    k_r: [2.0, 2.0]
+    k_rdot: [0.12, 0.08]
+    ki_r: [0.0, 0.0]
+    acceleration_limit: 8.0
+    desired_rate_limit: 10.0
+    desired_acceleration_limit: 100.0
+    lag_compensation_lead: 0.041
+    lag_compensation_pole: 0.01
+  compensation:
+    force_observer: true
+    torque_observer: true
+    time_constant: 0.02
+  joint_references: [{value: 0.0}]
+  initial_base_position: [0.9661, 0.0, 0.0]
+  initial_joints: [0.0, 0.0]
+  environment:
+    pipes:
+      - {position: [1.52, 0.0, 0.0], radius: 0.05, length: 1.0, static_friction: 0.1,
+         dynamic_friction: 0.1}
+    tool: {radius: 0.03, offset: [0.05, 0.0, 0.0], stiffness: 150.0, dissipation: 2.0,
+           static_friction: 0.1, dynamic_friction: 0.1}
+  force_task:
+    normal: [-1.0, 0.0, 0.0]
+    desired_force: 2.0
+    force_ramp: 1.5
+    approach_end: 2.0
+    press_end: 4.0
+    slide_end: 8.0
+    retreat_end: 10.5
+    start_position: [1.35, 0.0, 0.0]
+    contact_position: [1.39, 0.0, 0.0]
+    slide: [0.0, 0.0, 0.0]
+    standoff: 0.1
+    gain: 0.04
+    time_constant: 0.03
+    contact_stiffness: 150.0
+  duration: 11.0
+  metrics_window_start: 3.0

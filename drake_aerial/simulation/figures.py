@@ -285,6 +285,35 @@ def _fig_ee_position(log: dict):
     return fig
 
 
+def _fig_force_task(log: dict):
+    """A force task: the normal force (contact results and wrist sensor) against the
+    desired one, the tangential end-effector position error and the loop's offset, and
+    the contact state; the press window shaded."""
+    t = np.asarray(log["t"], float)
+    start, end = np.asarray(log["press_window"], float)
+    fig, (ax_f, ax_p, ax_c) = _time_subplots(3, "Force task: normal force and contact")
+    ax_f.plot(t, log["normal_force"], label="contact results")
+    ax_f.plot(t, log["normal_force_sensed"], lw=0.8, alpha=0.7, label="wrist sensor")
+    ax_f.plot(t, log["normal_force_desired"], REF, color="k", label="desired")
+    ax_f.set_ylabel("normal force (N)")
+    tangential = np.asarray(log["tangential_error"], float)
+    ax_p.plot(t, 100.0 * np.linalg.norm(tangential, axis=1), color="tab:red",
+              label="|tangential EE error|")
+    ax_p.plot(t, 100.0 * np.asarray(log["force_offset"], float), REF, color="tab:green",
+              label="loop offset along -n")
+    ax_p.set_ylabel("cm")
+    ax_c.step(t, np.asarray(log["in_contact"], float), where="post", color="tab:purple",
+              label="in contact")
+    ax_c.set_ylim(-0.1, 1.1)
+    ax_c.set_yticks([0, 1])
+    ax_c.set_ylabel("contact")
+    for ax in (ax_f, ax_p, ax_c):
+        ax.axvspan(start, end, color="0.9", zorder=0)
+        legend_outside(ax)
+    fig.tight_layout(rect=NOTE_RECT)
+    return fig
+
+
 def _fig_ee_attitude_error(log: dict, delta: float = DEFAULT_DELTA, jumps=()):
     """Fig. 8: the end effector's attitude error (top), and the base's hybrid error
     |xi_e| of R0,d^T R0 (bottom) with pi + delta, where the jump fires, and the jumps
@@ -380,6 +409,8 @@ def write_figures(log: dict, out_dir: pathlib.Path, *, snapshot_window=(5.0, 6.0
     ]
     if "rotor_thrusts" in log:  # a rotor platform
         builders.append(("fig10_rotor_thrusts.png", _fig_rotor_thrusts))
+    if "normal_force" in log:  # a force task
+        builders.append(("fig11_force_task.png", _fig_force_task))
     plt = _pyplot()
     paths = []
     for name, build in builders:

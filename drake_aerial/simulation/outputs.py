@@ -16,6 +16,8 @@ from drake_aerial.control.shape import shape_velocity_map
 from drake_aerial.dynamics.decomposition import DynamicsDecomposition
 from drake_aerial.model.layouts import command_layout
 from drake_aerial.model.plant import StateLayout, make_plant
+from drake_aerial.simulation.force_outputs import (
+    force_metrics, force_series, force_summary_rows)
 from drake_aerial.simulation.run import SimulationResult
 
 
@@ -81,6 +83,8 @@ def time_series(result: SimulationResult) -> dict:
         "ee_position_error": np.linalg.norm(p_WE - p_WE_d, axis=1),
         "ee_attitude_error": attitude_error,
     })
+    if getattr(closed_loop, "force_loop", None) is not None:  # a force task
+        series.update(force_series(closed_loop.scenario.force_task, logs, series))
     return series
 
 
@@ -180,6 +184,8 @@ def metrics(result: SimulationResult, series: dict) -> dict:
     }
     if scenario.platform is not None:
         values["rotors"] = rotor_report(scenario.platform, series, window)
+    if scenario.force_task is not None and "normal_force" in series:
+        values["force_task"] = force_metrics(scenario.force_task, series)
     loaded = scenario.loaded_model()
     if loaded is not None:
         values["joint_limits"] = joint_limit_report(t, series["r"], loaded.joint_limits)
@@ -312,6 +318,9 @@ def summary_table(values: dict) -> str:
         rows.insert(-1, ("rotor thrusts", _rotor_text(report)))
     for row in values.get("joint_limits", []):
         rows.insert(-1, (f"joint {row['joint']} limits", _joint_limit_text(row)))
+    if "force_task" in values:
+        for row in force_summary_rows(values["force_task"]):
+            rows.insert(-1, row)
     width = max(len(name) for name, _ in rows)
     return "\n".join(f"  {name:<{width}}  {value}" for name, value in rows)
 
