@@ -318,9 +318,10 @@ wall_push:
   metrics_window_start: 3.0
 
 # Holding a probe on a vertical pipe (radius 5 cm, axis z, its surface at x = 1.47 m on
-# the robot's side) with 2 N for 4 s under the paper's random disturbances of the base
-# and joints, model error, lag and delay: the tool stays on the curved surface while the
-# base is pushed around (the same tool, gains and loop as wall_push).
+# the robot's side) with 2 N for 4 s while the base is disturbed 1.5 times as hard as in
+# the paper (random force up to 3 N and torque up to 0.3 N m per axis; the joints' 0.1
+# N m), with the paper's model error, lag and delay (the same tool, gains and loop as
+# wall_push).
 pipe_probe:
   controller:
     kp: [36.0, 36.0, 36.0]
@@ -364,5 +365,7 @@ pipe_probe:
     gain: 0.04
     time_constant: 0.03
     contact_stiffness: 150.0
+  disturbance:
+    amplitude: [3.0, 3.0, 3.0, 0.3, 0.3, 0.3, 0.1]
   duration: 11.0
   metrics_window_start: 3.0
