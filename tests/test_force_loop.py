@@ -293,3 +293,23 @@ def test_wall_push_without_perturbations_settles_at_the_desired_force():
     # the contact position along -n by about that.
     depth = series["p_WE"][settled, 0] - 1.39
     assert np.mean(depth) == pytest.approx(2.0 / 150.0, rel=0.1)
+
+
+def test_the_force_figure_draws_the_series_it_is_given():
+    from drake_aerial.simulation.figures import _fig_force_task, _pyplot
+    t = np.linspace(0.0, 4.0, 41)
+    log = {"t": t, "normal_force": np.sin(t), "normal_force_sensed": np.cos(t),
+           "normal_force_desired": np.full(t.size, 2.0), "force_offset": 0.01 * t,
+           "tangential_error": np.tile([0.0, 0.003, 0.004], (t.size, 1)),
+           "in_contact": t > 1.0, "press_window": np.array([1.5, 3.0])}
+    fig = _fig_force_task(log)
+    try:
+        force_axes, pose_axes, contact_axes = fig.axes[:3]
+        lines = force_axes.get_lines()
+        np.testing.assert_array_equal(lines[0].get_ydata(), np.sin(t))
+        np.testing.assert_array_equal(lines[2].get_ydata(), np.full(t.size, 2.0))
+        np.testing.assert_allclose(pose_axes.get_lines()[0].get_ydata(), 0.5)  # cm
+        np.testing.assert_allclose(pose_axes.get_lines()[1].get_ydata(), t)     # cm
+        np.testing.assert_array_equal(contact_axes.get_lines()[0].get_ydata(), t > 1.0)
+    finally:
+        _pyplot().close(fig)
