@@ -3,6 +3,7 @@ form of its step response, the ForceLoop block's reference derivatives against f
 differences of its simulated offset, and the identity without a force error."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -313,3 +314,26 @@ def test_the_force_figure_draws_the_series_it_is_given():
         np.testing.assert_array_equal(contact_axes.get_lines()[0].get_ydata(), t > 1.0)
     finally:
         _pyplot().close(fig)
+
+
+def test_sliding_off_the_walls_edge_is_a_loss_of_contact_with_its_time(tmp_path, capsys):
+    """A wall that ends 15 cm along the slide: the 3 cm tool leaves it when its centre
+    passes the edge by less than its radius; metrics.json and the summary say when."""
+    import json
+    from drake_aerial.cli import main
+    from drake_aerial.scenario import load_scenario
+    text = ("{duration: 7.0, environment: {walls: [{position: [1.52, 0.0, 0.0], "
+            "size: [0.1, 0.3, 1.0], static_friction: 0.1, dynamic_friction: 0.1}]}}")
+    assert main(["simulate", "--scenario_name", "wall_push", "--scenario_text", text,
+                 "--out", str(tmp_path / "edge")]) == 0
+    printed = capsys.readouterr().out
+    values = json.loads((tmp_path / "edge" / "metrics.json").read_text())["force_task"]
+    assert values["contact_lost"] and len(values["contact_lost_at_s"]) == 1
+    lost = values["contact_lost_at_s"][0]
+    assert values["contact_regained_at_s"] == [None]
+    task = load_scenario(scenario_name="wall_push").force_task
+    edge, radius = 0.15, 0.03
+    y = task.reference_position(lost)[1]
+    assert edge < y < edge + radius, (lost, y)
+    assert re.search(rf"contact lost\s+at {lost:.4g} s, not regained", printed)
+    assert values["contact_held_fraction"] < 1.0
