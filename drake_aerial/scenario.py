@@ -22,8 +22,8 @@ from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from drake_aerial.control.compensation import CompensationConfig
 from drake_aerial.control.config import INFINITE_OK, ControllerConfig
-from drake_aerial.model.environment import EnvironmentConfig
 from drake_aerial.control.force_task import ForceTaskConfig
+from drake_aerial.model.environment import EnvironmentConfig
 from drake_aerial.model.joint_stops import JointStopConfig
 from drake_aerial.model.model_file import LoadedModel, ModelFile, load_model_file
 from drake_aerial.model.parameters import SHIPPED_MODELS, AerialManipulatorParameters
@@ -225,6 +225,9 @@ class Scenario:
             if not self.controller.control_period > 0:
                 raise BadInputError("force_task needs controller.control_period > 0 (the "
                                     "force loop samples the force at the control tick)")
+            if self.force_task.desired_force > 0 and self.environment.tool is None:
+                raise BadInputError("force_task.desired_force > 0 needs environment.tool (the "
+                                    "wrist sensor that reads the contact force)")
         self.flat_output()  # the trajectory and the joint references, over the run
         if len(self.initial_joints) != n:
             raise BadInputError(f"initial_joints has {len(self.initial_joints)} entries; "

@@ -201,6 +201,18 @@ def test_bad_force_tasks_are_one_line_errors_naming_the_field(change, message):
     assert "\n" not in str(error.value)
 
 
+@pytest.mark.parametrize("text, message", [
+    ("{environment: {tool: null}}", "force_task.desired_force > 0 needs environment.tool"),
+    ("{controller: {control_period: 0.0}}", "force_task needs controller.control_period"),
+    ("{force_task: {slide: [0.1, 0.2, 0.0]}}", "force_task.slide"),
+])
+def test_a_scenario_with_a_bad_force_task_is_a_one_line_error(text, message):
+    from drake_aerial.scenario import load_scenario
+    with pytest.raises(BadInputError, match=message) as error:
+        load_scenario(scenario_name="wall_push", scenario_text=text)
+    assert "\n" not in str(error.value)
+
+
 def test_the_phases_pose_reference_and_force_profile():
     config = _task(start_position=[0.0, 0.0, 0.0], contact_position=[0.0, 0.3, -0.4],
                    standoff=0.1)
@@ -337,3 +349,19 @@ def test_sliding_off_the_walls_edge_is_a_loss_of_contact_with_its_time(tmp_path,
     assert edge < y < edge + radius, (lost, y)
     assert re.search(rf"contact lost\s+at {lost:.4g} s, not regained", printed)
     assert values["contact_held_fraction"] < 1.0
+
+
+def test_the_force_loop_sits_between_the_source_and_the_inverse():
+    from drake_aerial.scenario import load_scenario
+    from drake_aerial.simulation.diagram import build_diagram
+    closed_loop = build_diagram(load_scenario(scenario_name="wall_push"))
+    diagram = closed_loop.diagram
+    connections = {(system.get_name(), system.get_input_port(i).get_name()):
+                   (source.get_name(), source.get_output_port(j).get_name())
+                   for (system, i), (source, j) in diagram.connection_map().items()}
+    assert connections[("flatness_inverse", "y1_derivatives")] == (
+        "force_loop", "y1_derivatives")
+    assert connections[("force_loop", "y1_derivatives")] == (
+        "flat_output_trajectory", "y1_derivatives")
+    assert connections[("force_loop", "contact_force_W")] == (
+        "wrist_sensor", "contact_force_W")
