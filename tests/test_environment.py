@@ -4,15 +4,16 @@ sensor's meaning for a tool with mass in motion, a short closed-loop push, bad i
 
 import numpy as np
 import pytest
-from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.math import RollPitchYaw
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_aerial.cli import main
+from drake_aerial.experiments.sampling import draw_samples, load_sweep
 from drake_aerial.model.environment import (
-    EnvironmentConfig, ToolConfig, WallConfig, tool_tip_position)
+    EnvironmentConfig, PipeConfig, ToolConfig, WallConfig, tool_tip_position)
 from drake_aerial.model.parameters import SHIPPED_MODELS
 from drake_aerial.model.plant import add_plant_with_scene_graph, shipped_model_url
-from drake_aerial.scenario import load_scenario
+from drake_aerial.scenario import Scenario, load_named, load_scenario
 from drake_aerial.simulation.diagram import build_diagram
 from drake_aerial.simulation.run import simulate
 from drake_aerial.systems.wrist_sensor import ToolContactForce, WristReading
@@ -71,6 +72,11 @@ def test_static_balance_on_a_floor():
     q = _hanging_q(plant, context)
     plant.SetPositions(plant_context, q)
     tip = tool_tip_position(plant, plant_context, environment.tool)
+    # The tip hangs straight below the base, the arm's and the tool's length down; read
+    # from the plant's geometry without the ToolConfig, the same point.
+    length = sum(link.length for link in parameters.links) + TOOL_OFFSET + TOOL_RADIUS
+    np.testing.assert_allclose(tip, [0.0, 0.0, 1.0 - length], atol=1e-12)
+    np.testing.assert_allclose(tool_tip_position(plant, plant_context), tip, atol=1e-15)
     penetration = share / K_PAIR
     q[6] += -penetration - (tip[2] - 0.1)   # the floor's top face is at z = 0.1
     plant.SetPositions(plant_context, q)
@@ -132,6 +138,19 @@ def test_sensor_in_motion_reads_the_contact_force_less_the_tools_inertia(mass):
     w = tool.EvalSpatialVelocityInWorld(plant_context).rotational()
     a = A_WT.translational() + np.cross(A_WT.rotational(), p) + np.cross(w, np.cross(w, p))
     np.testing.assert_allclose(sensed, contact - mass * a, rtol=0, atol=1e-9)
+    # compensate_inertia adds m a back: the contact force, with the plant's own ports.
+    compensated = WristReading(plant, compensate_inertia=True)
+    compensated_context = compensated.CreateDefaultContext()
+    for name, port in (
+            ("reaction_forces", plant.get_reaction_forces_output_port()),
+            ("body_poses", plant.get_body_poses_output_port()),
+            ("body_spatial_velocities", plant.get_body_spatial_velocities_output_port()),
+            ("body_spatial_accelerations",
+             plant.get_body_spatial_accelerations_output_port())):
+        compensated.GetInputPort(name).FixValue(compensated_context, port.Eval(plant_context))
+    np.testing.assert_allclose(
+        compensated.GetOutputPort("force_W").Eval(compensated_context), contact, rtol=0,
+        atol=1e-9)
 
 
 def test_no_environment_adds_nothing():
@@ -211,3 +230,132 @@ def test_meshcat_draws_the_environment_and_the_contact_forces():
     assert meshcat.HasPath("/drake/visualizer/aerial_manipulator/tool")
     assert meshcat.HasPath("/drake/visualizer/wall_0_visual")
     assert meshcat.HasPath("/drake/contact_forces/point")  # drawn once in contact
+
+
+def test_the_walls_sweep_moves_walls_along_their_normals_and_scales_their_stiffness(
+        tmp_path):
+    text = ("{environment: {walls: [{position: [1.5, 0, 0], rpy: [0, 0, 0.5], stiffness: "
+            "3.0e4}, {position: [0, 0, -1], rpy: [0, 1.5707963267948966, 0]}]}}")
+    scenario = load_scenario(scenario_text=text)
+    sweep = load_sweep(sweep_name="walls_perturbed")
+    samples = draw_samples(scenario, sweep, 40)
+    offsets, factors = [], []
+    for sample in samples:
+        path = tmp_path / f"{sample.name}.yaml"
+        path.write_text(sample.scenario_yaml)
+        run = load_named(Scenario, "scenario", path, sample.name).validate()
+        for i, (wall, base) in enumerate(zip(run.environment.walls,
+                                             scenario.environment.walls)):
+            normal = RollPitchYaw(base.rpy).ToRotationMatrix().matrix()[:, 0]
+            offset = sample.parameters["wall_offsets_m"][i]
+            factor = sample.parameters["wall_stiffness_factors"][i]
+            np.testing.assert_allclose(wall.position, np.add(base.position, offset * normal),
+                                       atol=1e-15)
+            assert wall.stiffness == pytest.approx(base.stiffness * factor, rel=1e-15)
+            offsets.append(offset)
+            factors.append(factor)
+        assert run.trajectory == scenario.trajectory  # the controller's task: unchanged
+    assert max(np.abs(offsets)) <= 0.02 and max(np.abs(offsets)) > 0.015
+    assert 0.5 <= min(factors) < 0.6 and 1.4 < max(factors) <= 1.5
+    # Without walls (and in the other sweeps) nothing of the environment is drawn.
+    plain = draw_samples(load_scenario(), sweep, 2)
+    assert "wall_offsets_m" not in plain[0].parameters
+
+
+def test_sensor_noise_and_filter():
+    """Noise: the reading less the contact results is the seeded draw, sample by sample
+    (noise_samples, held per period). Filter: the reading obeys tau y' = u - y, checked
+    by the trapezoidal rule on the logged (1024 Hz) samples."""
+    from drake_aerial.systems.wrist_sensor import noise_samples
+    text = PUSH.replace("tool: {", "sensor: {noise_standard_deviation: 0.2}, tool: {")
+    scenario = load_scenario(scenario_name="paper", scenario_text=text)
+    result = simulate(scenario)
+    t, sensed = result.logs["contact_force_W"]
+    _, true = result.logs["contact_force_true_W"]
+    config = scenario.environment.sensor
+    draw = noise_samples(config, scenario.random_seed, scenario.duration)
+    index = np.floor(t / config.noise_sample_period + 1e-9).astype(int)
+    np.testing.assert_allclose(sensed - true, draw[index], rtol=0, atol=1e-9)
+    assert np.std(draw) == pytest.approx(0.2, rel=0.05)
+    tau = 0.02
+    text = PUSH.replace("tool: {", f"sensor: {{filter_time_constant: {tau}}}, tool: {{")
+    result = simulate(load_scenario(scenario_name="paper", scenario_text=text))
+    t, y = result.logs["contact_force_W"]
+    _, u = result.logs["contact_force_true_W"]
+    late = t > 1.1   # in contact: the force is smooth (no impact)
+    dt = np.diff(t[late])
+    y, u = y[late], u[late]
+    dy = np.diff(y, axis=0).ravel()
+    rhs = (0.5 * dt[:, None] * (u[1:] + u[:-1] - y[1:] - y[:-1])).ravel()
+    tau_fit = float(dy @ rhs / (dy @ dy))  # least squares of tau dy = rhs
+    assert tau_fit == pytest.approx(tau, rel=1e-3)
+    assert np.max(np.abs(y - u)) > 1e-3  # the filter is there
+
+
+def _set_tool_centre(plant, plant_context, q, target):
+    """Moves the base so that the tool's sphere centre is at ``target``."""
+    plant.SetPositions(plant_context, q)
+    centre = plant.GetBodyByName("tool").EvalPoseInWorld(plant_context) @ np.array(
+        [TOOL_OFFSET, 0.0, 0.0])
+    q = q.copy()
+    q[4:7] += np.asarray(target) - centre
+    plant.SetPositions(plant_context, q)
+
+
+def test_a_pipe_pushes_along_the_line_from_its_axis():
+    """The tool's sphere on a horizontal pipe (axis along world y: rpy roll pi/2), off
+    the top: the contact results give k_pair (r_pipe + r_tool - d) along the line from
+    the axis to the sphere's centre (d its distance), and the massless tool's reading
+    equals them."""
+    radius, depth, angle = 0.05, 3e-4, 0.4
+    environment = EnvironmentConfig(tool=_tool(mass=0.0), pipes=[PipeConfig(
+        position=[0.2, 0.0, 0.0], rpy=[np.pi / 2, 0.0, 0.0], radius=radius, length=1.0,
+        stiffness=K_FLOOR)])
+    _, diagram, plant, reading, true, context = _rig(environment)
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    normal = np.array([np.sin(angle), 0.0, np.cos(angle)])
+    centre = np.array([0.2, 0.1, 0.0]) + (radius + TOOL_RADIUS - depth) * normal
+    _set_tool_centre(plant, plant_context, _hanging_q(plant, context), centre)
+    plant.get_actuation_input_port().FixValue(plant_context, np.zeros(2))
+    contact = true.GetOutputPort("force_W").Eval(true.GetMyContextFromRoot(context))
+    sensed = reading.GetOutputPort("force_W").Eval(reading.GetMyContextFromRoot(context))
+    # k_pair depth ~ 3 N from coordinates O(1 m): ~1e4 * 1e-16 m of rounding.
+    np.testing.assert_allclose(contact, K_PAIR * depth * normal, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(sensed, contact, rtol=0, atol=1e-9)
+
+
+def test_hydroelastic_contact_reads_the_same_on_both_ports():
+    """Hydroelastic contact (a compliant tool on a rigid floor): the massless tool's
+    reading equals the contact results' surface force, which pushes up."""
+    tool = _tool(mass=0.0)
+    tool.hydroelastic_modulus = 1e6
+    environment = EnvironmentConfig(contact_model="hydroelastic", tool=tool, walls=[
+        WallConfig(position=[0.0, 0.0, 0.0], size=[1.0, 1.0, 0.2],
+                   hydroelastic_modulus=0.0)])
+    _, diagram, plant, reading, true, context = _rig(environment)
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    _set_tool_centre(plant, plant_context, _hanging_q(plant, context),
+                     [0.0, 0.0, 0.1 + TOOL_RADIUS - 1e-3])
+    plant.get_actuation_input_port().FixValue(plant_context, np.zeros(2))
+    results = plant.get_contact_results_output_port().Eval(plant_context)
+    assert results.num_hydroelastic_contacts() == 1
+    contact = true.GetOutputPort("force_W").Eval(true.GetMyContextFromRoot(context))
+    sensed = reading.GetOutputPort("force_W").Eval(reading.GetMyContextFromRoot(context))
+    assert contact[2] > 1.0 and abs(contact[0]) < 1e-6 * contact[2]
+    np.testing.assert_allclose(sensed, contact, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("compensate", [False, True])
+def test_closed_loop_tool_with_mass(compensate):
+    """A 50 g tool on the closed-loop push: the reading equals the contact results
+    throughout with compensate_inertia, and misses them by the tool's m a without."""
+    text = PUSH.replace("tool: {", f"sensor: {{compensate_inertia: {str(compensate).lower()}}}"
+                        ", tool: {mass: 0.05, ").replace("duration: 1.5", "duration: 1.2")
+    result = simulate(load_scenario(scenario_name="paper", scenario_text=text))
+    _, sensed = result.logs["contact_force_W"]
+    _, true = result.logs["contact_force_true_W"]
+    gap = np.max(np.abs(sensed - true))
+    if compensate:
+        assert gap < 1e-9
+    else:
+        assert gap > 1e-3

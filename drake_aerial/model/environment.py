@@ -87,7 +87,8 @@ class WallConfig(ContactProperties):
     # The box's centre in the world (m) and its attitude, roll-pitch-yaw (rad).
     position: list[float] = field(default_factory=lambda: [1.0, 0.0, 0.0])
     rpy: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
-    # Its sides along its own x, y, z (m).
+    # Its sides along its own x, y, z (m); its own x is the wall's normal (the side
+    # size[0] its thickness), along which sweeps move it.
     size: list[float] = field(default_factory=lambda: [0.1, 1.0, 1.0])
 
 
@@ -120,6 +121,10 @@ class WristSensorConfig:
     # scenario's seed and held for ``noise_sample_period`` (s); 0: none.
     noise_standard_deviation: float = 0.0
     noise_sample_period: float = 1.0 / 1024.0
+    # Add back the tool's inertia m a (a: its centre of mass's acceleration, as an ideal
+    # accelerometer on the tool would give it), so that a tool with mass reads the
+    # contact force in motion too; off: the reading is short by m a.
+    compensate_inertia: bool = False
 
     def validate(self) -> None:
         for key in ("filter_time_constant", "noise_standard_deviation"):
@@ -273,8 +278,17 @@ def tool_tip_in_tool_frame(tool: ToolConfig) -> np.ndarray:
     return np.asarray(tool.offset, float) + tool.radius * tool_axis(tool)
 
 
-def tool_tip_position(plant, context, tool: ToolConfig) -> np.ndarray:
+def tool_tip_position(plant, context, tool: ToolConfig | None = None) -> np.ndarray:
     """p_WTip (m): the tool tip (``tool_tip_in_tool_frame``) in the world at the plant
-    ``context``; ``tool`` is the environment's ToolConfig."""
-    X_WT = plant.GetBodyByName(TOOL_BODY).EvalPoseInWorld(context)
+    ``context``. ``tool`` is the environment's ToolConfig; without it the sphere is read
+    from the plant's tool geometry (the context must then be part of a diagram with the
+    plant's SceneGraph, as the closed loop's is)."""
+    body = plant.GetBodyByName(TOOL_BODY)
+    X_WT = body.EvalPoseInWorld(context)
+    if tool is None:
+        inspector = plant.get_geometry_query_input_port().Eval(context).inspector()
+        (geometry,) = plant.GetCollisionGeometriesForBody(body)
+        offset = inspector.GetPoseInFrame(geometry).translation()
+        tool = ToolConfig(radius=inspector.GetShape(geometry).radius(),
+                          offset=list(offset))
     return X_WT @ tool_tip_in_tool_frame(tool)
