@@ -123,6 +123,25 @@ def test_the_simulated_offset_is_the_step_response_along_the_normal():
         assert np.max(np.abs(tangential[k])) <= 8 * EPS * np.max(np.abs(p[k]))
 
 
+def test_the_integral_stops_at_max_offset_when_the_error_keeps_pushing():
+    config = _task(max_offset=0.02)
+    n_hat = config.unit_normal()
+    # A force pulling the tool off the surface: e_F = +1.5 N before the press, for ever.
+    diagram, loop, loggers = _loop_diagram(config, ConstantVectorSource(-1.5 * n_hat),
+                                           log_period=1.0 / 64.0)
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(1.5)
+    log = loggers["y1"].FindLog(simulator.get_context())
+    delta = -np.einsum("j,kjt->kt", n_hat, _p_block(log.data()))
+    # Unbounded it would be k_i e (t - 4 tau) = 0.1 m at 1.5 s; it stops within one
+    # tick's increment above the bound, and the lags (a positive impulse response) do not
+    # overshoot it.
+    step = config.gain * 1.5 * PERIOD
+    assert 0.02 <= delta[0, -1] <= 0.02 + step
+    assert np.all(delta[0] <= 0.02 + step)
+    assert abs(delta[1, -1]) < 1e-6   # at rest (the lags' tail, a = 27 time constants)
+
+
 def test_the_reference_derivatives_are_the_finite_differences_of_the_offset():
     # The feed-forward's ramp (C^4 too) inside the run; its ends on ticks.
     config = _task(approach_end=0.125, press_end=1.0, force_ramp=0.25,
@@ -349,6 +368,10 @@ def test_sliding_off_the_walls_edge_is_a_loss_of_contact_with_its_time(tmp_path,
     assert edge < y < edge + radius, (lost, y)
     assert re.search(rf"contact lost\s+at {lost:.4g} s, not regained", printed)
     assert values["contact_held_fraction"] < 1.0
+    # Out of contact the integral stops at max_offset: the offset is that plus the
+    # feed-forward f_d / k.
+    bound = task.max_offset + task.desired_force / task.contact_stiffness
+    assert values["force_offset_max_m"] <= bound + task.gain * task.desired_force * PERIOD
 
 
 def test_the_force_loop_sits_between_the_source_and_the_inverse():

@@ -76,6 +76,10 @@ class ForceTaskConfig:
     # and time constant (s) of each of the four lags.
     gain: float = 0.02
     time_constant: float = 0.03
+    # Bound of the integral's offset (m): at a tick where it is beyond and the force
+    # error pushes it further (contact lost), the error is held at 0 instead (conditional
+    # integration: delta stays C^4).
+    max_offset: float = 0.1
     # Normal force below which the tool counts as out of contact (N).
     contact_threshold: float = 0.05
     # The contact's stiffness as the loop takes it (N/m): the reference is pushed
@@ -101,7 +105,8 @@ class ForceTaskConfig:
         if not self.desired_force >= 0:
             raise BadInputError(f"force_task.desired_force={self.desired_force!r} must be "
                                 ">= 0")
-        for name in ("force_ramp", "gain", "time_constant", "contact_threshold"):
+        for name in ("force_ramp", "gain", "time_constant", "contact_threshold",
+                     "max_offset"):
             if not getattr(self, name) > 0:
                 raise BadInputError(f"force_task.{name}={getattr(self, name)!r} must be "
                                     "positive")

@@ -314,6 +314,7 @@ wall_push:
     gain: 0.04
     time_constant: 0.03
     contact_stiffness: 150.0
+    max_offset: 0.05
   duration: 11.0
   metrics_window_start: 3.0
 
@@ -365,6 +366,7 @@ pipe_probe:
     gain: 0.04
     time_constant: 0.03
     contact_stiffness: 150.0
+    max_offset: 0.05
   disturbance:
     amplitude: [3.0, 3.0, 3.0, 0.3, 0.3, 0.3, 0.1]
   duration: 11.0

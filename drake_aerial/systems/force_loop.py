@@ -43,7 +43,9 @@ class ForceLoop(LeafSystem):
     rather than continuous state, keeps that chain exact: the integrator's error would
     otherwise enter delta and its derivatives differently, and the force (sensed at the
     tick) is held between ticks anyway. While delta and its derivatives are exactly zero
-    (no force error yet) the output is the input, bit for bit.
+    (no force error yet) the output is the input, bit for bit. At a tick where the
+    integral is beyond ``config.max_offset`` and the error would drive it further (the
+    contact lost) the held error is 0: the offset stops growing, still C^4.
 
     delta is the filter's output plus the desired force's feed-forward f_d(t) / k_c
     (``config.contact_stiffness``; C^4 with f_d, its derivatives in closed form).
@@ -96,6 +98,9 @@ class ForceLoop(LeafSystem):
         z = self._advanced(context, state)
         t = context.get_time()
         e = self._config.desired_normal_force(t) - self.normal_force(context)
+        # Conditional integration: the integral (z[0]) is not driven beyond max_offset.
+        if abs(z[0]) >= self._config.max_offset and e * z[0] > 0:
+            e = 0.0
         updated = np.concatenate([z, [e, t]])
         discrete_state.get_mutable_vector(self._state).SetFromVector(updated)
 
