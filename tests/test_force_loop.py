@@ -143,9 +143,7 @@ def test_the_integral_stops_at_max_offset_when_the_error_keeps_pushing():
 
 
 def test_the_reference_derivatives_are_the_finite_differences_of_the_offset():
-    # The feed-forward's ramp (C^4 too) inside the run; its ends on ticks.
-    config = _task(approach_end=0.125, press_end=1.0, force_ramp=0.25,
-                   contact_stiffness=50.0)
+    config = _task()   # the filter alone (the feed-forward: the next test)
     n_hat = config.unit_normal()
     # A force that varies within and across ticks: e_F is sampled and held.
     force = Sine(amplitudes=1.2 * n_hat, frequencies=2 * math.pi * 3.0 * np.ones(3),
@@ -185,6 +183,29 @@ def test_the_reference_derivatives_are_the_finite_differences_of_the_offset():
             kink = np.abs(np.diff(delta[k], 2))[at_ticks - 1]
             smooth = np.abs(np.diff(delta[k], 2))[inside[1:-1] - 1]
             assert np.max(kink) < 1.5 * np.max(smooth)
+
+
+def test_the_feed_forward_adds_f_d_over_k_and_its_derivatives():
+    """With contact_stiffness, delta is the filter's plus f_d(t) / k with f_d's
+    derivatives 0..4 (checked by finite differences in the phases' test)."""
+    ramp = dict(approach_end=0.125, press_end=1.0, force_ramp=0.25)
+    runs = {}
+    for k in (0.0, 50.0):
+        config = _task(contact_stiffness=k, **ramp)
+        force = ConstantVectorSource(np.array([0.0, 0.3, -0.4]))   # <n, F> = 0.5 N
+        diagram, _, loggers = _loop_diagram(config, force, log_period=1.0 / 256.0)
+        simulator = Simulator(diagram)
+        simulator.AdvanceTo(0.5)
+        log = loggers["y1"].FindLog(simulator.get_context())
+        runs[k] = (log.sample_times(),
+                   -np.einsum("j,kjt->kt", config.unit_normal(), _p_block(log.data())))
+    t, with_ff = runs[50.0]
+    expected = np.array([config.desired_force_derivatives(x) for x in t]).T / 50.0
+    difference = with_ff - runs[0.0][1]
+    for k in range(ORDER):
+        scale = np.max(np.abs(expected[k]))
+        assert scale > 0
+        np.testing.assert_allclose(difference[k], expected[k], rtol=0, atol=1e-12 * scale)
 
 
 def test_without_a_force_error_the_loop_is_the_identity_bit_for_bit():
