@@ -118,6 +118,9 @@ def test_the_simulated_offset_is_the_step_response_along_the_normal():
     expected = loop.admittance.step_response(t, -1.5)
     np.testing.assert_allclose(delta[:2], expected, rtol=0, atol=1e-12)
     tangential = p - np.einsum("j,kt->kjt", n_hat, -delta)
+    diagnostics = loop.GetOutputPort("force_diagnostics").Eval(
+        loop.GetMyContextFromRoot(simulator.get_context()))
+    assert diagnostics[0] == 0.0 and diagnostics[1] == pytest.approx(1.5, rel=1e-15)
     # Nothing but rounding off the normal (per derivative order: their scales differ).
     for k in range(ORDER):
         assert np.max(np.abs(tangential[k])) <= 8 * EPS * np.max(np.abs(p[k]))

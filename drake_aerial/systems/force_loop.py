@@ -11,9 +11,9 @@ from drake_aerial.control.force_task import ForceTaskConfig
 from drake_aerial.planning.layouts import y1_layout
 from drake_aerial.systems.caching import object_value_producer
 
-#: The discrete state: the filter's state z, the held force error e_F and the time of the
-#: last tick.
-_Z, _E, _T = slice(0, ORDER), ORDER, ORDER + 1
+#: The discrete state: the filter's state z, the held force error e_F, the time of the
+#: last tick and the normal force sensed there.
+_Z, _E, _T, _SENSED = slice(0, ORDER), ORDER, ORDER + 1, ORDER + 2
 #: force_diagnostics: f_d, the sensed normal force <n, F> at the last tick, delta 0..4.
 DIAGNOSTICS_SIZE = 2 + ORDER
 
@@ -68,7 +68,7 @@ class ForceLoop(LeafSystem):
         size = self._layout.size
         self._y1 = self.DeclareVectorInputPort("y1_derivatives", size)
         self._force = self.DeclareVectorInputPort("contact_force_W", 3)
-        self._state = self.DeclareDiscreteState(ORDER + 2)
+        self._state = self.DeclareDiscreteState(ORDER + 3)
         self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._tick)
         self._delta = self.DeclareCacheEntry(
             description="delta_derivatives",
@@ -97,11 +97,12 @@ class ForceLoop(LeafSystem):
         state = context.get_discrete_state(self._state).get_value()
         z = self._advanced(context, state)
         t = context.get_time()
-        e = self._config.desired_normal_force(t) - self.normal_force(context)
+        sensed = self.normal_force(context)
+        e = self._config.desired_normal_force(t) - sensed
         # Conditional integration: the integral (z[0]) is not driven beyond max_offset.
         if abs(z[0]) >= self._config.max_offset and e * z[0] > 0:
             e = 0.0
-        updated = np.concatenate([z, [e, t]])
+        updated = np.concatenate([z, [e, t, sensed]])
         discrete_state.get_mutable_vector(self._state).SetFromVector(updated)
 
     def _calc_delta(self, context) -> np.ndarray:
@@ -123,5 +124,5 @@ class ForceLoop(LeafSystem):
     def _calc_diagnostics(self, context, output) -> None:
         state = context.get_discrete_state(self._state).get_value()
         desired = self._config.desired_normal_force(context.get_time())
-        sensed = self._config.desired_normal_force(state[_T]) - state[_E]
-        output.SetFromVector(np.concatenate([[desired, sensed], self._delta.Eval(context)]))
+        output.SetFromVector(np.concatenate([[desired, state[_SENSED]],
+                                             self._delta.Eval(context)]))
