@@ -412,3 +412,21 @@ def test_the_force_loop_sits_between_the_source_and_the_inverse():
         "flat_output_trajectory", "y1_derivatives")
     assert connections[("force_loop", "contact_force_W")] == (
         "wrist_sensor", "contact_force_W")
+
+
+@pytest.mark.skipif(__import__("os").environ.get("DRAKE_AERIAL_SLOW_TESTS") != "1",
+                    reason="11 s runs: set DRAKE_AERIAL_SLOW_TESTS=1")
+@pytest.mark.parametrize("seed", [0, 3])
+def test_wall_push_meets_its_targets_under_the_papers_perturbations(seed):
+    from drake_aerial.scenario import load_scenario
+    from drake_aerial.simulation.outputs import metrics, time_series
+    from drake_aerial.simulation.run import simulate
+    result = simulate(load_scenario(scenario_name="wall_push",
+                                    scenario_text="{random_seed: %d}" % seed))
+    values = metrics(result, time_series(result))
+    task = values["force_task"]
+    assert not values["diverged"]
+    assert task["normal_force_error_rms_n"] <= 0.3
+    assert task["contact_held_fraction"] >= 0.99
+    assert task["tangential_position_error_rms_m"] <= 0.01
+    assert task["attitude_error_rms_rad"] <= math.radians(2.0)
