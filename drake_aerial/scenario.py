@@ -22,6 +22,7 @@ from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from drake_aerial.control.compensation import CompensationConfig
 from drake_aerial.control.config import INFINITE_OK, ControllerConfig
+from drake_aerial.control.force_task import ForceTaskConfig
 from drake_aerial.model.environment import EnvironmentConfig
 from drake_aerial.model.joint_stops import JointStopConfig
 from drake_aerial.model.model_file import LoadedModel, ModelFile, load_model_file
@@ -96,6 +97,12 @@ class Scenario:
     # Spring-damper stops at the model file's joint limits (drake_aerial/model/
     # joint_stops.py): off by default, when the limits are only reported.
     joint_stops: JointStopConfig = field(default_factory=JointStopConfig)
+    # A force task on a surface (drake_aerial/control/force_task.py): the phases approach,
+    # press, slide, retreat (their pose reference replaces `trajectory` unless
+    # pose_from_phases is false) and the normal force loop (systems/force_loop.py)
+    # between the flat-output source and the flatness inverse. None (the default): no
+    # force loop, the same diagram.
+    force_task: typing.Optional[ForceTaskConfig] = None
     # A world to touch: walls, pipes and a tool on the end effector with a wrist force
     # sensor (drake_aerial/model/environment.py). Empty by default: nothing added.
     environment: EnvironmentConfig = field(default_factory=EnvironmentConfig)
@@ -186,8 +193,12 @@ class Scenario:
         scenario's own, or the given ones (any Drake pose trajectory, e.g. a PiecewisePose,
         and JointReference or Drake Trajectory references)."""
         n = self.parameters().n
+        if trajectory is None:
+            trajectory = self.trajectory
+            if self.force_task is not None and self.force_task.pose_from_phases:
+                trajectory = self.force_task.pose_trajectory()
         return checked_flat_output(
-            self.trajectory if trajectory is None else trajectory,
+            trajectory,
             self.joint_reference_list(n) if joint_references is None else joint_references,
             n - 1, self.duration)
 
@@ -209,6 +220,14 @@ class Scenario:
         if len(self.joint_references) not in (n - 1, 1):
             raise BadInputError(f"joint_references has {len(self.joint_references)} entries; "
                                 f"{self.model_description()} needs n - 1 = {n - 1} (or one for all)")
+        if self.force_task is not None:
+            self.force_task.validate()
+            if not self.controller.control_period > 0:
+                raise BadInputError("force_task needs controller.control_period > 0 (the "
+                                    "force loop samples the force at the control tick)")
+            if self.force_task.desired_force > 0 and self.environment.tool is None:
+                raise BadInputError("force_task.desired_force > 0 needs environment.tool (the "
+                                    "wrist sensor that reads the contact force)")
         self.flat_output()  # the trajectory and the joint references, over the run
         if len(self.initial_joints) != n:
             raise BadInputError(f"initial_joints has {len(self.initial_joints)} entries; "
