@@ -102,3 +102,14 @@ def poly_jet(coefficients, t0, order):
 
 def poly_value(coefficients, t):
     return sum(a * t**j for j, a in enumerate(np.asarray(coefficients, dtype=float)))
+
+
+def assert_bad_input(capsys, main, argv, message, out) -> None:
+    """The CLI ``main(argv)`` exits 2 with one line on stderr holding ``message``, no
+    traceback, and writes nothing at ``out``."""
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1, captured.err
+    assert message in lines[0] and "Traceback" not in captured.err, lines[0]
+    assert not out.exists()

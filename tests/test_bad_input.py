@@ -10,6 +10,7 @@ from drake_aerial.cli import main
 from drake_aerial.scenario import Scenario, load_scenario
 from drake_aerial.simulation.diagram import build_diagram
 from drake_aerial.simulation.run import simulate
+from helpers import assert_bad_input
 
 DROP = ("{trajectory: !WaypointTrajectory {times: [0, 1], positions: [[0.35, 0, 0], "
         "[0.35, 0, -3]], rpy: [[0, 0, 0], [0, 0, 0]]}, initial_base_position: [0, 0, 0], "
@@ -74,19 +75,11 @@ SCENARIO_TEXT = [
 ]
 
 
-def _fails(capsys, argv, message, out):
-    assert main(argv) == 2
-    captured = capsys.readouterr()
-    lines = captured.err.strip().splitlines()
-    assert len(lines) == 1, captured.err
-    assert message in lines[0] and "Traceback" not in captured.err, lines[0]
-    assert not out.exists()
-
-
 @pytest.mark.parametrize("text, message", SCENARIO_TEXT)
 def test_bad_scenario_field_in_simulate(tmp_path, capsys, text, message):
     out = tmp_path / "out"
-    _fails(capsys, ["simulate", "--out", str(out), "--scenario_text", text], message, out)
+    assert_bad_input(capsys, main, ["simulate", "--out", str(out), "--scenario_text", text],
+                     message, out)
 
 
 @pytest.mark.parametrize("command", ["plan", "diagram", "sweep"])
@@ -97,7 +90,8 @@ def test_bad_scenario_field_in_simulate(tmp_path, capsys, text, message):
 ])
 def test_bad_scenario_field_in_other_commands(tmp_path, capsys, command, text, message):
     out = tmp_path / "out"
-    _fails(capsys, [command, "--out", str(out), "--scenario_text", text], message, out)
+    assert_bad_input(capsys, main, [command, "--out", str(out), "--scenario_text", text],
+                     message, out)
 
 
 @pytest.mark.parametrize("argv, message", [
@@ -114,7 +108,7 @@ def test_bad_scenario_field_in_other_commands(tmp_path, capsys, command, text, m
 ])
 def test_bad_flags(tmp_path, capsys, argv, message):
     out = tmp_path / "out"
-    _fails(capsys, argv + ["--out", str(out)], message, out)
+    assert_bad_input(capsys, main, argv + ["--out", str(out)], message, out)
 
 
 @pytest.mark.parametrize("command", ["simulate", "plan", "diagram", "sweep"])

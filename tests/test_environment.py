@@ -17,6 +17,7 @@ from drake_aerial.scenario import Scenario, load_named, load_scenario
 from drake_aerial.simulation.diagram import build_diagram
 from drake_aerial.simulation.run import simulate
 from drake_aerial.systems.wrist_sensor import ToolContactForce, WristReading
+from helpers import assert_bad_input
 
 K_TOOL, K_FLOOR = 3.0e4, 1.0e4          # N/m; the pair's: in series
 K_PAIR = K_TOOL * K_FLOOR / (K_TOOL + K_FLOOR)
@@ -210,12 +211,8 @@ def test_closed_loop_push_on_a_wall():
 ])
 def test_bad_environment(tmp_path, capsys, text, message):
     out = tmp_path / "out"
-    assert main(["simulate", "--out", str(out), "--scenario_text", text]) == 2
-    captured = capsys.readouterr()
-    lines = captured.err.strip().splitlines()
-    assert len(lines) == 1, captured.err
-    assert message in lines[0] and "Traceback" not in captured.err, lines[0]
-    assert not out.exists()
+    assert_bad_input(capsys, main, ["simulate", "--out", str(out), "--scenario_text", text],
+                     message, out)
 
 
 def test_meshcat_draws_the_environment_and_the_contact_forces():

@@ -19,7 +19,7 @@ from drake_aerial.simulation.outputs import metrics, time_series
 from drake_aerial.simulation.run import simulate
 from drake_aerial.systems.input_mapping import InputMapping
 from drake_aerial.systems.rotors import RotorInputMapping, make_allocator
-from helpers import random_rotation
+from helpers import assert_bad_input, random_rotation
 
 EPS = np.finfo(float).eps
 
@@ -384,12 +384,8 @@ BAD_PLATFORMS = [
 @pytest.mark.parametrize("text, message", BAD_PLATFORMS)
 def test_bad_platform_fields_are_one_line_errors(tmp_path, capsys, text, message):
     out = tmp_path / "out"
-    assert main(["simulate", "--out", str(out), "--scenario_text", text]) == 2
-    captured = capsys.readouterr()
-    lines = captured.err.strip().splitlines()
-    assert len(lines) == 1, captured.err
-    assert message in lines[0] and "Traceback" not in captured.err, lines[0]
-    assert not out.exists()
+    assert_bad_input(capsys, main, ["simulate", "--out", str(out), "--scenario_text", text],
+                     message, out)
 
 
 def test_the_hexarotor_helper_is_the_shipped_layout():
