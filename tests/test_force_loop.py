@@ -12,7 +12,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import (
     ConstantVectorSource, LinearSystem, LogVectorOutput, Sine)
 
-from drake_aerial.control.force_admittance import LAGS, ORDER, ForceAdmittance, expm
+from drake_aerial.control.force_admittance import LAGS, ORDER, ForceAdmittance
 from drake_aerial.control.force_task import ForceTaskConfig
 from drake_aerial.planning.layouts import y1_layout
 from drake_aerial.planning.trajectories import ScrewTrajectory, JointReference
@@ -30,17 +30,11 @@ def test_the_transition_is_drakes_exact_zero_order_hold():
     for dt in (PERIOD, 0.37 * PERIOD, 0.2):
         drake = DiscreteTimeApproximation(system, dt)
         Phi, Gamma = f.transition(dt)
-        # exp(A dt) has entries <= 1; a few ulps per squaring.
+        # Entries <= 1: the closed form's sums of <= 5 terms, Drake's Pade approximant a
+        # few ulps per squaring (||A dt|| <= 2 dt / tau needs at most 5 at dt = 0.2 s).
         np.testing.assert_allclose(Phi, drake.A(), rtol=0, atol=1e-13)
         np.testing.assert_allclose(Gamma, drake.B().ravel(), rtol=0,
                                    atol=1e-13 * f.gain * max(dt, 1.0))
-
-
-def test_expm_of_a_rotation_generator_is_the_rotation():
-    angle = 7.3   # several squarings
-    M = np.array([[0.0, -angle], [angle, 0.0]])
-    np.testing.assert_allclose(expm(M), [[math.cos(angle), -math.sin(angle)],
-                                         [math.sin(angle), math.cos(angle)]], atol=1e-14)
 
 
 def test_the_step_response_is_the_closed_form_and_the_rate_gain_is_k_i():

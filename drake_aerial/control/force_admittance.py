@@ -15,9 +15,10 @@ delta^(k) = c A^k z (k = 0..4, c A^k B = 0 below the relative degree).
 
 The force error is sampled and held at the control tick (the force is sensed there), so
 between ticks the filter is an autonomous linear ODE with a constant input and its exact
-solution is the zero-order-hold transition z(t_k + dt) = Phi(dt) z_k + Gamma(dt) e_k,
-from one matrix exponential: the state at every tick, and the output at any time between,
-are the exact samples of one C^4 function of time, with no integration error.
+solution is the zero-order-hold transition z(t_k + dt) = Phi(dt) z_k + Gamma(dt) e_k, in
+closed form (the cascade's exponential: Poisson weights of x = dt / tau, see
+`ForceAdmittance.transition`): the state at every tick, and the output at any time
+between, are the exact samples of one C^4 function of time, with no integration error.
 """
 
 import math
@@ -28,24 +29,6 @@ import numpy as np
 LAGS = 4
 #: The filter's order (its state size): the integrator and the lags.
 ORDER = LAGS + 1
-
-
-def expm(M: np.ndarray) -> np.ndarray:
-    """exp(M) of a small square matrix: scaling and squaring of the degree-18 Taylor
-    series (the scaled matrix has norm <= 1/2, so the truncation error is below 1e-21 of
-    it; the squarings lose at most a few ulps per doubling of the norm)."""
-    M = np.asarray(M, dtype=float)
-    norm = float(np.max(np.sum(np.abs(M), axis=1))) if M.size else 0.0
-    squarings = max(0, int(math.ceil(math.log2(norm / 0.5)))) if norm > 0.5 else 0
-    X = M / 2.0**squarings
-    result = np.eye(M.shape[0])
-    term = np.eye(M.shape[0])
-    for k in range(1, 19):
-        term = term @ X / k
-        result = result + term
-    for _ in range(squarings):
-        result = result @ result
-    return result
 
 
 class ForceAdmittance:
@@ -80,13 +63,29 @@ class ForceAdmittance:
 
     def transition(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """(Phi, Gamma) with z(t + dt) = Phi z(t) + Gamma e for an input e held over
-        [t, t + dt]: exp([[A, B], [0, 0]] dt). Cached per dt (the tick's is reused)."""
+        [t, t + dt] (exp([[A, B], [0, 0]] dt)), in closed form with x = dt / tau and the
+        Poisson weights p_m = exp(-x) x^m / m!:
+
+            z0 gains k_i e dt;
+            lag j from lag i <= j: p_(j-i) (the free cascade);
+            lag j from z0: the Erlang-j distribution 1 - sum_{m<j} p_m (a step through j lags);
+            lag j from e: k_i (dt - j tau + tau sum_{m<j} (j - m) p_m) (a ramp through j lags).
+
+        Cached per dt (the tick's is reused)."""
         found = self._transitions.get(dt)
         if found is None:
-            M = np.zeros((ORDER + 1, ORDER + 1))
-            M[:ORDER, :ORDER], M[:ORDER, ORDER] = self.A * dt, self.B * dt
-            E = expm(M)
-            found = (E[:ORDER, :ORDER].copy(), E[:ORDER, ORDER].copy())
+            tau = self.time_constant
+            x = dt / tau
+            poisson = [math.exp(-x) * x**m / math.factorial(m) for m in range(ORDER)]
+            Phi, Gamma = np.zeros((ORDER, ORDER)), np.zeros(ORDER)
+            Phi[0, 0], Gamma[0] = 1.0, self.gain * dt
+            for j in range(1, ORDER):
+                Phi[j, 0] = 1.0 - sum(poisson[:j])
+                for i in range(1, j + 1):
+                    Phi[j, i] = poisson[j - i]
+                Gamma[j] = self.gain * (dt - j * tau + tau * sum(
+                    (j - m) * poisson[m] for m in range(j)))
+            found = (Phi, Gamma)
             if len(self._transitions) < 64:
                 self._transitions[dt] = found
         return found
@@ -121,4 +120,4 @@ def normal_offset_derivatives(derivatives: np.ndarray, normal: np.ndarray) -> np
     return -np.outer(derivatives, normal)
 
 
-__all__ = ["LAGS", "ORDER", "ForceAdmittance", "expm", "normal_offset_derivatives"]
+__all__ = ["LAGS", "ORDER", "ForceAdmittance", "normal_offset_derivatives"]
