@@ -228,6 +228,8 @@ class Scenario:
             if self.force_task.desired_force > 0 and self.environment.tool is None:
                 raise BadInputError("force_task.desired_force > 0 needs environment.tool (the "
                                     "wrist sensor that reads the contact force)")
+            if self.force_task.force_source == "observer":
+                self._validate_observer_force_source()
         self.flat_output()  # the trajectory and the joint references, over the run
         if len(self.initial_joints) != n:
             raise BadInputError(f"initial_joints has {len(self.initial_joints)} entries; "
@@ -265,6 +267,25 @@ class Scenario:
                 raise BadInputError(f"{name}={getattr(self, name)!r} must be a 3-vector")
         return self
 
+
+    def _validate_observer_force_source(self) -> None:
+        """force_task.force_source = observer: the wrench_observer must be possible and
+        its estimate must be able to hold the desired force."""
+        task, compensation = self.force_task, self.compensation
+        if self.platform is not None:
+            raise BadInputError("force_task.force_source=observer needs the ideal wrench (no "
+                                "platform): the wrench observer runs on the controller's "
+                                "model of the applied (F0, tau0)")
+        period = self.controller.control_period
+        if not compensation.time_constant >= 4 * period:
+            raise BadInputError(f"force_task.force_source=observer: compensation."
+                                f"time_constant={compensation.time_constant!r} must be >= 4 "
+                                f"control periods ({4 * period!r} s)")
+        if not compensation.force_limit > task.desired_force:
+            raise BadInputError(f"force_task.force_source=observer: compensation.force_limit="
+                                f"{compensation.force_limit!r} must exceed force_task."
+                                f"desired_force={task.desired_force!r} (the estimate is "
+                                "clamped there)")
 
     def _check_sizes(self) -> None:
         """The bounds of drake_aerial.bounds on what the scenario's sizes cost."""

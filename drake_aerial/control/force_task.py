@@ -30,6 +30,9 @@ from drake_aerial.planning.trajectories import WaypointTrajectory
 from drake_aerial.validation import BadInputError, check_fields
 
 
+#: What the force loop can read as the contact force (ForceTaskConfig.force_source).
+FORCE_SOURCES = ("sensor", "observer")
+
 #: The C^4 smoothstep s(x) on [0, 1]: s(0) = 0, s(1) = 1, derivatives 1..4 zero at both.
 _SMOOTHSTEP = np.polynomial.Polynomial([0, 0, 0, 0, 0, 126, -420, 540, -315, 70])
 _SMOOTHSTEP_DERIVATIVES = [_SMOOTHSTEP.deriv(k) for k in range(5)]
@@ -86,6 +89,12 @@ class ForceTaskConfig:
     # f_d(t) / contact_stiffness into the surface ahead of the integral (the desired
     # force's feed-forward, C^4 as f_d); 0: no feed-forward.
     contact_stiffness: float = 0.0
+    # What the loop reads as the force of the environment on the tool: "sensor" the wrist
+    # sensor (environment.sensor), "observer" the momentum observer's estimate of the
+    # external force on the COM (block wrench_observer, compensation.time_constant and
+    # force_limit), which also holds every external force the controller's model does
+    # not explain (the disturbance, the model's mass error): no sensor at the wrist.
+    force_source: str = "sensor"
 
     def validate(self) -> "ForceTaskConfig":
         """Raises BadInputError naming the first bad field. The phases may run past the
@@ -113,6 +122,9 @@ class ForceTaskConfig:
         if not self.contact_stiffness >= 0:
             raise BadInputError(f"force_task.contact_stiffness={self.contact_stiffness!r} "
                                 "must be >= 0 (0: no feed-forward)")
+        if self.force_source not in FORCE_SOURCES:
+            raise BadInputError(f"force_task.force_source={self.force_source!r} must be one "
+                                f"of {', '.join(FORCE_SOURCES)}")
         if not self.standoff >= 0:
             raise BadInputError(f"force_task.standoff={self.standoff!r} must be >= 0")
         times = [("approach_end", self.approach_end), ("press_end", self.press_end),
@@ -181,4 +193,4 @@ class ForceTaskConfig:
         return np.asarray(p.value, float)
 
 
-__all__ = ["ForceTaskConfig"]
+__all__ = ["FORCE_SOURCES", "ForceTaskConfig"]

@@ -27,6 +27,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import (
     ConstantVectorSource, Demultiplexer, LogVectorOutput, MatrixGain, Multiplexer)
 
+from drake_aerial.control.compensation import estimate_size
 from drake_aerial.dynamics.decomposition import DynamicsDecomposition
 from drake_aerial.model.layouts import command_layout, disturbance_layout
 from drake_aerial.model.parameters import AerialManipulatorParameters
@@ -286,7 +287,9 @@ def delay_input(chain, command):
 
 def add_observer(builder: DiagramBuilder, scenario: Scenario, controller_parameters,
                  controller, state, trim: np.ndarray) -> WrenchObserver:
-    """command -> actuator_model -> wrench_observer (with the plant state) -> the laws.
+    """command -> actuator_model -> wrench_observer (with the plant state) -> the laws
+    (when ``scenario.compensation.enabled``; otherwise the estimate is only read, by the
+    force loop of a force task with ``force_source: observer``).
 
     The observer's applied input is the command through the controller's model of the
     compensator, delay and lag (nominal values), not the actuators' own output: the
@@ -302,9 +305,20 @@ def add_observer(builder: DiagramBuilder, scenario: Scenario, controller_paramet
     builder.Connect(controller.GetOutputPort("u"), model.GetInputPort("command"))
     builder.Connect(model.GetOutputPort("applied"), observer.GetInputPort("applied"))
     builder.Connect(state, observer.GetInputPort("plant_state"))
-    builder.Connect(observer.GetOutputPort("wrench_estimate"),
-                    controller.GetInputPort("wrench_estimate"))
+    if scenario.compensation.enabled:
+        builder.Connect(observer.GetOutputPort("wrench_estimate"),
+                        controller.GetInputPort("wrench_estimate"))
     return observer
+
+
+def connect_observer_force(builder: DiagramBuilder, observer: WrenchObserver,
+                           loop: ForceLoop, n: int) -> None:
+    """wrench_estimate's f_hat (world frame, its first three entries) -> the force
+    loop's contact_force_W, through ``observer_force`` (a Demultiplexer)."""
+    size = estimate_size(n)
+    split = builder.AddNamedSystem("observer_force", Demultiplexer([3, size - 3]))
+    builder.Connect(observer.GetOutputPort("wrench_estimate"), split.get_input_port())
+    builder.Connect(split.get_output_port(0), loop.GetInputPort("contact_force_W"))
 
 
 def add_contact_outputs(builder: DiagramBuilder, scenario: Scenario, plant) -> dict:
@@ -342,10 +356,13 @@ def add_force_loop(builder: DiagramBuilder, scenario: Scenario, n: int, y1,
                    contact_force=None) -> ForceLoop:
     """flat_output_trajectory's y1 -> force_loop (the scenario's force_task) -> what the
     flatness inverse reads; ``contact_force`` the sensed force's output port (None: no
-    tool, a zero force)."""
+    tool, a zero force). With ``force_source: observer`` the force input is left for
+    `connect_observer_force`."""
     loop = builder.AddNamedSystem("force_loop", ForceLoop(
         config=scenario.force_task, n=n, control_period=scenario.controller.control_period))
     builder.Connect(y1, loop.GetInputPort("y1_derivatives"))
+    if scenario.force_task.force_source == "observer":
+        return loop
     if contact_force is None:
         contact_force = builder.AddNamedSystem(
             "no_contact_force", ConstantVectorSource(np.zeros(3))).get_output_port()
@@ -544,9 +561,13 @@ def build_diagram(scenario: Scenario, *, meshcat=None, trajectory=None,
         builder.Connect(stops.GetOutputPort("generalized_force"),
                         plant.get_applied_generalized_force_input_port())
     observer = None
-    if compensated:
+    observer_source = (force_loop is not None
+                       and scenario.force_task.force_source == "observer")
+    if compensated or observer_source:
         observer = add_observer(builder, scenario, controller_parameters, controller,
                                 state, trim)
+    if observer_source:
+        connect_observer_force(builder, observer, force_loop, parameters.n)
     visualization = None
     if meshcat is not None:
         from drake_aerial.visualization.scene import add_visualization

@@ -16,13 +16,18 @@ FORCE_KEYS = ("normal_force", "normal_force_sensed", "normal_force_desired",
 
 def force_series(config, logs: dict, series: dict) -> dict:
     """The force task's series from the aligned logs (the ``force_loop`` diagnostics and,
-    with a tool, ``contact_force_true_W`` and ``contact_force_W``) and the pose series."""
+    with a tool, ``contact_force_true_W`` and ``contact_force_W``, or ``wrench_estimate``
+    with ``force_source: observer``) and the pose series."""
     t = series["t"]
     n_hat = config.unit_normal()
     diagnostics = logs["force_loop"]
     zeros = np.zeros((t.size, 3))
     true_force = logs.get("contact_force_true_W", zeros)
-    sensed = logs.get("contact_force_W", zeros)
+    # What the loop reads: the wrist sensor, or the observer's f_hat (force_source).
+    if config.force_source == "observer":
+        sensed = logs["wrench_estimate"][:, :3]
+    else:
+        sensed = logs.get("contact_force_W", zeros)
     normal_force = true_force @ n_hat
     error = series["p_WE"] - series["p_WE_d"]
     tangential = error - np.outer(error @ n_hat, n_hat)
