@@ -35,7 +35,9 @@ class ForceLoop(LeafSystem):
     ``y1_derivatives`` (both) is the flat output's packed port (planning.layouts
     y1_layout); the output is the input with p_WE's derivatives 0..4 replaced by those of
     p_WE - delta n. ``contact_force_W`` is the sensed force of the environment on the
-    tool (N, world frame). At every control tick the force error e_F = f_d(t) -
+    tool (N, world frame): the wrist sensor's, or with ``config.force_source`` =
+    observer the momentum observer's estimate of the external force on the COM (which
+    also holds the forces the controller's model does not explain). At every control tick the force error e_F = f_d(t) -
     <n, contact_force_W> is sampled and held, and the filter's state advanced by its exact
     zero-order-hold transition (`ForceAdmittance`); between ticks the output is the exact
     solution at time t, so delta is one C^4 function of time whose derivatives 0..4 are
