@@ -691,7 +691,7 @@ def test_a_dask_task_stops_when_its_sweep_is_killed(tmp_path, dask_cluster):
     out = tmp_path / "out"
     process = subprocess.Popen(
         [*CLI, "sweep", "--out", str(out), "--samples", "1", "--dask_scheduler",
-         dask_cluster, "--scenario_text", "{duration: 60.0}"], stdout=subprocess.DEVNULL,
+         dask_cluster, "--scenario_text", "{duration: 150.0}"], stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL)
     with Client(dask_cluster, timeout="30s") as client:
         deadline = time.monotonic() + 180
@@ -700,11 +700,11 @@ def test_a_dask_task_stops_when_its_sweep_is_killed(tmp_path, dask_cluster):
             time.sleep(0.2)
         process.kill()
         process.wait(timeout=30)
-        # The sample alone runs for minutes (60 s of simulated time, about 4 min of CPU);
-        # the task stops within seconds of the scheduler seeing its client go (a
-        # CANCEL_CHECK_PERIOD_S poll), which on a loaded machine takes several seconds:
-        # 30 s tells the two apart on any machine.
-        deadline = time.monotonic() + 30
+        # The sample alone runs for many minutes (150 s of simulated time, about 10 min
+        # of CPU); the task stops within seconds of the scheduler seeing its client go (a
+        # CANCEL_CHECK_PERIOD_S poll), which took over 30 s on a machine loaded 3 times
+        # over: 120 s still tells the two apart.
+        deadline = time.monotonic() + 120
         while _executing(client) and time.monotonic() < deadline:
             time.sleep(0.2)
         assert _executing(client) == 0  # not minutes of a sample nobody waits for
