@@ -130,6 +130,17 @@ PRINTED = (("ee_position_error_rms_m", "EE position RMS", 100.0, "cm"),
            ("ee_attitude_error_final_rad", "EE attitude final", math.degrees(1.0), "deg"),
            ("peak_command.tau0_Nm", "peak |tau0| command", 1.0, "N m"),
            ("hybrid_jumps", "hybrid jumps", 1.0, ""))
+#: The quantile rows of a force task's metrics (metrics.json's ``force_task`` entry, over
+#: its press window), printed when the records carry them.
+FORCE_PRINTED = (("force_task.normal_force_error_rms_n", "force error RMS", 1.0, "N"),
+                 ("force_task.normal_force_error_max_n", "force error max", 1.0, "N"),
+                 ("force_task.contact_held_fraction", "contact held", 100.0, "%"),
+                 ("force_task.tangential_position_error_rms_m", "tangential pos RMS", 100.0,
+                  "cm"),
+                 ("force_task.tangential_position_error_max_m", "tangential pos max", 100.0,
+                  "cm"),
+                 ("force_task.attitude_error_rms_rad", "press attitude RMS",
+                  math.degrees(1.0), "deg"))
 
 
 def summary_lines(summary: dict) -> list[str]:
@@ -138,7 +149,7 @@ def summary_lines(summary: dict) -> list[str]:
              f"diverged, {summary['failed']} failed ({summary['wall_time_s']:.1f} s on "
              f"{summary['where']})",
              f"  {'':<20}  {'5 %':>9}  {'50 %':>9}  {'95 %':>9}  {'max':>9}"]
-    for key, label, scale, unit in PRINTED:
+    for key, label, scale, unit in PRINTED + FORCE_PRINTED:
         row = summary["quantiles"].get(key)
         if row is None:
             continue
