@@ -45,10 +45,10 @@ def _numbers(values: dict) -> np.ndarray:
 
 
 def _plant_without_geometry(builder, parameters, *, url=None, model_file=None,
-                            environment=None):
+                            environment=None, platform=None):
     """The plant as built before it had geometry: a plain MultibodyPlant of the model with
-    every <visual> removed, and no SceneGraph (and no environment)."""
-    assert environment is None or not environment.enabled
+    every <visual> removed, and no SceneGraph (and no environment, no platform)."""
+    assert (environment is None or not environment.enabled) and platform is None
     plant = MultibodyPlant(0.0)
     text = re.sub(r"\s*<visual .*?</visual>", "", sdf.to_sdf(parameters), flags=re.S)
     assert "<visual" not in text and "<inertial>" in text

@@ -20,6 +20,8 @@ from drake_aerial.model import sdf
 from drake_aerial.model.environment import EnvironmentConfig, add_environment
 from drake_aerial.model.layouts import positions_layout, state_layout, velocities_layout
 from drake_aerial.model.parameters import SHIPPED_MODELS, AerialManipulatorParameters
+from drake_aerial.model.rotor_visuals import add_rotor_visuals
+from drake_aerial.model.rotors import PlatformConfig
 from drake_aerial.validation import BadInputError
 
 MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
@@ -91,13 +93,15 @@ def make_plant(parameters: AerialManipulatorParameters, *, url: str | None = Non
 
 def add_plant_with_scene_graph(builder, parameters: AerialManipulatorParameters, *,
                                url: str | None = None, model_file: ModelSource | None = None,
-                               environment: EnvironmentConfig | None = None):
+                               environment: EnvironmentConfig | None = None,
+                               platform: PlatformConfig | None = None):
     """The aerial manipulator as a finalized, continuous plant registered with a SceneGraph
     (``AddMultibodyPlant``: systems named ``plant`` and ``scene_graph``), so that its
     visual geometry can be drawn (Meshcat). With ``model_file`` (a model file's
     ``LoadedModel``, whose parameters are ``parameters``) the plant is parsed from that
     file itself. ``environment`` adds walls, pipes and a tool (``model.environment``;
-    nothing when it is empty). Returns (plant, scene_graph)."""
+    nothing when it is empty). ``platform`` draws its rotors on the base body
+    (``model.rotor_visuals``: illustration only). Returns (plant, scene_graph)."""
     plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(time_step=0.0), builder)
     if model_file is None:
         add_aerial_manipulator(plant, parameters, url=url)
@@ -108,6 +112,8 @@ def add_plant_with_scene_graph(builder, parameters: AerialManipulatorParameters,
         names = model_file.names
     if environment is not None:
         add_environment(plant, environment, names.end_effector_frame)
+    if platform is not None:
+        add_rotor_visuals(plant, platform, names.base_body)
     plant.Finalize()
     check_layout(plant, parameters.n, names)
     return plant, scene_graph

@@ -499,7 +499,7 @@ def build_diagram(scenario: Scenario, *, meshcat=None, trajectory=None,
     builder = DiagramBuilder()
     plant, scene_graph = add_plant_with_scene_graph(
         builder, parameters, url=scenario.model_url(), model_file=scenario.loaded_model(),
-        environment=scenario.environment)
+        environment=scenario.environment, platform=scenario.platform)
     contact_ports = add_contact_outputs(builder, scenario, plant)
     q0, v0 = initial_plant_state(scenario)
     plant.SetDefaultPositions(q0)
