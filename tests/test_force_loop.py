@@ -139,6 +139,34 @@ def test_the_integral_stops_at_max_offset_when_the_error_keeps_pushing():
     assert abs(delta[1, -1]) < 1e-6   # at rest (the lags' tail, a = 27 time constants)
 
 
+def test_on_the_observers_reading_the_integral_is_held_while_no_force_is_asked_for():
+    # The same 1.5 N reading before the press (desired force 0): the sensor's loop moves
+    # the reference by the step response, the observer's (a reading that is not zero out
+    # of contact) holds it at exactly zero; in the press both integrate.
+    offsets = {}
+    for source in ("sensor", "observer"):
+        config = _task(force_source=source)
+        n_hat = config.unit_normal()
+        diagram, loop, loggers = _loop_diagram(config, ConstantVectorSource(1.5 * n_hat),
+                                               log_period=1.0 / 64.0)
+        simulator = Simulator(diagram)
+        simulator.AdvanceTo(2.5)
+        log = loggers["y1"].FindLog(simulator.get_context())
+        delta = -np.einsum("j,kjt->kt", n_hat, _p_block(log.data()))
+        offsets[source] = (log.sample_times(), delta[0])
+    t, sensor = offsets["sensor"]
+    _, observer = offsets["observer"]
+    before = t < 1.0   # desired force 0 until approach_end
+    assert np.all(observer[before] == 0.0)
+    assert np.min(sensor[before]) < -0.01
+    # From the ramp on (1 s) it integrates f_d - 1.5 N: over [1, 2.5] s 2 N x (0.25 + 1) s
+    # (the smoothstep ramp's mean is half) less 1.5 N x 1.5 s = 0.25 N s; the four lags
+    # (settled: 25 tau after the ramp) trail the 0.5 N ramp by 4 tau. The held samples'
+    # left sum is off by h/2 x 2 N = 1e-3 N s, under 1 % of what the offset holds.
+    gain, tau = 0.05, 0.04
+    assert observer[-1] == pytest.approx(gain * (0.25 - 0.5 * 4 * tau), rel=0.01)
+
+
 def test_the_reference_derivatives_are_the_finite_differences_of_the_offset():
     config = _task()   # the filter alone (the feed-forward: the next test)
     n_hat = config.unit_normal()

@@ -65,6 +65,7 @@ class ForceLoop(LeafSystem):
         self._normal = config.unit_normal()
         self._filter = ForceAdmittance(config.gain, config.time_constant)
         self._period = float(control_period)
+        self._holds_without_task = config.force_source == "observer"
         self._layout = y1_layout(n)
         self._p = self._layout.slice("p_WE")
         size = self._layout.size
@@ -100,9 +101,14 @@ class ForceLoop(LeafSystem):
         z = self._advanced(context, state)
         t = context.get_time()
         sensed = self.normal_force(context)
-        e = self._config.desired_normal_force(t) - sensed
-        # Conditional integration: the integral (z[0]) is not driven beyond max_offset.
+        desired = self._config.desired_normal_force(t)
+        e = desired - sensed
+        # Conditional integration: the integral (z[0]) is not driven beyond max_offset;
+        # on the observer's reading (not zero out of contact: it holds the disturbance
+        # too) it is held while no force is asked for (approach, end of the retreat).
         if abs(z[0]) >= self._config.max_offset and e * z[0] > 0:
+            e = 0.0
+        if self._holds_without_task and desired == 0.0:
             e = 0.0
         updated = np.concatenate([z, [e, t, sensed]])
         discrete_state.get_mutable_vector(self._state).SetFromVector(updated)
