@@ -20,7 +20,7 @@ N >= 7 it is a linear program (Drake's MathematicalProgram).
 The thrusts a plan shows are the allocation's (the allocator's ``allocate``): the exact
 solution inside the envelope, what the allocation's priority gives outside (flagged).
 The allocator is passed in (control.allocation.Allocator or anything with B, f_min,
-f_max and allocate), so planning imports no control code.
+f_max, pinv, null and allocate), so planning imports no control code.
 """
 
 from __future__ import annotations
@@ -42,9 +42,8 @@ class RotorEnvelope:
         self.f_min = np.asarray(allocator.f_min, dtype=float)
         self.f_max = np.asarray(allocator.f_max, dtype=float)
         self.count = B.shape[1]
-        _, _, Vt = np.linalg.svd(B)
-        self.pinv = np.linalg.pinv(B)
-        self.null = Vt[B.shape[0]:]             # (N - 5) x N, orthonormal rows
+        self.pinv = allocator.pinv              # B^+
+        self.null = allocator.null              # (N - 5) x N, orthonormal rows
         #: The constraint's scale (N): half the narrowest thrust range.
         self.scale = 0.5 * float(np.min(self.f_max - self.f_min))
 

@@ -45,6 +45,14 @@ def _axis_frame(axis: int) -> RigidTransform:
                           np.zeros(3))
 
 
+def base_wrench_infos(base) -> list:
+    """Three unit thrusters (forces) and three unit moment generators (torques), each
+    along one base axis, all at the base origin: a Propeller of these applies the base
+    wrench (force, torque) its six commands are, in base axes."""
+    return ([PropellerInfo(base, _axis_frame(a), 1.0, 0.0) for a in range(3)]
+            + [PropellerInfo(base, _axis_frame(a), 0.0, 1.0) for a in range(3)])
+
+
 class InputMapping(Diagram):
     """Applies F0 (in span(z1, z1_perp)) and tau0 to the base at joint 1, and tau_r.
 
@@ -76,11 +84,7 @@ class InputMapping(Diagram):
         gain = builder.AddNamedSystem("wrench_gain", MatrixGain(wrench_gain(parameters)))
         # The base wrench (force, torque) and the joint torques.
         split = builder.AddNamedSystem("split", Demultiplexer([d.offset("tau_r"), n]))
-        # Three unit thrusters (forces) and three unit moment generators (torques), each
-        # along one base axis, all at the base origin.
-        infos = [PropellerInfo(base, _axis_frame(a), 1.0, 0.0) for a in range(3)]
-        infos += [PropellerInfo(base, _axis_frame(a), 0.0, 1.0) for a in range(3)]
-        wrench = builder.AddNamedSystem("base_wrench", Propeller(infos))
+        wrench = builder.AddNamedSystem("base_wrench", Propeller(base_wrench_infos(base)))
         builder.Connect(mux.get_output_port(), gain.get_input_port())
         builder.Connect(gain.get_output_port(), split.get_input_port())
         builder.Connect(split.get_output_port(0), wrench.get_command_input_port())

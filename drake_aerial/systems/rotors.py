@@ -17,7 +17,7 @@ from drake_aerial.model import sdf
 from drake_aerial.model.layouts import command_layout, disturbance_layout
 from drake_aerial.model.parameters import AerialManipulatorParameters
 from drake_aerial.model.rotors import WRENCH_SIZE, PlatformConfig, allocation_matrix
-from drake_aerial.systems.input_mapping import wrench_gain
+from drake_aerial.systems.input_mapping import base_wrench_infos, wrench_gain
 
 
 def make_allocator(platform: PlatformConfig,
@@ -83,16 +83,12 @@ class RotorAllocation(LeafSystem):
         return np.concatenate([result.thrusts, [float(result.status), result.scale]])
 
     def _tick(self, context, discrete_state) -> None:
-        if self._pending is None:  # one period: the new sample is the one shown
-            result = self.allocator.allocate(self._wrench.Eval(context))
-            discrete_state.set_value(self._held_thrusts, result.thrusts)
-            discrete_state.set_value(self._held_status, [float(result.status), result.scale])
-            return
         count = self.allocator.B.shape[1]
         sample = self._sample(self._wrench.Eval(context))
-        pending = context.get_discrete_state(self._pending).value()
-        sample, younger = pending[:count + 2], np.concatenate([pending[count + 2:], sample])
-        discrete_state.set_value(self._pending, younger)
+        if self._pending is not None:  # shown: the oldest pending sample; the new one queued
+            pending = context.get_discrete_state(self._pending).value()
+            sample, younger = pending[:count + 2], np.concatenate([pending[count + 2:], sample])
+            discrete_state.set_value(self._pending, younger)
         discrete_state.set_value(self._held_thrusts, sample[:count])
         discrete_state.set_value(self._held_status, sample[count:])
 
@@ -191,13 +187,8 @@ class RotorInputMapping(Diagram):
         split = builder.AddNamedSystem("split", Demultiplexer([d.offset("tau_r"), n]))
         commands = builder.AddNamedSystem("commands", Multiplexer(
             [platform.count, d.offset("tau_r")]))
-        axes = np.eye(3)
-        infos = (propeller_infos(platform, base)
-                 + [PropellerInfo(base, rotor_frame(np.zeros(3), axes[a]), 1.0, 0.0)
-                    for a in range(3)]
-                 + [PropellerInfo(base, rotor_frame(np.zeros(3), axes[a]), 0.0, 1.0)
-                    for a in range(3)])
-        rotors = builder.AddNamedSystem("rotors", Propeller(infos))
+        rotors = builder.AddNamedSystem("rotors", Propeller(
+            propeller_infos(platform, base) + base_wrench_infos(base)))
         builder.Connect(stack.get_output_port(), gain.get_input_port())
         builder.Connect(gain.get_output_port(), split.get_input_port())
         builder.Connect(split.get_output_port(0), commands.get_input_port(1))

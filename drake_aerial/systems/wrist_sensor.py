@@ -79,14 +79,9 @@ class WristReading(LeafSystem):
             A = self._accelerations.Eval(context)[self._body]
             w = self._velocities.Eval(context)[self._body].rotational()
             p = R_WT @ self._p_TCm   # the centre of mass from the tool's origin
-            a = A.translational() + _cross(A.rotational(), p) + _cross(w, _cross(w, p))
+            a = A.translational() + np.cross(A.rotational(), p) + np.cross(w, np.cross(w, p))
             force = force + self._mass * a
         output.SetFromVector(force)
-
-
-def _cross(a, b) -> np.ndarray:
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]])
 
 
 class ToolContactForce(LeafSystem):
