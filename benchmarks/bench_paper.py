@@ -39,7 +39,7 @@ from drake_aerial.model.parameters import (
     AerialManipulatorParameters, LinkParameters, paper_parameters)
 from drake_aerial.model.plant import make_plant
 from drake_aerial.planning.trajectories import JointReference
-from drake_aerial.scenario import load_scenario
+from drake_aerial.scenario import load_scenario, resolve
 from drake_aerial.simulation import run as run_module
 from drake_aerial.simulation.diagram import add_actuation, build_diagram
 from drake_aerial.simulation.run import initial_plant_state, simulate
@@ -124,18 +124,19 @@ def _paper_run(scenario):
 def _floor_run(scenario, paper_result):
     """The paper diagram with every Python system replaced by C++ sources, on the paper's
     integrator settings (and so, with fixed steps, on its step sequence)."""
-    parameters = scenario.parameters()
+    resolved = resolve(scenario)
+    parameters = resolved.parameters
     n = parameters.n
     t, command_samples = paper_result.logs["command"]
-    q0, v0 = initial_plant_state(scenario)
+    q0, v0 = initial_plant_state(resolved)
     builder = DiagramBuilder()
-    plant = builder.AddNamedSystem("plant", make_plant(parameters, url=scenario.model_url()))
+    plant = builder.AddNamedSystem("plant", make_plant(parameters, url=resolved.model.url))
     command = builder.AddNamedSystem("command", TrajectorySource(
         PiecewisePolynomial.FirstOrderHold(t, command_samples.T)))
     period = scenario.controller.control_period
     hold = builder.AddNamedSystem("hold", ZeroOrderHold(period, 5 + n))
     builder.Connect(command.get_output_port(), hold.get_input_port())
-    actuation = add_actuation(builder, scenario, plant, parameters, hold.get_output_port())
+    actuation = add_actuation(builder, resolved, plant, hold.get_output_port())
     # The same loggers: the paper's Python-computed signals become constants here.
     logged = [plant.get_state_output_port(), hold.get_output_port(),
               actuation.actuators.GetOutputPort("applied"),
@@ -207,7 +208,7 @@ def _tick_timer(n: int):
     closed_loop = build_diagram(scenario)
     context = closed_loop.diagram.CreateDefaultContext()
     plant = closed_loop.plant
-    q0, v0 = initial_plant_state(scenario)
+    q0, v0 = closed_loop.initial_state
     plant_context = plant.GetMyMutableContextFromRoot(context)
     plant.SetPositions(plant_context, q0)
     plant.SetVelocities(plant_context, v0)

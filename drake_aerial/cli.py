@@ -93,6 +93,7 @@ def _wrote(staging: Staging, paths) -> str:
 def run_plan(args) -> int:
     from drake_aerial.experiments.plan_outputs import scenario_plan, summary_lines, write_plan
     from drake_aerial.math.so3 import SingularConfigurationError
+    from drake_aerial.model.spec import resolve_model
     from drake_aerial.planning.drake_trajectories import PoseKnots
     from drake_aerial.planning.trajectories import WaypointTrajectory
     scenario = _load(args)
@@ -109,7 +110,7 @@ def run_plan(args) -> int:
                 "waypoints)") from None
         paths = write_plan(plan, staging.folder)
     print(f"planned {len(plan.data)} samples of scenario {args.scenario_name!r} "
-          f"({scenario.model_description()}, {scenario.duration:g} s)")
+          f"({resolve_model(scenario.model_spec()).description}, {scenario.duration:g} s)")
     print("\n".join(summary_lines(plan)))
     print(f"wrote {_wrote(staging, paths)}")
     return EXIT_OK
@@ -240,10 +241,11 @@ def _write_quadrotor_graph(scenario, out_dir: Path, *, svg: bool) -> list:
     """The quadrotor baseline's graph, for models it supports (a planar arm)."""
     from drake_aerial.validation import BadInputError
     from drake_aerial.quadrotor.diagram import build_quadrotor_diagram
+    from drake_aerial.model.spec import resolve_model
     from drake_aerial.quadrotor.reference import check_planar_arm
     from drake_aerial.simulation.graphs import quadrotor_graphs, write_graphs
     try:
-        check_planar_arm(scenario.parameters())
+        check_planar_arm(resolve_model(scenario.model_spec()).parameters)
         quadrotor = build_quadrotor_diagram(scenario)
     except BadInputError:  # e.g. three_joint's non-parallel axes, or a tilted start
         return []

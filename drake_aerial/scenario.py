@@ -8,15 +8,13 @@ from a file (by default the shipped ``scenarios/scenarios.yaml``), then override
 """
 
 
-import contextlib
+import copy
 import math
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
-from pydrake.common.yaml import yaml_load_typed
 from pydrake.math import RollPitchYaw
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
@@ -25,11 +23,12 @@ from drake_aerial.control.config import INFINITE_OK, ControllerConfig
 from drake_aerial.control.force_task import ForceTaskConfig
 from drake_aerial.model.environment import EnvironmentConfig
 from drake_aerial.model.joint_stops import JointStopConfig
-from drake_aerial.model.model_file import LoadedModel, ModelFile, load_model_file
-from drake_aerial.model.parameters import SHIPPED_MODELS, AerialManipulatorParameters
-from drake_aerial.model.plant import ModelNames, shipped_model_url
+from drake_aerial.model.model_file import ModelFile
+from drake_aerial.model.parameters import AerialManipulatorParameters
 from drake_aerial.model.rotors import PlatformConfig
-from drake_aerial.model.uncertainty import UncertaintyConfig
+from drake_aerial.model.spec import (
+    CustomModel, ModelSpec, ResolvedModel, ShippedModel, resolve_model)
+from drake_aerial.model.uncertainty import UncertaintyConfig, inertial_factors
 from drake_aerial.planning.drake_trajectories import (
     DrakeTrajectory, JointKnots, PoseKnots, checked_flat_output)
 from drake_aerial.planning.limits import INFINITE_OK as PLAN_INFINITE_OK, PlanLimits
@@ -37,6 +36,7 @@ from drake_aerial.planning.trajectories import (
     JointReference, ScrewTrajectory, WaypointTrajectory)
 from drake_aerial.systems.config import ActuatorConfig, DisturbanceConfig
 from drake_aerial import bounds, yaml_input
+from drake_aerial.scenario_files import load_named, named_entries
 from drake_aerial.validation import (  # noqa: F401 - MAX_SEED: public here too
     MAX_SEED, BadInputError, check_fields, check_positive, one_line)
 
@@ -51,14 +51,14 @@ class Scenario:
     """A run's whole description. Every finite number in it is at most 1e9 in magnitude
     (bounds.MAX_MAGNITUDE: gains, masses, inertias beyond it overflow); the sizes it sets
     have the upper bounds of drake_aerial/bounds.py, checked by ``validate``."""
-    # Name of a shipped model (drake_aerial/models/NAME.sdf): "paper" or "three_joint";
-    # custom_model or model_file, when given, replaces it.
-    model: str = "paper"
-    # A model of your own, replacing `model` when given (parsed from generated SDFormat).
+    # The model: a shipped model's name ("paper", "three_joint"), or !ShippedModel {name},
+    # !CustomModel {the fields of AerialManipulatorParameters} or !ModelFile {file,
+    # base_body, end_effector_frame, z1_perp, ...} (docs/user_guide.md, "A model file of
+    # your own"; model_file.file is relative to the scenario file's folder).
+    model: ModelSpec = "paper"
+    # Former spellings of a !CustomModel and a !ModelFile `model`, still read: either one
+    # replaces a `model` that is a shipped model's name.
     custom_model: typing.Optional[AerialManipulatorParameters] = None
-    # A URDF or SDFormat file of your platform, replacing `model` when given: file (a
-    # path relative to the scenario file, an absolute path or package://), base_body,
-    # end_effector_frame and z1_perp (docs/user_guide.md, "A model file of your own").
     model_file: typing.Optional[ModelFile] = None
     # The desired end-effector pose h_t,d(t): !ScrewTrajectory, !WaypointTrajectory or
     # !PoseKnots (knots made into Drake trajectories; !DrakeTrajectory is its former name,
@@ -136,78 +136,35 @@ class Scenario:
     # Seed of every random quantity of a run.
     random_seed: int = 0
 
-    def parameters(self) -> AerialManipulatorParameters:
-        """The true (plant) parameters: the model file's or the custom model's, else the
-        named shipped one's."""
-        if self.model_file is not None:
-            if self.custom_model is not None:
-                raise BadInputError("give model_file or custom_model, not both")
-            return self.loaded_model().parameters
-        if self.custom_model is not None:
-            return self.custom_model.validate()
-        if self.model not in SHIPPED_MODELS:
-            raise BadInputError(f"model={self.model!r} is not a shipped model "
-                                f"({', '.join(sorted(SHIPPED_MODELS))})")
-        return SHIPPED_MODELS[self.model]()
-
-    def model_url(self) -> typing.Optional[str]:
-        """The shipped model's package:// URL; None for a custom model and for a model
-        file (whose plant ``build_diagram`` parses from ``loaded_model()``; the
-        controllers' models are generated from its parameters)."""
-        if self.custom_model is not None or self.model_file is not None:
-            return None
-        return shipped_model_url(self.model)
-
-    def loaded_model(self) -> typing.Optional[LoadedModel]:
-        """The checked model file (None without one)."""
-        return None if self.model_file is None else load_model_file(self.model_file)
-
-    def joint_limits(self) -> tuple:
-        """The chain joints' position limits: the model file's JointLimit entries (joint 1
-        first); none for a generated model (its joints are continuous)."""
-        loaded = self.loaded_model()
-        return () if loaded is None else loaded.joint_limits
-
-    def model_names(self) -> ModelNames:
-        """The names of the base, the chain and the end-effector frame in the plant."""
-        loaded = self.loaded_model()
-        return (ModelNames.generated(self.parameters().n) if loaded is None
-                else loaded.names)
-
-    def model_description(self) -> str:
-        if self.model_file is not None:
-            return f"model_file {Path(self.model_file.file).name!r}"
-        return "custom_model" if self.custom_model is not None else f"model {self.model!r}"
+    def model_spec(self):
+        """The model as one ModelSpec: ``model``, or the former key custom_model or
+        model_file that replaces a shipped model's name."""
+        former = [name for name in ("custom_model", "model_file")
+                  if getattr(self, name) is not None]
+        if len(former) == 2:
+            raise BadInputError("give model_file or custom_model, not both")
+        if not former:
+            return self.model
+        if not isinstance(self.model, str):
+            raise BadInputError(f"give model: !{type(self.model).__name__} or {former[0]}, "
+                                "not both")
+        return getattr(self, former[0])
 
     def initial_rotation(self) -> np.ndarray:
         return RollPitchYaw(self.initial_base_rpy).ToRotationMatrix().matrix()
 
-    def joint_reference_list(self, n: int) -> list[JointReference]:
-        """The n - 1 references of joints 2..n (a single entry serves every joint)."""
-        if len(self.joint_references) == 1:
-            return list(self.joint_references) * (n - 1)
-        return list(self.joint_references)
-
-    def flat_output(self, trajectory=None, joint_references=None) -> tuple:
-        """The pose trajectory and the n - 1 joint references to track, checked: the
-        scenario's own, or the given ones (any Drake pose trajectory, e.g. a PiecewisePose,
-        and JointReference or Drake Trajectory references)."""
-        n = self.parameters().n
-        if trajectory is None:
-            trajectory = self.trajectory
-            if self.force_task is not None and self.force_task.pose_from_phases:
-                trajectory = self.force_task.pose_trajectory()
-        return checked_flat_output(
-            trajectory,
-            self.joint_reference_list(n) if joint_references is None else joint_references,
-            n - 1, self.duration)
-
     def validate(self) -> "Scenario":
         """Raises BadInputError naming the first bad field; numpy scalars and arrays are
         converted in place to the Python numbers and lists of the schema."""
+        self._validated_model()
+        return self
+
+    def _validated_model(self) -> ResolvedModel:
+        """validate(), returning the resolved model it checked the scenario against."""
         check_fields(self, infinite_ok=INFINITE_OK | PLAN_INFINITE_OK)
         _check_simulator_config(self.simulator_config)
-        n = self.parameters().n
+        model = resolve_model(self.model_spec())
+        n = model.parameters.n
         check_positive("duration", self.duration)
         check_positive("plan_time_step", self.plan_time_step)
         check_positive("log_period", self.log_period)
@@ -219,7 +176,7 @@ class Scenario:
             raise BadInputError(f"random_seed={self.random_seed!r} must be in [0, 2^32 - 1]")
         if len(self.joint_references) not in (n - 1, 1):
             raise BadInputError(f"joint_references has {len(self.joint_references)} entries; "
-                                f"{self.model_description()} needs n - 1 = {n - 1} (or one for all)")
+                                f"{model.description} needs n - 1 = {n - 1} (or one for all)")
         if self.force_task is not None:
             self.force_task.validate()
             if not self.controller.control_period > 0:
@@ -230,16 +187,15 @@ class Scenario:
                                     "wrist sensor that reads the contact force)")
             if self.force_task.force_source == "observer":
                 self._validate_observer_force_source()
-        self.flat_output()  # the trajectory and the joint references, over the run
+        flat_output(self, n)  # the trajectory and the joint references, over the run
         if len(self.initial_joints) != n:
             raise BadInputError(f"initial_joints has {len(self.initial_joints)} entries; "
-                                f"{self.model_description()} needs n = {n}")
+                                f"{model.description} needs n = {n}")
         self.controller.validate(n)
         self.compensation.validate(self.controller.control_period)
         self.actuators.validate()
         if self.platform is not None:
-            parameters = self.parameters()
-            self.platform.validate(parameters.z1, parameters.z1_perp)
+            self.platform.validate(model.parameters.z1, model.parameters.z1_perp)
             if self.compensation.enabled:
                 raise BadInputError("compensation needs the ideal wrench (no platform): "
                                     "its model of the actuator chain has no rotors")
@@ -249,7 +205,7 @@ class Scenario:
         self.disturbance.validate(n)
         self.joint_stops.validate()
         if self.joint_stops.enabled and not any(
-                limit.finite for limit in self.joint_limits()):
+                limit.finite for limit in model.joint_limits):
             raise BadInputError("joint_stops.enabled needs joints with limits: a model_file "
                                 "whose chain has finite joint limits")
         if self.disturbance.enabled and (self.duration / self.disturbance.sample_interval
@@ -265,8 +221,7 @@ class Scenario:
                      "initial_base_angular_velocity"):
             if len(getattr(self, name)) != 3:
                 raise BadInputError(f"{name}={getattr(self, name)!r} must be a 3-vector")
-        return self
-
+        return model
 
     def _validate_observer_force_source(self) -> None:
         """force_task.force_source = observer: the wrench_observer must be possible and
@@ -320,6 +275,96 @@ class Scenario:
                 f"periods of {period!r} s, more than {bounds.MAX_DELAY_STEPS}")
 
 
+def joint_reference_list(scenario: Scenario, n: int) -> list:
+    """The n - 1 references of joints 2..n (a single entry serves every joint)."""
+    if len(scenario.joint_references) == 1:
+        return list(scenario.joint_references) * (n - 1)
+    return list(scenario.joint_references)
+
+
+def flat_output(scenario: Scenario, n: int, trajectory=None, joint_references=None) -> tuple:
+    """The pose trajectory and the n - 1 joint references to track, checked: the
+    scenario's own (a force task's phases when they give the pose), or the given ones
+    (any Drake pose trajectory, e.g. a PiecewisePose, and JointReference or Drake
+    Trajectory references)."""
+    if trajectory is None:
+        trajectory = scenario.trajectory
+        if scenario.force_task is not None and scenario.force_task.pose_from_phases:
+            trajectory = scenario.force_task.pose_trajectory()
+    return checked_flat_output(
+        trajectory,
+        joint_reference_list(scenario, n) if joint_references is None else joint_references,
+        n - 1, scenario.duration)
+
+
+@dataclass(frozen=True)
+class ResolvedScenario:
+    """What a scenario derives, built once by ``resolve`` and passed down: the frozen
+    scenario itself, its model, the true and the controller's parameters, the flat
+    output to track and the start. Nothing below reads the Scenario to derive these
+    again."""
+    #: A validated copy of the scenario, taken when it was resolved.
+    scenario: Scenario
+    model: ResolvedModel
+    #: The controller's model: every mass and principal inertia of ``parameters``
+    #: scaled by ``inertia_factors`` (drawn from the scenario's seed).
+    controller_parameters: AerialManipulatorParameters
+    inertia_factors: list
+    #: The pose trajectory and the n - 1 joint references to track (checked).
+    pose_trajectory: object
+    joint_references: list
+    #: The base attitude R_WB at t = 0.
+    initial_rotation: np.ndarray
+
+    @property
+    def flat_output(self) -> tuple:
+        """(pose_trajectory, joint_references)."""
+        return self.pose_trajectory, self.joint_references
+
+    @property
+    def parameters(self) -> AerialManipulatorParameters:
+        """The true (plant) parameters."""
+        return self.model.parameters
+
+    @property
+    def n(self) -> int:
+        return self.model.parameters.n
+
+    @property
+    def names(self):
+        """The names of the base, the chain and the end-effector frame in the plant."""
+        return self.model.names
+
+    @property
+    def joint_limits(self) -> tuple:
+        """The chain joints' position limits (a model file's; none for a generated
+        model, whose joints are continuous)."""
+        return self.model.joint_limits
+
+    @property
+    def platform(self) -> typing.Optional[PlatformConfig]:
+        return self.scenario.platform
+
+
+def resolve(scenario: Scenario, *, trajectory=None, joint_references=None
+            ) -> ResolvedScenario:
+    """Validates ``scenario`` and derives, once, what the run reads of it; ``trajectory``
+    and ``joint_references`` replace the scenario's own (``flat_output``)."""
+    if not isinstance(scenario, Scenario):
+        raise TypeError(f"resolve needs a Scenario (see load_scenario), got "
+                        f"{type(scenario).__name__}")
+    model = scenario._validated_model()
+    scenario = copy.deepcopy(scenario)  # frozen: what the run is built from
+    parameters = model.parameters
+    pose_trajectory, references = flat_output(scenario, parameters.n, trajectory,
+                                              joint_references)
+    factors = inertial_factors(scenario.uncertainty, parameters, scenario.random_seed)
+    return ResolvedScenario(
+        scenario=scenario, model=model, controller_parameters=parameters.scaled(factors),
+        inertia_factors=factors, pose_trajectory=pose_trajectory,
+        joint_references=list(references), initial_rotation=scenario.initial_rotation())
+
+
 def _check_simulator_config(config: SimulatorConfig) -> None:
     """Drake asserts on (or hangs at) these; name them first."""
     if not isinstance(config, SimulatorConfig):
@@ -347,80 +392,13 @@ def load_scenario(*, filename: str | Path | None = None, scenario_name: str | No
                       scenario_name or DEFAULT_SCENARIO_NAME, scenario_text).validate()
 
 
-#: Fields that name a file, resolved relative to the folder of the YAML file that gives
-#: them (an absolute path stays as it is).
-FILE_FIELDS = ("trajectory.knots_file", "model_file.file")
-
-
-def load_named(schema, kind: str, filename: str | Path, name: str, text: str = "{}"):
-    """Drake's two passes for a typed config (a scenario, a sweep): the entry ``name`` of
-    a YAML file, then ``text`` on top, each read strictly first (drake_aerial.yaml_input:
-    size, nesting, aliases, duplicate keys, quoted numbers, unknown fields). Not
-    validated; errors are one-line BadInputErrors naming ``kind``, the file and the
-    line."""
-    filename = Path(filename)
-    if not filename.is_file():
-        raise BadInputError(f"{kind} file {str(filename)!r} "
-                            f"{'is not a regular file' if filename.exists() else 'does not exist'}")
-    file_text = yaml_input.read_text(filename, f"{kind} file")
-    root = _named_entries(yaml_input.parse(file_text, str(filename)), filename)
-    if name not in root:
-        raise BadInputError(f"no {kind} {name!r} in {filename} (it has: "
-                            f"{', '.join(root)})")
-    given = yaml_input.check_schema(root[name], schema, str(filename), path="")
-    with _one_line_errors(f"{kind} {name!r} of {filename.name}"):
-        result = yaml_load_typed(schema=schema, data=file_text, child_name=name,
-                                 defaults=schema())
-    _resolve_file_fields(result, given, filename.absolute().parent)
-    source = f"{kind}_text"
-    text = yaml_input.decode(text, source)
-    node = yaml_input.parse(text, source)
-    if node is None:
-        return result
-    yaml_input.check_schema(node, schema, source, document_root=True)
-    with _one_line_errors(source):
-        return yaml_load_typed(schema=schema, data=text, defaults=result)
-
-
-def _named_entries(node, filename: Path) -> dict:
-    """{name: node} of a file of named entries (keys starting with _ are private, as in
-    Drake's loader: anchors and templates)."""
-    if not isinstance(node, yaml.MappingNode):
-        raise BadInputError(f"{filename} must map names to entries (it is not a mapping)")
-    return {key.value: value for key, value in node.value
-            if isinstance(key.value, str) and not key.value.startswith("_")}
-
-
-def _resolve_file_fields(config, given: set, folder: Path) -> None:
-    for path in FILE_FIELDS:
-        if path not in given:
-            continue
-        *parents, last = path.split(".")
-        owner = config
-        for part in parents:
-            owner = getattr(owner, part, None)
-        value = getattr(owner, last, None)
-        if (isinstance(value, str) and value and "://" not in value
-                and not Path(value).is_absolute()):
-            setattr(owner, last, str(folder / value))
-
-
-@contextlib.contextmanager
-def _one_line_errors(what: str):
-    """Turns the YAML loader's errors (of several types) into one-line BadInputErrors."""
-    try:
-        yield
-    except BadInputError:
-        raise
-    except Exception as e:  # noqa: BLE001 - yaml_load_typed raises many types
-        raise BadInputError(f"bad {what}: {one_line(e)}") from None
-
-
 def scenario_names(filename: str | Path | None = None) -> list[str]:
     """The scenario names (top-level keys) of a scenarios file (or of a sweeps file)."""
     filename = Path(SCENARIOS_FILE if filename is None else filename)
     text = yaml_input.read_text(filename, "scenario file")
-    return list(_named_entries(yaml_input.parse(text, str(filename)), filename))
+    return list(named_entries(yaml_input.parse(text, str(filename)), filename))
 
 
-__all__ = ["Scenario", "load_scenario", "load_named", "scenario_names", "SCENARIOS_FILE"]
+
+__all__ = ["Scenario", "ResolvedScenario", "resolve", "load_scenario", "load_named",
+           "scenario_names", "SCENARIOS_FILE", "ShippedModel", "CustomModel", "ModelFile"]

@@ -64,6 +64,8 @@ def _checked(value, hint, name: str, infinite_ok):
             if isinstance(option, type) and dataclasses.is_dataclass(option) \
                     and isinstance(value, option):
                 return check_fields(value, f"{name}.", infinite_ok=infinite_ok)
+        if isinstance(value, str) and str in options:  # e.g. a shipped model's name
+            return value
         plain = [o for o in options if o is not type(None)]
         if len(plain) == 1 and not dataclasses.is_dataclass(plain[0]):   # Optional[x]
             return _checked(value, plain[0], name, infinite_ok)

@@ -251,7 +251,8 @@ def _check_union(node, schema, path: str, where: _Where, given: set) -> None:
     options = [o for o in options if o is not type(None)]
     tag = node.tag or ""
     if tag.startswith("!") and not tag.startswith(_STANDARD):
-        names = {_type_name(o).split("[")[0]: o for o in options}
+        names = {_type_name(o).split("[")[0]: o for o in options
+                 if o not in (bool, int, float, str)}  # (scalars take no tag)
         if tag[1:] not in names:
             raise where.error(node, path, f"the tag {_name(tag, where.quiet)} is not one of "
                                           f"{', '.join('!' + n for n in names)}")

@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from drake_aerial.scenario import load_scenario
+from drake_aerial.scenario import load_scenario, resolve
 from drake_aerial.simulation.diagram import build_diagram
 from drake_aerial.simulation.outputs import metrics, time_series
 from drake_aerial.simulation.diagram import hover_trim, initial_plant_state
@@ -60,7 +60,7 @@ def test_actuators_start_at_trim():
     closed_loop = build_diagram(scenario)
     result = simulate(scenario, closed_loop=closed_loop)
     _, applied = result.logs["applied"]
-    q0, _ = initial_plant_state(scenario)
+    q0, _ = initial_plant_state(resolve(scenario))
     np.testing.assert_allclose(applied[0], hover_trim(closed_loop.controller_parameters, q0),
                                atol=1e-12)
     # Hover trim: F0 carries the weight of the controller's model.
@@ -99,7 +99,7 @@ def test_default_context_is_the_scenarios_start():
     simulator.Initialize()
     context = simulator.get_context()
     plant = closed_loop.plant
-    q0, v0 = initial_plant_state(scenario)
+    q0, v0 = initial_plant_state(resolve(scenario))
     np.testing.assert_array_equal(plant.GetPositions(plant.GetMyContextFromRoot(context)), q0)
     actuators = closed_loop.actuation.actuators
     applied = actuators.GetOutputPort("applied").Eval(

@@ -15,7 +15,7 @@ from drake_aerial.planning.drake_trajectories import (
     ContinuityError, DrakeJointReference, DrakePoseTrajectory, PoseKnots,
     as_joint_references, hermite_spline, knot_continuity)
 from drake_aerial.planning.trajectories import JointReference, ScrewTrajectory
-from drake_aerial.scenario import load_scenario
+from drake_aerial.scenario import load_scenario, resolve
 from drake_aerial.simulation.diagram import build_diagram
 from drake_aerial.simulation.outputs import metrics, time_series
 from drake_aerial.simulation.run import simulate
@@ -229,18 +229,19 @@ def test_a_run_past_the_end_needs_the_pose_at_rest_there():
     scenario = load_scenario(scenario_name="paper_nominal", scenario_text="{duration: 3.0}")
     with pytest.raises(ContinuityError, match="ends at t=2 s, inside the run \\[0, 3\\] s.*"
                        "order 1"):
-        scenario.flat_output(pose)
+        resolve(scenario, trajectory=pose).flat_output
     scenario.duration = 2.0
-    scenario.flat_output(pose)
+    resolve(scenario, trajectory=pose).flat_output
     # A cubic spline stops with a nonzero acceleration; a Hermite one can stop at rest.
     cubic = PiecewisePose(_positions("CubicWithContinuousSecondDerivatives"), _still())
     scenario.duration = 5.0
     with pytest.raises(ContinuityError, match="ends at t=3 s.*order 2 is"):
-        scenario.flat_output(cubic)
+        resolve(scenario, trajectory=cubic).flat_output
     knots = np.zeros((4, 3, 3))
     knots[:, 0] = _positions("FirstOrderHold").vector_values([0.0, 1.0, 2.0, 3.0]).T
     knots[1:3, 1] = 0.3  # moving at the interior knots, at rest at the ends
-    scenario.flat_output(PiecewisePose(hermite_spline([0.0, 1.0, 2.0, 3.0], knots), _still()))
+    resolve(scenario, trajectory=PiecewisePose(hermite_spline([0.0, 1.0, 2.0, 3.0], knots),
+                                               _still()))
 
 
 def test_a_quaternion_spline_through_opposite_signs_is_refused():
@@ -368,7 +369,7 @@ def test_joint_knots_in_a_scenario_are_the_hermite_spline_of_their_knots():
     text = ("{duration: 3.0, joint_references: [!JointKnots {times: [0, 1.5, 3], "
             "values: [0.2, 0.5, 0.3], derivatives: [[0, 0], [0.1, -0.2], [0, 0]]}]}")
     scenario = load_scenario(scenario_name="paper_nominal", scenario_text=text)
-    _, (joint,) = scenario.flat_output()
+    _, (joint,) = resolve(scenario).flat_output
     spline = hermite_spline([0, 1.5, 3], [[[0.2], [0], [0]], [[0.5], [0.1], [-0.2]],
                                           [[0.3], [0], [0]]])
     for t in (0.3, 1.5, 2.9):
@@ -379,7 +380,7 @@ def test_joint_knots_in_a_scenario_are_the_hermite_spline_of_their_knots():
     assert closed_loop.diagram.GetSubsystemByName("flat_output_trajectory") is not None
     with pytest.raises(ContinuityError, match="a joint reference trajectory ends at t=3 s"):
         load_scenario(scenario_name="paper_nominal", scenario_text=text.replace(
-            "duration: 3.0", "duration: 4.0").replace("[0, 0]]}", "[0.1, 0]]}")).flat_output()
+            "duration: 3.0", "duration: 4.0").replace("[0, 0]]}", "[0.1, 0]]}"))
     with pytest.raises(ValueError, match="joint knots derivatives must be \\[knot\\]"):
         load_scenario(scenario_name="paper_nominal", scenario_text=text.replace(
             "[0.1, -0.2]", "[0.1]"))

@@ -21,7 +21,7 @@ from drake_aerial.model.model_file import ModelFile, load_model_file
 from drake_aerial.planning import flatness
 from drake_aerial.planning.trajectories import (
     JointReference, WaypointTrajectory, evaluate_flat_output)
-from drake_aerial.scenario import load_scenario
+from drake_aerial.scenario import load_scenario, resolve
 from drake_aerial.experiments.plan_outputs import scenario_plan
 
 CASES = [(n, kind) for n in range(1, 6) for kind in ("urdf", "sdf")]
@@ -137,7 +137,7 @@ def test_plan_puts_the_end_effector_on_the_flat_output(tmp_path, n, kind):
     plant = file_plant(loaded)
     context = plant.CreateDefaultContext()
     ee = plant.GetFrameByName("tool")
-    pose, joints = scenario.flat_output()
+    pose, joints = resolve(scenario).flat_output
     columns = (["q_WB_w", "q_WB_x", "q_WB_y", "q_WB_z", "p_WB_x", "p_WB_y", "p_WB_z"]
                + [f"r_{i}" for i in range(1, n + 1)])
     assert len(plan.data) == 61
@@ -228,7 +228,7 @@ def test_uncertainty_scales_a_full_inertia_about_its_principal_axes():
         scaled_moments, scaled_axes = principal_axes(b.inertia, b.inertia_products)
         np.testing.assert_allclose(scaled_moments, moments * f[1:], rtol=1e-12)
         np.testing.assert_allclose(np.abs(scaled_axes.T @ axes), np.eye(3), atol=1e-9)
-    paper = load_scenario(scenario_name="paper").parameters()
+    paper = resolve(load_scenario(scenario_name="paper")).parameters
     plain = paper.scaled([1.1, 1.05, 1.0, 0.98] * 3)
     assert plain.links[0].inertia == [x * s for x, s in zip(paper.links[0].inertia,
                                                             [1.05, 1.0, 0.98])]
@@ -272,7 +272,7 @@ def test_a_custom_model_of_general_geometry_from_yaml(tmp_path):
             "joint_axis: [0, 0, 1], joint_offset: [0.2, 0.0, 0.05]}], "
             "end_effector_rpy: [0.1, -0.2, 0.3]}}")
     scenario = load_scenario(scenario_name="paper", scenario_text=text)
-    parameters = scenario.parameters()
+    parameters = resolve(scenario).parameters
     assert parameters.links[0].joint_offset == [0.15, 0.02, -0.03]
     assert parameters.links[1].com_position().tolist() == [0.1, 0.0, 0.025]
     assert parameters.end_effector_rpy == [0.1, -0.2, 0.3]

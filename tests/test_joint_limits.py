@@ -18,7 +18,7 @@ from drake_aerial.model.plant import MODELS_DIR, add_package
 from drake_aerial.planning.branches import Branches, limit_turn, reference_branches
 from drake_aerial.planning.flatness import flat_output_to_y2, initial_branches
 from drake_aerial.planning.trajectories import evaluate_flat_output
-from drake_aerial.scenario import load_scenario
+from drake_aerial.scenario import load_scenario, resolve
 from drake_aerial.systems.flatness_inverse import FlatnessInverse, y2_derivatives
 
 URDF = (MODELS_DIR / "paper_arm.urdf").read_text()
@@ -56,9 +56,9 @@ def test_limit_turn(value, lower, upper, near, turns):
 
 def test_continuous_joints_keep_the_initial_branches():
     scenario = load_scenario(scenario_name="paper_urdf")
-    expected = initial_branches(scenario.parameters(), scenario.initial_rotation(),
+    expected = initial_branches(resolve(scenario).parameters, scenario.initial_rotation(),
                                 scenario.initial_joints)
-    branches = reference_branches(scenario.parameters(), scenario.initial_rotation(),
+    branches = reference_branches(resolve(scenario).parameters, scenario.initial_rotation(),
                                   scenario.initial_joints, [(-math.inf, math.inf)] * 2,
                                   lambda: pytest.fail("evaluated without limits"))
     assert branches == Branches(*expected) and branches.rest_offsets == ()
@@ -107,8 +107,8 @@ def test_a_limited_joint_2_reference_is_moved_into_its_limits(tmp_path):
 
 def test_the_compiled_inverse_applies_the_offsets_as_the_readable_one(tmp_path):
     scenario = load_scenario(scenario_name="three_joint")
-    parameters = scenario.parameters()
-    pose, references = scenario.flat_output()
+    parameters = resolve(scenario).parameters
+    pose, references = resolve(scenario).flat_output
     flat = evaluate_flat_output(pose, references, 0.7)
     offsets = (TWO_PI, -2.0 * TWO_PI)
     inverse = FlatnessInverse(parameters=parameters, initial_r1a=0.3, initial_phi=0.1,
@@ -130,10 +130,10 @@ def _end_effector_poses(scenario, plan):
     plant = MultibodyPlant(0.0)
     parser = Parser(plant)
     add_package(parser)
-    parser.AddModels(scenario.loaded_model().path)
+    parser.AddModels(resolve(scenario).model.loaded.path)
     plant.Finalize()
     context = plant.CreateDefaultContext()
-    names = scenario.model_names()
+    names = resolve(scenario).names
     base = plant.GetBodyByName(names.base_body)
     joints = [plant.GetJointByName(name) for name in names.joints]
     frame = plant.GetFrameByName(names.end_effector_frame)
@@ -153,14 +153,14 @@ def _end_effector_poses(scenario, plan):
 def test_the_inspector_plan_is_inside_its_limits_with_its_end_effector_on_the_task():
     scenario = load_scenario(scenario_name="inspector")
     plan = scenario_plan(scenario)
-    limits = scenario.joint_limits()
-    assert len(limits) == scenario.parameters().n == 3
+    limits = resolve(scenario).joint_limits
+    assert len(limits) == resolve(scenario).parameters.n == 3
     for j, limit in enumerate(limits):
         assert math.isfinite(limit.lower) and math.isfinite(limit.upper)
         r = plan.column(f"r_{j + 1}")
         assert limit.lower < r.min() and r.max() < limit.upper, limit
         assert plan.column(f"margin_limit_r{j + 1}").min() > 0.5
-    pose, references = scenario.flat_output()
+    pose, references = resolve(scenario).flat_output
     worst = 0.0
     for t, X in zip(plan.column("t"), _end_effector_poses(scenario, plan)):
         flat = evaluate_flat_output(pose, references, float(t))

@@ -25,7 +25,7 @@ from drake_aerial.experiments.optimize_outputs import optimize_scenario, optimiz
 from drake_aerial.experiments.plan_outputs import plan_arguments, scenario_plan
 from drake_aerial.planning.plan import ReferenceSampler
 from drake_aerial.planning.trajectories import evaluate_flat_output
-from drake_aerial.scenario import load_scenario
+from drake_aerial.scenario import load_scenario, resolve
 from drake_aerial.simulation.run import simulate
 
 NAME = "steep_waypoints"
@@ -54,7 +54,7 @@ def test_the_plain_interpolation_is_singular(shipped):
 def _limited_quantities(scenario, time_step):
     """margin_tilt, margin_force, |F0| / (m g), |F0|, |tau0|, |tau_r| from compute_plan."""
     plan = scenario_plan(scenario, time_step=time_step)
-    p = scenario.parameters()
+    p = resolve(scenario).parameters
     net = np.hypot(plan.column("F0_z1"), plan.column("F0_z1perp"))
     return plan, {"margin_tilt": plan.column("margin_tilt"),
                   "margin_force": plan.column("margin_force"),
@@ -109,7 +109,7 @@ def test_time_scaling_matches_the_closed_form_of_one_segment():
         scenario_plan(scenario)
     s = np.polynomial.Polynomial([0, 0, 0, 0, 0, 126, -420, 540, -315, 70]).deriv(2)
     peak = np.abs(s(np.linspace(0.0, 1.0, 200001))).max()
-    g = scenario.parameters().gravity
+    g = resolve(scenario).parameters.gravity
     needed = math.sqrt(peak * 1.5 / (g * (1.0 - 0.2)))
     expected = 1.25 ** math.ceil(math.log(needed) / math.log(1.25))
     result = optimize_scenario(scenario)
@@ -231,12 +231,12 @@ def test_the_plain_interpolations_closed_loop_diverges():
 def test_the_optimizers_margins_are_the_inverses(shipped):
     # The optimizer computes the margins without the flatness inverse (so they exist
     # through a singularity); where the inverse is defined they are its values.
-    arguments = plan_arguments(shipped)
+    arguments = plan_arguments(resolve(shipped))
     sampler = ReferenceSampler(arguments["parameters"], arguments["initial_branches"],
                                model_url=arguments["model_url"])
     constraints = SampleConstraints(sampler, shipped.plan_limits)
     plan = scenario_plan(dataclasses.replace(shipped, duration=2.9))
-    pose, references = shipped.flat_output()
+    pose, references = resolve(shipped).flat_output
     ours = np.array([constraints.values(evaluate_flat_output(pose, references, t),
                                         sampler.initial_branches, inputs=False)[0][:4]
                      for t in plan.column("t")])

@@ -34,7 +34,7 @@ import numpy as np
 import pytest
 
 from drake_aerial.cli import main
-from drake_aerial.scenario import load_scenario
+from drake_aerial.scenario import load_scenario, resolve
 from drake_aerial.simulation.outputs import metrics, time_series
 from drake_aerial.simulation.run import collect_result, simulate
 
@@ -278,7 +278,7 @@ def test_the_knots_scenario_loads(tmp_path):
     path = tmp_path / "scenarios.yaml"
     path.write_text(block)
     scenario = load_scenario(filename=path, scenario_name="my_knots")
-    pose, _ = scenario.flat_output()
+    pose, _ = resolve(scenario).flat_output
     assert pose.end_time() == scenario.duration
 
 

@@ -25,7 +25,7 @@ from drake_aerial.planning.constraints import plan_constraints
 from drake_aerial.planning.limits import DEFAULT_BASE_RATE, derived_limits
 from drake_aerial.validation import BadInputError
 from drake_aerial.planning.rotor_envelope import RotorEnvelope
-from drake_aerial.scenario import load_scenario
+from drake_aerial.scenario import load_scenario, resolve
 from drake_aerial.simulation.outputs import time_series
 from drake_aerial.simulation.run import simulate
 
@@ -58,9 +58,9 @@ def rotor_wrench(platform, thrusts) -> np.ndarray:
 @pytest.fixture(scope="module")
 def rotors():
     scenario = load_scenario(scenario_name="paper_rotors")
-    p = scenario.parameters()
+    p = resolve(scenario).parameters
     assert np.allclose(p.z1, [0, -1, 0]) and np.allclose(p.z1_perp, [0, 0, 1])
-    return scenario, RotorEnvelope(scenario_allocator(scenario))
+    return scenario, RotorEnvelope(scenario_allocator(resolve(scenario)))
 
 
 def test_the_margin_is_the_best_exact_solutions(rotors):
@@ -107,7 +107,7 @@ def test_plan_reports_where_the_wrench_leaves_the_envelope(rotors):
     low = dataclasses.replace(scenario, platform=platform, duration=5.0).validate()
     plan = scenario_plan(low)
     margin, flag = plan.column("margin_rotor"), plan.column("rotor_outside")
-    envelope = RotorEnvelope(scenario_allocator(low))
+    envelope = RotorEnvelope(scenario_allocator(resolve(low)))
     w = np.column_stack([plan.column("F0_z1"), plan.column("F0_z1perp"),
                          plan.block("tau0_")])
     # The flag is the allocation's own verdict; the margin's sign agrees with it.
@@ -125,7 +125,7 @@ def test_plan_reports_where_the_wrench_leaves_the_envelope(rotors):
 
 def test_the_derived_limits_against_the_plants_gravity_torques():
     scenario = load_scenario(scenario_name="paper")
-    p = scenario.parameters()
+    p = resolve(scenario).parameters
     force, torque, joints = derived_limits(p)
     weight = p.total_mass * p.gravity
     assert force == pytest.approx(2.0 * weight, rel=1e-15)
@@ -192,7 +192,7 @@ def test_a_descent_faster_than_free_fall_is_optimized_within_the_limits(
         name, tmp_path, descent):
     scenario = load_scenario(scenario_name=name, scenario_text="{%s, %s}" % (
         DESCENT, DEFAULT_LIMITS))
-    p = scenario.parameters()
+    p = resolve(scenario).parameters
     # As interpolated (at rest at the waypoint), the descent accelerates downward beyond
     # gravity: the net force reverses.
     with pytest.raises(SingularConfigurationError, match="net force F_d - m g"):
@@ -299,21 +299,21 @@ def test_the_rotor_headroom_default_validation_and_verdict(rotors):
     assert scenario.plan_limits.min_rotor_margin is None
     f_min, f_max = scenario.platform.thrust_bounds()
     ranges = f_max - f_min
-    assert scenario.plan_limits.resolved(scenario.parameters(), thrust_ranges=ranges) \
+    assert scenario.plan_limits.resolved(resolve(scenario).parameters, thrust_ranges=ranges) \
         .min_rotor_margin == pytest.approx(0.1 * 10.0)
     narrow = dataclasses.replace(scenario.platform, rotors=[
         dataclasses.replace(r, thrust_min=2.0, thrust_max=2.0 + 3.0 + i)
         for i, r in enumerate(scenario.platform.rotors)])
     f_min, f_max = narrow.thrust_bounds()
-    assert scenario.plan_limits.resolved(scenario.parameters(), thrust_ranges=f_max - f_min) \
+    assert scenario.plan_limits.resolved(resolve(scenario).parameters, thrust_ranges=f_max - f_min) \
         .min_rotor_margin == pytest.approx(0.3)
     none = load_scenario(scenario_name="paper_rotors",
                          scenario_text="{plan_limits: {min_rotor_margin: 0}}")
-    assert none.plan_limits.resolved(none.parameters(), thrust_ranges=ranges) \
+    assert none.plan_limits.resolved(resolve(none).parameters, thrust_ranges=ranges) \
         .min_rotor_margin == 0.0
     # On the ideal platform it stays unset and constrains nothing.
     ideal = load_scenario(scenario_name="paper").plan_limits.resolved(
-        load_scenario(scenario_name="paper").parameters())
+        resolve(load_scenario(scenario_name="paper")).parameters)
     assert ideal.min_rotor_margin is None
     for text, words in [("-0.5", "must be >= 0"), ("5.0", "below half the narrowest"),
                         (".inf", "must be finite"), ("abc", "must be a number")]:
@@ -395,7 +395,7 @@ def test_the_verdicts_catch_a_flip_between_samples_that_the_rates_miss():
     data[:, q] = 1.0
     data[4:, q:q + 4] = turned
     data[:, columns.index("F0_z1perp")] = 16.0
-    limits = PlanLimits().resolved(load_scenario(scenario_name="paper").parameters())
+    limits = PlanLimits().resolved(resolve(load_scenario(scenario_name="paper")).parameters)
     plan = Plan(columns=columns, data=data, limits=limits)
     steps = rotation_steps(plan)
     np.testing.assert_allclose(steps, [0, 0, 0, angle, 0, 0, 0], atol=1e-12)

@@ -11,7 +11,7 @@ from pydrake.systems.framework import DiagramBuilder
 from drake_aerial.model import sdf
 from drake_aerial.model.plant import add_plant_with_scene_graph
 from drake_aerial.model.rotor_visuals import CCW_RGBA, CW_RGBA
-from drake_aerial.scenario import load_scenario
+from drake_aerial.scenario import load_scenario, resolve
 from drake_aerial.simulation.diagram import build_diagram
 
 
@@ -73,11 +73,11 @@ def test_each_rotor_has_a_disc_at_its_pose_with_illustration_role_only(paper_rot
 
 def test_the_drawing_changes_no_dynamics(paper_rotors):
     scenario = paper_rotors.scenario
-    parameters = scenario.parameters()
+    parameters = resolve(scenario).parameters
 
     def plant_of(platform):
         plant, scene_graph = add_plant_with_scene_graph(
-            DiagramBuilder(), parameters, url=scenario.model_url(), platform=platform)
+            DiagramBuilder(), parameters, url=resolve(scenario).model.url, platform=platform)
         return plant, scene_graph.model_inspector()
     drawn, drawn_inspector = plant_of(scenario.platform)
     bare, bare_inspector = plant_of(None)

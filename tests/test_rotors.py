@@ -13,7 +13,7 @@ from drake_aerial.model.parameters import paper_parameters
 from drake_aerial.model.plant import StateLayout, make_plant
 from drake_aerial.model.rotors import (
     PlatformConfig, allocation_matrix, rotor_wrenches, tilted_hexarotor, tilted_rotors)
-from drake_aerial.scenario import load_scenario
+from drake_aerial.scenario import load_scenario, resolve
 from drake_aerial.simulation.diagram import build_diagram, hover_trim, initial_plant_state
 from drake_aerial.simulation.outputs import metrics, time_series
 from drake_aerial.simulation.run import simulate
@@ -65,7 +65,7 @@ def test_the_shipped_layout_is_in_the_papers_class_with_a_hover_margin():
     assert np.all(np.tan(tilt) > 1.21)
     # Hover of the scenario's start: every rotor near half of f_max, none at a bound.
     scenario = load_scenario(scenario_name="paper_rotors")
-    trim = hover_trim(paper_parameters(), initial_plant_state(scenario)[0])
+    trim = hover_trim(paper_parameters(), initial_plant_state(resolve(scenario))[0])
     result = allocator_of(platform).allocate(trim[:5])
     assert result.status == EXACT
     share = result.thrusts / platform.thrust_bounds()[1]
@@ -416,7 +416,7 @@ def _locked_at_com_error(anti_windup: bool, error, integral):
     parameters = paper_parameters()
     locked = LockedController(controller_parameters=parameters, config=scenario.controller,
                               anti_windup=anti_windup)
-    q, v = initial_plant_state(scenario)
+    q, v = initial_plant_state(resolve(scenario))
     plant = make_plant(parameters)
     plant_context = plant.CreateDefaultContext()
     plant.SetPositions(plant_context, q)

@@ -14,15 +14,15 @@ from pydrake.common.yaml import yaml_dump_typed
 from drake_aerial.atomic import atomic_path
 from drake_aerial.experiments.plan_outputs import plan_arguments, write_plan
 from drake_aerial.planning.optimize import OptimizeResult, optimize_plan
-from drake_aerial.scenario import Scenario
+from drake_aerial.scenario import Scenario, joint_reference_list, resolve
 
 
 def optimize_scenario(scenario: Scenario, *, time_step: float | None = None) -> OptimizeResult:
     """optimize_plan of the scenario's waypoints, joint references and plan_limits."""
-    n = scenario.parameters().n
+    resolved = resolve(scenario)
     return optimize_plan(trajectory=scenario.trajectory,
-                         joint_references=scenario.joint_reference_list(n),
-                         limits=scenario.plan_limits, **plan_arguments(scenario, time_step))
+                         joint_references=joint_reference_list(scenario, resolved.n),
+                         limits=scenario.plan_limits, **plan_arguments(resolved, time_step))
 
 
 def optimized_scenario(scenario: Scenario, result: OptimizeResult) -> Scenario:

@@ -11,71 +11,68 @@ from drake_aerial.atomic import atomic_path
 from drake_aerial.planning.branches import reference_branches
 from drake_aerial.planning.plan import Plan, base_rates, compute_plan, rotation_steps
 from drake_aerial.planning.trajectories import evaluate_flat_output
-from drake_aerial.scenario import Scenario
+from drake_aerial.scenario import (
+    ResolvedScenario, Scenario, joint_reference_list, resolve)
 
 
-def scenario_branches(scenario: Scenario, trajectory=None, joint_references=None):
-    """The branches.Branches the scenario's reference starts on: those of its initial
-    configuration, moved into its joint limits (``trajectory`` and ``joint_references``
-    as Scenario.flat_output's)."""
+def scenario_branches(resolved: ResolvedScenario):
+    """The branches.Branches the resolved scenario's reference starts on: those of its
+    initial configuration, moved into its joint limits."""
     def flat_at_start():
-        return evaluate_flat_output(*scenario.flat_output(trajectory, joint_references), 0.0)
-    return reference_branches(scenario.parameters(), scenario.initial_rotation(),
-                              scenario.initial_joints, scenario.joint_limits(),
+        return evaluate_flat_output(resolved.pose_trajectory, resolved.joint_references, 0.0)
+    return reference_branches(resolved.parameters, resolved.initial_rotation,
+                              resolved.scenario.initial_joints, resolved.joint_limits,
                               flat_at_start)
 
 
-def plan_arguments(scenario: Scenario, time_step: float | None = None, *,
-                   trajectory=None, joint_references=None) -> dict:
+def plan_arguments(resolved: ResolvedScenario, time_step: float | None = None) -> dict:
     """The keyword arguments of planning.plan.compute_plan (and optimize_plan) that a
-    scenario gives: its model (parameters and shipped URL), the branches its reference
-    starts on (scenario_branches), its duration and plan_time_step (or
+    resolved scenario gives: its model (parameters and shipped URL), the branches its
+    reference starts on (scenario_branches), its duration and plan_time_step (or
     ``time_step``), and its rotor platform's allocation (scenario_allocator)."""
-    parameters = scenario.parameters()
-    return {"parameters": parameters, "duration": scenario.duration,
+    scenario = resolved.scenario
+    return {"parameters": resolved.parameters, "duration": scenario.duration,
             "time_step": scenario.plan_time_step if time_step is None else time_step,
-            "initial_branches": scenario_branches(scenario, trajectory, joint_references),
-            "model_url": scenario.model_url(), "allocator": scenario_allocator(scenario)}
+            "initial_branches": scenario_branches(resolved),
+            "model_url": resolved.model.url, "allocator": scenario_allocator(resolved)}
 
 
-def scenario_allocator(scenario: Scenario):
+def scenario_allocator(resolved: ResolvedScenario):
     """The allocation of the scenario's rotor platform (None: the ideal wrench)."""
-    if scenario.platform is None:
+    if resolved.platform is None:
         return None
     from drake_aerial.systems.rotors import make_allocator
-    return make_allocator(scenario.platform, scenario.parameters())
+    return make_allocator(resolved.platform, resolved.parameters)
 
 
-def scenario_limits(scenario: Scenario):
+def scenario_limits(resolved: ResolvedScenario):
     """The scenario's plan_limits with the derived entries resolved for its model and
     platform (PlanLimits.resolved)."""
-    return scenario.plan_limits.resolved(scenario.parameters(),
-                                         thrust_ranges=thrust_ranges(scenario))
+    return resolved.scenario.plan_limits.resolved(resolved.parameters,
+                                                  thrust_ranges=thrust_ranges(resolved))
 
 
-def thrust_ranges(scenario: Scenario):
+def thrust_ranges(resolved: ResolvedScenario):
     """f_max - f_min per rotor of the scenario's platform (N; None: the ideal wrench)."""
-    if scenario.platform is None:
+    if resolved.platform is None:
         return None
-    f_min, f_max = scenario.platform.thrust_bounds()
+    f_min, f_max = resolved.platform.thrust_bounds()
     return f_max - f_min
 
 
 def scenario_plan(scenario: Scenario, *, time_step: float | None = None, trajectory=None,
                   joint_references=None) -> Plan:
     """compute_plan of the scenario; ``trajectory`` and ``joint_references`` replace the
-    scenario's (Scenario.flat_output); raises SingularConfigurationError at a
-    singularity."""
-    n = scenario.parameters().n
+    scenario's (drake_aerial.scenario.flat_output); raises SingularConfigurationError at
+    a singularity."""
+    resolved = resolve(scenario, trajectory=trajectory, joint_references=joint_references)
     plan = compute_plan(
         trajectory=scenario.trajectory if trajectory is None else trajectory,
-        joint_references=(scenario.joint_reference_list(n) if joint_references is None
-                          else joint_references),
+        joint_references=(joint_reference_list(resolved.scenario, resolved.n)
+                          if joint_references is None else joint_references),
         time_step_field="plan_time_step" if time_step is None else "time_step",
-        joint_limits=scenario.joint_limits(),
-        **plan_arguments(scenario, time_step, trajectory=trajectory,
-                         joint_references=joint_references))
-    plan.limits = scenario_limits(scenario)
+        joint_limits=resolved.joint_limits, **plan_arguments(resolved, time_step))
+    plan.limits = scenario_limits(resolved)
     return plan
 
 

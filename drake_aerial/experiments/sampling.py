@@ -26,7 +26,9 @@ from pydrake.math import RollPitchYaw
 
 from drake_aerial.model.model_file import ModelFile, resolve_path
 from drake_aerial.model.uncertainty import inertial_factors
-from drake_aerial.scenario import MAX_SEED, Scenario, _one_line_errors, load_named
+from drake_aerial.model.spec import resolve_model
+from drake_aerial.scenario import MAX_SEED, Scenario, load_named
+from drake_aerial.scenario_files import one_line_errors
 from drake_aerial.validation import BadInputError, check_fields
 
 SWEEPS_FILE = Path(__file__).resolve().parent.parent / "scenarios" / "sweeps.yaml"
@@ -166,7 +168,7 @@ def inputs_digest(scenario: Scenario) -> str:
 def _sample(index: int, name: str, scenario: Scenario, parameters: dict,
             inputs: str) -> Sample:
     try:
-        with _one_line_errors(f"sample {name!r}"):
+        with one_line_errors(f"sample {name!r}"):
             scenario.validate()
     except BadInputError as e:  # which sample's drawn values are bad
         raise BadInputError(f"sample {name!r}: {e}") from None
@@ -179,7 +181,8 @@ def _factors(scenario: Scenario, seed: int) -> list[float]:
     the scenario's own rule, when the model error is off)."""
     if not scenario.uncertainty.enabled:
         return []
-    return inertial_factors(scenario.uncertainty, scenario.parameters(), seed)
+    return inertial_factors(scenario.uncertainty,
+                            resolve_model(scenario.model_spec()).parameters, seed)
 
 
 def seed_samples(scenario: Scenario, seeds: list[int]) -> list[Sample]:

@@ -69,7 +69,7 @@ def sample_times(duration: float, time_step: float, name: str = "time_step") -> 
 def compute_plan(parameters: AerialManipulatorParameters, trajectory, joint_references, *,
                  duration: float, time_step: float, initial_branches: tuple[float, float],
                  model_url: str | None = None, time_step_field: str = "time_step",
-                 joint_limits=(), allocator=None) -> Plan:
+                 joint_limits=(), allocator=None, p_BC=None) -> Plan:
     """The reference at every sample of [0, duration], ``time_step`` apart (at most
     bounds.MAX_PLAN_SAMPLES; a BadInputError names ``time_step_field``); raises
     SingularConfigurationError at a singularity.
@@ -84,7 +84,9 @@ def compute_plan(parameters: AerialManipulatorParameters, trajectory, joint_refe
     JointLimit entries), a column margin_limit_rJ for each joint with finite ones (the
     distance to the nearer limit, negative outside); ``allocator``: a rotor platform's
     allocation (control.allocation.Allocator; None: the ideal wrench), the thrusts of the
-    feed-forward (F0, tau0) and their margin as columns (rotor_envelope)."""
+    feed-forward (F0, tau0) and their margin as columns (rotor_envelope). ``p_BC``: the
+    controller's base frame C in a model file's base frame B (model.base_frame), whose
+    origin and velocity the rows then give (None: C is B)."""
     n = parameters.n
     bounds = [limit_bounds(limit) for limit in joint_limits]
     limited = [j for j, (lo, hi) in enumerate(bounds) if math.isfinite(lo) or
@@ -108,9 +110,14 @@ def compute_plan(parameters: AerialManipulatorParameters, trajectory, joint_refe
         previous_net_force = net_force
         quaternion = _quaternion_wxyz(reference.R_WB, previous_quaternion)
         previous_quaternion = quaternion
+        p_WB, v_WB_W = reference.p_WB, reference.v_WB_W
+        if p_BC is not None:  # the rows give B's origin and velocity, the state's
+            p_W = reference.R_WB @ np.asarray(p_BC, float)
+            p_WB, v_WB_W = p_WB - p_W, v_WB_W - np.cross(reference.R_WB @ reference.w_WB_B,
+                                                         p_W)
         rows.append(np.concatenate([
-            [t], reference.p_WB, quaternion, reference.r, reference.w_WB_B,
-            reference.v_WB_W, reference.rdot, F0, tau0, tau_r,
+            [t], p_WB, quaternion, reference.r, reference.w_WB_B,
+            v_WB_W, reference.rdot, F0, tau0, tau_r,
             [reference.margin_tilt, reference.margin_force],
             [limit_margin(reference.r[j], *bounds[j]) for j in limited],
             [] if envelope is None else envelope.rotor_columns(np.concatenate([F0, tau0]))]))

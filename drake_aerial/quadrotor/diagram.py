@@ -9,19 +9,16 @@ lag compensator and disturbance draw as ``build_diagram`` gives the paper platfo
 
 from __future__ import annotations
 
-import copy
-
 from dataclasses import dataclass
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_aerial.model.plant import add_plant_with_scene_graph
-from drake_aerial.model.uncertainty import inertial_factors
 from drake_aerial.quadrotor.config import QuadrotorConfig
 from drake_aerial.quadrotor.reference import check_planar_arm
 from drake_aerial.quadrotor.systems import GeometricController, QuadrotorReferenceSource
-from drake_aerial.scenario import Scenario
+from drake_aerial.scenario import Scenario, resolve
 from drake_aerial.simulation.diagram import (
     ClosedLoopBase, add_actuation, add_loggers, hover_trim, initial_plant_state,
     logged_ports)
@@ -45,16 +42,15 @@ def build_quadrotor_diagram(scenario: Scenario,
     if not isinstance(scenario, Scenario):
         raise TypeError(f"build_quadrotor_diagram needs a Scenario, got "
                         f"{type(scenario).__name__}")
-    scenario = copy.deepcopy(scenario).validate()  # frozen: what this diagram is built from
+    resolved = resolve(scenario)  # frozen: what this diagram is built from
+    scenario, parameters = resolved.scenario, resolved.parameters
     quadrotor = (quadrotor or QuadrotorConfig()).validate()
-    parameters = scenario.parameters()
     check_planar_arm(parameters)
-    factors = inertial_factors(scenario.uncertainty, parameters, scenario.random_seed)
-    controller_parameters = parameters.scaled(factors)
+    controller_parameters = resolved.controller_parameters
     builder = DiagramBuilder()
-    plant, _ = add_plant_with_scene_graph(builder, parameters, url=scenario.model_url(),
-                                          model_file=scenario.loaded_model())
-    q0, v0 = initial_plant_state(scenario)
+    plant, _ = add_plant_with_scene_graph(builder, parameters, url=resolved.model.url,
+                                          model_file=resolved.model.loaded)
+    q0, v0 = initial_plant_state(resolved)
     plant.SetDefaultPositions(q0)
     # The paper platform's hover trim; a thrust-only base has no force along z1.
     trim = hover_trim(controller_parameters, q0)
@@ -62,7 +58,7 @@ def build_quadrotor_diagram(scenario: Scenario,
         raise BadInputError("the quadrotor baseline starts level: initial_base_rpy must leave "
                             "no weight along joint 1's axis")
     trim[0] = 0.0
-    pose_trajectory, joints = scenario.flat_output()
+    pose_trajectory, joints = resolved.pose_trajectory, resolved.joint_references
     source = builder.AddNamedSystem("flat_output_trajectory", FlatOutputTrajectorySource(
         pose_trajectory=pose_trajectory, joint_references=joints))
     reference = builder.AddNamedSystem("quadrotor_reference", QuadrotorReferenceSource(
@@ -75,15 +71,13 @@ def build_quadrotor_diagram(scenario: Scenario,
     state = plant.get_state_output_port()
     builder.Connect(state, controller.GetInputPort("plant_state"))
     builder.Connect(reference.get_output_port(), controller.GetInputPort("reference"))
-    actuation = add_actuation(builder, scenario, plant, parameters,
-                              controller.GetOutputPort("u"), trim=trim)
+    actuation = add_actuation(builder, resolved, plant, controller.GetOutputPort("u"),
+                              trim=trim)
     logged = logged_ports(state=state, command=controller.GetOutputPort("u"),
                           actuation=actuation, source=source)
     loggers = add_loggers(builder, logged, scenario.log_period)
     diagram = builder.Build()
     diagram.set_name(DIAGRAM_NAME)
     return QuadrotorClosedLoop(
-        diagram=diagram, scenario=scenario, parameters=parameters,
-        controller_parameters=controller_parameters, inertia_factors=factors, plant=plant,
-        reference=reference, controller=controller, actuation=actuation, loggers=loggers,
+        diagram=diagram, resolved=resolved, plant=plant, reference=reference, controller=controller, actuation=actuation, loggers=loggers,
         initial_state=(q0, v0), trim=trim)

@@ -16,7 +16,6 @@ MultibodyPlant has no default velocities, so a nonzero initial velocity
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import typing
 from dataclasses import dataclass
@@ -33,10 +32,9 @@ from drake_aerial.model.layouts import command_layout, disturbance_layout
 from drake_aerial.model.parameters import AerialManipulatorParameters
 from drake_aerial.model.rotors import WRENCH_SIZE
 from drake_aerial.model.plant import StateLayout, add_plant_with_scene_graph, make_plant
-from drake_aerial.model.uncertainty import inertial_factors
 from drake_aerial.planning.branches import reference_branches
 from drake_aerial.planning.trajectories import evaluate_flat_output
-from drake_aerial.scenario import Scenario
+from drake_aerial.scenario import ResolvedScenario, Scenario, resolve
 from drake_aerial.simulation.divergence import within_bounds
 from drake_aerial.systems.actuator_chain import ActuatorModel, add_actuator_chain
 from drake_aerial.systems.joint_stops import JointStops
@@ -106,10 +104,10 @@ class CascadeController(Diagram):
         self.set_name("controller")
 
 
-def initial_plant_state(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
+def initial_plant_state(resolved: ResolvedScenario) -> tuple[np.ndarray, np.ndarray]:
     """The plant's (q, v) at t = 0: base pose and joints at rest, but for the base's
     initial angular velocity."""
-    R_WB = scenario.initial_rotation()
+    scenario, R_WB = resolved.scenario, resolved.initial_rotation
     q = StateLayout.make_q(R_WB, scenario.initial_base_position, scenario.initial_joints)
     n = len(scenario.initial_joints)
     v = StateLayout.make_v(R_WB @ np.asarray(scenario.initial_base_angular_velocity, float),
@@ -176,8 +174,8 @@ class Actuation:
             self.rotors.set_trim(root_context, np.asarray(trim, dtype=float))
 
 
-def add_actuation(builder: DiagramBuilder, scenario: Scenario, plant, parameters,
-                  command, trim: np.ndarray | None = None) -> Actuation:
+def add_actuation(builder: DiagramBuilder, resolved: ResolvedScenario, plant, command,
+                  trim: np.ndarray | None = None) -> Actuation:
     """command -> [lag_compensator] -> actuators -> input_mapping (+ disturbance) -> plant.
 
     With a ``platform``, the lag compensator acts on tau_r only, the actuators keep
@@ -187,6 +185,7 @@ def add_actuation(builder: DiagramBuilder, scenario: Scenario, plant, parameters
 
     The compensator and actuator states default to ``trim`` when given. Shared by the
     closed loop and the benchmark's floor, which must be the same diagram."""
+    scenario, parameters = resolved.scenario, resolved.parameters
     n = parameters.n
     config = scenario.controller
     platform = scenario.platform
@@ -206,7 +205,7 @@ def add_actuation(builder: DiagramBuilder, scenario: Scenario, plant, parameters
     else:
         disturbance = builder.AddNamedSystem("disturbance", ConstantVectorSource(
             np.zeros(disturbance_layout(n).size)))
-    base_body = scenario.model_names().base_body
+    base_body = resolved.names.base_body
     rotors = None
     if platform is None:
         mapping = builder.AddNamedSystem("input_mapping", InputMapping(
@@ -285,8 +284,8 @@ def delay_input(chain, command):
     return command
 
 
-def add_observer(builder: DiagramBuilder, scenario: Scenario, controller_parameters,
-                 controller, state, trim: np.ndarray) -> WrenchObserver:
+def add_observer(builder: DiagramBuilder, resolved: ResolvedScenario, controller, state,
+                 trim: np.ndarray) -> WrenchObserver:
     """command -> actuator_model -> wrench_observer (with the plant state) -> the laws
     (when ``scenario.compensation.enabled``; otherwise the estimate is only read, by the
     force loop of a force task with ``force_source: observer``).
@@ -294,6 +293,7 @@ def add_observer(builder: DiagramBuilder, scenario: Scenario, controller_paramet
     The observer's applied input is the command through the controller's model of the
     compensator, delay and lag (nominal values), not the actuators' own output: the
     applied input is not measured."""
+    scenario, controller_parameters = resolved.scenario, resolved.controller_parameters
     config = scenario.controller
     size = command_layout(controller_parameters.n).size
     model = builder.AddSystem(ActuatorModel(
@@ -404,19 +404,34 @@ class ClosedLoopBase:
     """What ``simulate``, ``make_simulator``, ``time_series`` and ``metrics`` read of a
     built closed loop: the paper's ClosedLoop (build_diagram) and the quadrotor
     baseline's QuadrotorClosedLoop (quadrotor.diagram.build_quadrotor_diagram).
-    ``scenario`` is a copy of the one it was built from, taken when it was built: what
-    the diagram holds."""
+    ``resolved`` is what the diagram was built from (its scenario a copy taken then)."""
     diagram: Diagram
-    scenario: Scenario
-    parameters: AerialManipulatorParameters             # the true plant's
-    controller_parameters: AerialManipulatorParameters  # the controller's model
-    inertia_factors: list
+    resolved: ResolvedScenario
     plant: object
     controller: object    # the controller system (CascadeController, GeometricController)
     actuation: "Actuation"
     loggers: dict         # name -> VectorLogSink (logged_ports)
     initial_state: tuple  # the plant's (q, v) at t = 0
     trim: np.ndarray      # the command the actuators start at
+
+    @property
+    def scenario(self) -> Scenario:
+        """A copy of the scenario the closed loop was built from."""
+        return self.resolved.scenario
+
+    @property
+    def parameters(self) -> AerialManipulatorParameters:
+        """The true plant's parameters."""
+        return self.resolved.parameters
+
+    @property
+    def controller_parameters(self) -> AerialManipulatorParameters:
+        """The controller's model."""
+        return self.resolved.controller_parameters
+
+    @property
+    def inertia_factors(self) -> list:
+        return self.resolved.inertia_factors
 
     #: Whether the controller stops a diverged run itself (its tick returns
     #: ReachedTermination); if not, make_simulator adds a per-step monitor.
@@ -506,19 +521,17 @@ def build_diagram(scenario: Scenario, *, meshcat=None, trajectory=None,
     if not isinstance(scenario, Scenario):
         raise TypeError(f"build_diagram needs a Scenario (see load_scenario), got "
                         f"{type(scenario).__name__}")
-    scenario.validate()
-    scenario = copy.deepcopy(scenario)  # frozen: what this diagram is built from
-    parameters = scenario.parameters()
-    pose_trajectory, references = scenario.flat_output(trajectory, joint_references)
-    # The controller's model: every mass and principal inertia scaled (seeded).
-    factors = inertial_factors(scenario.uncertainty, parameters, scenario.random_seed)
-    controller_parameters = parameters.scaled(factors)
+    # What the scenario derives, once (the model, the parameters, the flat output).
+    resolved = resolve(scenario, trajectory=trajectory, joint_references=joint_references)
+    scenario, parameters = resolved.scenario, resolved.parameters
+    pose_trajectory, references = resolved.pose_trajectory, resolved.joint_references
+    controller_parameters = resolved.controller_parameters
     builder = DiagramBuilder()
     plant, scene_graph = add_plant_with_scene_graph(
-        builder, parameters, url=scenario.model_url(), model_file=scenario.loaded_model(),
+        builder, parameters, url=resolved.model.url, model_file=resolved.model.loaded,
         environment=scenario.environment, platform=scenario.platform)
     contact_ports = add_contact_outputs(builder, scenario, plant)
-    q0, v0 = initial_plant_state(scenario)
+    q0, v0 = initial_plant_state(resolved)
     plant.SetDefaultPositions(q0)
     trim = hover_trim(controller_parameters, q0)
     source = builder.AddNamedSystem("flat_output_trajectory", FlatOutputTrajectorySource(
@@ -526,8 +539,8 @@ def build_diagram(scenario: Scenario, *, meshcat=None, trajectory=None,
     # r1a,d and phi start on the branches nearest the actual configuration, every joint
     # with limits on the branch inside them (planning.branches).
     branches = reference_branches(
-        parameters, scenario.initial_rotation(), scenario.initial_joints,
-        scenario.joint_limits(),
+        parameters, resolved.initial_rotation, scenario.initial_joints,
+        resolved.joint_limits,
         lambda: evaluate_flat_output(pose_trajectory, references, 0.0))
     phi0 = branches.phi
     inverse = builder.AddNamedSystem("flatness_inverse", FlatnessInverse(
@@ -548,15 +561,15 @@ def build_diagram(scenario: Scenario, *, meshcat=None, trajectory=None,
     builder.Connect(state, controller.GetInputPort("plant_state"))
     builder.Connect(inverse.GetOutputPort("y2_derivatives"),
                     controller.GetInputPort("y2_derivatives"))
-    actuation = add_actuation(builder, scenario, plant, parameters,
-                              controller.GetOutputPort("u"), trim=trim)
+    actuation = add_actuation(builder, resolved, plant, controller.GetOutputPort("u"),
+                              trim=trim)
     if actuation.rotors is not None:  # conditional integration (docs/design.md)
         builder.Connect(actuation.rotors.allocation.GetOutputPort("status"),
                         controller.GetInputPort("allocation_status"))
     if scenario.joint_stops.enabled:
         stops = builder.AddNamedSystem("joint_stops", JointStops(
             n=parameters.n, config=scenario.joint_stops,
-            limits=[(limit.lower, limit.upper) for limit in scenario.joint_limits()]))
+            limits=[(limit.lower, limit.upper) for limit in resolved.joint_limits]))
         builder.Connect(state, stops.GetInputPort("plant_state"))
         builder.Connect(stops.GetOutputPort("generalized_force"),
                         plant.get_applied_generalized_force_input_port())
@@ -564,8 +577,7 @@ def build_diagram(scenario: Scenario, *, meshcat=None, trajectory=None,
     observer_source = (force_loop is not None
                        and scenario.force_task.force_source == "observer")
     if compensated or observer_source:
-        observer = add_observer(builder, scenario, controller_parameters, controller,
-                                state, trim)
+        observer = add_observer(builder, resolved, controller, state, trim)
     if observer_source:
         connect_observer_force(builder, observer, force_loop, parameters.n)
     visualization = None
@@ -576,7 +588,7 @@ def build_diagram(scenario: Scenario, *, meshcat=None, trajectory=None,
                                           pose_trajectory=pose_trajectory,
                                           duration=scenario.duration,
                                           end_effector_frame=(
-                                              scenario.model_names().end_effector_frame),
+                                              resolved.names.end_effector_frame),
                                           contact=scenario.environment.enabled)
     # Loggers of everything the figures and metrics need.
     period = scenario.log_period
@@ -592,8 +604,6 @@ def build_diagram(scenario: Scenario, *, meshcat=None, trajectory=None,
     diagram = builder.Build()
     diagram.set_name(DIAGRAM_NAME)
     return ClosedLoop(
-        diagram=diagram, scenario=scenario, parameters=parameters,
-        controller_parameters=controller_parameters, inertia_factors=factors, plant=plant,
-        source=source, inverse=inverse, controller=controller, actuation=actuation,
+        diagram=diagram, resolved=resolved, plant=plant, source=source, inverse=inverse, controller=controller, actuation=actuation,
         loggers=loggers, initial_state=(q0, v0), trim=trim, scene_graph=scene_graph,
         visualization=visualization, ports=contact_ports, force_loop=force_loop)

@@ -38,7 +38,7 @@ def time_series(result: SimulationResult) -> dict:
     x = logs["plant_state"]
     layout = StateLayout(n)
     q, v = layout.q(x), layout.v(x)
-    names = closed_loop.scenario.model_names()
+    names = closed_loop.resolved.names
     frames = ([plant.GetBodyByName(name).body_frame() for name in names.links]
               + [plant.GetFrameByName(names.end_effector_frame)])
     base = plant.GetBodyByName(names.base_body)
@@ -189,7 +189,7 @@ def metrics(result: SimulationResult, series: dict) -> dict:
         values["rotors"] = rotor_report(scenario.platform, series, window)
     if scenario.force_task is not None and "normal_force" in series:
         values["force_task"] = force_metrics(scenario.force_task, series)
-    loaded = scenario.loaded_model()
+    loaded = result.closed_loop.resolved.model.loaded
     if loaded is not None:
         values["joint_limits"] = joint_limit_report(t, series["r"], loaded.joint_limits)
     unavailable = {} if window.any() else {key: _empty_window(result) for key in WINDOW_KEYS}
