@@ -68,7 +68,8 @@ def test_a_flat_quadrotor_needs_more_rotors_and_coincident_rotors_need_moving():
     stacked = PlatformConfig(rotors=[RotorConfig(position=[0.25, 0.0, 0.0])] * 6)
     rank = np.linalg.matrix_rank(allocation_matrix(stacked, Z1, Z1_PERP))
     report = flat_platform_report(stacked, Z1, Z1_PERP)
-    assert f"has rank {rank} < 5" in report and report.endswith("move the rotors apart as well")
+    assert f"has rank {rank} < 5" in report
+    assert report.endswith("move the rotors apart as well")
 
 
 def test_antiparallel_rotors_are_flat_too():

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 from pydrake.common.yaml import yaml_load_typed
-from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.plant import Propeller, PropellerInfo
 
 import hexarotor_files as hexa
@@ -127,7 +127,6 @@ def test_the_geometry_in_another_frame_is_shifted_and_turned(tmp_path):
     plant, context = hexa.plant_of(path)
     names = [n for n, (_, d, _) in expected.items() if d is not None]
     R_BF, p_BF = random_rotation(rng), rng.normal(size=3)
-    from pydrake.math import RotationMatrix
     X_BF = RigidTransform(RotationMatrix(R_BF), p_BF)
     p_F, d_F = rotor_geometry(plant, context, "hub", names, X_BF=X_BF)
     p_B, d_B = rotor_geometry(plant, context, "hub", names)
