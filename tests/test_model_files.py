@@ -83,18 +83,10 @@ BAD_MODELS = {
                                         'type="fixed"><parent link="world"/><child link='
                                         '"base"/></joint>\n</robot>'),
                                FIELDS, "joint 'pin' (weld) holds body 'base' to the world"),
-    "branch_with_mass": (_replace("</robot>", BRANCH.format(kind="fixed")), FIELDS,
-                         "body 'camera' (0.05 kg) is off the chain"),
-    "branch_joint": (_replace("</robot>", BRANCH.format(kind="revolute")), FIELDS,
-                     "joint 'camera_mount' (revolute) moves body 'camera', off the chain"),
-    "mass_welded_on_the_chain": (
-        _replace('<link name="end_effector">', '<link name="end_effector"><inertial><mass '
-                 'value="0.02"/><inertia ixx="1e-6" ixy="0" ixz="0" iyy="1e-6" iyz="0" '
-                 'izz="1e-6"/></inertial>'), FIELDS,
-        "body 'end_effector' (0.02 kg) is welded to body 'link2' on the chain"),
-    "joint1_axis_off_the_base_com": (
-        _replace('<origin xyz="0 0 0"/>\n    <axis', '<origin xyz="0 0 0.05"/>\n    <axis'),
-        FIELDS, "joint 'joint1': its axis passes 0.05 m from the base COM"),
+    "joint1_axis_too_far_from_the_base_com": (
+        _replace('<origin xyz="0 0 0"/>\n    <axis', '<origin xyz="0 0 0.2"/>\n    <axis'),
+        FIELDS, "joint 'joint1': its axis passes 0.2 m from the base COM, beyond "
+                "model_file.max_joint1_offset = 0.15 m"),
     "z1_perp_not_unit": (URDF, FIELDS + ", z1_perp: [0, 0, 2]",
                          "model_file.z1_perp=[0.0, 0.0, 2.0] must be a unit 3-vector"),
     "z1_perp_not_perpendicular": (URDF, FIELDS + ", z1_perp: [0, 1, 0]",
@@ -105,11 +97,6 @@ BAD_MODELS = {
     "negative_mass": (_replace(BASE_MASS, '<mass value="-1.5"/>'), FIELDS, "arm.urdf"),
     "non_physical_inertia": (_replace('ixx="0.00001992"', 'ixx="0.001"'), FIELDS,
                              "link 'link1': "),
-    "base_com_off_its_frame": (_replace('<origin xyz="0 0 0"/>\n      <mass value="1.5"/>',
-                                        '<origin xyz="0.01 0 0"/>\n      <mass value="1.5"/>'),
-                               FIELDS, "base body 'base': COM at (0.01, 0, 0) m in its frame"),
-    "joint_damping": (_replace(JOINT2, JOINT2 + '<dynamics damping="0.1"/>'), FIELDS,
-                      "joint 'joint2': damping 0.1"),
     "no_revolute_joint": (URDF, "base_body: base, end_effector_frame: base",
                           "no revolute joint between the base 'base' and frame 'base'"),
 }
@@ -138,6 +125,72 @@ def test_general_geometry_is_taken(tmp_path, case):
                                        end_effector_frame="end_effector"))
     assert loaded.parameters != paper_parameters()
     assert_generated_plant_is_the_files(loaded)
+
+
+#: What was refused before lumping, welding and the controller's base frame C, now taken
+#: (tests/test_real_model_files.py checks random files of the real kind): the file's
+#: text, and the one note the loading reports.
+TAKEN_MODELS = {
+    "branch_with_mass": (_replace("</robot>", BRANCH.format(kind="fixed")),
+                         "lumped 1 body (0.05 kg): camera into link1"),
+    "branch_joint": (_replace("</robot>", BRANCH.format(kind="revolute")),
+                     "welded 1 joint off the arm at their zero position: camera_mount"),
+    "mass_welded_on_the_chain": (
+        _replace('<link name="end_effector">', '<link name="end_effector"><inertial><mass '
+                 'value="0.02"/><inertia ixx="1e-6" ixy="0" ixz="0" iyy="1e-6" iyz="0" '
+                 'izz="1e-6"/></inertial>'), "lumped 1 body (0.02 kg): end_effector into link2"),
+    "joint_damping": (_replace(JOINT2, JOINT2 + '<dynamics damping="0.1"/>'),
+                      "joint damping kept in the plant, left to feedback: joint2 0.1 N m s/rad"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(TAKEN_MODELS))
+def test_lumped_welded_and_damped_files_are_taken(tmp_path, case):
+    """The generated model of the lumped parameters is the file's plant (its joints off
+    the arm welded), to round-off: lumping a weld is exact."""
+    from geometry_files import assert_generated_plant_is_the_files
+    text, note = TAKEN_MODELS[case]
+    path = tmp_path / "arm.urdf"
+    path.write_text(text)
+    loaded = load_model_file(ModelFile(file=str(path), base_body="base",
+                                       end_effector_frame="end_effector"))
+    assert note in loaded.notes(contact=False)
+    assert loaded.p_BC == (0.0, 0.0, 0.0) and loaded.joint1_offset == 0.0
+    assert_generated_plant_is_the_files(loaded)
+
+
+@pytest.mark.parametrize("origin, p_BC, offset", [
+    ('<origin xyz="0 0 0.05"/>\n    <axis', (0.0, 0.0, 0.05), 0.05),  # joint 1 below the COM
+    ('<origin xyz="0 0.03 0"/>\n    <axis', (0.0, 0.0, 0.0), 0.0),    # along its axis
+])
+def test_joint1_off_the_base_com(tmp_path, origin, p_BC, offset):
+    """Joint 1's axis 5 cm from the base COM (refused before): C is the axis' point
+    nearest the COM, the weight's moment m g d is reported."""
+    path = tmp_path / "arm.urdf"
+    path.write_text(_replace('<origin xyz="0 0 0"/>\n    <axis', origin))
+    loaded = load_model_file(ModelFile(file=str(path), base_body="base",
+                                       end_effector_frame="end_effector"))
+    assert loaded.p_BC == pytest.approx(p_BC, abs=1e-15)
+    assert loaded.joint1_offset == pytest.approx(offset, rel=1e-15)
+    assert loaded.gravity_moment == pytest.approx(1.5 * 9.81 * offset, rel=1e-15)
+    parameters = loaded.parameters
+    assert parameters.base == paper_parameters().base and parameters.links[1:] == (
+        paper_parameters().links[1:])
+
+
+def test_base_frame_off_the_base_com(tmp_path):
+    """The base COM 1 cm along x from the base frame's origin, joint 1 (along y) through
+    the origin (refused before): the axis passes 1 cm from the COM; C is the origin."""
+    path = tmp_path / "arm.urdf"
+    path.write_text(_replace('<origin xyz="0 0 0"/>\n      <mass value="1.5"/>',
+                             '<origin xyz="0.01 0 0"/>\n      <mass value="1.5"/>'))
+    loaded = load_model_file(ModelFile(file=str(path), base_body="base",
+                                       end_effector_frame="end_effector"))
+    assert loaded.p_BC == (0.0, 0.0, 0.0) and loaded.joint1_offset == pytest.approx(0.01)
+    assert loaded.notes(contact=False) == [
+        "joint 1's axis passes 1.00 cm from the base COM: the controller's base COM is "
+        "moved onto it; the weight leaves a moment of up to 0.15 N m to feedback"]
+    assert loaded.parameters == paper_parameters()
 
 
 @pytest.mark.parametrize("case", sorted(BAD_MODELS))

@@ -4,8 +4,11 @@ Pure math on what ``model.model_file`` reads from Drake's plant: every pose is t
 the configuration q = 0 (base frame at the world's origin, aligned with it, every joint
 at 0), so the base frame and the world coincide. Each link's parameters are given in its
 parameter frame (docs/design.md, "Model files"): aligned with the base frame at q = 0,
-its origin at its joint (link 1's at the base COM, on joint 1's axis). The file's own
-link frames may sit and turn anywhere: their fixed pose is absorbed. A link on the
+its origin at its joint (link 1's at the origin of the controller's base frame C, on
+joint 1's axis). The file's own link frames may sit and turn anywhere: their fixed pose
+is absorbed. C is parallel to the file's base frame B, its origin the point of joint 1's
+axis nearest the base COM (the COM itself when it is on the axis, the paper's class):
+the controller's base has its COM at C, its mass and its inertia about its own COM. A link on the
 generated geometry (the next joint on its +x axis, its COM at mid-length, no products
 of inertia) reads back in the generated form, without joint_offset and com.
 """
@@ -22,9 +25,18 @@ from drake_aerial.model.parameters import (
     AXIS_NORM_TOLERANCE, AerialManipulatorParameters, BaseParameters, LinkParameters)
 from drake_aerial.validation import BadInputError
 
-#: How far (m) the base COM may be from the base frame's origin, and joint 1's axis from
-#: the base COM (the paper's class).
+#: How far (m) joint 1's axis may pass from the base COM for C to be the COM itself (the
+#: paper's class, read exactly); farther, C is the axis' nearest point (a representation
+#: choice, not a refusal).
 POSITION_TOLERANCE = 1e-9
+#: Default of ModelFile.angle_tolerance (rad): files write angles to 4 decimals, an error
+#: of up to 5e-5 rad per angle; two such angles in joint 1's frame turn z1 by up to 1e-4
+#: (docs/user_guide.md, "A model file of your own").
+ANGLE_TOLERANCE = 1e-4
+#: Default of ModelFile.max_joint1_offset (m): how far joint 1's axis may pass from the
+#: base COM (the controller's model moves the base COM onto the axis, and the weight's
+#: moment about it is left to feedback).
+MAX_JOINT1_OFFSET = 0.15
 #: Round-off of the poses and inertias Drake composes at q = 0 (m; rotation entries;
 #: products of inertia relative to the largest moment): within it a link frame is read as
 #: aligned with the base, a product of inertia as 0, the next joint as on the link's x
@@ -77,6 +89,10 @@ class ChainGeometry:
     R_WE: np.ndarray
     p_WE: np.ndarray
     z1_perp: list[float]
+    #: How far z1_perp may be from perpendicular to z1, and its norm from 1 (rad).
+    angle_tolerance: float = ANGLE_TOLERANCE
+    #: How far joint 1's axis may pass from the base COM (m).
+    max_joint1_offset: float = MAX_JOINT1_OFFSET
 
 
 def _fmt(v) -> str:
@@ -139,42 +155,65 @@ def _link(joint: JointGeometry, origin, tip) -> LinkParameters:
                           com=com_field, inertia_products=products)
 
 
-def parameters_from_chain(chain: ChainGeometry) -> AerialManipulatorParameters:
-    """The parameters of the chain, or a BadInputError naming the element outside the
-    paper's class (or outside what this release takes), with the tolerance."""
-    tol = POSITION_TOLERANCE
-    base = chain.base
-    base_moments, base_products = _inertia("base body", base)
-    if np.linalg.norm(base.com_B) > tol:
-        raise BadInputError(
-            f"base body {base.name!r}: COM at {_fmt(base.com_B)} m in its frame; this release "
-            f"takes the base frame's origin at the base COM (within {tol:g} m) {GUIDE}")
+def controller_base_origin(chain: ChainGeometry) -> tuple[np.ndarray, float]:
+    """(p_BC, d): the origin of the controller's base frame C in the base frame B (the
+    world at q = 0) and the distance d (m) of the base COM from joint 1's axis. C is the
+    COM when d <= POSITION_TOLERANCE, else the point of the axis nearest the COM; a
+    BadInputError past ``chain.max_joint1_offset``."""
+    base, first = chain.base, chain.joints[0]
     p_Wcom = np.asarray(base.p_WB) + np.asarray(base.R_WB) @ np.asarray(base.com_B)
-    first = chain.joints[0]
     axis = np.asarray(first.axis_W, float)
     offset = p_Wcom - np.asarray(first.p_W)
-    distance = float(np.linalg.norm(offset - (offset @ axis) * axis))
-    if distance > tol:
+    normal = offset - (offset @ axis) * axis
+    distance = float(np.linalg.norm(normal))
+    if distance <= POSITION_TOLERANCE:
+        return p_Wcom, distance
+    if distance > chain.max_joint1_offset:
         raise BadInputError(
-            f"joint {first.name!r}: its axis passes {distance:.6g} m from the base COM; the "
-            f"paper's model needs joint 1's axis through the base COM (within {tol:g} m)")
-    origins = [p_Wcom] + [np.asarray(joint.p_W, float) for joint in chain.joints[1:]]
+            f"joint {first.name!r}: its axis passes {distance:.6g} m from the base COM, "
+            f"beyond model_file.max_joint1_offset = {chain.max_joint1_offset:g} m (the "
+            "controller's model moves the base COM onto the axis and leaves the weight's "
+            f"moment to feedback) {GUIDE}")
+    return p_Wcom - normal, distance
+
+
+def _z1_perp(chain: ChainGeometry, axis) -> list[float]:
+    """z1_perp checked within chain.angle_tolerance (norm, and perpendicularity to z1),
+    then made unit and exactly perpendicular (Gram-Schmidt); as given when it is."""
+    tol = chain.angle_tolerance
+    z1_perp = np.asarray(chain.z1_perp, float)
+    if z1_perp.shape != (3,) or not np.all(np.isfinite(z1_perp)) or abs(
+            np.linalg.norm(z1_perp) - 1.0) > tol:
+        raise BadInputError(f"model_file.z1_perp={list(chain.z1_perp)} must be a unit "
+                            f"3-vector of the base frame (norm within {tol:g})")
+    along = float(z1_perp @ axis)
+    if abs(along) > tol:
+        raise BadInputError(
+            f"model_file.z1_perp={list(chain.z1_perp)} is not perpendicular to z1 = "
+            f"{_fmt(axis)}, the axis of joint {chain.joints[0].name!r} (|z1_perp . z1| = "
+            f"{abs(along):.3g} > model_file.angle_tolerance = {tol:g})")
+    if along != 0.0 or float(np.linalg.norm(z1_perp)) != 1.0:
+        z1_perp = z1_perp - along * axis
+        z1_perp = z1_perp / np.linalg.norm(z1_perp)
+    return [float(x) for x in z1_perp]
+
+
+def parameters_from_chain(chain: ChainGeometry) -> AerialManipulatorParameters:
+    """The parameters of the chain in the controller's base frame C
+    (``controller_base_origin``), or a BadInputError naming the element outside the
+    paper's class (or outside what this release takes), with the tolerance."""
+    base = chain.base
+    base_moments, base_products = _inertia("base body", base)
+    p_WC, _ = controller_base_origin(chain)
+    first = chain.joints[0]
+    axis = np.asarray(first.axis_W, float)
+    origins = [p_WC] + [np.asarray(joint.p_W, float) for joint in chain.joints[1:]]
     tips = origins[1:] + [np.asarray(chain.p_WE, float)]
     links = [_link(joint, origin, tip)
              for joint, origin, tip in zip(chain.joints, origins, tips)]
-    z1_perp = np.asarray(chain.z1_perp, float)
-    if z1_perp.shape != (3,) or not np.all(np.isfinite(z1_perp)) or abs(
-            np.linalg.norm(z1_perp) - 1.0) > AXIS_NORM_TOLERANCE:
-        raise BadInputError(f"model_file.z1_perp={list(chain.z1_perp)} must be a unit "
-                            f"3-vector of the base frame (norm within {AXIS_NORM_TOLERANCE:g})")
-    if abs(float(z1_perp @ axis)) > AXIS_NORM_TOLERANCE:
-        raise BadInputError(
-            f"model_file.z1_perp={list(chain.z1_perp)} is not perpendicular to z1 = "
-            f"{_fmt(axis)}, the axis of joint {first.name!r} (|z1_perp . z1| = "
-            f"{abs(float(z1_perp @ axis)):.3g} > {AXIS_NORM_TOLERANCE:g})")
     parameters = AerialManipulatorParameters(
         base=BaseParameters(mass=float(base.mass), inertia=base_moments, com=[0.0, 0.0, 0.0],
                             inertia_products=base_products),
-        links=links, z1_perp=[float(x) for x in z1_perp],
+        links=links, z1_perp=_z1_perp(chain, axis),
         end_effector_rpy=_end_effector_rpy(chain.R_WE))
     return parameters.validate()

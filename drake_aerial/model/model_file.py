@@ -1,57 +1,81 @@
-"""A model of your own, from a URDF or SDFormat file read by Drake's Parser.
+"""A model of your own, from a URDF, SDFormat or xacro file read by Drake's Parser.
 
-``load_model_file(ModelFile(...))`` parses the file, checks that it is the paper's class
-of platform (one free body, the base; a chain of revolute joints from it to the
-end-effector frame; no mass off the chain; joint 1's axis through the base COM; the base
-frame at the base COM), reads its geometry into the parameters in the links' parameter
-frames (``model.chain``), and returns a ``LoadedModel``: the parameters for the
-controllers' models, the names of the chain in the file, and the joint limits. The plant
-of a run is parsed from the file itself (``LoadedModel.add_to``), so its visuals and
-meshes are the file's. Every problem is one BadInputError line naming the element.
+``load_model_file(ModelFile(...))`` expands a xacro file (``model.xacro_file``), finds
+the chain from the base to the end-effector frame in a first parse, prepares the text
+(``model.prepare``: the movable joints off the arm welded at zero, the collision
+geometry Drake cannot use left out), parses it, checks that it is the paper's class of
+platform (one free body, the base; a chain of revolute joints from it to the
+end-effector frame), lumps every body welded to an arm body into it
+(``model.lumping``), reads the geometry into the parameters in the controller's base
+frame C and the links' parameter frames (``model.chain``), and returns a
+``LoadedModel``: the parameters for the controllers' models, the names of the chain,
+the joint limits, and what was changed (``LoadedModel.notes``). The plant of a run is
+parsed from the prepared file itself (``LoadedModel.add_to``), so its bodies, visuals
+and meshes are the file's. Every problem is one BadInputError line naming the element.
 """
 
 # (No `from __future__ import annotations`: Drake's yaml_load_typed reads ModelFile's
 # field types at run time.)
 
-import contextlib
 import copy
-import logging
 import math
-import re
-import xml.etree.ElementTree as ElementTree
+import numbers
+import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 from pydrake.math import RigidTransform
-from pydrake.multibody.parsing import Parser
+from pydrake.multibody.parsing import PackageMap, Parser
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_aerial.model.chain import BodyGeometry, ChainGeometry, JointGeometry
-from drake_aerial.model.chain import parameters_from_chain
+from drake_aerial.model import lumping, packages
+from drake_aerial.model.chain import (
+    ANGLE_TOLERANCE, MAX_JOINT1_OFFSET, POSITION_TOLERANCE, BodyGeometry, ChainGeometry,
+    JointGeometry, controller_base_origin, parameters_from_chain)
 from drake_aerial.model.parameters import AerialManipulatorParameters
+from drake_aerial.model.parsing import (
+    add_models, errors_of, joints_off_the_arm, kind_of, prefixed)
 from drake_aerial.model.plant import ModelNames, add_package, check_layout
+from drake_aerial.model.prepare import USABLE_MESHES, prepare
+from drake_aerial.model.xacro_file import expand, is_xacro
 from drake_aerial.validation import BadInputError, one_line
 
 #: The file types read (Drake's Parser reads others too: not this release).
-SUFFIXES = (".urdf", ".sdf")
+SUFFIXES = (".urdf", ".sdf", ".xacro")
+#: The largest angle_tolerance (rad): z1_perp is corrected by up to this angle.
+MAX_ANGLE_TOLERANCE = 0.01
 
 
 @dataclass
 class ModelFile:
-    """The scenario's ``model_file``: a URDF or SDFormat file of the platform."""
+    """The scenario's ``model_file``: a URDF, SDFormat or xacro file of the platform."""
     # The file: a path (in a scenario file, relative to that file's folder; from Python,
     # to the working folder), an absolute path, or a package:// URL. Meshes may be
-    # package:// URLs of the file's own package (the package.xml in its folder or above).
+    # package:// URLs of the file's own package (the package.xml in its folder or above)
+    # or of a package of package_paths. A .xacro file (.urdf.xacro too) is expanded to
+    # URDF first.
     file: str = ""
     # The floating base's body.
     base_body: str = ""
     # Any frame (a link, or a frame attached to one) on the arm's last link.
     end_effector_frame: str = ""
     # The second direction of the base force F0, in the base frame: a unit vector
-    # perpendicular to joint 1's axis z1.
+    # perpendicular to joint 1's axis z1 (within angle_tolerance; then made exactly so).
     z1_perp: list[float] = field(default_factory=lambda: [0.0, 0.0, 1.0])
+    # Folders of the packages the file's package:// URLs and xacro's $(find NAME) name
+    # (a relative one: relative to the model file's folder): each holds a package.xml,
+    # or every package.xml under it is read.
+    package_paths: list[str] = field(default_factory=list)
+    # A xacro file's arguments (name: value, xacro's name:=value); only for .xacro.
+    xacro_args: typing.Dict[str, str] = field(default_factory=dict)
+    # How far (rad) z1_perp may be from perpendicular to z1 (and its norm from 1): files
+    # write angles to 4 decimals (5e-5 rad each).
+    angle_tolerance: float = ANGLE_TOLERANCE
+    # How far (m) joint 1's axis may pass from the base COM (the controller's model moves
+    # the base COM onto the axis; the weight's moment is left to feedback).
+    max_joint1_offset: float = MAX_JOINT1_OFFSET
 
 
 @dataclass(frozen=True)
@@ -66,6 +90,15 @@ class JointLimit:
         return math.isfinite(self.lower) or math.isfinite(self.upper)
 
 
+def _count(k: int, one: str, many: str) -> str:
+    return f"{k} {one if k == 1 else many}"
+
+
+def _list(names, at_most: int = 8) -> str:
+    names = list(names)
+    return ", ".join(names[:at_most]) + (", ..." if len(names) > at_most else "")
+
+
 @dataclass(frozen=True)
 class LoadedModel:
     """A checked model file: what the run and the controllers need of it."""
@@ -75,17 +108,78 @@ class LoadedModel:
     names: ModelNames
     joint_limits: tuple[JointLimit, ...]
     _parameters: AerialManipulatorParameters
+    #: The origin of the controller's base frame C in the file's base frame B (m): C is
+    #: parallel to B, its origin the point of joint 1's axis nearest the (lumped) base
+    #: COM, the COM itself when it is on the axis. The parameters are expressed in C.
+    p_BC: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    #: The distance of the lumped base COM from joint 1's axis (m).
+    joint1_offset: float = 0.0
+    #: m g d (N m): the lumped base's weight times joint1_offset, the largest moment
+    #: about C of the weight acting at the true base COM (its lever arm is horizontal),
+    #: which the controller's model (its base COM at C) does not have.
+    gravity_moment: float = 0.0
+    #: The bodies with mass lumped into an arm body: (body, into body, mass in kg).
+    lumped: tuple[lumping.Lump, ...] = ()
+    #: The movable joints off the arm, welded at their zero position in the plant.
+    welded_joints: tuple[str, ...] = ()
+    #: The collision geometries left out without contact (all of the file's) and with
+    #: contact (the meshes Drake's contact cannot use, of the types unusable_meshes).
+    left_out_collisions: int = 0
+    unusable_collisions: int = 0
+    unusable_meshes: tuple[str, ...] = ()
+    #: Each chain joint's damping b (N m s/rad), kept in the plant.
+    damping: tuple[tuple[str, float], ...] = ()
+    #: The prepared texts without and with contact (None: the file as it is).
+    _texts: tuple = (None, None)
 
     @property
     def parameters(self) -> AerialManipulatorParameters:
         """A copy of the parameters extracted from the file."""
         return copy.deepcopy(self._parameters)
 
-    def add_to(self, plant: MultibodyPlant):
-        """Parses the file into ``plant`` (not finalized) with one actuator per chain
-        joint; returns the model instance."""
-        instance, _, _ = _parse_chain(plant, self.model_file, Path(self.path))
+    def add_to(self, plant: MultibodyPlant, *, contact: bool = False):
+        """Parses the prepared file into ``plant`` (not finalized) with one actuator per
+        chain joint; without ``contact`` the file's collision geometry is left out.
+        Returns the model instance."""
+        path = Path(self.path)
+        instance, _, _ = _parse_chain(plant, self.model_file, path, self._texts[bool(contact)])
         return instance
+
+    def notes(self, *, contact: bool) -> list[str]:
+        """One line per change the loading made to the file's model (``contact``: the
+        scenario keeps the file's collision geometry)."""
+        notes = []
+        if self.lumped:
+            mass = sum(lump.mass for lump in self.lumped)
+            notes.append(f"lumped {_count(len(self.lumped), 'body', 'bodies')} ({mass:.3g} "
+                         "kg): " + _list(f"{lump.body} into {lump.into}"
+                                         for lump in self.lumped))
+        if self.welded_joints:
+            notes.append(f"welded {_count(len(self.welded_joints), 'joint', 'joints')} off "
+                         f"the arm at their zero position: {_list(self.welded_joints)}")
+        left_out = self.unusable_collisions if contact else self.left_out_collisions
+        if left_out:
+            why = (f"meshes {', '.join(self.unusable_meshes)}: Drake's contact takes "
+                   f"{', '.join(USABLE_MESHES)}" if contact else "no contact in this scenario")
+            what = _count(left_out, "collision geometry", "collision geometries")
+            notes.append(f"left out {what} ({why})")
+        damped = [(joint, b) for joint, b in self.damping if b != 0.0]
+        if damped:
+            notes.append("joint damping kept in the plant, left to feedback: " + ", ".join(
+                f"{joint} {b:g} N m s/rad" for joint, b in damped))
+        if self.joint1_offset > POSITION_TOLERANCE:
+            notes.append(
+                f"joint 1's axis passes {100 * self.joint1_offset:.2f} cm from the base COM: "
+                "the controller's base COM is moved onto it; the weight leaves a moment of "
+                f"up to {self.gravity_moment:.2g} N m to feedback")
+        elif any(x != 0.0 for x in self.p_BC):
+            notes.append("the controller's base frame is the file's moved onto the base COM, "
+                         f"by ({', '.join(f'{x:.4g}' for x in self.p_BC)}) m")
+        return notes
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
 def _check_fields(spec: ModelFile) -> None:
@@ -95,6 +189,25 @@ def _check_fields(spec: ModelFile) -> None:
         value = getattr(spec, name)
         if not isinstance(value, str) or not value:
             raise BadInputError(f"model_file.{name} must be given (a non-empty string)")
+    paths = spec.package_paths
+    if not isinstance(paths, (list, tuple)) or not all(
+            isinstance(p, str) and p for p in paths):
+        raise BadInputError(f"model_file.package_paths={paths!r} must be a list of folders "
+                            "(non-empty strings)")
+    args = spec.xacro_args
+    if not isinstance(args, dict) or not all(
+            isinstance(k, str) and k and ":=" not in k and isinstance(v, str)
+            for k, v in args.items()):
+        raise BadInputError(f"model_file.xacro_args must map argument names to strings "
+                            f"(name: value), got {args!r}"[:300])
+    tol = spec.angle_tolerance
+    if not (_is_number(tol) and 0 < tol <= MAX_ANGLE_TOLERANCE):
+        raise BadInputError(f"model_file.angle_tolerance={tol!r} must be in (0, "
+                            f"{MAX_ANGLE_TOLERANCE:g}] rad")
+    bound = spec.max_joint1_offset
+    if not (_is_number(bound) and math.isfinite(bound) and bound >= 0):
+        raise BadInputError(f"model_file.max_joint1_offset={bound!r} must be a finite "
+                            "distance >= 0 (m)")
 
 
 def resolve_path(spec: ModelFile) -> Path:
@@ -116,7 +229,11 @@ def resolve_path(spec: ModelFile) -> Path:
                             f"{'is not a regular file' if path.exists() else 'does not exist'}")
     if path.suffix.lower() not in SUFFIXES:
         raise BadInputError(f"model_file.file={text!r}: this release reads URDF (.urdf) and "
-                            "SDFormat (.sdf) files")
+                            "SDFormat (.sdf) files, and xacro files (.xacro, .urdf.xacro) "
+                            "expanded to URDF")
+    if spec.xacro_args and not is_xacro(path):
+        raise BadInputError(f"model_file.xacro_args given for {path.name}, which is not a "
+                            "xacro file (.xacro)")
     return path.absolute()
 
 
@@ -127,127 +244,64 @@ def load_model_file(spec: ModelFile) -> LoadedModel:
     """Parses and checks the model file (once per file version and fields)."""
     path = resolve_path(spec)
     stat = path.stat()
-    key = (str(path), stat.st_mtime_ns, stat.st_size, spec.base_body,
-           spec.end_effector_frame, repr(list(spec.z1_perp)))
+    expanded = None
+    if is_xacro(path):
+        package_map = packages.populate(PackageMap(), path, spec.package_paths)
+        expanded = expand(path, spec.xacro_args, package_map)
+    key = (str(path), stat.st_mtime_ns, stat.st_size, expanded, spec.base_body,
+           spec.end_effector_frame, repr(list(spec.z1_perp)), tuple(spec.package_paths),
+           tuple(sorted(spec.xacro_args.items())), float(spec.angle_tolerance),
+           float(spec.max_joint1_offset))
     if key not in _CACHE:
-        _CACHE[key] = _load(copy.deepcopy(spec), path)
+        _CACHE[key] = _load(copy.deepcopy(spec), path, expanded)
     return _CACHE[key]
 
 
-def _load(spec: ModelFile, path: Path) -> LoadedModel:
+def _prepared(spec: ModelFile, path: Path, expanded):
+    """The texts to parse without and with contact, what they leave out, the joints
+    welded."""
+    weld = joints_off_the_arm(path, expanded, spec.package_paths, spec.base_body,
+                              spec.end_effector_frame)
+    source = expanded if expanded is not None else path.read_text(errors="replace")
+    texts = [prepare(source, kind_of(path), path.parent, weld, contact=contact,
+                     from_string=expanded is not None) for contact in (False, True)]
+    return texts, weld
+
+
+def _load(spec: ModelFile, path: Path, expanded) -> LoadedModel:
+    (bare, full), weld = _prepared(spec, path, expanded)
     builder = DiagramBuilder()
     plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=0.0), builder)
-    _, chain, limits = _parse_chain(plant, spec, path, show_warnings=True)
-    with _errors_of(path):
+    instance, chain, limits = _parse_chain(plant, spec, path, full.text, show_warnings=True)
+    with errors_of(path):
         plant.Finalize()
     names = _names(spec, chain)
-    with _prefixed(path):
+    welded = tuple(name for name in weld
+                   if plant.GetJointByName(name, instance).type_name() == "weld")
+    with prefixed(path):
         check_layout(plant, len(chain), names)
-        geometry = _geometry(plant, spec, chain)
+        geometry, found = _geometry(plant, instance, spec, chain)
         parameters = parameters_from_chain(geometry)
-    return LoadedModel(model_file=spec, path=str(path), names=names,
-                       joint_limits=limits, _parameters=parameters)
+        p_BC, offset = controller_base_origin(geometry)
+    return LoadedModel(
+        model_file=spec, path=str(path), names=names, joint_limits=limits,
+        _parameters=parameters, p_BC=tuple(float(x) for x in p_BC), joint1_offset=offset,
+        gravity_moment=float(parameters.base.mass * parameters.gravity * offset),
+        lumped=tuple(lumping.lumps(plant, found)), welded_joints=welded,
+        left_out_collisions=bare.left_out_collisions,
+        unusable_collisions=full.left_out_collisions, unusable_meshes=full.unusable,
+        damping=tuple((joint.name(), float(joint.default_damping())) for joint in chain),
+        _texts=(bare.text, full.text))
 
 
-@contextlib.contextmanager
-def _errors_of(path: Path):
-    """Drake's parse and finalize errors as one BadInputError line."""
-    try:
-        yield
-    except BadInputError:
-        raise
-    except Exception as error:  # noqa: BLE001 - Drake's parser raises many types
-        message = one_line(error)
-        if str(path) not in message:  # Drake's own messages name the file
-            message = f"model file {path.name}: {message}"
-        raise BadInputError(message) from None
-
-
-@contextlib.contextmanager
-def _prefixed(path: Path):
-    """Our own checks' errors, prefixed with the file's name."""
-    try:
-        yield
-    except BadInputError as error:
-        raise BadInputError(f"model file {path.name}: {error}") from None
-
-
-#: Words of Drake's parse warnings that mean the model read is not the file's (Drake
-#: replaces a non-physical inertia, for one, and warns): these are errors here.
-FATAL_WARNINGS = ("inertia", "mass")
-
-
-class _Collect(logging.Handler):
-    def __init__(self):
-        super().__init__(logging.WARNING)
-        self.records: list[logging.LogRecord] = []
-
-    def emit(self, record):
-        self.records.append(record)
-
-
-@contextlib.contextmanager
-def _parse_warnings(path: Path, *, show: bool):
-    """Drake's parse warnings, held back: one that changes the model read
-    (FATAL_WARNINGS) is a BadInputError; the others are logged after the parse when
-    ``show`` (once, when the file is checked), else dropped (the run's parse)."""
-    logger = logging.getLogger("drake")
-    handler, propagate = _Collect(), logger.propagate
-    logger.addHandler(handler)
-    logger.propagate = False
-    try:
-        yield
-    finally:
-        logger.removeHandler(handler)
-        logger.propagate = propagate
-    for record in handler.records:
-        message = record.getMessage()
-        if any(word in message.lower() for word in FATAL_WARNINGS):
-            text = " ".join(message.split())
-            if str(path) not in text:
-                text = f"model file {path.name}: {text}"
-            raise BadInputError(f"{_element_at(path, text)}{text}")
-    if show:
-        for record in handler.records:
-            logger.handle(record)
-
-
-def _element_at(path: Path, message: str) -> str:
-    """'link 'NAME': ' of the link (or joint) at the line a Drake message points to."""
-    found = re.search(re.escape(str(path)) + r":(\d+):", message)
-    if not found:
-        return ""
-    lines = path.read_text(errors="replace").splitlines()[:int(found.group(1))]
-    names = re.findall(r"<(link|joint)\s+name\s*=\s*[\"']([^\"']+)", "\n".join(lines))
-    return f"{names[-1][0]} {names[-1][1]!r}: " if names else ""
-
-
-def _package_xml(path: Path, parser: Parser) -> None:
-    """The package of the file's folder (its package.xml, or its nearest parent's)."""
-    for folder in [path.parent, *path.parent.parents]:
-        xml = folder / "package.xml"
-        if xml.is_file():
-            try:
-                name = ElementTree.parse(xml).getroot().findtext("name")
-            except ElementTree.ParseError as e:
-                raise BadInputError(f"{xml}: not a package.xml ({e})") from None
-            if name and not parser.package_map().Contains(name.strip()):
-                with _errors_of(xml):
-                    parser.package_map().AddPackageXml(str(xml))
-            return
-
-
-def _parse_chain(plant: MultibodyPlant, spec: ModelFile, path: Path, *,
+def _parse_chain(plant: MultibodyPlant, spec: ModelFile, path: Path, text, *,
                  show_warnings: bool = False):
-    """Parses the file into the plant and finds the chain; returns (model instance,
-    the chain's revolute joints, their limits). Adds the chain joints' missing
-    actuators."""
-    parser = Parser(plant)
-    add_package(parser)
-    _package_xml(path, parser)
-    with _parse_warnings(path, show=show_warnings), _errors_of(path):
-        instances = parser.AddModels(file_name=str(path))
-    with _prefixed(path):
+    """Parses the file (or its prepared ``text``) into the plant and finds the chain;
+    returns (model instance, the chain's revolute joints, their limits). Adds the chain
+    joints' missing actuators."""
+    instances = add_models(plant, path, text, spec.package_paths,
+                           show_warnings=show_warnings)
+    with prefixed(path):
         if len(instances) != 1:
             raise BadInputError(f"the file holds {len(instances)} models; this release "
                                 "takes one")
@@ -312,21 +366,9 @@ def _chain(plant: MultibodyPlant, instance, spec: ModelFile) -> list:
     chain = []
     for joint in path:
         kind = joint.type_name()
-        child = joint.child_body()
         if kind == "revolute":
-            if joint.default_damping() != 0.0:
-                raise BadInputError(
-                    f"joint {joint.name()!r}: damping {joint.default_damping():g} N m s/rad; "
-                    "the paper's model has undamped joints")
             chain.append(joint)
-        elif kind == "weld":
-            if child.default_mass() > 0:
-                raise BadInputError(
-                    f"body {child.name()!r} ({child.default_mass():g} kg) is welded to body "
-                    f"{joint.parent_body().name()!r} on the chain; this release does not "
-                    "lump welded bodies (give its mass and inertia to the link it is "
-                    "welded to, or leave it massless)")
-        else:
+        elif kind != "weld":
             raise BadInputError(
                 f"joint {joint.name()!r} on the chain from {base.name()!r} to frame {name!r} "
                 f"is {_article(kind)} {kind} joint; the paper's arm has only revolute joints")
@@ -337,17 +379,13 @@ def _chain(plant: MultibodyPlant, instance, spec: ModelFile) -> list:
         if body.index() in on_chain or body.index() == world:
             continue
         joint = inboard[body.index()]
-        if joint.type_name() != "weld":
+        if joint.type_name() != "weld":  # a joint the preparation could not weld
             raise BadInputError(
                 f"joint {joint.name()!r} ({joint.type_name()}) moves body {body.name()!r}, "
                 f"off the chain from {base.name()!r} to frame {name!r}; the paper's "
-                "platform has no branch")
-        if body.default_mass() > 0:
-            raise BadInputError(
-                f"body {body.name()!r} ({body.default_mass():g} kg) is off the chain from "
-                f"{base.name()!r} to frame {name!r}; this release takes no mass off the "
-                "chain (welded bodies are not lumped)")
-    for body in [base] + [joint.child_body() for joint in chain]:
+                "platform has no branch (a joint off the arm is welded when the file "
+                "itself holds it)")
+    for body in bodies:
         inertia = body.default_spatial_inertia()
         if body.default_mass() > 0 and not inertia.IsPhysicallyValid():
             raise BadInputError(
@@ -381,9 +419,10 @@ def _names(spec: ModelFile, chain: list) -> ModelNames:
                       end_effector_frame=spec.end_effector_frame)
 
 
-def _body(body, context) -> BodyGeometry:
+def _body(body, context, inertia) -> BodyGeometry:
+    """The body's frame at q = 0 with the spatial inertia ``inertia`` (about its origin,
+    in its frame: its own, or its group's composite)."""
     X_WB = body.body_frame().CalcPoseInWorld(context)
-    inertia = body.default_spatial_inertia()
     com = inertia.get_com()
     about_com = inertia.Shift(com).CalcRotationalInertia().CopyToFullMatrix3()
     return BodyGeometry(name=body.name(), mass=float(inertia.get_mass()),
@@ -391,22 +430,31 @@ def _body(body, context) -> BodyGeometry:
                         com_B=np.asarray(com), inertia_B=np.asarray(about_com))
 
 
-def _geometry(plant: MultibodyPlant, spec: ModelFile, chain: list) -> ChainGeometry:
-    """The chain's numbers at q = 0 (base frame at the world's origin)."""
+def _geometry(plant: MultibodyPlant, instance, spec: ModelFile, chain: list):
+    """The chain's numbers at q = 0 (base frame at the world's origin), each arm body
+    with the bodies welded to it lumped in; and the groups (``lumping.groups``)."""
     context = plant.CreateDefaultContext()
-    base = plant.GetBodyByName(spec.base_body)
+    base = plant.GetBodyByName(spec.base_body, instance)
     plant.SetFreeBodyPose(context, base, RigidTransform())
     for joint in chain:
         joint.set_angle(context, 0.0)
+    found = lumping.groups(plant, instance, [base] + [joint.child_body() for joint in chain])
+
+    def lumped(body) -> BodyGeometry:
+        members = found[body.index()]
+        return _body(body, context, lumping.composite(plant, context, body.index(), members))
+
     joints = []
     for joint in chain:
         X_WF = joint.frame_on_parent().CalcPoseInWorld(context)
         joints.append(JointGeometry(
             name=joint.name(), p_W=X_WF.translation(),
             axis_W=X_WF.rotation().matrix() @ np.asarray(joint.revolute_axis()),
-            child=_body(joint.child_body(), context)))
-    X_WE = plant.GetFrameByName(spec.end_effector_frame).CalcPoseInWorld(context)
-    return ChainGeometry(base=_body(base, context), joints=joints,
-                         end_effector_name=spec.end_effector_frame,
-                         R_WE=X_WE.rotation().matrix(), p_WE=X_WE.translation(),
-                         z1_perp=list(spec.z1_perp))
+            child=lumped(joint.child_body())))
+    X_WE = plant.GetFrameByName(spec.end_effector_frame, instance).CalcPoseInWorld(context)
+    geometry = ChainGeometry(
+        base=lumped(base), joints=joints, end_effector_name=spec.end_effector_frame,
+        R_WE=X_WE.rotation().matrix(), p_WE=X_WE.translation(), z1_perp=list(spec.z1_perp),
+        angle_tolerance=float(spec.angle_tolerance),
+        max_joint1_offset=float(spec.max_joint1_offset))
+    return geometry, found

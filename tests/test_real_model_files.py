@@ -1,0 +1,305 @@
+"""Model files of the real kind (tests/real_files.py: the base frame off its COM, bodies
+welded to the base and to links, rotors and passive links on movable joints off the arm,
+damping, 4-decimal angles, .dae collision meshes, joint 1's axis 0 to 10 cm from the
+base COM; URDF and xacro) load, and the controller's lumped model in its base frame C is
+the file's: the composite of every arm body's group against Drake's
+MultibodyPlant.CalcSpatialInertia on the file, the end-effector pose of the kernels and
+of the generated plant against the file's plant, the kinetic energy against a closed
+form of the base COM's move; every new field's bad value is one line."""
+
+import math
+
+import numpy as np
+import pytest
+from pydrake.geometry import Role
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
+from pydrake.systems.framework import DiagramBuilder
+
+from geometry_files import random_state
+from real_files import (
+    file_state, kernel_end_effector, random_real_file, to_urdf, to_xacro, write_meshes,
+    write_package)
+from drake_aerial.model.model_file import ModelFile, load_model_file
+from drake_aerial.model.plant import check_layout, make_plant, ModelNames
+from drake_aerial.validation import BadInputError
+
+#: Relative to each quantity's largest entry. The controller's numbers are read to 15
+#: significant digits (model/chain.py) and the composites are taken about the world's
+#: origin 1 m away (a shift by m |p|^2 ~ 2 kg m^2 against central inertias of 1e-3 to
+#: 3e-2 kg m^2: two digits lost): a few 1e-14 at most; 1e-12 leaves a factor of 30.
+TOLERANCE = 1e-12
+SEEDS = range(8)
+
+
+def _close(actual, expected, what, tolerance=TOLERANCE):
+    actual, expected = np.asarray(actual, float), np.asarray(expected, float)
+    scale = float(np.max(np.abs(expected))) or 1.0
+    error = float(np.max(np.abs(actual - expected)))
+    assert error <= tolerance * scale, f"{what}: off by {error:.3g} (scale {scale:.3g})"
+
+
+def _write(tmp_path, real):
+    write_meshes(tmp_path / "meshes")
+    path = tmp_path / "uav.urdf"
+    path.write_text(to_urdf(real, "meshes"))
+    return path
+
+
+def _spec(path, real, **fields):
+    return ModelFile(file=str(path), base_body=real.base_body,
+                     end_effector_frame=real.end_effector_frame, z1_perp=real.z1_perp,
+                     **fields)
+
+
+def _load(tmp_path, seed, **fields):
+    real = random_real_file(seed)
+    return real, load_model_file(_spec(_write(tmp_path, real), real, **fields))
+
+
+def _composite(plant, context, names):
+    """(mass, COM, central inertia) in the world of the bodies named (Drake's composite)."""
+    M = plant.CalcSpatialInertia(context, plant.world_frame(),
+                                 [plant.GetBodyByName(name).index() for name in names])
+    com = M.get_com()
+    return M.get_mass(), com, M.Shift(com).CalcRotationalInertia().CopyToFullMatrix3()
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_what_the_loading_changed(tmp_path, seed):
+    """Welded joints, lumped bodies, damping, collisions left out and joint 1's offset, as
+    the generator wrote them."""
+    real, loaded = _load(tmp_path, seed)
+    assert loaded.names.joints == tuple(real.chain)
+    assert loaded.welded_joints == tuple(real.welded)
+    assert {(lump.body, lump.into) for lump in loaded.lumped} == real.lumped()
+    for lump in loaded.lumped:
+        assert lump.mass == real.bodies[lump.body].mass
+    assert dict(loaded.damping) == real.damping
+    assert loaded.left_out_collisions == real.collisions
+    assert loaded.unusable_collisions == real.dae_collisions
+    assert loaded.unusable_meshes == (".dae",)
+    mass, com = real.base_com()
+    _close(loaded.joint1_offset, real.joint1_offset, "joint 1's offset", 1e-12 / 0.1)
+    assert loaded.gravity_moment == pytest.approx(mass * 9.81 * real.joint1_offset,
+                                                  rel=1e-11, abs=1e-14)
+    d = com - np.asarray(loaded.p_BC)   # C on joint 1's axis, nearest the base COM
+    _close(np.linalg.norm(d), real.joint1_offset, "|p_BCcom|", 1e-12 / 0.1)
+    assert abs(d @ real.z1) <= 1e-15
+    if real.joint1_offset == 0.0:
+        assert loaded.p_BC == tuple(com) or np.max(np.abs(d)) <= 1e-15
+    notes = loaded.notes(contact=False)
+    assert notes[0].startswith(f"lumped {len(real.lumped())} bodies")
+    assert notes[1].startswith(f"welded {len(real.welded)} joints off the arm")
+    assert f"left out {real.collisions} collision geometries (no contact" in notes[2]
+    assert any(f"left out {real.dae_collisions} collision geometries (meshes .dae"
+               in note for note in loaded.notes(contact=True))
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_the_lumped_model_is_the_files_composite(tmp_path, seed):
+    """At random states: each link's mass, COM and inertia in the generated plant of the
+    controller's parameters against Drake's composite of its group on the file; the
+    base's mass and central inertia, its COM moved onto joint 1's axis by exactly
+    p_BCcom; the totals; the end-effector pose of the kernels and of the generated plant
+    against the file's (X_WB = X_WC X_CB); the kinetic energy against the closed form of
+    the base COM's move, 1/2 m_b (|v_C + w x R d|^2 - |v_C|^2)."""
+    real, loaded = _load(tmp_path, seed)
+    parameters = loaded.parameters
+    n = parameters.n
+    plant = MultibodyPlant(0.0)
+    loaded.add_to(plant)
+    plant.Finalize()
+    generated = make_plant(parameters)
+    names = ModelNames.generated(n)
+    m_b, com_B = real.base_com()
+    d_B = com_B - np.asarray(loaded.p_BC)
+    everything = [b.name for b in real.bodies.values()]
+    rng = np.random.default_rng(seed)
+    for _ in range(3):
+        q_C, v_C = random_state(rng, n)
+        q, v, R = file_state(loaded, q_C, v_C)
+        context, gen_context = plant.CreateDefaultContext(), generated.CreateDefaultContext()
+        plant.SetPositions(context, q)
+        plant.SetVelocities(context, v)
+        generated.SetPositions(gen_context, q_C)
+        generated.SetVelocities(gen_context, v_C)
+        for arm, gen_name in zip([real.base_body] + [f"link_{i}" for i in range(1, n + 1)],
+                                 [names.base_body, *names.links]):
+            group = [b.name for b in real.bodies.values() if b.into == arm and b.mass > 0]
+            mass, com, inertia = _composite(plant, context, group)
+            gen_mass, gen_com, gen_inertia = _composite(generated, gen_context, [gen_name])
+            _close(gen_mass, mass, f"{arm}: mass")
+            _close(gen_inertia, inertia, f"{arm}: central inertia")
+            moved = R @ d_B if arm == real.base_body else 0.0
+            _close(gen_com + moved, com, f"{arm}: COM", TOLERANCE * 10)
+        mass, com, _ = _composite(plant, context, everything)
+        gen_mass, gen_com, _ = _composite(generated, gen_context,
+                                          [names.base_body, *names.links])
+        _close(gen_mass, mass, "total mass")
+        _close(gen_com + m_b / mass * (R @ d_B), com, "total COM", TOLERANCE * 10)
+        frame = plant.GetFrameByName(real.end_effector_frame)
+        X = frame.CalcPoseInWorld(context)
+        R_t, p_t = kernel_end_effector(parameters, q_C)
+        X_gen = generated.GetFrameByName(names.end_effector_frame).CalcPoseInWorld(
+            gen_context)
+        for what, (rotation, position) in {"kernels": (R_t, p_t), "generated plant": (
+                X_gen.rotation().matrix(), X_gen.translation())}.items():
+            _close(rotation, X.rotation().matrix(), f"end-effector attitude ({what})")
+            _close(position, X.translation(), f"end-effector position ({what})", 1e-12)
+        w, v_WC = v_C[:3], v_C[3:6]
+        moved = 0.5 * m_b * (np.sum((v_WC + np.cross(w, R @ d_B)) ** 2) - v_WC @ v_WC)
+        _close(generated.CalcKineticEnergy(gen_context) + moved,
+               plant.CalcKineticEnergy(context), "kinetic energy")
+
+
+def _proximity(loaded, contact: bool):
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(time_step=0.0), builder)
+    loaded.add_to(plant, contact=contact)
+    plant.Finalize()
+    check_layout(plant, loaded.parameters.n, loaded.names)
+    inspector = scene_graph.model_inspector()
+    return plant, inspector.NumGeometriesWithRole(Role.kProximity)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_the_plant_has_the_chain_joints_only(tmp_path, seed):
+    """7 + n positions (every joint off the arm welded); no collision geometry without
+    contact, the file's but its .dae meshes with it."""
+    real, loaded = _load(tmp_path, seed)
+    for contact, expected in ((False, 0), (True, real.collisions - real.dae_collisions)):
+        plant, count = _proximity(loaded, contact)
+        assert plant.num_positions() == 7 + real.n and plant.num_velocities() == 6 + real.n
+        assert count == expected
+        for joint, b in real.damping.items():   # the damping is the plant's
+            assert plant.GetJointByName(joint).default_damping() == b
+
+
+def _package_tree(tmp_path, real):
+    package = write_package(tmp_path / "src" / "my_uav_description")
+    (package / "urdf").mkdir()
+    (package / "urdf" / "uav.urdf.xacro").write_text(to_xacro(real))
+    (package / "urdf" / "uav.urdf").write_text(to_urdf(real, "../meshes"))
+    return package
+
+
+def _same_model(a, b):
+    assert a.parameters == b.parameters
+    for name in ("p_BC", "joint1_offset", "lumped", "welded_joints", "damping",
+                 "left_out_collisions", "unusable_collisions"):
+        assert getattr(a, name) == getattr(b, name), name
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_xacro_reads_as_its_urdf(tmp_path, seed):
+    """A .urdf.xacro in its package ($(find) through the package.xml above it, a macro,
+    an argument) reads as the URDF written from the same numbers, bit for bit; from
+    outside the package through package_paths; the argument changes the plate's mass."""
+    real = random_real_file(seed)
+    package = _package_tree(tmp_path, real)
+    urdf = load_model_file(_spec(package / "urdf" / "uav.urdf", real))
+    _same_model(load_model_file(_spec(package / "urdf" / "uav.urdf.xacro", real)), urdf)
+    outside = tmp_path / "robots" / "uav.urdf.xacro"
+    outside.parent.mkdir()
+    outside.write_text(to_xacro(real))
+    _same_model(load_model_file(_spec(outside, real, package_paths=["../src"])), urdf)
+    _same_model(load_model_file(_spec(outside, real, package_paths=[str(package)])), urdf)
+    heavier = load_model_file(_spec(outside, real, package_paths=["../src"],
+                                    xacro_args={"plate_mass": "0.3"}))
+    (plate,) = [lump for lump in heavier.lumped if lump.body == "mount_plate"]
+    assert plate.mass == 0.3
+    link = int(plate.into.split("_")[1]) - 1
+    assert heavier.parameters.links[link].mass == pytest.approx(
+        urdf.parameters.links[link].mass + 0.02, rel=1e-15)
+
+
+def test_package_urls_through_package_paths(tmp_path):
+    """package:// meshes of a package found through package_paths (a folder of
+    packages)."""
+    real = random_real_file(3)
+    package = _package_tree(tmp_path, real)
+    path = tmp_path / "robots" / "uav.urdf"
+    path.parent.mkdir()
+    path.write_text(to_urdf(real, "package://my_uav_description/meshes"))
+    loaded = load_model_file(_spec(path, real, package_paths=["../src"]))
+    _same_model(loaded, load_model_file(_spec(package / "urdf" / "uav.urdf", real)))
+    with pytest.raises(BadInputError, match="my_uav_description"):
+        load_model_file(_spec(path, real))
+
+
+def _one_line(spec, expected, *, contents=None):
+    with pytest.raises(BadInputError) as info:
+        load_model_file(spec)
+    message = str(info.value)
+    assert "\n" not in message and expected in message, message
+    if contents is not None:
+        assert contents not in message, message
+    return message
+
+
+XACRO_ERRORS = {
+    "unknown_package": ("$(find my_uav_description)", "$(find no_such_pkg)",
+                        "uav.urdf.xacro: $(find no_such_pkg): no package 'no_such_pkg'"),
+    "undefined_property": ('value="$(find my_uav_description)/meshes"',
+                           'value="${undefined_thing}/meshes"', "uav.urdf.xacro: xacro: "),
+    "malformed": ("</robot>", "<robot>", "uav.urdf.xacro: xacro: "),
+    "undefined_argument": ('$(arg plate_mass)', '$(arg no_such_arg)',
+                           "uav.urdf.xacro: xacro: Undefined substitution argument"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(XACRO_ERRORS))
+def test_xacro_errors_are_one_line(tmp_path, case):
+    old, new, expected = XACRO_ERRORS[case]
+    real = random_real_file(0)
+    package = _package_tree(tmp_path, real)
+    path = package / "urdf" / "uav.urdf.xacro"
+    text = path.read_text()
+    assert old in text
+    path.write_text(text.replace(old, new))
+    _one_line(_spec(path, real), expected, contents="<link")
+
+
+BAD_FIELDS = {
+    "package_paths_not_a_folder": ({"package_paths": ["no_such_folder"]},
+                                   "model_file.package_paths: 'no_such_folder' is not a folder"),
+    "package_paths_not_a_list": ({"package_paths": "meshes"},
+                                 "model_file.package_paths='meshes' must be a list"),
+    "xacro_args_not_strings": ({"xacro_args": {"plate_mass": 0.3}},
+                               "model_file.xacro_args must map argument names to strings"),
+    "xacro_args_for_a_urdf": ({"xacro_args": {"plate_mass": "0.3"}},
+                              "model_file.xacro_args given for uav.urdf, which is not a xacro"),
+    "angle_tolerance_zero": ({"angle_tolerance": 0.0},
+                             "model_file.angle_tolerance=0.0 must be in (0, 0.01] rad"),
+    "angle_tolerance_nan": ({"angle_tolerance": math.nan},
+                            "model_file.angle_tolerance=nan must be in (0, 0.01] rad"),
+    "angle_tolerance_too_tight": ({"angle_tolerance": 1e-6},
+                                  "is not perpendicular to z1 = "),
+    "max_joint1_offset_negative": ({"max_joint1_offset": -0.1},
+                                   "model_file.max_joint1_offset=-0.1 must be a finite"),
+    "max_joint1_offset_exceeded": ({"max_joint1_offset": 0.03},
+                                   "from the base COM, beyond model_file.max_joint1_offset = "
+                                   "0.03 m"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_FIELDS))
+def test_bad_new_fields_are_one_line(tmp_path, case):
+    fields, expected = BAD_FIELDS[case]
+    real = random_real_file(1)   # joint 1's axis 3.5 to 10 cm from the base COM
+    assert real.joint1_offset > 0.035
+    message = _one_line(_spec(_write(tmp_path, real), real, **fields), expected)
+    if case == "max_joint1_offset_exceeded":
+        assert f"passes {real.joint1_offset:.6g} m" in message
+    if case == "angle_tolerance_too_tight":
+        assert "> model_file.angle_tolerance = 1e-06" in message
+
+
+def test_z1_perp_made_exactly_perpendicular(tmp_path):
+    """A 4-decimal joint 1 frame turns z1 by ~4e-6 rad from the z1_perp written against
+    the exact angles: within angle_tolerance, then Gram-Schmidt (unit, perpendicular)."""
+    real, loaded = _load(tmp_path, 2)
+    z1_perp, z1 = np.asarray(loaded.parameters.z1_perp), loaded.parameters.z1
+    assert 1e-7 < abs(np.asarray(real.z1_perp) @ real.z1) < 1e-4
+    assert abs(z1_perp @ z1) <= 1e-16 and abs(np.linalg.norm(z1_perp) - 1.0) <= 1e-16
+    assert np.linalg.norm(z1_perp - real.z1_perp) < 1e-4
