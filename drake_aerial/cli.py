@@ -177,6 +177,8 @@ def run_simulate(args) -> int:
         if replay is not None:
             write_replay(closed_loop.visualization, staging.place(replay))
     print(f"simulated scenario {args.scenario_name!r} for {values['sim_time_s']:g} s")
+    for note in closed_loop.resolved.notes():
+        print(f"  {note}")
     print(summary_table(values))
     print(f"wrote {_wrote(staging, paths)} and {len(figures)} figures in "
           f"{staging.final(staging.folder / 'figures')}")

@@ -345,6 +345,25 @@ class ResolvedScenario:
     def platform(self) -> typing.Optional[PlatformConfig]:
         return self.scenario.platform
 
+    @property
+    def p_BC(self) -> typing.Optional[np.ndarray]:
+        """The controller's base frame C in the plant's base-body frame B (a model file
+        whose base frame is off the base COM, or whose joint 1 misses it:
+        model.base_frame); None when C is B."""
+        loaded = self.model.loaded
+        if loaded is None or not any(x != 0.0 for x in loaded.p_BC):
+            return None
+        return np.array(loaded.p_BC, dtype=float)
+
+    def notes(self) -> list[str]:
+        """One line per change the run makes to the user's model (a model file's lumped
+        bodies, welded joints, left-out geometry, damping, base frame), for the commands'
+        summaries."""
+        loaded = self.model.loaded
+        if loaded is None:
+            return []
+        return loaded.notes(contact=self.scenario.environment.enabled)
+
 
 def resolve(scenario: Scenario, *, trajectory=None, joint_references=None
             ) -> ResolvedScenario:

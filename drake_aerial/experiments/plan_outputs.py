@@ -71,15 +71,17 @@ def scenario_plan(scenario: Scenario, *, time_step: float | None = None, traject
         joint_references=(joint_reference_list(resolved.scenario, resolved.n)
                           if joint_references is None else joint_references),
         time_step_field="plan_time_step" if time_step is None else "time_step",
-        joint_limits=resolved.joint_limits, **plan_arguments(resolved, time_step))
+        joint_limits=resolved.joint_limits, p_BC=resolved.p_BC,
+        **plan_arguments(resolved, time_step))
     plan.limits = scenario_limits(resolved)
+    plan.notes = resolved.notes()
     return plan
 
 
 def summary_lines(plan: Plan) -> list[str]:
     """Minimum singularity margins and peak inputs, with the times they occur."""
     t = plan.column("t")
-    lines = []
+    lines = [f"  {note}" for note in plan.notes]
     for name in ("margin_tilt", "margin_force"):
         i = int(np.argmin(plan.column(name)))
         lines.append(f"  min {name:<13} {plan.column(name)[i]:10.4g}   at t = {t[i]:.3f} s")

@@ -63,7 +63,8 @@ class ModelSource(Protocol):
     """What a model file gives a plant (``model.model_file.LoadedModel``)."""
     names: ModelNames
 
-    def add_to(self, plant: MultibodyPlant) -> ModelInstanceIndex: ...
+    def add_to(self, plant: MultibodyPlant, *, contact: bool = False
+               ) -> ModelInstanceIndex: ...
 
 
 def add_aerial_manipulator(plant: MultibodyPlant, parameters: AerialManipulatorParameters,
@@ -107,7 +108,7 @@ def add_plant_with_scene_graph(builder, parameters: AerialManipulatorParameters,
         add_aerial_manipulator(plant, parameters, url=url)
         names = ModelNames.generated(parameters.n)
     else:
-        model_file.add_to(plant)
+        model_file.add_to(plant, contact=environment is not None and environment.enabled)
         plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -parameters.gravity])
         names = model_file.names
     if environment is not None:

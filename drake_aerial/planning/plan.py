@@ -4,7 +4,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -46,6 +46,9 @@ class Plan:
     limits: object = None
     #: (f_min, f_max) of a rotor platform's thrusts (None: the ideal wrench).
     thrust_bounds: object = None
+    #: One line per change made to the user's model (a model file's lumped bodies, its
+    #: base frame, ...), printed before the plan's summary.
+    notes: list = field(default_factory=list)
 
     def column(self, name: str) -> np.ndarray:
         return self.data[:, self.columns.index(name)]

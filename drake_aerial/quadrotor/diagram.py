@@ -20,8 +20,8 @@ from drake_aerial.quadrotor.reference import check_planar_arm
 from drake_aerial.quadrotor.systems import GeometricController, QuadrotorReferenceSource
 from drake_aerial.scenario import Scenario, resolve
 from drake_aerial.simulation.diagram import (
-    ClosedLoopBase, add_actuation, add_loggers, hover_trim, initial_plant_state,
-    logged_ports)
+    ClosedLoopBase, add_actuation, add_loggers, controller_state, hover_trim,
+    initial_plant_state, logged_ports)
 from drake_aerial.systems.trajectory_source import FlatOutputTrajectorySource
 from drake_aerial.validation import BadInputError
 
@@ -69,7 +69,8 @@ def build_quadrotor_diagram(scenario: Scenario,
         controller_parameters=controller_parameters, config=scenario.controller,
         quadrotor=quadrotor, trim=trim))
     state = plant.get_state_output_port()
-    builder.Connect(state, controller.GetInputPort("plant_state"))
+    builder.Connect(controller_state(builder, resolved, state),
+                    controller.GetInputPort("plant_state"))
     builder.Connect(reference.get_output_port(), controller.GetInputPort("reference"))
     actuation = add_actuation(builder, resolved, plant, controller.GetOutputPort("u"),
                               trim=trim)

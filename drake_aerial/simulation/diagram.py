@@ -37,6 +37,7 @@ from drake_aerial.planning.trajectories import evaluate_flat_output
 from drake_aerial.scenario import ResolvedScenario, Scenario, resolve
 from drake_aerial.simulation.divergence import within_bounds
 from drake_aerial.systems.actuator_chain import ActuatorModel, add_actuator_chain
+from drake_aerial.systems.base_frame import ControllerBaseFrame
 from drake_aerial.systems.joint_stops import JointStops
 from drake_aerial.systems.actuators import Actuators, first_order_lag
 from drake_aerial.systems.disturbance import DisturbanceSource
@@ -209,11 +210,12 @@ def add_actuation(builder: DiagramBuilder, resolved: ResolvedScenario, plant, co
     rotors = None
     if platform is None:
         mapping = builder.AddNamedSystem("input_mapping", InputMapping(
-            plant=plant, parameters=parameters, base_body=base_body))
+            plant=plant, parameters=parameters, base_body=base_body, p_BC=resolved.p_BC))
         builder.Connect(chain.applied, mapping.GetInputPort("u"))
     else:
         mapping = builder.AddNamedSystem("input_mapping", RotorInputMapping(
-            plant=plant, parameters=parameters, platform=platform, base_body=base_body))
+            plant=plant, parameters=parameters, platform=platform, base_body=base_body,
+            p_BC=resolved.p_BC))
         rotors = _add_rotors(builder, scenario, parameters, chain, command,
                              config.control_period, mapping, trim)
     builder.Connect(command, chain.command)
@@ -389,6 +391,18 @@ def logged_ports(*, state, command, actuation, source, diagnostics=None) -> dict
     return ports
 
 
+def controller_state(builder: DiagramBuilder, resolved: ResolvedScenario, state):
+    """The state the controllers read: the plant's, or, when the controller's base frame
+    C is not the plant's base frame (``resolved.p_BC``), the state of C
+    (``controller_base_frame``: systems.base_frame)."""
+    if resolved.p_BC is None:
+        return state
+    shift = builder.AddNamedSystem("controller_base_frame", ControllerBaseFrame(
+        n=resolved.n, p_BC=resolved.p_BC))
+    builder.Connect(state, shift.GetInputPort("plant_state"))
+    return shift.GetOutputPort("state")
+
+
 def add_loggers(builder: DiagramBuilder, ports: dict, period: float) -> dict:
     """{name: VectorLogSink named ``log_<name>``} of every {name: output port}."""
     loggers = {}
@@ -558,7 +572,8 @@ def build_diagram(scenario: Scenario, *, meshcat=None, trajectory=None,
         y1 = force_loop.GetOutputPort("y1_derivatives")
     builder.Connect(y1, inverse.GetInputPort("y1_derivatives"))
     state = plant.get_state_output_port()
-    builder.Connect(state, controller.GetInputPort("plant_state"))
+    control_state = controller_state(builder, resolved, state)
+    builder.Connect(control_state, controller.GetInputPort("plant_state"))
     builder.Connect(inverse.GetOutputPort("y2_derivatives"),
                     controller.GetInputPort("y2_derivatives"))
     actuation = add_actuation(builder, resolved, plant, controller.GetOutputPort("u"),
@@ -577,7 +592,7 @@ def build_diagram(scenario: Scenario, *, meshcat=None, trajectory=None,
     observer_source = (force_loop is not None
                        and scenario.force_task.force_source == "observer")
     if compensated or observer_source:
-        observer = add_observer(builder, resolved, controller, state, trim)
+        observer = add_observer(builder, resolved, controller, control_state, trim)
     if observer_source:
         connect_observer_force(builder, observer, force_loop, parameters.n)
     visualization = None

@@ -37,20 +37,21 @@ def wrench_gain(parameters: AerialManipulatorParameters) -> np.ndarray:
     return D
 
 
-def _axis_frame(axis: int) -> RigidTransform:
-    """A frame at the base origin whose z axis is the base's x, y or z axis."""
+def _axis_frame(axis: int, origin) -> RigidTransform:
+    """A frame at ``origin`` whose z axis is the base's x, y or z axis."""
     z = np.eye(3)[axis]
     x = np.eye(3)[(axis + 1) % 3]
     return RigidTransform(RotationMatrix(np.column_stack([x, np.cross(z, x), z])),
-                          np.zeros(3))
+                          np.zeros(3) if origin is None else np.asarray(origin, float))
 
 
-def base_wrench_infos(base) -> list:
+def base_wrench_infos(base, p_BC=None) -> list:
     """Three unit thrusters (forces) and three unit moment generators (torques), each
-    along one base axis, all at the base origin: a Propeller of these applies the base
-    wrench (force, torque) its six commands are, in base axes."""
-    return ([PropellerInfo(base, _axis_frame(a), 1.0, 0.0) for a in range(3)]
-            + [PropellerInfo(base, _axis_frame(a), 0.0, 1.0) for a in range(3)])
+    along one base axis, all at the base origin (or at ``p_BC``, the controller's base
+    frame C in the base body's frame: model.base_frame): a Propeller of these applies the
+    base wrench (force, torque) its six commands are, in base axes."""
+    return ([PropellerInfo(base, _axis_frame(a, p_BC), 1.0, 0.0) for a in range(3)]
+            + [PropellerInfo(base, _axis_frame(a, p_BC), 0.0, 1.0) for a in range(3)])
 
 
 class InputMapping(Diagram):
@@ -70,11 +71,13 @@ class InputMapping(Diagram):
     ``u`` is (<F0, z1>, <F0, z1_perp>, tau0, tau_r) with F0 and tau0 in the base frame.
     ``disturbance`` is (force on the base, torque on the base, joint torques), base frame,
     the force in all three directions (the unactuated one included). Both act at the base
-    origin, which is joint 1 and the base COM. ``body_poses`` is the plant's output; ``base_body`` the base's name in it.
+    origin, which is joint 1 and the base COM (a model file's: at the controller's base
+    frame C, ``p_BC`` in the base body's frame). ``body_poses`` is the plant's output;
+    ``base_body`` the base's name in it.
     """
 
     def __init__(self, *, plant: MultibodyPlant, parameters: AerialManipulatorParameters,
-                 base_body: str = sdf.BASE_BODY):
+                 base_body: str = sdf.BASE_BODY, p_BC=None):
         super().__init__()
         n = parameters.n
         base = plant.GetBodyByName(base_body).index()
@@ -84,7 +87,7 @@ class InputMapping(Diagram):
         gain = builder.AddNamedSystem("wrench_gain", MatrixGain(wrench_gain(parameters)))
         # The base wrench (force, torque) and the joint torques.
         split = builder.AddNamedSystem("split", Demultiplexer([d.offset("tau_r"), n]))
-        wrench = builder.AddNamedSystem("base_wrench", Propeller(base_wrench_infos(base)))
+        wrench = builder.AddNamedSystem("base_wrench", Propeller(base_wrench_infos(base, p_BC)))
         builder.Connect(mux.get_output_port(), gain.get_input_port())
         builder.Connect(gain.get_output_port(), split.get_input_port())
         builder.Connect(split.get_output_port(0), wrench.get_command_input_port())

@@ -142,11 +142,14 @@ def rotor_frame(position, direction) -> RigidTransform:
                           np.asarray(position, dtype=float))
 
 
-def propeller_infos(platform: PlatformConfig, base) -> list:
+def propeller_infos(platform: PlatformConfig, base, p_BC=None) -> list:
     """One PropellerInfo per rotor: the command is the thrust (N), thrust_ratio 1, the
-    drag moment -spin k_m / k_f per newton about the thrust axis."""
-    return [PropellerInfo(base, rotor_frame(r.position, r.direction), 1.0, r.moment_ratio)
-            for r in platform.rotors]
+    drag moment -spin k_m / k_f per newton about the thrust axis. The rotor positions are
+    in the controller's base frame C, at ``p_BC`` in the base body's frame (None: C is
+    the body's frame)."""
+    return [PropellerInfo(base, rotor_frame(
+        r.position if p_BC is None else np.add(p_BC, r.position), r.direction), 1.0,
+        r.moment_ratio) for r in platform.rotors]
 
 
 class RotorInputMapping(Diagram):
@@ -172,7 +175,7 @@ class RotorInputMapping(Diagram):
     """
 
     def __init__(self, *, plant: MultibodyPlant, parameters: AerialManipulatorParameters,
-                 platform: PlatformConfig, base_body: str = sdf.BASE_BODY):
+                 platform: PlatformConfig, base_body: str = sdf.BASE_BODY, p_BC=None):
         super().__init__()
         n = parameters.n
         base = plant.GetBodyByName(base_body).index()
@@ -188,7 +191,7 @@ class RotorInputMapping(Diagram):
         commands = builder.AddNamedSystem("commands", Multiplexer(
             [platform.count, d.offset("tau_r")]))
         rotors = builder.AddNamedSystem("rotors", Propeller(
-            propeller_infos(platform, base) + base_wrench_infos(base)))
+            propeller_infos(platform, base, p_BC) + base_wrench_infos(base, p_BC)))
         builder.Connect(stack.get_output_port(), gain.get_input_port())
         builder.Connect(gain.get_output_port(), split.get_input_port())
         builder.Connect(split.get_output_port(0), commands.get_input_port(1))
