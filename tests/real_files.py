@@ -235,7 +235,7 @@ def random_real_file(seed: int, n: int | None = None, offset: float | None = Non
     """A random file of the real kind (module docstring); ``offset``: joint 1's axis
     from the lumped base COM (m), default random in 3.5 to 10 cm, or 0 on even seeds."""
     rng = np.random.default_rng(seed)
-    n = int(rng.integers(2, 5)) if n is None else n
+    n = 2 + seed % 3 if n is None else n
     if offset is None:
         offset = 0.0 if seed % 2 == 0 else float(rng.uniform(0.035, 0.10))
     real = RealFile(n=n, seed=seed)

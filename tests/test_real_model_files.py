@@ -303,3 +303,42 @@ def test_z1_perp_made_exactly_perpendicular(tmp_path):
     assert 1e-7 < abs(np.asarray(real.z1_perp) @ real.z1) < 1e-4
     assert abs(z1_perp @ z1) <= 1e-16 and abs(np.linalg.norm(z1_perp) - 1.0) <= 1e-16
     assert np.linalg.norm(z1_perp - real.z1_perp) < 1e-4
+
+
+def test_sdformat_rotor_welded_and_lumped(tmp_path):
+    """SDFormat: a rotor link on a continuous joint off the arm (a .dae collision mesh,
+    a relative .dae visual) is welded, lumped into the base, its collision left out; the
+    plant has 7 + n positions and the end-effector pose is the file's (through C)."""
+    from drake_aerial.model import sdf
+    from drake_aerial.model.parameters import three_joint_parameters
+    write_meshes(tmp_path / "meshes")
+    rotor = ('<link name="rotor"><pose relative_to="base">0.2 0.1 0.05 0 0 0.7854</pose>'
+             '<inertial><mass>0.02</mass><inertia><ixx>1e-5</ixx><iyy>1e-5</iyy><izz>2e-5'
+             '</izz></inertia></inertial><collision name="c"><geometry><mesh><uri>meshes/'
+             'rotor.dae</uri></mesh></geometry></collision><visual name="v"><geometry><mesh>'
+             '<uri>meshes/rotor.dae</uri></mesh></geometry></visual></link><joint '
+             'name="rotor_joint" type="continuous"><parent>base</parent><child>rotor</child>'
+             '<axis><xyz>0 0 1</xyz></axis></joint>\n  </model>')
+    text = sdf.to_sdf(three_joint_parameters())
+    path = tmp_path / "arm.sdf"
+    path.write_text(text.replace("</model>", rotor))
+    loaded = load_model_file(ModelFile(file=str(path), base_body=sdf.BASE_BODY,
+                                       end_effector_frame=sdf.END_EFFECTOR_FRAME))
+    assert loaded.welded_joints == ("rotor_joint",)
+    assert [tuple(lump) for lump in loaded.lumped] == [("rotor", "base", 0.02)]
+    assert (loaded.left_out_collisions, loaded.unusable_collisions) == (1, 1)
+    # The base COM moves by 0.02 (0.2, 0.1, 0.05) / 1.52 m: 0.02 sqrt(0.2^2 + 0.05^2) /
+    # 1.52 from joint 1's axis (y, through the base frame's origin).
+    assert loaded.joint1_offset == pytest.approx(0.02 * math.hypot(0.2, 0.05) / 1.52,
+                                                 rel=1e-14)
+    plant, count = _proximity(loaded, contact=True)
+    assert plant.num_positions() == 7 + 3 and count == 0
+    parameters = loaded.parameters
+    context = plant.CreateDefaultContext()
+    for q_C, v_C in [random_state(np.random.default_rng(k), 3) for k in range(3)]:
+        q, _, _ = file_state(loaded, q_C, v_C)
+        plant.SetPositions(context, q)
+        X = plant.GetFrameByName(sdf.END_EFFECTOR_FRAME).CalcPoseInWorld(context)
+        R_t, p_t = kernel_end_effector(parameters, q_C)
+        _close(R_t, X.rotation().matrix(), "end-effector attitude")
+        _close(p_t, X.translation(), "end-effector position")

@@ -10,14 +10,13 @@ configuration given. The plant keeps the bodies themselves (Drake handles the we
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from pydrake.multibody.plant import MultibodyPlant
 
 
-@dataclass(frozen=True)
-class Lump:
-    """A body with mass lumped into an arm body."""
+class Lump(NamedTuple):
+    """A body with mass lumped into an arm body: (body, into, mass in kg)."""
     body: str
     into: str
     mass: float
