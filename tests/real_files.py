@@ -89,13 +89,13 @@ class RealFile:
 
 
 def _inertial(mass, com, inertia, rpy=(0, 0, 0)) -> str:
-    I = inertia
-    return (f'<inertial><origin xyz="{_v(com)}" rpy="{_v(rpy)}"/><mass value="{float(mass)!r}"/>'
-            f'<inertia ixx="{float(I[0, 0])!r}" ixy="{float(I[0, 1])!r}" ixz="{float(I[0, 2])!r}" '
-            f'iyy="{float(I[1, 1])!r}" iyz="{float(I[1, 2])!r}" izz="{float(I[2, 2])!r}"/></inertial>')
+    entries = " ".join(f'i{a}="{float(inertia[i, j])!r}"' for a, (i, j) in zip(
+        ("xx", "xy", "xz", "yy", "yz", "zz"), ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))))
+    return (f'<inertial><origin xyz="{_v(com)}" rpy="{_v(rpy)}"/><mass value="{float(mass)!r}"'
+            f'/><inertia {entries}/></inertial>')
 
 
-def _mesh(kind: str, name: str, mesh: str) -> str:
+def _mesh(kind: str, mesh: str) -> str:
     return f'<{kind}><geometry><mesh filename="@MESHES@/{mesh}"/></geometry></{kind}>'
 
 
@@ -143,9 +143,9 @@ def _collision(real: RealFile, kind: str, what: str) -> str:
     real.collisions += 1
     if kind == "dae":
         real.dae_collisions += 1
-        return _mesh("collision", what, f"{what}.dae")
+        return _mesh("collision", f"{what}.dae")
     if kind == "obj":
-        return _mesh("collision", what, "part.obj")
+        return _mesh("collision", "part.obj")
     return '<collision><geometry><box size="0.04 0.04 0.04"/></geometry></collision>'
 
 
@@ -153,7 +153,7 @@ def _base(w: _Writer) -> None:
     rng, real = w.rng, w.real
     base = real.base_body
     w.link(base, None, None, None, None, None, mass=four(rng.uniform(0.2, 0.5)), size=0.3,
-           into=base, extra=_mesh("visual", base, "base.dae") + _collision(real, "dae", "base"))
+           into=base, extra=_mesh("visual", "base.dae") + _collision(real, "dae", "base"))
     w.link("base_link_inertia", base, "base_link_inertia_joint", "fixed",
            [four(x) for x in rng.uniform(-0.02, 0.02, size=3)], (0, 0, math.pi),
            mass=four(rng.uniform(1.0, 1.6)), size=0.4, into=base)
@@ -166,7 +166,7 @@ def _base(w: _Writer) -> None:
         kind = "box" if i % 2 else "dae"
         w.link(f"rotor_{i}", base, f"rotor_{i}_joint", "continuous", xyz, (0, 0, 0),
                mass=0.02, size=0.1, into=base, inertial_rpy=(0, 0, 0),
-               extra=_mesh("visual", "rotor", "rotor.dae") + _collision(real, kind, "rotor"))
+               extra=_mesh("visual", "rotor.dae") + _collision(real, kind, "rotor"))
         real.welded.append(f"rotor_{i}_joint")
 
 
@@ -200,7 +200,7 @@ def _arm(w: _Writer, d: float) -> None:
         collision = _collision(real, ["dae", "obj", "box"][i % 3], f"link_{i}")
         w.link(name, parent, f"joint_{i}", "revolute", xyz, rpy,
                mass=four(rng.uniform(0.08, 0.3)), size=0.12, into=name, damping=damping,
-               extra=_mesh("visual", name, f"link_{i}.dae") + collision)
+               extra=_mesh("visual", f"link_{i}.dae") + collision)
         real.chain.append(f"joint_{i}")
         real.damping[f"joint_{i}"] = damping
         parent = name

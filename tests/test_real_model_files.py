@@ -342,3 +342,22 @@ def test_sdformat_rotor_welded_and_lumped(tmp_path):
         R_t, p_t = kernel_end_effector(parameters, q_C)
         _close(R_t, X.rotation().matrix(), "end-effector attitude")
         _close(p_t, X.translation(), "end-effector position")
+
+
+@pytest.mark.parametrize("fields, expected", [
+    ("angle_tolerance: 0.0", "model_file.angle_tolerance=0.0 must be in (0, 0.01] rad"),
+    ("max_joint1_offset: 0.03", "beyond model_file.max_joint1_offset = 0.03 m"),
+    ("xacro_args: {plate_mass: '0.3'}", "model_file.xacro_args given for uav.urdf"),
+    ("package_paths: [nowhere]", "model_file.package_paths: 'nowhere' is not a folder"),
+])
+def test_bad_new_fields_from_a_scenario_exit_2(tmp_path, capsys, fields, expected):
+    from helpers import assert_bad_input
+    from drake_aerial.cli import main
+    real = random_real_file(1)
+    _write(tmp_path, real)
+    scenarios = tmp_path / "scenarios.yaml"
+    scenarios.write_text(f"s: {{model_file: {{file: uav.urdf, base_body: {real.base_body}, "
+                         f"end_effector_frame: {real.end_effector_frame}, {fields}}}}}\n")
+    out = tmp_path / "out"
+    assert_bad_input(capsys, main, ["simulate", "--scenario_file", str(scenarios),
+                                    "--scenario_name", "s", "--out", str(out)], expected, out)
