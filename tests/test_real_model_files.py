@@ -24,9 +24,11 @@ from drake_aerial.model.plant import check_layout, make_plant, ModelNames
 from drake_aerial.validation import BadInputError
 
 #: Relative to each quantity's largest entry. The controller's numbers are read to 15
-#: significant digits (model/chain.py) and the composites are taken about the world's
-#: origin 1 m away (a shift by m |p|^2 ~ 2 kg m^2 against central inertias of 1e-3 to
-#: 3e-2 kg m^2: two digits lost): a few 1e-14 at most; 1e-12 leaves a factor of 30.
+#: significant digits (model/chain.py); Drake's composite sums the members' inertias
+#: about the world's origin before shifting them to the arm body's, so the base is put
+#: within 0.1 m of it (``_state``): shifts of m |p|^2 up to ~10 times the central
+#: inertias (1e-4 to 3e-2 kg m^2), a few 1e-15 relative (measured: up to 2e-14 for the
+#: central inertias, 5e-15 for the rest); 1e-12 still fails a 1 um error in a COM.
 TOLERANCE = 1e-12
 SEEDS = range(8)
 
@@ -45,6 +47,13 @@ def _write(tmp_path, real):
     return path
 
 
+def _state(rng, n):
+    """A random state whose base is within 0.1 m of the world's origin (TOLERANCE)."""
+    q, v = random_state(rng, n)
+    q[4:7] *= 0.1
+    return q, v
+
+
 def _spec(path, real, **fields):
     return ModelFile(file=str(path), base_body=real.base_body,
                      end_effector_frame=real.end_effector_frame, z1_perp=real.z1_perp,
@@ -56,12 +65,17 @@ def _load(tmp_path, seed, **fields):
     return real, load_model_file(_spec(_write(tmp_path, real), real, **fields))
 
 
-def _composite(plant, context, names):
-    """(mass, COM, central inertia) in the world of the bodies named (Drake's composite)."""
-    M = plant.CalcSpatialInertia(context, plant.world_frame(),
+def _composite(plant, context, names, about: str):
+    """(mass, COM, central inertia) in the world of the bodies named: Drake's composite
+    about the origin of body ``about``, re-expressed in the world."""
+    frame = plant.GetBodyByName(about).body_frame()
+    M = plant.CalcSpatialInertia(context, frame,
                                  [plant.GetBodyByName(name).index() for name in names])
+    X_WF = frame.CalcPoseInWorld(context)
+    R = X_WF.rotation().matrix()
     com = M.get_com()
-    return M.get_mass(), com, M.Shift(com).CalcRotationalInertia().CopyToFullMatrix3()
+    inertia = M.Shift(com).CalcRotationalInertia().CopyToFullMatrix3()
+    return M.get_mass(), X_WF.multiply(com), R @ inertia @ R.T
 
 
 @pytest.mark.parametrize("seed", SEEDS)
@@ -116,7 +130,7 @@ def test_the_lumped_model_is_the_files_composite(tmp_path, seed):
     everything = [b.name for b in real.bodies.values()]
     rng = np.random.default_rng(seed)
     for _ in range(3):
-        q_C, v_C = random_state(rng, n)
+        q_C, v_C = _state(rng, n)
         q, v, R = file_state(loaded, q_C, v_C)
         context, gen_context = plant.CreateDefaultContext(), generated.CreateDefaultContext()
         plant.SetPositions(context, q)
@@ -126,17 +140,18 @@ def test_the_lumped_model_is_the_files_composite(tmp_path, seed):
         for arm, gen_name in zip([real.base_body] + [f"link_{i}" for i in range(1, n + 1)],
                                  [names.base_body, *names.links]):
             group = [b.name for b in real.bodies.values() if b.into == arm and b.mass > 0]
-            mass, com, inertia = _composite(plant, context, group)
-            gen_mass, gen_com, gen_inertia = _composite(generated, gen_context, [gen_name])
+            mass, com, inertia = _composite(plant, context, group, arm)
+            gen_mass, gen_com, gen_inertia = _composite(generated, gen_context, [gen_name],
+                                                        gen_name)
             _close(gen_mass, mass, f"{arm}: mass")
             _close(gen_inertia, inertia, f"{arm}: central inertia")
             moved = R @ d_B if arm == real.base_body else 0.0
-            _close(gen_com + moved, com, f"{arm}: COM", TOLERANCE * 10)
-        mass, com, _ = _composite(plant, context, everything)
+            _close(gen_com + moved, com, f"{arm}: COM")
+        mass, com, _ = _composite(plant, context, everything, real.base_body)
         gen_mass, gen_com, _ = _composite(generated, gen_context,
-                                          [names.base_body, *names.links])
+                                          [names.base_body, *names.links], names.base_body)
         _close(gen_mass, mass, "total mass")
-        _close(gen_com + m_b / mass * (R @ d_B), com, "total COM", TOLERANCE * 10)
+        _close(gen_com + m_b / mass * (R @ d_B), com, "total COM")
         frame = plant.GetFrameByName(real.end_effector_frame)
         X = frame.CalcPoseInWorld(context)
         R_t, p_t = kernel_end_effector(parameters, q_C)
@@ -145,7 +160,7 @@ def test_the_lumped_model_is_the_files_composite(tmp_path, seed):
         for what, (rotation, position) in {"kernels": (R_t, p_t), "generated plant": (
                 X_gen.rotation().matrix(), X_gen.translation())}.items():
             _close(rotation, X.rotation().matrix(), f"end-effector attitude ({what})")
-            _close(position, X.translation(), f"end-effector position ({what})", 1e-12)
+            _close(position, X.translation(), f"end-effector position ({what})")
         w, v_WC = v_C[:3], v_C[3:6]
         moved = 0.5 * m_b * (np.sum((v_WC + np.cross(w, R @ d_B)) ** 2) - v_WC @ v_WC)
         _close(generated.CalcKineticEnergy(gen_context) + moved,
