@@ -24,9 +24,11 @@ from drake_aerial.model.plant import check_layout, make_plant, ModelNames
 from drake_aerial.validation import BadInputError
 
 #: Relative to each quantity's largest entry. The controller's numbers are read to 15
-#: significant digits (model/chain.py) and the composites are taken about the world's
-#: origin 1 m away (a shift by m |p|^2 ~ 2 kg m^2 against central inertias of 1e-3 to
-#: 3e-2 kg m^2: two digits lost): a few 1e-14 at most; 1e-12 leaves a factor of 30.
+#: significant digits (model/chain.py); Drake's composite sums the members' inertias
+#: about the world's origin before shifting them to the arm body's, so the base is put
+#: within 0.1 m of it (``_state``): shifts of m |p|^2 up to ~10 times the central
+#: inertias (1e-4 to 3e-2 kg m^2), a few 1e-15 relative (measured: up to 2e-14 for the
+#: central inertias, 5e-15 for the rest); 1e-12 still fails a 1 um error in a COM.
 TOLERANCE = 1e-12
 SEEDS = range(8)
 
@@ -45,6 +47,13 @@ def _write(tmp_path, real):
     return path
 
 
+def _state(rng, n):
+    """A random state whose base is within 0.1 m of the world's origin (TOLERANCE)."""
+    q, v = random_state(rng, n)
+    q[4:7] *= 0.1
+    return q, v
+
+
 def _spec(path, real, **fields):
     return ModelFile(file=str(path), base_body=real.base_body,
                      end_effector_frame=real.end_effector_frame, z1_perp=real.z1_perp,
@@ -56,12 +65,17 @@ def _load(tmp_path, seed, **fields):
     return real, load_model_file(_spec(_write(tmp_path, real), real, **fields))
 
 
-def _composite(plant, context, names):
-    """(mass, COM, central inertia) in the world of the bodies named (Drake's composite)."""
-    M = plant.CalcSpatialInertia(context, plant.world_frame(),
+def _composite(plant, context, names, about: str):
+    """(mass, COM, central inertia) in the world of the bodies named: Drake's composite
+    about the origin of body ``about``, re-expressed in the world."""
+    frame = plant.GetBodyByName(about).body_frame()
+    M = plant.CalcSpatialInertia(context, frame,
                                  [plant.GetBodyByName(name).index() for name in names])
+    X_WF = frame.CalcPoseInWorld(context)
+    R = X_WF.rotation().matrix()
     com = M.get_com()
-    return M.get_mass(), com, M.Shift(com).CalcRotationalInertia().CopyToFullMatrix3()
+    inertia = M.Shift(com).CalcRotationalInertia().CopyToFullMatrix3()
+    return M.get_mass(), X_WF.multiply(com), R @ inertia @ R.T
 
 
 @pytest.mark.parametrize("seed", SEEDS)
@@ -116,7 +130,7 @@ def test_the_lumped_model_is_the_files_composite(tmp_path, seed):
     everything = [b.name for b in real.bodies.values()]
     rng = np.random.default_rng(seed)
     for _ in range(3):
-        q_C, v_C = random_state(rng, n)
+        q_C, v_C = _state(rng, n)
         q, v, R = file_state(loaded, q_C, v_C)
         context, gen_context = plant.CreateDefaultContext(), generated.CreateDefaultContext()
         plant.SetPositions(context, q)
@@ -126,17 +140,18 @@ def test_the_lumped_model_is_the_files_composite(tmp_path, seed):
         for arm, gen_name in zip([real.base_body] + [f"link_{i}" for i in range(1, n + 1)],
                                  [names.base_body, *names.links]):
             group = [b.name for b in real.bodies.values() if b.into == arm and b.mass > 0]
-            mass, com, inertia = _composite(plant, context, group)
-            gen_mass, gen_com, gen_inertia = _composite(generated, gen_context, [gen_name])
+            mass, com, inertia = _composite(plant, context, group, arm)
+            gen_mass, gen_com, gen_inertia = _composite(generated, gen_context, [gen_name],
+                                                        gen_name)
             _close(gen_mass, mass, f"{arm}: mass")
             _close(gen_inertia, inertia, f"{arm}: central inertia")
             moved = R @ d_B if arm == real.base_body else 0.0
-            _close(gen_com + moved, com, f"{arm}: COM", TOLERANCE * 10)
-        mass, com, _ = _composite(plant, context, everything)
+            _close(gen_com + moved, com, f"{arm}: COM")
+        mass, com, _ = _composite(plant, context, everything, real.base_body)
         gen_mass, gen_com, _ = _composite(generated, gen_context,
-                                          [names.base_body, *names.links])
+                                          [names.base_body, *names.links], names.base_body)
         _close(gen_mass, mass, "total mass")
-        _close(gen_com + m_b / mass * (R @ d_B), com, "total COM", TOLERANCE * 10)
+        _close(gen_com + m_b / mass * (R @ d_B), com, "total COM")
         frame = plant.GetFrameByName(real.end_effector_frame)
         X = frame.CalcPoseInWorld(context)
         R_t, p_t = kernel_end_effector(parameters, q_C)
@@ -145,7 +160,7 @@ def test_the_lumped_model_is_the_files_composite(tmp_path, seed):
         for what, (rotation, position) in {"kernels": (R_t, p_t), "generated plant": (
                 X_gen.rotation().matrix(), X_gen.translation())}.items():
             _close(rotation, X.rotation().matrix(), f"end-effector attitude ({what})")
-            _close(position, X.translation(), f"end-effector position ({what})", 1e-12)
+            _close(position, X.translation(), f"end-effector position ({what})")
         w, v_WC = v_C[:3], v_C[3:6]
         moved = 0.5 * m_b * (np.sum((v_WC + np.cross(w, R @ d_B)) ** 2) - v_WC @ v_WC)
         _close(generated.CalcKineticEnergy(gen_context) + moved,
@@ -303,3 +318,61 @@ def test_z1_perp_made_exactly_perpendicular(tmp_path):
     assert 1e-7 < abs(np.asarray(real.z1_perp) @ real.z1) < 1e-4
     assert abs(z1_perp @ z1) <= 1e-16 and abs(np.linalg.norm(z1_perp) - 1.0) <= 1e-16
     assert np.linalg.norm(z1_perp - real.z1_perp) < 1e-4
+
+
+def test_sdformat_rotor_welded_and_lumped(tmp_path):
+    """SDFormat: a rotor link on a continuous joint off the arm (a .dae collision mesh,
+    a relative .dae visual) is welded, lumped into the base, its collision left out; the
+    plant has 7 + n positions and the end-effector pose is the file's (through C)."""
+    from drake_aerial.model import sdf
+    from drake_aerial.model.parameters import three_joint_parameters
+    write_meshes(tmp_path / "meshes")
+    rotor = ('<link name="rotor"><pose relative_to="base">0.2 0.1 0.05 0 0 0.7854</pose>'
+             '<inertial><mass>0.02</mass><inertia><ixx>1e-5</ixx><iyy>1e-5</iyy><izz>2e-5'
+             '</izz></inertia></inertial><collision name="c"><geometry><mesh><uri>meshes/'
+             'rotor.dae</uri></mesh></geometry></collision><visual name="v"><geometry><mesh>'
+             '<uri>meshes/rotor.dae</uri></mesh></geometry></visual></link><joint '
+             'name="rotor_joint" type="continuous"><parent>base</parent><child>rotor</child>'
+             '<axis><xyz>0 0 1</xyz></axis></joint>\n  </model>')
+    text = sdf.to_sdf(three_joint_parameters())
+    path = tmp_path / "arm.sdf"
+    path.write_text(text.replace("</model>", rotor))
+    loaded = load_model_file(ModelFile(file=str(path), base_body=sdf.BASE_BODY,
+                                       end_effector_frame=sdf.END_EFFECTOR_FRAME))
+    assert loaded.welded_joints == ("rotor_joint",)
+    assert [tuple(lump) for lump in loaded.lumped] == [("rotor", "base", 0.02)]
+    assert (loaded.left_out_collisions, loaded.unusable_collisions) == (1, 1)
+    # The base COM moves by 0.02 (0.2, 0.1, 0.05) / 1.52 m: 0.02 sqrt(0.2^2 + 0.05^2) /
+    # 1.52 from joint 1's axis (y, through the base frame's origin).
+    assert loaded.joint1_offset == pytest.approx(0.02 * math.hypot(0.2, 0.05) / 1.52,
+                                                 rel=1e-14)
+    plant, count = _proximity(loaded, contact=True)
+    assert plant.num_positions() == 7 + 3 and count == 0
+    parameters = loaded.parameters
+    context = plant.CreateDefaultContext()
+    for q_C, v_C in [random_state(np.random.default_rng(k), 3) for k in range(3)]:
+        q, _, _ = file_state(loaded, q_C, v_C)
+        plant.SetPositions(context, q)
+        X = plant.GetFrameByName(sdf.END_EFFECTOR_FRAME).CalcPoseInWorld(context)
+        R_t, p_t = kernel_end_effector(parameters, q_C)
+        _close(R_t, X.rotation().matrix(), "end-effector attitude")
+        _close(p_t, X.translation(), "end-effector position")
+
+
+@pytest.mark.parametrize("fields, expected", [
+    ("angle_tolerance: 0.0", "model_file.angle_tolerance=0.0 must be in (0, 0.01] rad"),
+    ("max_joint1_offset: 0.03", "beyond model_file.max_joint1_offset = 0.03 m"),
+    ("xacro_args: {plate_mass: '0.3'}", "model_file.xacro_args given for uav.urdf"),
+    ("package_paths: [nowhere]", "model_file.package_paths: 'nowhere' is not a folder"),
+])
+def test_bad_new_fields_from_a_scenario_exit_2(tmp_path, capsys, fields, expected):
+    from helpers import assert_bad_input
+    from drake_aerial.cli import main
+    real = random_real_file(1)
+    _write(tmp_path, real)
+    scenarios = tmp_path / "scenarios.yaml"
+    scenarios.write_text(f"s: {{model_file: {{file: uav.urdf, base_body: {real.base_body}, "
+                         f"end_effector_frame: {real.end_effector_frame}, {fields}}}}}\n")
+    out = tmp_path / "out"
+    assert_bad_input(capsys, main, ["simulate", "--scenario_file", str(scenarios),
+                                    "--scenario_name", "s", "--out", str(out)], expected, out)
