@@ -23,6 +23,7 @@ from drake_aerial.control.config import INFINITE_OK, ControllerConfig
 from drake_aerial.control.force_task import ForceTaskConfig
 from drake_aerial.model.environment import EnvironmentConfig
 from drake_aerial.model.joint_stops import JointStopConfig
+from drake_aerial.model.file_platform import platform_from_file
 from drake_aerial.model.model_file import ModelFile
 from drake_aerial.model.parameters import AerialManipulatorParameters
 from drake_aerial.model.rotors import PlatformConfig
@@ -156,11 +157,12 @@ class Scenario:
     def validate(self) -> "Scenario":
         """Raises BadInputError naming the first bad field; numpy scalars and arrays are
         converted in place to the Python numbers and lists of the schema."""
-        self._validated_model()
+        self._validated()
         return self
 
-    def _validated_model(self) -> ResolvedModel:
-        """validate(), returning the resolved model it checked the scenario against."""
+    def _validated(self) -> tuple:
+        """validate(), returning the resolved model it checked the scenario against and
+        the platform (its rotors read from the model file's rotor links, if named)."""
         check_fields(self, infinite_ok=INFINITE_OK | PLAN_INFINITE_OK)
         _check_simulator_config(self.simulator_config)
         model = resolve_model(self.model_spec())
@@ -194,8 +196,11 @@ class Scenario:
         self.controller.validate(n)
         self.compensation.validate(self.controller.control_period)
         self.actuators.validate()
-        if self.platform is not None:
-            self.platform.validate(model.parameters.z1, model.parameters.z1_perp)
+        platform = self.platform
+        if platform is not None:
+            z1, z1_perp = model.parameters.z1, model.parameters.z1_perp
+            platform = platform_from_file(platform, model.loaded, z1, z1_perp)
+            platform.validate(z1, z1_perp)
             if self.compensation.enabled:
                 raise BadInputError("compensation needs the ideal wrench (no platform): "
                                     "its model of the actuator chain has no rotors")
@@ -215,13 +220,13 @@ class Scenario:
                                 f"{MAX_DISTURBANCE_SAMPLES:.0e} disturbance samples")
         self.uncertainty.validate(n)
         self.environment.validate()
-        self.plan_limits.validate(n, None if self.platform is None else np.subtract(
-            *self.platform.thrust_bounds()[::-1]))
+        self.plan_limits.validate(n, None if platform is None else np.subtract(
+            *platform.thrust_bounds()[::-1]))
         for name in ("initial_base_position", "initial_base_rpy",
                      "initial_base_angular_velocity"):
             if len(getattr(self, name)) != 3:
                 raise BadInputError(f"{name}={getattr(self, name)!r} must be a 3-vector")
-        return model
+        return model, platform
 
     def _validate_observer_force_source(self) -> None:
         """force_task.force_source = observer: the wrench_observer must be possible and
@@ -315,6 +320,9 @@ class ResolvedScenario:
     joint_references: list
     #: The base attitude R_WB at t = 0.
     initial_rotation: np.ndarray
+    #: The rotor platform (its rotors read from the model file's rotor links when it
+    #: names them); None: the ideal wrench.
+    platform: typing.Optional[PlatformConfig]
 
     @property
     def flat_output(self) -> tuple:
@@ -340,10 +348,6 @@ class ResolvedScenario:
         """The chain joints' position limits (a model file's; none for a generated
         model, whose joints are continuous)."""
         return self.model.joint_limits
-
-    @property
-    def platform(self) -> typing.Optional[PlatformConfig]:
-        return self.scenario.platform
 
     @property
     def p_BC(self) -> typing.Optional[np.ndarray]:
@@ -372,7 +376,7 @@ def resolve(scenario: Scenario, *, trajectory=None, joint_references=None
     if not isinstance(scenario, Scenario):
         raise TypeError(f"resolve needs a Scenario (see load_scenario), got "
                         f"{type(scenario).__name__}")
-    model = scenario._validated_model()
+    model, platform = scenario._validated()
     scenario = copy.deepcopy(scenario)  # frozen: what the run is built from
     parameters = model.parameters
     pose_trajectory, references = flat_output(scenario, parameters.n, trajectory,
@@ -381,7 +385,8 @@ def resolve(scenario: Scenario, *, trajectory=None, joint_references=None
     return ResolvedScenario(
         scenario=scenario, model=model, controller_parameters=parameters.scaled(factors),
         inertia_factors=factors, pose_trajectory=pose_trajectory,
-        joint_references=list(references), initial_rotation=scenario.initial_rotation())
+        joint_references=list(references), initial_rotation=scenario.initial_rotation(),
+        platform=copy.deepcopy(platform))
 
 
 def _check_simulator_config(config: SimulatorConfig) -> None:

@@ -189,7 +189,7 @@ def add_actuation(builder: DiagramBuilder, resolved: ResolvedScenario, plant, co
     scenario, parameters = resolved.scenario, resolved.parameters
     n = parameters.n
     config = scenario.controller
-    platform = scenario.platform
+    platform = resolved.platform
     actuators, compensated = scenario.actuators, None
     if platform is not None:
         # The motors are the base's actuators: no lag, and no lead, on F0 and tau0.
@@ -216,7 +216,7 @@ def add_actuation(builder: DiagramBuilder, resolved: ResolvedScenario, plant, co
         mapping = builder.AddNamedSystem("input_mapping", RotorInputMapping(
             plant=plant, parameters=parameters, platform=platform, base_body=base_body,
             p_BC=resolved.p_BC))
-        rotors = _add_rotors(builder, scenario, parameters, chain, command,
+        rotors = _add_rotors(builder, resolved, chain, command,
                              config.control_period, mapping, trim)
     builder.Connect(command, chain.command)
     builder.Connect(disturbance.get_output_port(), mapping.GetInputPort("disturbance"))
@@ -228,14 +228,15 @@ def add_actuation(builder: DiagramBuilder, resolved: ResolvedScenario, plant, co
                      disturbance=disturbance, mapping=mapping, rotors=rotors)
 
 
-def _add_rotors(builder: DiagramBuilder, scenario: Scenario, parameters, chain, command,
+def _add_rotors(builder: DiagramBuilder, resolved: ResolvedScenario, chain, command,
                 control_period: float, mapping, trim) -> RotorActuation:
     """command_split, rotor_allocation, motors, joint_lag and applied_input, connected
     from the actuator ``chain`` to ``mapping`` (RotorInputMapping). With the actuators'
     delay, rotor_allocation samples (F0, tau0) before the delay and holds the delayed
     thrusts itself (RotorAllocation: the same values, once per tick); the joint torques
     take the delayed command."""
-    n, platform = parameters.n, scenario.platform
+    scenario, parameters = resolved.scenario, resolved.parameters
+    n, platform = parameters.n, resolved.platform
     trim = None if trim is None else np.asarray(trim, dtype=float)
     split = builder.AddNamedSystem("command_split", Demultiplexer([WRENCH_SIZE, n]))
     allocator = make_allocator(platform, parameters)
@@ -543,7 +544,7 @@ def build_diagram(scenario: Scenario, *, meshcat=None, trajectory=None,
     builder = DiagramBuilder()
     plant, scene_graph = add_plant_with_scene_graph(
         builder, parameters, url=resolved.model.url, model_file=resolved.model.loaded,
-        environment=scenario.environment, platform=scenario.platform)
+        environment=scenario.environment, platform=resolved.platform)
     contact_ports = add_contact_outputs(builder, scenario, plant)
     q0, v0 = initial_plant_state(resolved)
     plant.SetDefaultPositions(q0)
@@ -564,7 +565,7 @@ def build_diagram(scenario: Scenario, *, meshcat=None, trajectory=None,
     controller = builder.AddSystem(CascadeController(
         controller_parameters=controller_parameters, config=scenario.controller,
         initial_phi=phi0, compensated=compensated,
-        anti_windup=scenario.platform is not None))
+        anti_windup=resolved.platform is not None))
     y1, force_loop = source.GetOutputPort("y1_derivatives"), None
     if scenario.force_task is not None:
         force_loop = add_force_loop(builder, scenario, parameters.n, y1,

@@ -68,7 +68,7 @@ def time_series(result: SimulationResult) -> dict:
         series.update(rotor_thrust_commands=logs["rotor_thrust_commands"],
                       rotor_thrusts=logs.get("rotor_thrusts", logs["rotor_thrust_commands"]),
                       allocation_status=logs["allocation_status"],
-                      rotor_thrust_bounds=np.vstack(closed_loop.scenario.platform.thrust_bounds()))
+                      rotor_thrust_bounds=np.vstack(closed_loop.resolved.platform.thrust_bounds()))
     for name in ("contact_force_W", "contact_force_true_W", "tool_tip_W"):  # a tool
         if name in logs:
             series[name] = logs[name]
@@ -185,8 +185,9 @@ def metrics(result: SimulationResult, series: dict) -> dict:
         "realtime_factor": (None if not result.wall_time
                             else float(result.sim_time / result.wall_time)),
     }
-    if scenario.platform is not None:
-        values["rotors"] = rotor_report(scenario.platform, series, window)
+    platform = result.closed_loop.resolved.platform
+    if platform is not None:
+        values["rotors"] = rotor_report(platform, series, window)
     if scenario.force_task is not None and "normal_force" in series:
         values["force_task"] = force_metrics(scenario.force_task, series)
     loaded = result.closed_loop.resolved.model.loaded
