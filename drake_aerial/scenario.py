@@ -240,9 +240,6 @@ class Scenario:
         if self.platform is not None:
             parameters = self.parameters()
             self.platform.validate(parameters.z1, parameters.z1_perp)
-            if self.compensation.enabled:
-                raise BadInputError("compensation needs the ideal wrench (no platform): "
-                                    "its model of the actuator chain has no rotors")
         if self.actuators.delay_enabled and self.controller.control_period <= 0:
             raise BadInputError("actuators.delay_enabled needs controller.control_period > 0 "
                                 "(the delay is whole control periods)")
@@ -272,10 +269,6 @@ class Scenario:
         """force_task.force_source = observer: the wrench_observer must be possible and
         its estimate must be able to hold the desired force."""
         task, compensation = self.force_task, self.compensation
-        if self.platform is not None:
-            raise BadInputError("force_task.force_source=observer needs the ideal wrench (no "
-                                "platform): the wrench observer runs on the controller's "
-                                "model of the applied (F0, tau0)")
         period = self.controller.control_period
         if not compensation.time_constant >= 4 * period:
             raise BadInputError(f"force_task.force_source=observer: compensation."

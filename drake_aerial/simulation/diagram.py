@@ -293,12 +293,14 @@ def add_observer(builder: DiagramBuilder, scenario: Scenario, controller_paramet
 
     The observer's applied input is the command through the controller's model of the
     compensator, delay and lag (nominal values), not the actuators' own output: the
-    applied input is not measured."""
+    applied input is not measured. With a platform the model has the allocation and
+    the motors (ActuatorModel)."""
     config = scenario.controller
     size = command_layout(controller_parameters.n).size
     model = builder.AddSystem(ActuatorModel(
         actuators=scenario.actuators, size=size, control_period=config.control_period,
-        lead=config.lag_compensation_lead, pole=config.lag_compensation_pole, trim=trim))
+        lead=config.lag_compensation_lead, pole=config.lag_compensation_pole, trim=trim,
+        platform=scenario.platform, parameters=controller_parameters))
     observer = builder.AddNamedSystem("wrench_observer", WrenchObserver(
         controller_parameters=controller_parameters, config=scenario.compensation,
         control_period=config.control_period))
