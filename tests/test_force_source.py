@@ -142,14 +142,3 @@ def test_bad_observer_sources_are_one_line_errors(text, message):
             as error:
         load_scenario(scenario_name="wall_push", scenario_text=text)
     assert "\n" not in str(error.value)
-
-
-def test_an_observer_source_on_a_rotor_platform_is_a_one_line_error():
-    """The observer needs the ideal wrench's model of the applied input."""
-    with pytest.raises(BadInputError, match="force_source=observer needs the ideal wrench") \
-            as error:
-        load_scenario(scenario_name="paper_rotors", scenario_text=(
-            "{force_task: {force_source: observer, desired_force: 0.0, pose_from_phases: "
-            "false, approach_end: 0.1, press_end: 0.2, slide_end: 0.3, retreat_end: 0.5, "
-            "force_ramp: 0.05}}"))
-    assert "\n" not in str(error.value)

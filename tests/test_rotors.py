@@ -396,15 +396,6 @@ def test_the_hexarotor_helper_is_the_shipped_layout():
                                atol=1e-11)
 
 
-def test_compensation_with_a_platform_is_refused(tmp_path, capsys):
-    out = tmp_path / "out"
-    assert main(["simulate", "--scenario_name", "paper_rotors", "--out", str(out),
-                 "--scenario_text", "{compensation: {force_observer: true}}"]) == 2
-    lines = capsys.readouterr().err.strip().splitlines()
-    assert len(lines) == 1 and "compensation needs the ideal wrench" in lines[0], lines
-    assert not out.exists()
-
-
 def _locked_at_com_error(anti_windup: bool, error, integral):
     """A LockedController (the paper's model, paper_rotors' gains) at the scenario's start
     with the desired COM ``error`` away from the COM (MultibodyPlant's

@@ -420,3 +420,74 @@ paper_compensated_rotors:
       - {position: [0.15, -0.259807621135, 0.0], spin: -1,
          direction: [0.0, 0.819152044289, 0.573576436351],
          thrust_min: 0.0, thrust_max: 10.0, time_constant: 0.01}
+
+
+# wall_push on paper_rotors' hexarotor: the same probe, wall, loop and observers (their
+# model of the applied input is the rotor path: the allocation with its thrust bounds,
+# the 10 ms motors, the delay).
+wall_push_rotors:
+  controller:
+    kp: [36.0, 36.0, 36.0]
+    kv: [12.0, 12.0, 12.0]
+    ki: [0.0, 0.0, 0.0]
+    k_xi: 20.0
+    k_omega: 3.0
+    k_r: [2.0, 2.0]
+    k_rdot: [0.12, 0.08]
+    ki_r: [0.0, 0.0]
+    acceleration_limit: 8.0
+    desired_rate_limit: 10.0
+    desired_acceleration_limit: 100.0
+    lag_compensation_lead: 0.041
+    lag_compensation_pole: 0.01
+  compensation:
+    force_observer: true
+    torque_observer: true
+    time_constant: 0.02
+  joint_references: [{value: 0.0}]
+  initial_base_position: [0.9661, 0.0, 0.0]
+  initial_joints: [0.0, 0.0]
+  environment:
+    walls:
+      - {position: [1.52, 0.1, 0.0], size: [0.1, 1.0, 1.0], static_friction: 0.1,
+         dynamic_friction: 0.1}
+    tool: {radius: 0.03, offset: [0.05, 0.0, 0.0], stiffness: 150.0, dissipation: 2.0,
+           static_friction: 0.1, dynamic_friction: 0.1}
+  force_task:
+    normal: [-1.0, 0.0, 0.0]
+    desired_force: 2.0
+    force_ramp: 1.5
+    approach_end: 2.0
+    press_end: 4.0
+    slide_end: 8.0
+    retreat_end: 10.5
+    start_position: [1.35, 0.0, 0.0]
+    contact_position: [1.39, 0.0, 0.0]
+    slide: [0.0, 0.2, 0.0]
+    standoff: 0.1
+    gain: 0.04
+    time_constant: 0.03
+    contact_stiffness: 150.0
+    max_offset: 0.05
+  duration: 11.0
+  metrics_window_start: 3.0
+  platform:
+    rotors:
+      - {position: [0.3, 0.0, 0.0], spin: 1,
+         direction: [0.0, -0.819152044289, 0.573576436351],
+         thrust_min: 0.0, thrust_max: 10.0, time_constant: 0.01}
+      - {position: [0.15, 0.259807621135, 0.0], spin: -1,
+         direction: [0.0, 0.819152044289, 0.573576436351],
+         thrust_min: 0.0, thrust_max: 10.0, time_constant: 0.01}
+      - {position: [-0.15, 0.259807621135, 0.0], spin: 1,
+         direction: [0.0, -0.819152044289, 0.573576436351],
+         thrust_min: 0.0, thrust_max: 10.0, time_constant: 0.01}
+      - {position: [-0.3, 0.0, 0.0], spin: -1,
+         direction: [0.0, 0.819152044289, 0.573576436351],
+         thrust_min: 0.0, thrust_max: 10.0, time_constant: 0.01}
+      - {position: [-0.15, -0.259807621135, 0.0], spin: 1,
+         direction: [0.0, -0.819152044289, 0.573576436351],
+         thrust_min: 0.0, thrust_max: 10.0, time_constant: 0.01}
+      - {position: [0.15, -0.259807621135, 0.0], spin: -1,
+         direction: [0.0, 0.819152044289, 0.573576436351],
+         thrust_min: 0.0, thrust_max: 10.0, time_constant: 0.01}
