@@ -378,49 +378,6 @@ pipe_probe:
   duration: 11.0
   metrics_window_start: 3.0
 
-# paper_compensated on paper_rotors' hexarotor: the momentum observers' model of the
-# applied input is the rotor path (the allocation with its thrust bounds, the 10 ms
-# motors, the delay), so they estimate the external wrench, not the allocation's error.
-paper_compensated_rotors:
-  controller:
-    kp: [36.0, 36.0, 36.0]
-    kv: [12.0, 12.0, 12.0]
-    ki: [0.0, 0.0, 0.0]
-    k_xi: 20.0
-    k_omega: 3.0
-    k_r: [2.0, 2.0]
-    k_rdot: [0.12, 0.08]
-    ki_r: [0.0, 0.0]
-    acceleration_limit: 8.0
-    desired_rate_limit: 10.0
-    desired_acceleration_limit: 100.0
-    lag_compensation_lead: 0.041
-    lag_compensation_pole: 0.01
-  compensation:
-    force_observer: true
-    torque_observer: true
-    time_constant: 0.05
-  platform:
-    rotors:
-      - {position: [0.3, 0.0, 0.0], spin: 1,
-         direction: [0.0, -0.819152044289, 0.573576436351],
-         thrust_min: 0.0, thrust_max: 10.0, time_constant: 0.01}
-      - {position: [0.15, 0.259807621135, 0.0], spin: -1,
-         direction: [0.0, 0.819152044289, 0.573576436351],
-         thrust_min: 0.0, thrust_max: 10.0, time_constant: 0.01}
-      - {position: [-0.15, 0.259807621135, 0.0], spin: 1,
-         direction: [0.0, -0.819152044289, 0.573576436351],
-         thrust_min: 0.0, thrust_max: 10.0, time_constant: 0.01}
-      - {position: [-0.3, 0.0, 0.0], spin: -1,
-         direction: [0.0, 0.819152044289, 0.573576436351],
-         thrust_min: 0.0, thrust_max: 10.0, time_constant: 0.01}
-      - {position: [-0.15, -0.259807621135, 0.0], spin: 1,
-         direction: [0.0, -0.819152044289, 0.573576436351],
-         thrust_min: 0.0, thrust_max: 10.0, time_constant: 0.01}
-      - {position: [0.15, -0.259807621135, 0.0], spin: -1,
-         direction: [0.0, 0.819152044289, 0.573576436351],
-         thrust_min: 0.0, thrust_max: 10.0, time_constant: 0.01}
-
 
 # wall_push on paper_rotors' hexarotor: the same probe, wall, loop and observers (their
 # model of the applied input is the rotor path: the allocation with its thrust bounds,
