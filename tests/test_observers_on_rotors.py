@@ -175,8 +175,6 @@ def test_with_no_external_wrench_the_estimate_stays_near_zero_while_the_rotors_s
     # against the rotors' wrench) is what an observer of the asked-for input would read;
     # the bound on the estimate is a small fraction of it.
     missing = np.abs(command[:-SUBSAMPLES, :5] - applied[SUBSAMPLES:, :5])
-    print("bound", np.max(bound, axis=0), "error", np.max(error, axis=0),
-          "missing", np.max(missing, axis=0))
     assert np.max(missing[:, :2]) > 20 * np.max(bound[:, :3])
     assert np.max(missing[:, 2:]) > 20 * np.max(bound[:, 3:6])
 
@@ -204,8 +202,6 @@ def test_a_constant_external_wrench_is_estimated_after_settling():
     for part, share in ((slice(0, 3), 0.02), (slice(3, None), 0.03)):
         worst = np.max(np.linalg.norm(bound[settled, part], axis=1))
         assert worst <= share * np.linalg.norm(size[part]), (worst, size[part])
-        print("settled error", np.max(np.linalg.norm(error[settled, part], axis=1)),
-              "bound", worst, "size", np.linalg.norm(size[part]))
     # Not trivially met: the wrench is a sizeable share of each estimate's clamp.
     assert np.min(size[:3]) > 0.2 and np.max(size[3:6]) > 0.05, size
 

@@ -20,7 +20,7 @@ SLOW = os.environ.get("DRAKE_AERIAL_SLOW_TESTS") == "1"
 def test_the_shipped_list_is_the_documented_one():
     assert SHIPPED == ["paper", "three_joint", "waypoints", "paper_nominal", "hybrid_demo",
                        "paper_compensated", "steep_waypoints", "paper_urdf", "paper_rotors",
-                       "inspector", "wall_push", "pipe_probe"]
+                       "inspector", "wall_push", "pipe_probe", "wall_push_rotors"]
 
 
 #: Shipped scenarios whose plain interpolation is singular on purpose: `plan` refuses
