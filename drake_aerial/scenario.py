@@ -201,9 +201,6 @@ class Scenario:
             z1, z1_perp = model.parameters.z1, model.parameters.z1_perp
             platform = platform_from_file(platform, model.loaded, z1, z1_perp)
             platform.validate(z1, z1_perp)
-            if self.compensation.enabled:
-                raise BadInputError("compensation needs the ideal wrench (no platform): "
-                                    "its model of the actuator chain has no rotors")
         if self.actuators.delay_enabled and self.controller.control_period <= 0:
             raise BadInputError("actuators.delay_enabled needs controller.control_period > 0 "
                                 "(the delay is whole control periods)")
@@ -232,10 +229,6 @@ class Scenario:
         """force_task.force_source = observer: the wrench_observer must be possible and
         its estimate must be able to hold the desired force."""
         task, compensation = self.force_task, self.compensation
-        if self.platform is not None:
-            raise BadInputError("force_task.force_source=observer needs the ideal wrench (no "
-                                "platform): the wrench observer runs on the controller's "
-                                "model of the applied (F0, tau0)")
         period = self.controller.control_period
         if not compensation.time_constant >= 4 * period:
             raise BadInputError(f"force_task.force_source=observer: compensation."
