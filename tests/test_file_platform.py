@@ -75,7 +75,7 @@ def test_the_rotor_links_push_the_base_as_drakes_propeller_on_them(tmp_path):
         ).Eval(propeller_context))
         np.testing.assert_allclose(ours[3:], theirs[3:], atol=TOLERANCE)
         # (The rotors' drag moments are the mapping's; the Propeller here has none.)
-        drag = resolved.platform.rotors[i].moment_ratio * X_WB.rotation() @ np.asarray(
+        drag = resolved.platform.rotors[i].moment_ratio * X_WB.rotation().matrix() @ np.asarray(
             resolved.platform.rotors[i].direction)
         np.testing.assert_allclose(ours[:3] - drag, theirs[:3], atol=TOLERANCE)
 
