@@ -1,0 +1,93 @@
+"""The per-tick cost of a model file as published against the same model written lumped
+by hand: the shipped hexarotor xacro (a base link off the COM, ten bodies welded to it or
+lumped into it, six rotor joints welded, three damped arm joints) and the same robot as
+the !CustomModel of its lumped parameters (one body per link, the base frame at the
+COM), run interleaved in one process so that both see the same machine load.
+
+    .venv/bin/python benchmarks/bench_lumped.py [--rounds 5] [--duration 2.0]
+
+Each round simulates both (in alternating order) for ``--duration`` seconds of simulated
+time from the same physical start; the cost per control tick is the time of
+Simulator.AdvanceTo divided by the ticks, in wall and in this process's CPU time. Prints
+the medians and their ratio (file / by hand) and writes them to
+benchmarks/results_lumped.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+
+from drake_aerial.model.spec import CustomModel
+from drake_aerial.scenario import load_scenario, resolve
+from drake_aerial.simulation.diagram import build_diagram
+from drake_aerial.simulation.run import make_simulator
+
+NAMES = ("file", "by_hand")
+
+
+def scenarios(duration: float) -> dict:
+    """{name: Scenario}: the shipped xacro example and its lumped model by hand, started
+    at the same physical pose (the hand-written base frame is the file's moved onto the
+    COM)."""
+    file = load_scenario(scenario_name="hexarotor_arm", scenario_text=(
+        f"{{duration: {duration}}}"))
+    resolved = resolve(file)
+    parameters = resolved.parameters
+    by_hand = dataclasses.replace(
+        file, model=CustomModel(**{f.name: getattr(parameters, f.name)
+                                   for f in dataclasses.fields(parameters)}),
+        initial_base_position=list(np.asarray(file.initial_base_position) + (
+            file.initial_rotation() @ np.asarray(resolved.p_BC if resolved.p_BC is not None
+                                                 else np.zeros(3)))))
+    return {"file": file, "by_hand": by_hand}
+
+
+def tick_cost(scenario) -> tuple[float, float]:
+    """(wall, CPU) seconds per control tick of one run (the build not timed)."""
+    closed_loop = build_diagram(scenario)
+    simulator, _ = make_simulator(closed_loop)
+    wall, cpu = time.perf_counter(), time.process_time()
+    simulator.AdvanceTo(scenario.duration)
+    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+    ticks = scenario.duration / scenario.controller.control_period
+    return wall / ticks, cpu / ticks
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rounds", type=int, default=5)
+    parser.add_argument("--duration", type=float, default=2.0)
+    parser.add_argument("--out", default=str(Path(__file__).with_name("results_lumped.json")))
+    args = parser.parse_args(argv)
+    for scenario in scenarios(0.05).values():  # warm-up: numba kernels, Drake's parsing
+        tick_cost(scenario)
+    runs = scenarios(args.duration)
+    costs = {kind: {name: [] for name in NAMES} for kind in ("wall", "cpu")}
+    for round_ in range(args.rounds):
+        for name in (NAMES if round_ % 2 == 0 else NAMES[::-1]):
+            wall, cpu = tick_cost(runs[name])
+            costs["wall"][name].append(wall)
+            costs["cpu"][name].append(cpu)
+    medians = {kind: {name: statistics.median(v) for name, v in by_name.items()}
+               for kind, by_name in costs.items()}
+    ratios = {kind: m["file"] / m["by_hand"] for kind, m in medians.items()}
+    for kind in ("cpu", "wall"):
+        for name in NAMES:
+            print(f"{kind:<4} {name:<8} median {1e6 * medians[kind][name]:8.1f} us per tick "
+                  f"({', '.join(f'{1e6 * v:.1f}' for v in costs[kind][name])})")
+        print(f"{kind:<4} ratio file / by hand: {ratios[kind]:.3f}")
+    Path(args.out).write_text(json.dumps({
+        "rounds": args.rounds, "duration_s": args.duration, "per_tick_s": costs,
+        "median_per_tick_s": medians, "ratio": ratios}, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
