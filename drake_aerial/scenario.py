@@ -161,11 +161,17 @@ class Scenario:
         return self
 
     def _validated(self) -> tuple:
-        """validate(), returning the resolved model it checked the scenario against and
-        the platform (its rotors read from the model file's rotor links, if named)."""
+        """validate(), returning (the resolved model, the platform with its rotors read
+        from the model file's rotor links if it names them, the scenario with its
+        robot's own defaults filled in (itself when it takes none), their notes)."""
         check_fields(self, infinite_ok=INFINITE_OK | PLAN_INFINITE_OK)
         _check_simulator_config(self.simulator_config)
         model = resolve_model(self.model_spec())
+        filled, notes = _with_robot_defaults(self, model)
+        return model, filled._checked_against(model), filled, notes
+
+    def _checked_against(self, model: ResolvedModel):
+        """The checks of validate() that need the model; returns the platform."""
         n = model.parameters.n
         check_positive("duration", self.duration)
         check_positive("plan_time_step", self.plan_time_step)
@@ -223,7 +229,7 @@ class Scenario:
                      "initial_base_angular_velocity"):
             if len(getattr(self, name)) != 3:
                 raise BadInputError(f"{name}={getattr(self, name)!r} must be a 3-vector")
-        return model, platform
+        return platform
 
     def _validate_observer_force_source(self) -> None:
         """force_task.force_source = observer: the wrench_observer must be possible and
@@ -316,6 +322,10 @@ class ResolvedScenario:
     #: The rotor platform (its rotors read from the model file's rotor links when it
     #: names them); None: the ideal wrench.
     platform: typing.Optional[PlatformConfig]
+    #: The scenario as given (``scenario`` is it with a robot's own defaults filled in).
+    source: typing.Optional[Scenario] = None
+    #: One line per default taken from the robot (control.robot_defaults).
+    default_notes: tuple = ()
 
     @property
     def flat_output(self) -> tuple:
@@ -359,18 +369,68 @@ class ResolvedScenario:
         loaded = self.model.loaded
         if loaded is None:
             return []
-        return loaded.notes(contact=self.scenario.environment.enabled)
+        return (loaded.notes(contact=self.scenario.environment.enabled)
+                + list(self.default_notes))
+
+
+#: The controller's gains: a model-file scenario that gives none of them flies its
+#: robot's own defaults (control.robot_defaults).
+GAIN_FIELDS = ("kp", "kv", "ki", "k_xi", "k_omega", "k_r", "k_rdot", "ki_r")
+
+
+def given_fields(scenario: Scenario) -> typing.Optional[frozenset]:
+    """The dotted paths of the fields the scenario's YAML gave (load_scenario records
+    them); None for a scenario built in Python (then everything counts as given)."""
+    return getattr(scenario, "_given", None)
+
+
+def _with_robot_defaults(scenario: Scenario, model: ResolvedModel) -> tuple:
+    """(scenario, notes): a model-file scenario whose YAML gives no gains with its
+    robot's own defaults filled in (control.robot_defaults); any other as it is."""
+    given = given_fields(scenario)
+    if model.loaded is None or given is None or any(
+            f"controller.{name}" in given for name in GAIN_FIELDS):
+        return scenario, ()
+    from drake_aerial.control.robot_defaults import robot_defaults
+    reference = load_scenario(scenario_name=DEFAULT_SCENARIO_NAME).controller
+    for path in given:  # the scenario's own controller settings over the paper's
+        if path.startswith("controller.") and path.count(".") == 1:
+            name = path.split(".")[1]
+            setattr(reference, name, copy.deepcopy(getattr(scenario.controller, name)))
+    loaded = model.loaded
+    defaults = robot_defaults(
+        model.parameters, joint_limits=model.joint_limits,
+        p_BC=np.array(loaded.p_BC, float), reference_config=reference,
+        trajectory=scenario.trajectory, joint_references=scenario.joint_references,
+        R_WB=scenario.initial_rotation(), p_WB=scenario.initial_base_position,
+        initial_joints=scenario.initial_joints, given=given)
+    filled = copy.deepcopy(scenario)
+    filled._given = None  # its fields are all given now
+    for name in ("controller", "trajectory", "joint_references", "initial_base_position",
+                 "initial_base_rpy", "initial_joints"):
+        if getattr(defaults, name) is not None:
+            setattr(filled, name, getattr(defaults, name))
+    return filled, defaults.notes
+
+
+def with_robot_defaults(scenario: Scenario) -> Scenario:
+    """The scenario with its robot's own defaults filled in (validated): what a run of it
+    flies, as fields (a sweep's samples carry them); itself for every other scenario."""
+    return scenario._validated()[2]
 
 
 def resolve(scenario: Scenario, *, trajectory=None, joint_references=None
             ) -> ResolvedScenario:
     """Validates ``scenario`` and derives, once, what the run reads of it; ``trajectory``
-    and ``joint_references`` replace the scenario's own (``flat_output``)."""
+    and ``joint_references`` replace the scenario's own (``flat_output``). A model-file
+    scenario whose YAML gives no gains takes its robot's own defaults
+    (``_with_robot_defaults``)."""
     if not isinstance(scenario, Scenario):
         raise TypeError(f"resolve needs a Scenario (see load_scenario), got "
                         f"{type(scenario).__name__}")
-    model, platform = scenario._validated()
-    scenario = copy.deepcopy(scenario)  # frozen: what the run is built from
+    model, platform, filled, notes = scenario._validated()
+    source = copy.deepcopy(scenario)  # frozen: what the run is built from
+    scenario = copy.deepcopy(filled)
     parameters = model.parameters
     pose_trajectory, references = flat_output(scenario, parameters.n, trajectory,
                                               joint_references)
@@ -379,7 +439,7 @@ def resolve(scenario: Scenario, *, trajectory=None, joint_references=None
         scenario=scenario, model=model, controller_parameters=parameters.scaled(factors),
         inertia_factors=factors, pose_trajectory=pose_trajectory,
         joint_references=list(references), initial_rotation=scenario.initial_rotation(),
-        platform=copy.deepcopy(platform))
+        platform=copy.deepcopy(platform), source=source, default_notes=tuple(notes))
 
 
 def _check_simulator_config(config: SimulatorConfig) -> None:
@@ -405,8 +465,12 @@ def load_scenario(*, filename: str | Path | None = None, scenario_name: str | No
     """Loads and validates a scenario; errors are one-line BadInputErrors. A relative
     ``trajectory.knots_file`` or ``model_file.file`` given in the file is relative to the
     file's folder (in ``scenario_text``, to the working folder)."""
-    return load_named(Scenario, "scenario", SCENARIOS_FILE if filename is None else filename,
-                      scenario_name or DEFAULT_SCENARIO_NAME, scenario_text).validate()
+    given: set = set()
+    scenario = load_named(Scenario, "scenario", SCENARIOS_FILE if filename is None
+                          else filename, scenario_name or DEFAULT_SCENARIO_NAME,
+                          scenario_text, given_out=given)
+    scenario._given = frozenset(given)  # given_fields: what the YAML gave
+    return scenario.validate()
 
 
 def scenario_names(filename: str | Path | None = None) -> list[str]:
@@ -417,5 +481,5 @@ def scenario_names(filename: str | Path | None = None) -> list[str]:
 
 
 
-__all__ = ["Scenario", "ResolvedScenario", "resolve", "load_scenario", "load_named",
+__all__ = ["Scenario", "ResolvedScenario", "resolve", "with_robot_defaults", "load_scenario", "load_named",
            "scenario_names", "SCENARIOS_FILE", "ShippedModel", "CustomModel", "ModelFile"]

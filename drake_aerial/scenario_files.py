@@ -17,12 +17,14 @@ from drake_aerial.validation import BadInputError, one_line
 FILE_FIELDS = ("trajectory.knots_file", "model_file.file", "model.file")
 
 
-def load_named(schema, kind: str, filename: str | Path, name: str, text: str = "{}"):
+def load_named(schema, kind: str, filename: str | Path, name: str, text: str = "{}", *,
+               given_out: set | None = None):
     """Drake's two passes for a typed config (a scenario, a sweep): the entry ``name`` of
     a YAML file, then ``text`` on top, each read strictly first (drake_aerial.yaml_input:
     size, nesting, aliases, duplicate keys, quoted numbers, unknown fields). Not
     validated; errors are one-line BadInputErrors naming ``kind``, the file and the
-    line."""
+    line. ``given_out``, when given, receives the dotted paths of the fields either pass
+    gives."""
     filename = Path(filename)
     if not filename.is_file():
         raise BadInputError(f"{kind} file {str(filename)!r} "
@@ -37,12 +39,16 @@ def load_named(schema, kind: str, filename: str | Path, name: str, text: str = "
         result = yaml_load_typed(schema=schema, data=file_text, child_name=name,
                                  defaults=schema())
     _resolve_file_fields(result, given, filename.absolute().parent)
+    if given_out is not None:
+        given_out.update(given)
     source = f"{kind}_text"
     text = yaml_input.decode(text, source)
     node = yaml_input.parse(text, source)
     if node is None:
         return result
-    yaml_input.check_schema(node, schema, source, document_root=True)
+    given_text = yaml_input.check_schema(node, schema, source, document_root=True)
+    if given_out is not None:
+        given_out.update(given_text)
     with one_line_errors(source):
         return yaml_load_typed(schema=schema, data=text, defaults=result)
 

@@ -20,6 +20,7 @@ from drake_aerial.scenario import Scenario, joint_reference_list, resolve
 def optimize_scenario(scenario: Scenario, *, time_step: float | None = None) -> OptimizeResult:
     """optimize_plan of the scenario's waypoints, joint references and plan_limits."""
     resolved = resolve(scenario)
+    scenario = resolved.scenario  # (a robot's own defaults filled in)
     return optimize_plan(trajectory=scenario.trajectory,
                          joint_references=joint_reference_list(scenario, resolved.n),
                          limits=scenario.plan_limits, **plan_arguments(resolved, time_step))

@@ -67,7 +67,7 @@ def scenario_plan(scenario: Scenario, *, time_step: float | None = None, traject
     a singularity."""
     resolved = resolve(scenario, trajectory=trajectory, joint_references=joint_references)
     plan = compute_plan(
-        trajectory=scenario.trajectory if trajectory is None else trajectory,
+        trajectory=resolved.scenario.trajectory if trajectory is None else trajectory,
         joint_references=(joint_reference_list(resolved.scenario, resolved.n)
                           if joint_references is None else joint_references),
         time_step_field="plan_time_step" if time_step is None else "time_step",

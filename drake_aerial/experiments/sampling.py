@@ -27,7 +27,7 @@ from pydrake.math import RollPitchYaw
 from drake_aerial.model.model_file import ModelFile, resolve_path
 from drake_aerial.model.uncertainty import inertial_factors
 from drake_aerial.model.spec import resolve_model
-from drake_aerial.scenario import MAX_SEED, Scenario, load_named
+from drake_aerial.scenario import MAX_SEED, Scenario, load_named, with_robot_defaults
 from drake_aerial.scenario_files import one_line_errors
 from drake_aerial.validation import BadInputError, check_fields
 
@@ -188,6 +188,7 @@ def _factors(scenario: Scenario, seed: int) -> list[float]:
 def seed_samples(scenario: Scenario, seeds: list[int]) -> list[Sample]:
     """``--seeds``: the scenario once per seed, exactly as ``random_seed: SEED`` runs it
     (its factors drawn from the seed, written out)."""
+    scenario = with_robot_defaults(scenario)  # (a robot's own, as fields)
     repeated = sorted({seed for seed in seeds if seeds.count(seed) > 1})
     if repeated:
         raise BadInputError(f"--seeds lists seed {repeated[0]} more than once")
@@ -216,6 +217,7 @@ def _set_gain(scenario: Scenario, name: str, value: float) -> None:
 
 def draw_samples(scenario: Scenario, sweep: Sweep, count: int) -> list[Sample]:
     """``--samples N``: samples 0..count-1 of ``sweep`` about ``scenario``."""
+    scenario = with_robot_defaults(scenario)  # (a robot's own, as fields)
     sweep.validate()
     grid = _gain_grid(sweep)
     samples, inputs = [], inputs_digest(scenario)

@@ -448,3 +448,19 @@ wall_push_rotors:
       - {position: [0.15, -0.259807621135, 0.0], spin: -1,
          direction: [0.0, 0.819152044289, 0.573576436351],
          thrust_min: 0.0, thrust_max: 10.0, time_constant: 0.01}
+
+# A robot as its authors would publish it: the shipped xacro of a tilted hexarotor with a
+# three-joint arm (drake_aerial/models/hexarotor_arm/: its base link off the COM, an
+# inertia link, an IMU link and a mounting plate welded to it, six rotor links on
+# continuous joints, damped joints, .dae collision meshes), its rotors read from its
+# rotor links. It gives no gains, no trajectory and no start: the run flies the robot's
+# own defaults (gains scaled from the paper's, a screw sized to the arm, the start on the
+# reference), with the paper's actuators and disturbance.
+hexarotor_arm:
+  model: !ModelFile
+    file: package://drake_aerial/hexarotor_arm/urdf/hexarotor_arm.urdf.xacro
+    base_body: base_link
+    end_effector_frame: tool0
+  platform:
+    rotor_links: [rotor_0, rotor_1, rotor_2, rotor_3, rotor_4, rotor_5]
+    rotor_defaults: {thrust_min: 0.0, thrust_max: 15.0, time_constant: 0.01}

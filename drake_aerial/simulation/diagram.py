@@ -470,7 +470,7 @@ class ClosedLoopBase:
 
     def check_built_from(self, scenario: Scenario) -> None:
         """BadInputError unless ``scenario`` is (still) the one this was built from."""
-        changed = scenario_difference(self.scenario, scenario)
+        changed = scenario_difference(self.resolved.source or self.scenario, scenario)
         if changed is not None:
             raise BadInputError(
                 f"the scenario differs from the one the closed loop was built from (in "
