@@ -1,5 +1,6 @@
 """Shared test fixtures: models, random states and polynomial jets."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -113,3 +114,59 @@ def assert_bad_input(capsys, main, argv, message, out) -> None:
     assert len(lines) == 1, captured.err
     assert message in lines[0] and "Traceback" not in captured.err, lines[0]
     assert not out.exists()
+
+
+# ----- configs with every field drawn ---------------------------------------------------
+#: Where a field's default gives no scale to draw around: a default of 0 ("off") is
+#: drawn in [0, bound] (or left off), a default of inf ("no cap") in [low, high] (or
+#: left infinite). A field not named here is drawn by the generic rule (`random_config`).
+ZERO_DEFAULT_BOUNDS = {"ki": 20.0, "ki_r": 2.0, "lag_compensation_lead": 0.05}
+INFINITE_DEFAULT_RANGES = {"acceleration_limit": (2.0, 20.0),
+                           "desired_rate_limit": (0.2, 2.0),
+                           "desired_acceleration_limit": (0.5, 5.0)}
+
+
+def random_config(rng, cls, n: int, **fixed):
+    """An instance of the config dataclass ``cls`` for an n-joint arm with EVERY field
+    drawn at random (a field added later is drawn too), except those in ``fixed``:
+
+    - a positive default d: uniform in [0.2 d, 2 d], per entry of a list;
+    - a default of 0 (off): off one time in three, else uniform in [0, bound]
+      (ZERO_DEFAULT_BOUNDS, 1 for a field not there), per entry;
+    - a default of inf (no cap): infinite one time in two, else uniform in its range
+      (INFINITE_DEFAULT_RANGES, [1, 10] for a field not there);
+    - a bool: either.
+
+    A list of 3 (per world axis) stays 3 long; a list of 1 (one value for every joint
+    channel) becomes n long. Not validated (the caller's system validates it)."""
+    values = {}
+    for field in dataclasses.fields(cls):
+        if field.name in fixed:
+            values[field.name] = fixed[field.name]
+            continue
+        default = (field.default if field.default is not dataclasses.MISSING
+                   else field.default_factory())
+        values[field.name] = _draw(rng, field.name, default, n)
+    return cls(**values)
+
+
+def _draw(rng, name, default, n):
+    if isinstance(default, bool):
+        return bool(rng.integers(2))
+    if isinstance(default, list):
+        size = 3 if len(default) == 3 else n
+        entries = np.broadcast_to(np.asarray(default, float), (size,))
+    else:
+        entries = np.asarray([float(default)])
+    first = float(entries[0])
+    if first == 0.0:
+        drawn = (np.zeros(entries.size) if rng.uniform() < 1 / 3
+                 else rng.uniform(0.0, ZERO_DEFAULT_BOUNDS.get(name, 1.0), entries.size))
+    elif math.isinf(first):
+        low, high = INFINITE_DEFAULT_RANGES.get(name, (1.0, 10.0))
+        drawn = (np.full(entries.size, math.inf) if rng.uniform() < 0.5
+                 else rng.uniform(low, high, entries.size))
+    else:
+        drawn = entries * rng.uniform(0.2, 2.0, entries.size)
+    return drawn.tolist() if isinstance(default, list) else float(drawn[0])
+

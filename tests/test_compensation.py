@@ -29,7 +29,7 @@ from drake_aerial.systems.input_mapping import InputMapping
 from drake_aerial.systems.locked_controller import LockedController
 from drake_aerial.systems.shape_controller import ShapeController
 from drake_aerial.systems.wrench_observer import WrenchObserver
-from helpers import MODELS, random_rotation
+from helpers import MODELS, random_config, random_rotation
 
 PERIOD = 1.0 / 1024.0
 
@@ -112,49 +112,61 @@ def test_a_constant_wrench_on_the_free_plant_is_estimated_within_1_percent(model
 
 
 def test_the_compiled_tick_is_the_readable_definition():
+    """observer_tick against compensation.py's definitions, with every CompensationConfig
+    field drawn (helpers.random_config: the filter's time constant, each bound, the
+    torque observer on or off)."""
     rng = np.random.default_rng(11)
     parameters = MODELS["three_joint"]()
     n = parameters.n
-    config = CompensationConfig(force_observer=True, torque_observer=True)
     decomposition = DynamicsDecomposition(make_plant(parameters), n)
-    alpha = config.filter_gain(PERIOD)
-    limits = config.limits(n)
     g_W = np.array([0.0, 0.0, -parameters.gravity])
-    constants = compensation_kernel.observer_constants(
-        decomposition.m, PERIOD, alpha, parameters.z1, parameters.z1_perp, g_W, limits, n=n)
     geometry = geometry_constants(parameters, TILT_MARGIN_MIN)
     layout, memory_layout = StateLayout(n), observer_memory_layout(n)
-    memory = np.zeros(memory_layout.size)
-    previous = None
-    for _ in range(3):
-        q = StateLayout.make_q(random_rotation(rng), rng.normal(size=3), rng.normal(size=n))
-        x = np.concatenate([q, 0.3 * rng.normal(size=velocities_layout(n).size)])
-        applied = rng.normal(size=command_layout(n).size)
-        memory = compensation_kernel.observer_tick(
-            x, applied, memory, constants, geometry,
-            *decomposition.plant_terms_of_state(x), True)
-        d = decomposition.evaluate(layout.q(x), layout.v(x))
-        v_com = decomposition.com_state(layout.q(x), layout.v(x))[1]
-        known_com = com_known_force(decomposition.m, d.R_WB, applied, parameters.z1,
-                                    parameters.z1_perp, g_W)
-        known_shape = shape_known_force(d.S_E, d.C_mu, applied, parameters.z1,
-                                        parameters.z1_perp)
-        if previous is not None:
-            estimate, v_prev, k_com, M_prev, mu_prev, k_shape = previous
-            raw = np.concatenate([
-                com_residual(decomposition.m, v_com, v_prev, k_com, PERIOD),
-                shape_residual(M_prev, d.mu, mu_prev, k_shape, PERIOD)])
-            expected = observer_step(estimate, raw, alpha, limits)
-        else:
+    com, shape_part = estimate_layout(n).slice("f_hat_W"), estimate_layout(n).slice("tau_hat")
+    for _ in range(6):
+        config = random_config(rng, CompensationConfig, n).validate(PERIOD)
+        shape = config.torque_observer
+        alpha, limits = config.filter_gain(PERIOD), config.limits(n)
+        constants = compensation_kernel.observer_constants(
+            config, parameters, decomposition.m, PERIOD)
+        memory = np.zeros(memory_layout.size)
+        previous = None
+        for _ in range(3):
+            q = StateLayout.make_q(random_rotation(rng), rng.normal(size=3),
+                                   rng.normal(size=n))
+            x = np.concatenate([q, 0.3 * rng.normal(size=velocities_layout(n).size)])
+            applied = rng.normal(size=command_layout(n).size)
+            memory = compensation_kernel.observer_tick(
+                x, applied, memory, constants, geometry,
+                *decomposition.plant_terms_of_state(x), shape)
+            d = decomposition.evaluate(layout.q(x), layout.v(x))
+            v_com = decomposition.com_state(layout.q(x), layout.v(x))[1]
+            known_com = com_known_force(decomposition.m, d.R_WB, applied, parameters.z1,
+                                        parameters.z1_perp, g_W)
+            known_shape = shape_known_force(d.S_E, d.C_mu, applied, parameters.z1,
+                                            parameters.z1_perp)
             expected = np.zeros(estimate_layout(n).size)   # the first tick only records
-        np.testing.assert_allclose(memory_layout.block(memory, "estimate"), expected,
-                                   rtol=1e-9, atol=1e-9)
-        # the rest of the memory, where the next tick reads it
-        for name, value in (("v_com", v_com), ("known_com", known_com), ("mu", d.mu),
-                            ("known_shape", known_shape), ("M", d.M)):
-            np.testing.assert_allclose(memory_layout.block(memory, name), value,
-                                       rtol=1e-9, atol=1e-9, err_msg=name)
-        previous = (expected, v_com, known_com, d.M, d.mu, known_shape)
+            if previous is not None:
+                estimate, v_prev, k_com, M_prev, mu_prev, k_shape = previous
+                expected[com] = observer_step(
+                    estimate[com], com_residual(decomposition.m, v_com, v_prev, k_com,
+                                                PERIOD), alpha, limits[com])
+                if shape:
+                    expected[shape_part] = observer_step(
+                        estimate[shape_part],
+                        shape_residual(M_prev, d.mu, mu_prev, k_shape, PERIOD), alpha,
+                        limits[shape_part])
+            np.testing.assert_allclose(memory_layout.block(memory, "estimate"), expected,
+                                       rtol=1e-9, atol=1e-9)
+            # the rest of the memory, where the next tick reads it (the shape system's
+            # only with the torque observer)
+            rest = [("v_com", v_com), ("known_com", known_com)]
+            if shape:
+                rest += [("mu", d.mu), ("known_shape", known_shape), ("M", d.M)]
+            for name, value in rest:
+                np.testing.assert_allclose(memory_layout.block(memory, name), value,
+                                           rtol=1e-9, atol=1e-9, err_msg=name)
+            previous = (expected, v_com, known_com, d.M, d.mu, known_shape)
 
 
 def _short(name, text=""):

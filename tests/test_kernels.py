@@ -3,8 +3,6 @@ random inputs, to 1e-12 (relative to the size of the result), including the deri
 orders; the compiled COM against MultibodyPlant. The systems are exercised as the
 simulator calls them (fixed input ports), so the glue is checked with the kernels."""
 
-import math
-
 import numpy as np
 import pytest
 from pydrake.math import RotationMatrix
@@ -13,7 +11,6 @@ from pydrake.trajectories import PiecewiseQuaternionSlerp
 from drake_aerial.control.config import ControllerConfig
 from drake_aerial.control.layouts import shape_memory_layout
 from drake_aerial.control.locked import clamp_integral, integral_rate, locked_force
-from drake_aerial.control.locked_kernel import integral_step, locked_constants
 from drake_aerial.control.shape import shape_evaluation
 from drake_aerial.control.shape_kernel import tangent_map
 from drake_aerial.dynamics.decomposition import DynamicsDecomposition
@@ -35,7 +32,7 @@ from drake_aerial.systems.flatness_inverse import FlatnessInverse, y2_derivative
 from drake_aerial.systems.locked_controller import LockedController
 from drake_aerial.systems.shape_controller import ShapeController
 from drake_aerial.systems.trajectory_source import _packed, compiled_flat_output
-from helpers import ARMS, random_arm, random_rotation, random_rotation_jet
+from helpers import ARMS, random_arm, random_config, random_rotation, random_rotation_jet
 
 JOINTS = range(1, 7)
 TOLERANCE = 1e-12
@@ -195,17 +192,14 @@ def _random_y2(rng, n):
 @pytest.mark.parametrize("n", JOINTS)
 def test_locked_kernel_matches_eq_39(n):
     """The LockedController's F_d port and integral update against locked_force etc.,
-    with and without the saturation, inside and outside the integral's zone."""
+    with every ControllerConfig field drawn (helpers.random_config: a gain read in the
+    wrong place, or not read, fails here), with and without the saturation, inside and
+    outside the integral's zone."""
     rng = np.random.default_rng(400 + n)
     parameters = random_arm(rng, n)
     decomposition = DynamicsDecomposition(make_plant(parameters), n)
-    for trial in range(12):
-        config = ControllerConfig(
-            kp=rng.uniform(5, 40, 3).tolist(), kv=rng.uniform(2, 12, 3).tolist(),
-            ki=rng.uniform(0, 20, 3).tolist(), integral_zone=float(rng.uniform(0.1, 3)),
-            integral_limit=float(rng.uniform(0.5, 3)),
-            acceleration_limit=math.inf if trial % 2 else 8.0, k_r=[1.0] * n,
-            k_rdot=[0.1] * n, ki_r=[0.0] * n)
+    for _ in range(12):
+        config = random_config(rng, ControllerConfig, n)
         locked = LockedController(controller_parameters=parameters, config=config)
         context = locked.CreateDefaultContext()
         x, y2 = _random_state(rng, n), _random_y2(rng, n)
@@ -220,27 +214,20 @@ def test_locked_kernel_matches_eq_39(n):
         p_d = y2_layout(n).block(y2, "p")
         R0l_d = Jet.from_derivatives(y2_layout(n).block(y2, "R0l", (3, 3)))
         expected = locked_force(
-            parameters, m=decomposition.m, kp=config.kp, kv=config.kv, p=p, p_dot=p_dot,
-            R_WB=R_WB, w_WB_B=R_WB.T @ layout.velocities.block(v, "w_WB_W"),
-            p_d=p_d, R0l_d=R0l_d, ki=config.ki,
-            integral=integral, integral_limit=config.integral_limit,
-            integral_zone=config.integral_zone, acceleration_limit=config.acceleration_limit)
+            parameters, config, m=decomposition.m, p=p, p_dot=p_dot, R_WB=R_WB,
+            w_WB_B=R_WB.T @ layout.velocities.block(v, "w_WB_W"), p_d=p_d, R0l_d=R0l_d,
+            integral=integral)
         assert_close(locked.GetOutputPort("F_d_derivatives").Eval(context),
                      expected.derivatives().ravel(), "F_d")
         ki = np.asarray(config.ki)
         rate = integral_rate(integral, p - p_d[0], ki, config.integral_limit,
                              config.integral_zone)
-        constants = locked_constants(
-            config.kp, config.kv, ki, config.integral_limit, config.integral_zone,
-            config.acceleration_limit, decomposition.m, parameters.z1, parameters.z1_perp,
-            [0.0, 0.0, -parameters.total_mass * parameters.gravity],
-            [0.0, 0.0, -parameters.gravity], 1e-6)
         h = config.control_period
-        actual_rate, actual_next = integral_step(
-            x, y2, integral, constants, geometry_constants(parameters, 1e-9), h)
+        next_integral = clamp_integral(integral + h * rate, ki, config.integral_limit)
+        # What the system's periodic update applies (on its own constants).
+        actual_rate, actual_next = locked._integral_step(context, integral)
         assert_close(actual_rate, rate, "integral rate")
-        assert_close(actual_next, clamp_integral(integral + h * rate, ki,
-                                                 config.integral_limit), "integral")
+        assert_close(actual_next, next_integral, "integral")
 
 
 @pytest.mark.parametrize("n", JOINTS)
@@ -263,18 +250,13 @@ def test_decomposition_kernel_matches_the_readable_projection(n):
 def test_shape_kernel_matches_the_readable_evaluation(n):
     """ShapeController.Evaluate (one compiled call on the plant's terms) against
     control.shape.shape_evaluation: desired attitude (17)-(18) with its rates and caps,
-    phi, the lifted quaternion on both branches, the law (27) and the joint integral."""
+    phi, the lifted quaternion on both branches, the law (27) and the joint integral,
+    with every ControllerConfig field drawn (helpers.random_config)."""
     rng = np.random.default_rng(600 + n)
     parameters = random_arm(rng, n)
     decomposition = DynamicsDecomposition(make_plant(parameters), n)
-    for trial in range(12):
-        capped = trial % 2 == 0
-        config = ControllerConfig(
-            k_xi=float(rng.uniform(1, 20)), k_omega=float(rng.uniform(0.5, 3)),
-            k_r=rng.uniform(0.5, 2, n).tolist(), k_rdot=rng.uniform(0.05, 0.2, n).tolist(),
-            ki_r=(rng.uniform(0, 2, n) * (trial % 3 != 0)).tolist(),
-            desired_rate_limit=0.5 if capped else math.inf,
-            desired_acceleration_limit=2.0 if capped else math.inf)
+    for _ in range(12):
+        config = random_config(rng, ControllerConfig, n)   # every field drawn
         shape = ShapeController(controller_parameters=parameters, config=config)
         context = shape.CreateDefaultContext()
         x, y2 = _random_state(rng, n), _random_y2(rng, n)

@@ -45,23 +45,6 @@ def _constants():
         ("GEOMETRY_Y", m.GEOMETRY_Y, m.geometry_layout, "y"),
         ("GEOMETRY_MARGIN", m.GEOMETRY_MARGIN, m.geometry_layout, "margin_min"),
         ("GEOMETRY_LINKS", m.GEOMETRY_LINKS, m.geometry_layout, "axes"),
-        ("SHAPE_PERIOD", c.SHAPE_PERIOD, c.shape_constants_layout, "period"),
-        ("SHAPE_INTEGRAL_LIMIT", c.SHAPE_INTEGRAL_LIMIT, c.shape_constants_layout,
-         "joint_integral_limit"),
-        ("SHAPE_Z1", c.SHAPE_Z1, c.shape_constants_layout, "z1"),
-        ("SHAPE_Z1_PERP", c.SHAPE_Z1_PERP, c.shape_constants_layout, "z1_perp"),
-        ("SHAPE_PERP_X", c.SHAPE_PERP_X, c.shape_constants_layout, "perp_x"),
-        ("SHAPE_PERP_Y", c.SHAPE_PERP_Y, c.shape_constants_layout, "perp_y"),
-        ("SHAPE_GRAVITY_FORCE", c.SHAPE_GRAVITY_FORCE, c.shape_constants_layout,
-         "gravity_force"),
-        ("SHAPE_RATE_LIMIT", c.SHAPE_RATE_LIMIT, c.shape_constants_layout, "rate_limit"),
-        ("SHAPE_ACCELERATION_LIMIT", c.SHAPE_ACCELERATION_LIMIT, c.shape_constants_layout,
-         "acceleration_limit"),
-        ("SHAPE_FORCE_MARGIN", c.SHAPE_FORCE_MARGIN, c.shape_constants_layout,
-         "force_margin_min"),
-        ("SHAPE_TILT_MARGIN", c.SHAPE_TILT_MARGIN, c.shape_constants_layout,
-         "tilt_margin_min"),
-        ("SHAPE_GAINS", c.SHAPE_GAINS, c.shape_constants_layout, "k_gamma"),
         ("MEMORY_Q_REFERENCE", c.MEMORY_Q_REFERENCE, c.shape_memory_layout, "q_reference"),
         ("MEMORY_PHI_BRANCH", c.MEMORY_PHI_BRANCH, c.shape_memory_layout, "phi_branch"),
         ("MEMORY_JOINT_INTEGRAL", c.MEMORY_JOINT_INTEGRAL, c.shape_memory_layout,
@@ -73,20 +56,33 @@ def _constants():
         ("DIAGNOSTICS_OMEGA_E_NORM", c.DIAGNOSTICS_OMEGA_E_NORM, c.shape_diagnostics_layout,
          "omega_e_norm"),
         ("DIAGNOSTICS_R_F", c.DIAGNOSTICS_R_F, c.shape_diagnostics_layout, "r_f"),
-        ("OBSERVER_M", c.OBSERVER_M, c.observer_constants_layout, "m"),
-        ("OBSERVER_PERIOD", c.OBSERVER_PERIOD, c.observer_constants_layout, "period"),
-        ("OBSERVER_ALPHA", c.OBSERVER_ALPHA, c.observer_constants_layout, "alpha"),
-        ("OBSERVER_Z1", c.OBSERVER_Z1, c.observer_constants_layout, "z1"),
-        ("OBSERVER_Z1_PERP", c.OBSERVER_Z1_PERP, c.observer_constants_layout, "z1_perp"),
-        ("OBSERVER_G_W", c.OBSERVER_G_W, c.observer_constants_layout, "g_W"),
-        ("OBSERVER_LIMITS", c.OBSERVER_LIMITS, c.observer_constants_layout, "limits"),
         ("ESTIMATE_F_HAT", c.ESTIMATE_F_HAT, c.estimate_layout, "f_hat_W"),
         ("ESTIMATE_TAU_HAT", c.ESTIMATE_TAU_HAT, c.estimate_layout, "tau_hat"),
-    ] + [(f"LOCKED_{name.upper()}", getattr(c, f"LOCKED_{name.upper()}"),
-          lambda n: c.LOCKED_CONSTANTS, name) for name in (
-        "kp", "kv", "ki", "integral_limit", "integral_zone", "acceleration_limit", "m",
-        "z1", "z1_perp", "gravity_force", "g_W")] + [
-        ("LOCKED_MARGIN", c.LOCKED_MARGIN, lambda n: c.LOCKED_CONSTANTS, "margin_min")]
+    ] + [(f"{name}.{block}", offset, layout, block)
+         for name, offsets, layout in _offset_tuples()
+         for block, offset in zip(offsets._fields, offsets)]
+
+
+def _offset_tuples():
+    """(name, the named tuple of offsets, its layout function) of each constant array:
+    every block the tuple has, derived from the tuple itself."""
+    c = control
+    return [("LOCKED", c.LOCKED, lambda n: c.LOCKED_CONSTANTS),
+            ("SHAPE", c.SHAPE, c.shape_constants_layout),
+            ("OBSERVER", c.OBSERVER, c.observer_constants_layout)]
+
+
+@pytest.mark.parametrize("name, offsets, layout", _offset_tuples(),
+                         ids=[name for name, _, _ in _offset_tuples()])
+def test_the_offset_tuples_cover_every_fixed_block(name, offsets, layout):
+    """Each tuple holds its layout's blocks in order, up to the first whose offset moves
+    with n (every block, for a layout of fixed size): no block the kernels could read at
+    a fixed offset is left out."""
+    names = list(layout(0).names)
+    count = len(offsets._fields)
+    assert list(offsets._fields) == names[:count], name
+    if count < len(names):
+        assert len({layout(n).offset(names[count]) for n in JOINTS}) > 1, name
 
 
 @pytest.mark.parametrize("constant", _constants(), ids=lambda constant: constant[0])

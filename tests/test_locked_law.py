@@ -1,16 +1,19 @@
 """The locked law's building blocks on jets: the smooth saturation and the base force of
-eqs. (15)-(16), against closed forms, finite differences and Theorem 1's identity."""
+eqs. (15)-(16), against closed forms, finite differences and Theorem 1's identity; the
+plan's feed-forward F_d = m p_ddot (eq. 14) as the law's output on its reference."""
 
 import math
 
 import numpy as np
 import pytest
 
+from drake_aerial.control.config import ControllerConfig
 from drake_aerial.control.locked import locked_force, saturate
 from drake_aerial.math.jet import Jet, rotation_about_axis
 from drake_aerial.model.parameters import paper_parameters
 from drake_aerial.planning.flatness import base_attitude_from_force, base_force
-from helpers import poly_jet, poly_value
+from helpers import (
+    poly_jet, poly_value, random_arm, random_config, random_rotation_jet)
 
 T0 = 0.3
 ORDER = 4
@@ -93,9 +96,12 @@ def _locked(t, p, p_dot, integral, limit):
                                          Jet.constant(np.linalg.norm(W_BODY) * t, 0)).value
     p_d = poly_jet(P_D_POLY, t, ORDER).derivatives()
     R0l_d = rotation_about_axis(AXIS, poly_jet(ANGLE_POLY, t, 2))
-    F_d = locked_force(PARAMETERS, m=PARAMETERS.total_mass, kp=KP, kv=KV, p=p, p_dot=p_dot,
-                       R_WB=R_WB, w_WB_B=W_BODY, p_d=p_d, R0l_d=R0l_d, ki=KI,
-                       integral=integral, acceleration_limit=limit, time=t)
+    config = ControllerConfig(kp=KP.tolist(), kv=KV.tolist(), ki=KI.tolist(),
+                              integral_limit=math.inf, integral_zone=math.inf,
+                              acceleration_limit=limit)
+    F_d = locked_force(PARAMETERS, config, m=PARAMETERS.total_mass, p=p, p_dot=p_dot,
+                       R_WB=R_WB, w_WB_B=W_BODY, p_d=p_d, R0l_d=R0l_d, integral=integral,
+                       time=t)
     return F_d, R_WB, p_d
 
 
@@ -139,3 +145,37 @@ def test_locked_force_derivatives_follow_the_closed_loop(limit):
     d1, d2 = central_differences(F_d_along, T0, h)
     np.testing.assert_allclose(got.derivative_value(1), d1, rtol=1e-6, atol=1e-6)
     np.testing.assert_allclose(got.derivative_value(2), d2, rtol=1e-5, atol=1e-4)
+
+
+@pytest.mark.parametrize("n", [1, 2, 3])
+def test_the_plans_force_is_the_locked_law_on_its_reference(n):
+    """The plan's F_d = m p_ddot (eq. 14, planning.flatness.reference_from_y2) is what
+    the locked law (39) commands on the plan's own reference: zero error, zero integral,
+    the base at the plan's attitude and body rate, with every ControllerConfig field
+    drawn. The value against the plan's R0 F0 + m g (Theorem 1), the derivatives
+    along the closed loop against m p^(3), m p^(4) of the plan's COM: a feed-forward term
+    the law gains and the plan does not (or the converse) fails here. Tolerance: the
+    law's feedback of the round-off of p_ddot (|kp| ~ 1e2 times 1e-15 relative)."""
+    from drake_aerial.planning.flatness import flat_output_to_y2, reference_from_y2
+    from drake_aerial.planning.trajectories import FlatOutput
+    rng = np.random.default_rng(900 + n)
+    parameters = random_arm(rng, n)
+    m, g_W = parameters.total_mass, np.array([0.0, 0.0, -parameters.gravity])
+    for _ in range(10):
+        flat = FlatOutput(t=0.3, R_t=random_rotation_jet(rng, order=4),
+                          p_t=Jet.from_derivatives(rng.normal(size=(5, 3))),
+                          r_rest=Jet.from_derivatives(0.3 * rng.normal(size=(5, n - 1))))
+        y2 = flat_output_to_y2(parameters, flat)
+        reference = reference_from_y2(parameters, y2, time=flat.t)
+        p_d = reference.p_com.derivatives()
+        config = random_config(rng, ControllerConfig, n)
+        F_d = locked_force(parameters, config, m=m, p=p_d[0], p_dot=p_d[1],
+                           R_WB=reference.R_WB, w_WB_B=reference.w_WB_B, p_d=p_d,
+                           R0l_d=reference.R0l)
+        scale = m * float(np.abs(p_d).max()) + 1.0
+        np.testing.assert_allclose(F_d.value, reference.R_WB @ reference.F0_B + m * g_W,
+                                   rtol=0, atol=1e-11 * scale)
+        np.testing.assert_allclose(F_d.derivative_value(1), m * p_d[3], rtol=0,
+                                   atol=1e-11 * scale)
+        np.testing.assert_allclose(F_d.derivative_value(2), m * p_d[4], rtol=0,
+                                   atol=1e-11 * scale)

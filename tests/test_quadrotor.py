@@ -228,3 +228,35 @@ def test_compare_command_writes_table_json_figures_and_refuses_bad_input(tmp_pat
     lines = bad.stderr.strip().splitlines()
     assert len(lines) == 1 and "every joint about joint 1's axis" in lines[0]
     assert not (tmp_path / "b").exists()
+
+
+def test_the_thrust_force_is_the_locked_laws():
+    """The baseline's translational feedback is the paper platform's locked law (39):
+    its thrust force F = F_d - m g with F_d `locked_force`'s value at the same COM
+    error, rate, integral and feed-forward, for configs with every ControllerConfig
+    field drawn (a gain the law gains and the baseline does not read fails here)."""
+    from drake_aerial.control.config import ControllerConfig
+    from drake_aerial.control.locked import locked_force
+    from drake_aerial.math.jet import Jet, rotation_about_axis
+    from drake_aerial.model.layouts import command_layout
+    from drake_aerial.quadrotor.config import QuadrotorConfig
+    from drake_aerial.quadrotor.systems import GeometricController
+    from helpers import random_config
+    rng = np.random.default_rng(5)
+    parameters = paper_parameters()
+    m, g_W = parameters.total_mass, np.array([0.0, 0.0, -parameters.gravity])
+    for _ in range(20):
+        config = random_config(rng, ControllerConfig, parameters.n)
+        controller = GeometricController(
+            controller_parameters=parameters, config=config, quadrotor=QuadrotorConfig(),
+            trim=np.zeros(command_layout(parameters.n).size))
+        p_d = rng.normal(size=(5, 3))
+        p_d[2, 2] += 5.0   # F_d - m g upward, away from Theorem 1's singularity
+        p, p_dot, integral = rng.normal(size=3), rng.normal(size=3), 0.1 * rng.normal(size=3)
+        R0l_d = rotation_about_axis([0.0, -1.0, 0.0], Jet.from_derivatives(
+            [0.2, 0.3, -0.1]))
+        F_d = locked_force(parameters, config, m=m, p=p, p_dot=p_dot, R_WB=np.eye(3),
+                           w_WB_B=np.zeros(3), p_d=p_d, R0l_d=R0l_d, integral=integral)
+        F = controller.thrust_force(p - p_d[0], p_dot - p_d[1], integral, p_d[2])
+        # The same operations but the jet's saturation (series products): round-off.
+        np.testing.assert_allclose(F, F_d.value - m * g_W, rtol=1e-14, atol=1e-12)

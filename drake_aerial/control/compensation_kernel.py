@@ -11,9 +11,8 @@ import numpy as np
 from numba import njit
 
 from drake_aerial.control.layouts import (
-    ESTIMATE_F_HAT, ESTIMATE_TAU_HAT, OBSERVER_ALPHA, OBSERVER_G_W, OBSERVER_LIMITS,
-    OBSERVER_M, OBSERVER_PERIOD, OBSERVER_Z1,
-    OBSERVER_Z1_PERP, estimate_size, observer_constants_layout, observer_memory_offsets)
+    ESTIMATE_F_HAT, ESTIMATE_TAU_HAT, OBSERVER, estimate_size, observer_constants_layout,
+    observer_memory_offsets)
 from drake_aerial.dynamics.decomposition_kernel import project
 from drake_aerial.math.jet_kernels import matvec
 from drake_aerial.math.so3_kernels import rotation_from_quaternion
@@ -25,11 +24,16 @@ from drake_aerial.model.layouts import (
 _OPTIONS = {"cache": True, "nogil": True}
 
 
-def observer_constants(m, period, alpha, z1, z1_perp, g_W, limits, *, n) -> np.ndarray:
-    """The constant arguments of `observer_tick` for an n-joint arm as one float64 array
-    (`control.layouts.observer_constants_layout`)."""
+def observer_constants(config, parameters, m: float, period: float) -> np.ndarray:
+    """The constants of `observer_tick` for the model ``parameters`` as one float64 array
+    (`control.layouts.observer_constants_layout`): the controller model's mass ``m``,
+    the control period, and the filter gain and the estimate's bounds of ``config``
+    (CompensationConfig)."""
+    n = parameters.n
     return observer_constants_layout(n).pack(
-        m=m, period=period, alpha=alpha, z1=z1, z1_perp=z1_perp, g_W=g_W, limits=limits)
+        m=m, period=period, alpha=config.filter_gain(period), z1=parameters.z1,
+        z1_perp=parameters.z1_perp, g_W=[0.0, 0.0, -parameters.gravity],
+        limits=config.limits(n))
 
 
 @njit(**_OPTIONS)
@@ -44,10 +48,10 @@ def observer_tick(x, applied, memory, constants, geometry, M_drake, bias, p_com_
     q, v, n = split_state(x)
     size = shape_size(n)
     c = constants
-    m, period, alpha = c[OBSERVER_M], c[OBSERVER_PERIOD], c[OBSERVER_ALPHA]
-    z1, z1_perp = c[OBSERVER_Z1: OBSERVER_Z1 + 3], c[OBSERVER_Z1_PERP: OBSERVER_Z1_PERP + 3]
-    g_W = c[OBSERVER_G_W: OBSERVER_G_W + 3]
-    limits = c[OBSERVER_LIMITS: OBSERVER_LIMITS + estimate_size(n)]
+    m, period, alpha = c[OBSERVER.m], c[OBSERVER.period], c[OBSERVER.alpha]
+    z1, z1_perp = c[OBSERVER.z1: OBSERVER.z1 + 3], c[OBSERVER.z1_perp: OBSERVER.z1_perp + 3]
+    g_W = c[OBSERVER.g_W: OBSERVER.g_W + 3]
+    limits = c[OBSERVER.limits: OBSERVER.limits + estimate_size(n)]
     out = memory.copy()
     at_v, at_mu, at_M = observer_memory_offsets(n)
     started = memory[-1] > 0.5

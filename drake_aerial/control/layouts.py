@@ -3,10 +3,12 @@ arrays of the shape law, the locked law and the momentum observers, the shape la
 memory and diagnostics, the observers' estimate and memory.
 
 Each is one `Layout`, with the blocks whose size does not depend on n first: the kernels
-read those offsets as the module constants below (taken from the layouts) and the rest
-through the compiled helpers, which tests/test_layouts.py checks against the layouts.
-numba caches a kernel keyed on its own file: after changing a layout here, clear the
-caches (``find drake_aerial -name '*.nb[ic]' -delete``).
+read those offsets as the module constants below (taken from the layouts; the constant
+arrays' as one named tuple each, ``LOCKED.kp``) and the rest through the compiled
+helpers, which tests/test_layouts.py checks against the layouts. The constant arrays
+are packed by block name (`Layout.pack_from`): a block named as a ControllerConfig
+field is that field. A changed layout drops numba's cached kernels on the next import
+(drake_aerial.kernel_cache).
 """
 
 from __future__ import annotations
@@ -27,13 +29,15 @@ _OPTIONS = {"cache": True, "nogil": True}
 def shape_constants_layout(n: int) -> Layout:
     """The shape law's constants: the control period and the joint integral's bound, z1,
     z1_perp, a fixed orthonormal pair perpendicular to z1, the model's weight m g, the
-    caps of omega0,d and its rate, the singularity margins, then the gains of eq. (27)."""
+    caps of omega0,d and its rate, the singularity margins, then the gains of eq. (27).
+    The blocks named as ControllerConfig fields are those fields."""
     size = shape_velocity_layout(n).size
     return Layout.of(
-        ("period", ()), ("joint_integral_limit", ()), ("z1", 3), ("z1_perp", 3),
-        ("perp_x", 3), ("perp_y", 3), ("gravity_force", 3), ("rate_limit", ()),
-        ("acceleration_limit", ()), ("force_margin_min", ()), ("tilt_margin_min", ()),
-        ("k_gamma", (size, size)), ("k_mu", (size, size)), ("k_i_r", n))
+        ("control_period", ()), ("joint_integral_limit", ()), ("z1", 3), ("z1_perp", 3),
+        ("perp_x", 3), ("perp_y", 3), ("gravity_force", 3), ("desired_rate_limit", ()),
+        ("desired_acceleration_limit", ()), ("force_margin_min", ()),
+        ("tilt_margin_min", ()), ("k_gamma", (size, size)), ("k_mu", (size, size)),
+        ("k_i_r", n))
 
 
 @lru_cache
@@ -51,19 +55,10 @@ def shape_diagnostics_layout(n: int) -> Layout:
                      ("omega_e_norm", ()), ("r_f", n), ("r_f_d", n))
 
 
-_SC, _SM, _SD = shape_constants_layout(0), shape_memory_layout(0), shape_diagnostics_layout(0)
-SHAPE_PERIOD = _SC.offset("period")
-SHAPE_INTEGRAL_LIMIT = _SC.offset("joint_integral_limit")
-SHAPE_Z1 = _SC.offset("z1")
-SHAPE_Z1_PERP = _SC.offset("z1_perp")
-SHAPE_PERP_X = _SC.offset("perp_x")
-SHAPE_PERP_Y = _SC.offset("perp_y")
-SHAPE_GRAVITY_FORCE = _SC.offset("gravity_force")
-SHAPE_RATE_LIMIT = _SC.offset("rate_limit")
-SHAPE_ACCELERATION_LIMIT = _SC.offset("acceleration_limit")
-SHAPE_FORCE_MARGIN = _SC.offset("force_margin_min")
-SHAPE_TILT_MARGIN = _SC.offset("tilt_margin_min")
-SHAPE_GAINS = _SC.offset("k_gamma")
+_SM, _SD = shape_memory_layout(0), shape_diagnostics_layout(0)
+#: The offsets of the shape law's constants up to its gains (``SHAPE.k_gamma``; the
+#: later gains move with n: `shape_gains`).
+SHAPE = shape_constants_layout(0).offsets(until="k_gamma")
 MEMORY_Q_REFERENCE = _SM.offset("q_reference")
 MEMORY_PHI_BRANCH = _SM.offset("phi_branch")
 MEMORY_JOINT_INTEGRAL = _SM.offset("joint_integral")
@@ -78,7 +73,7 @@ DIAGNOSTICS_R_F = _SD.offset("r_f")
 def shape_gains(constants, n):
     """(k_gamma, k_mu, k_i_r) of `shape_constants_layout`."""
     size = shape_size(n)
-    at = SHAPE_GAINS
+    at = SHAPE.k_gamma
     return (constants[at: at + size * size].reshape(size, size),
             constants[at + size * size: at + 2 * size * size].reshape(size, size),
             constants[at + 2 * size * size: at + 2 * size * size + n])
@@ -107,23 +102,14 @@ def pack_shape_diagnostics(xi_e, branch, margin_force, omega_e_norm, r_f, r_f_d)
 # ----- the locked law (control.locked_kernel) ----------------------------------------
 #: The locked law's constants: gains, the integral's bound and zone, the acceleration
 #: cap, the controller model's mass, z1, z1_perp, the weight m g (eq. 15) and the gravity
-#: vector g just after it (as the compensation moves both), the singularity margin.
+#: vector g just after it (as the compensation moves both), the singularity margin. The
+#: blocks named as ControllerConfig fields are those fields.
 LOCKED_CONSTANTS = Layout.of(
     ("kp", 3), ("kv", 3), ("ki", 3), ("integral_limit", ()), ("integral_zone", ()),
     ("acceleration_limit", ()), ("m", ()), ("z1", 3), ("z1_perp", 3),
     ("gravity_force", 3), ("g_W", 3), ("margin_min", ()))
-LOCKED_KP = LOCKED_CONSTANTS.offset("kp")
-LOCKED_KV = LOCKED_CONSTANTS.offset("kv")
-LOCKED_KI = LOCKED_CONSTANTS.offset("ki")
-LOCKED_INTEGRAL_LIMIT = LOCKED_CONSTANTS.offset("integral_limit")
-LOCKED_INTEGRAL_ZONE = LOCKED_CONSTANTS.offset("integral_zone")
-LOCKED_ACCELERATION_LIMIT = LOCKED_CONSTANTS.offset("acceleration_limit")
-LOCKED_M = LOCKED_CONSTANTS.offset("m")
-LOCKED_Z1 = LOCKED_CONSTANTS.offset("z1")
-LOCKED_Z1_PERP = LOCKED_CONSTANTS.offset("z1_perp")
-LOCKED_GRAVITY_FORCE = LOCKED_CONSTANTS.offset("gravity_force")
-LOCKED_G_W = LOCKED_CONSTANTS.offset("g_W")
-LOCKED_MARGIN = LOCKED_CONSTANTS.offset("margin_min")
+#: Their offsets (``LOCKED.kp``).
+LOCKED = LOCKED_CONSTANTS.offsets()
 
 
 # ----- the momentum observers (control.compensation_kernel) --------------------------
@@ -153,14 +139,9 @@ def observer_memory_layout(n: int) -> Layout:
                      ("started", ()))
 
 
-_OC = observer_constants_layout(0)
-OBSERVER_M = _OC.offset("m")
-OBSERVER_PERIOD = _OC.offset("period")
-OBSERVER_ALPHA = _OC.offset("alpha")
-OBSERVER_Z1 = _OC.offset("z1")
-OBSERVER_Z1_PERP = _OC.offset("z1_perp")
-OBSERVER_G_W = _OC.offset("g_W")
-OBSERVER_LIMITS = _OC.offset("limits")
+#: The offsets of the observers' constants (``OBSERVER.alpha``; the limits, last, are
+#: the only block whose size moves with n).
+OBSERVER = observer_constants_layout(0).offsets()
 ESTIMATE_F_HAT = estimate_layout(0).offset("f_hat_W")
 ESTIMATE_TAU_HAT = estimate_layout(0).offset("tau_hat")
 
@@ -181,6 +162,6 @@ def observer_memory_offsets(n):
 
 __all__ = [
     "shape_constants_layout", "shape_memory_layout", "shape_diagnostics_layout",
-    "LOCKED_CONSTANTS", "estimate_layout", "observer_constants_layout",
+    "LOCKED_CONSTANTS", "LOCKED", "SHAPE", "OBSERVER", "estimate_layout", "observer_constants_layout",
     "observer_memory_layout", "shape_gains", "pack_shape_diagnostics",
     "shape_diagnostics_size", "estimate_size", "observer_memory_offsets"]

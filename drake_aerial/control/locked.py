@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from drake_aerial.control.config import ControllerConfig
 from drake_aerial.math.jet import Jet, dot, hat, sqrt
 from drake_aerial.model.parameters import AerialManipulatorParameters
 from drake_aerial.planning.flatness import base_force
@@ -37,30 +38,37 @@ def saturate(a: Jet, limit: float) -> Jet:
     return a * (1.0 / sqrt(1.0 + dot(a, a) / (limit * limit)))
 
 
-def locked_force(parameters: AerialManipulatorParameters, *, m: float, kp, kv,
-                 p: np.ndarray, p_dot: np.ndarray, R_WB: np.ndarray, w_WB_B: np.ndarray,
-                 p_d: np.ndarray, R0l_d: Jet, ki=(0.0, 0.0, 0.0),
-                 integral=(0.0, 0.0, 0.0), integral_limit: float = np.inf,
-                 integral_zone: float = np.inf, acceleration_limit: float = np.inf,
-                 time=None) -> Jet:
-    """F_d of eq. (39) with its first and second time derivatives (a jet of order 2).
+def feedback_acceleration(config: ControllerConfig, e, e_dot, z) -> np.ndarray:
+    """-k_p e - k_v e_dot - k_i z: the feedback of eq. (39) (with the integral's term),
+    read from the config's gains. At e = p_e it is the law's acceleration; its time
+    derivatives along the closed loop are the same form of the error's derivatives."""
+    kp, kv = np.asarray(config.kp, float), np.asarray(config.kv, float)
+    return -kp * e - kv * e_dot - np.asarray(config.ki, float) * z
+
+
+def locked_force(parameters: AerialManipulatorParameters, config: ControllerConfig, *,
+                 m: float, p: np.ndarray, p_dot: np.ndarray, R_WB: np.ndarray,
+                 w_WB_B: np.ndarray, p_d: np.ndarray, R0l_d: Jet,
+                 integral=(0.0, 0.0, 0.0), time=None) -> Jet:
+    """F_d of eq. (39) with its first and second time derivatives (a jet of order 2),
+    with ``config``'s gains, integral and saturation (ControllerConfig).
 
     ``p_d`` holds p_d and its derivatives 0..4 (5 x 3); ``R0l_d`` is a jet of order >= 1.
-    With ``ki`` > 0, -ki (integral of p_e) joins the feedback (see ControllerConfig.ki);
-    with a finite ``acceleration_limit`` the feedback acceleration is smoothly saturated.
+    With ``config.ki`` > 0, -ki (integral of p_e) joins the feedback; with a finite
+    ``config.acceleration_limit`` the feedback acceleration is smoothly saturated.
     The derivatives are built order by order: each needs the COM acceleration along the
     closed loop, m p_ddot = R0 F0 + m g, and F0 (eq. 16) needs F_d of the order below.
     """
-    kp, kv, ki = np.asarray(kp, float), np.asarray(kv, float), np.asarray(ki, float)
+    ki = np.asarray(config.ki, float)
     integral = np.asarray(integral, float)
     p_e, p_e_dot = p - p_d[0], p_dot - p_d[1]
-    z_dot = integral_rate(integral, p_e, ki, integral_limit, integral_zone)
+    z_dot = integral_rate(integral, p_e, ki, config.integral_limit, config.integral_zone)
     z_ddot = np.where(z_dot == 0.0, 0.0, p_e_dot)
     g_W = np.array([0.0, 0.0, -parameters.gravity])
-    feedback = [-kp * p_e - kv * p_e_dot - ki * integral]
+    feedback = [feedback_acceleration(config, p_e, p_e_dot, integral)]
 
     def force(order: int) -> Jet:
-        a = saturate(Jet.from_derivatives(feedback), acceleration_limit)
+        a = saturate(Jet.from_derivatives(feedback), config.acceleration_limit)
         return m * (a + Jet.from_derivatives(p_d[2:3 + order]))
 
     def commanded_F0_B(order: int) -> Jet:   # eq. (16) for F_d of this order
@@ -68,8 +76,9 @@ def locked_force(parameters: AerialManipulatorParameters, *, m: float, kp, kv,
 
     F0 = commanded_F0_B(0)
     p_ddot = R_WB @ F0.value / m + g_W
-    feedback.append(-kp * p_e_dot - kv * (p_ddot - p_d[2]) - ki * z_dot)
+    feedback.append(feedback_acceleration(config, p_e_dot, p_ddot - p_d[2], z_dot))
     F0 = commanded_F0_B(1)
     p_dddot = R_WB @ (hat(w_WB_B) @ F0.value + F0.derivative_value(1)) / m
-    feedback.append(-kp * (p_ddot - p_d[2]) - kv * (p_dddot - p_d[3]) - ki * z_ddot)
+    feedback.append(feedback_acceleration(config, p_ddot - p_d[2], p_dddot - p_d[3],
+                                          z_ddot))
     return force(2)

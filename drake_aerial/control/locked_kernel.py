@@ -10,10 +10,7 @@ import math
 import numpy as np
 from numba import njit
 
-from drake_aerial.control.layouts import (
-    LOCKED_ACCELERATION_LIMIT, LOCKED_CONSTANTS, LOCKED_G_W, LOCKED_GRAVITY_FORCE,
-    LOCKED_INTEGRAL_LIMIT, LOCKED_INTEGRAL_ZONE, LOCKED_KI, LOCKED_KP, LOCKED_KV, LOCKED_M,
-    LOCKED_MARGIN, LOCKED_Z1, LOCKED_Z1_PERP)
+from drake_aerial.control.layouts import LOCKED, LOCKED_CONSTANTS
 from drake_aerial.math.jet_kernels import (
     cauchy_dot, cross, reciprocal, rotate, scale, square_root, to_coefficients)
 from drake_aerial.math.so3_kernels import rotation_from_quaternion
@@ -70,25 +67,32 @@ def _mass_times_acceleration(m, feedback, p_d_ddot, limit):
 
 
 @njit(**_OPTIONS)
-def locked_force(m, kp, kv, ki, p, p_dot, p_d, R0l_d, R_WB, w_WB_B, integral,
-                 integral_limit, integral_zone, acceleration_limit, z1, z1_perp,
-                 gravity_force, g_W, margin_min):
+def locked_force(constants, p, p_dot, p_d, R0l_d, R_WB, w_WB_B, integral):
     """Eq. (39), F_d = m (sat(-k_p p_e - k_v p_e_dot - k_i z) + p_d_ddot), with its first
     two derivatives along the closed loop, order by order: the COM acceleration
     m p_ddot = R0 F0 + m g needs F0 (eq. 16, `base_force`) of F_d one order lower.
 
-    p_d holds the derivatives 0..4 of p_d (5, 3), R0l_d the series of R0l,d (>= 2, 3, 3).
-    Returns (the derivatives 0..2 of F_d (3, 3), the smaller of the two base-force
-    margins, the integral's rate z_dot); when a margin is below margin_min (Theorem 1
-    singular) F_d is zero. gravity_force is the model's weight vector (eq. 15), g_W the
-    gravity vector."""
+    ``constants`` are `locked_constants`' (control.layouts.LOCKED_CONSTANTS: the gains,
+    the model's mass m, weight m g (eq. 15) and gravity vector g, ...). p_d holds the
+    derivatives 0..4 of p_d (5, 3), R0l_d the series of R0l,d (>= 2, 3, 3). Returns (the
+    derivatives 0..2 of F_d (3, 3), the smaller of the two base-force margins, the
+    integral's rate z_dot); when a margin is below the constants' margin_min (Theorem 1
+    singular) F_d is zero."""
+    c = constants
+    m, limit = c[LOCKED.m], c[LOCKED.acceleration_limit]
+    kp, kv = c[LOCKED.kp: LOCKED.kp + 3], c[LOCKED.kv: LOCKED.kv + 3]
+    ki = c[LOCKED.ki: LOCKED.ki + 3]
+    z1, z1_perp = c[LOCKED.z1: LOCKED.z1 + 3], c[LOCKED.z1_perp: LOCKED.z1_perp + 3]
+    gravity_force = c[LOCKED.gravity_force: LOCKED.gravity_force + 3]
+    g_W, margin_min = c[LOCKED.g_W: LOCKED.g_W + 3], c[LOCKED.margin_min]
     p_e = p - p_d[0]
     p_e_dot = p_dot - p_d[1]
-    z_dot = integral_rate(integral, p_e, ki, integral_limit, integral_zone)
+    z_dot = integral_rate(integral, p_e, ki, c[LOCKED.integral_limit],
+                          c[LOCKED.integral_zone])
     feedback = np.zeros((3, 3))   # derivatives 0..2 of the feedback acceleration
     for r in range(3):
         feedback[0, r] = -kp[r] * p_e[r] - kv[r] * p_e_dot[r] - ki[r] * integral[r]
-    F = _mass_times_acceleration(m, feedback[:1], p_d[2:3], acceleration_limit)
+    F = _mass_times_acceleration(m, feedback[:1], p_d[2:3], limit)
     result = base_force(R0l_d[:1], F, z1, z1_perp, gravity_force, margin_min)
     F0_B, margin = result[3], result[4]
     if margin < margin_min:
@@ -97,7 +101,7 @@ def locked_force(m, kp, kv, ki, p, p_dot, p_d, R0l_d, R_WB, w_WB_B, integral,
     for r in range(3):
         feedback[1, r] = (-kp[r] * p_e_dot[r] - kv[r] * (p_ddot[r] - p_d[2, r])
                           - ki[r] * z_dot[r])
-    F = _mass_times_acceleration(m, feedback[:2], p_d[2:4], acceleration_limit)
+    F = _mass_times_acceleration(m, feedback[:2], p_d[2:4], limit)
     result = base_force(R0l_d[:2], F, z1, z1_perp, gravity_force, margin_min)
     F0_B, margin1 = result[3], result[4]
     if margin1 < margin_min:
@@ -110,7 +114,7 @@ def locked_force(m, kp, kv, ki, p, p_dot, p_d, R0l_d, R_WB, w_WB_B, integral,
         z_ddot = 0.0 if z_dot[r] == 0.0 else p_e_dot[r]
         feedback[2, r] = (-kp[r] * (p_ddot[r] - p_d[2, r]) - kv[r] * (p_dddot[r] - p_d[3, r])
                           - ki[r] * z_ddot)
-    F_d = _mass_times_acceleration(m, feedback[:3], p_d[2:5], acceleration_limit)
+    F_d = _mass_times_acceleration(m, feedback[:3], p_d[2:5], limit)
     factorial = np.array([1.0, 1.0, 2.0])
     for k in range(3):
         for r in range(3):
@@ -118,14 +122,15 @@ def locked_force(m, kp, kv, ki, p, p_dot, p_d, R0l_d, R_WB, w_WB_B, integral,
     return F_d, min(margin, margin1), z_dot
 
 
-def locked_constants(kp, kv, ki, integral_limit, integral_zone, acceleration_limit, m,
-                     z1, z1_perp, gravity_force, g_W, margin_min) -> np.ndarray:
-    """The constant arguments of `locked_tick` as one float64 array
-    (`control.layouts.LOCKED_CONSTANTS`)."""
-    return LOCKED_CONSTANTS.pack(
-        kp=kp, kv=kv, ki=ki, integral_limit=integral_limit, integral_zone=integral_zone,
-        acceleration_limit=acceleration_limit, m=m, z1=z1, z1_perp=z1_perp,
-        gravity_force=gravity_force, g_W=g_W, margin_min=margin_min)
+def locked_constants(config, parameters, m: float, margin_min: float) -> np.ndarray:
+    """The constants of `locked_tick` as one float64 array
+    (`control.layouts.LOCKED_CONSTANTS`): the blocks named as ControllerConfig fields
+    from ``config``, the model's from ``parameters`` (z1, z1_perp, the weight
+    m_total g, gravity) and the controller model's mass ``m``."""
+    return LOCKED_CONSTANTS.pack_from(
+        config, m=m, z1=parameters.z1, z1_perp=parameters.z1_perp,
+        gravity_force=[0.0, 0.0, -parameters.total_mass * parameters.gravity],
+        g_W=[0.0, 0.0, -parameters.gravity], margin_min=margin_min)
 
 
 @njit(**_OPTIONS)
@@ -135,20 +140,13 @@ def locked_tick(x, y2, integral, constants, geometry):
     are `locked_constants`', ``geometry`` the model's `geometry_constants` (for the
     COM). Returns (F_d derivatives (3, 3), margin, z_dot) as `locked_force`."""
     _, v, n = split_state(x)
-    c = constants
     p, p_dot = com_state(x, geometry)
     R_WB = rotation_from_quaternion(x[QUATERNION: QUATERNION + 4])
     w_WB_B = rotate(R_WB.T.copy(), v[ANGULAR_VELOCITY: ANGULAR_VELOCITY + 3].copy())
     p_d, R0l_t, _ = y2_blocks(y2, n)
     # The series of R0l,d to order 1: its coefficients are the derivatives 0 and 1.
     R0l_d = R0l_t[:2].copy().reshape(2, 3, 3)
-    return locked_force(
-        c[LOCKED_M], c[LOCKED_KP: LOCKED_KP + 3], c[LOCKED_KV: LOCKED_KV + 3],
-        c[LOCKED_KI: LOCKED_KI + 3], p, p_dot, p_d, R0l_d, R_WB, w_WB_B, integral,
-        c[LOCKED_INTEGRAL_LIMIT], c[LOCKED_INTEGRAL_ZONE], c[LOCKED_ACCELERATION_LIMIT],
-        c[LOCKED_Z1: LOCKED_Z1 + 3], c[LOCKED_Z1_PERP: LOCKED_Z1_PERP + 3],
-        c[LOCKED_GRAVITY_FORCE: LOCKED_GRAVITY_FORCE + 3], c[LOCKED_G_W: LOCKED_G_W + 3],
-        c[LOCKED_MARGIN])
+    return locked_force(constants, p, p_dot, p_d, R0l_d, R_WB, w_WB_B, integral)
 
 
 @njit(**_OPTIONS)
@@ -158,6 +156,6 @@ def integral_step(x, y2, integral, constants, geometry, period):
     p, _ = com_state(x, geometry)
     p_e = p - y2_blocks(y2, joint_count(x.shape[0]))[0][0]
     c = constants
-    ki, limit = c[LOCKED_KI: LOCKED_KI + 3], c[LOCKED_INTEGRAL_LIMIT]
-    rate = integral_rate(integral, p_e, ki, limit, c[LOCKED_INTEGRAL_ZONE])
+    ki, limit = c[LOCKED.ki: LOCKED.ki + 3], c[LOCKED.integral_limit]
+    rate = integral_rate(integral, p_e, ki, limit, c[LOCKED.integral_zone])
     return rate, clamp_integral(integral + period * rate, ki, limit)

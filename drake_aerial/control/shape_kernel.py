@@ -15,13 +15,11 @@ import numpy as np
 from numba import njit
 
 from drake_aerial.control.layouts import (
-    MEMORY_JOINT_INTEGRAL, MEMORY_PHI_BRANCH, MEMORY_Q_REFERENCE, SHAPE_ACCELERATION_LIMIT,
-    SHAPE_FORCE_MARGIN, SHAPE_GRAVITY_FORCE, SHAPE_INTEGRAL_LIMIT, SHAPE_PERIOD,
-    SHAPE_PERP_X, SHAPE_PERP_Y, SHAPE_RATE_LIMIT, SHAPE_TILT_MARGIN, SHAPE_Z1,
-    SHAPE_Z1_PERP, pack_shape_diagnostics, shape_constants_layout, shape_diagnostics_size,
-    shape_gains)
+    MEMORY_JOINT_INTEGRAL, MEMORY_PHI_BRANCH, MEMORY_Q_REFERENCE, SHAPE,
+    pack_shape_diagnostics, shape_constants_layout, shape_diagnostics_size, shape_gains)
 from drake_aerial.dynamics.decomposition_kernel import project
 from drake_aerial.math.jet_kernels import cross, inner, matmul, matvec, to_coefficients
+from drake_aerial.math.so3 import unit_perpendicular
 from drake_aerial.math.so3_kernels import (
     exponential_coordinates, lemma1_angle, lifted_quaternion, rotation_from_quaternion)
 from drake_aerial.model.geometry_kernels import com_and_jacobian
@@ -45,33 +43,40 @@ def _capped(vector, limit):
 
 
 @njit(**_OPTIONS)
-def desired_attitude(R0l_d, F_d, z1, z1_perp, gravity_force, rate_limit,
-                     acceleration_limit, margin_min):
+def desired_attitude(R0l_d, F_d, constants):
     """R0,d, omega0,d and its rate from the series of R0l,d and F_d (order 2) by eqs.
-    (15)-(18), capped (shape.desired_attitude, shape.limit_rates). Returns (R0_d,
-    w0_d, w0_d_dot, (<F0, z1>, <F0, z1_perp>), F0_B, margin_force)."""
+    (15)-(18), capped (shape.desired_attitude, shape.limit_rates); ``constants`` are
+    `shape_constants`'. Returns (R0_d, w0_d, w0_d_dot, (<F0, z1>, <F0, z1_perp>), F0_B,
+    margin_force)."""
+    c = constants
+    z1, z1_perp = c[SHAPE.z1: SHAPE.z1 + 3], c[SHAPE.z1_perp: SHAPE.z1_perp + 3]
+    margin_min = c[SHAPE.force_margin_min]
     f_perp, along, F0_z1perp, F0_B, margin = base_force(
-        R0l_d, F_d, z1, z1_perp, gravity_force, margin_min)
+        R0l_d, F_d, z1, z1_perp, c[SHAPE.gravity_force: SHAPE.gravity_force + 3],
+        margin_min)
     force = np.array([along[0], F0_z1perp[0]])
     if margin < margin_min:
         return np.eye(3), np.zeros(3), np.zeros(3), force, F0_B[0].copy(), margin
     R0, _, omega = base_attitude(R0l_d, f_perp, z1, z1_perp, 0.0, bool(0))  # not literal
-    return (R0[0].copy(), _capped(omega[0].copy(), rate_limit),
-            _capped(omega[1].copy(), acceleration_limit), force, F0_B[0].copy(), margin)
+    return (R0[0].copy(), _capped(omega[0].copy(), c[SHAPE.desired_rate_limit]),
+            _capped(omega[1].copy(), c[SHAPE.desired_acceleration_limit]), force,
+            F0_B[0].copy(), margin)
 
 
-def shape_constants(k_gamma, k_mu, k_i_r, period, joint_integral_limit, z1, z1_perp,
-                    perp_x, perp_y, gravity_force, rate_limit, acceleration_limit,
-                    force_margin_min, tilt_margin_min) -> np.ndarray:
-    """The constant arguments of `shape_tick` as one float64 array
+def shape_constants(config, parameters, gains, force_margin_min: float,
+                    tilt_margin_min: float) -> np.ndarray:
+    """The constants of `shape_tick` as one float64 array
     (`control.layouts.shape_constants_layout`: each array argument of a compiled call
-    costs its dispatch about as much as the arithmetic of a map)."""
-    return shape_constants_layout(len(k_i_r)).pack(
-        k_gamma=k_gamma, k_mu=k_mu, k_i_r=k_i_r, period=period,
-        joint_integral_limit=joint_integral_limit, z1=z1, z1_perp=z1_perp, perp_x=perp_x,
-        perp_y=perp_y, gravity_force=gravity_force, rate_limit=rate_limit,
-        acceleration_limit=acceleration_limit, force_margin_min=force_margin_min,
-        tilt_margin_min=tilt_margin_min)
+    costs its dispatch about as much as the arithmetic of a map): the blocks named as
+    ControllerConfig fields from ``config``, the gain matrices of eq. (27) from
+    ``gains`` (control.shape.ShapeGains), the model's from ``parameters``."""
+    perp_x = unit_perpendicular(parameters.z1)
+    return shape_constants_layout(len(gains.k_i_r)).pack_from(
+        config, k_gamma=gains.k_gamma, k_mu=gains.k_mu, k_i_r=gains.k_i_r,
+        z1=parameters.z1, z1_perp=parameters.z1_perp, perp_x=perp_x,
+        perp_y=np.cross(parameters.z1, perp_x),
+        gravity_force=[0.0, 0.0, -parameters.total_mass * parameters.gravity],
+        force_margin_min=force_margin_min, tilt_margin_min=tilt_margin_min)
 
 
 @njit(**_OPTIONS)
@@ -98,16 +103,18 @@ def shape_velocity_map(a, size):
 
 
 @njit(**_OPTIONS)
-def shape_law(R0, R_e, xi_e, phi, r, M, C_mu, S_E, mu, z1, w0_d, w0_d_dot, r_f_d, F0_B,
-              k_gamma, k_mu, k_i_r, joint_integral):
+def shape_law(R0, R_e, xi_e, phi, r, M, C_mu, S_E, mu, w0_d, w0_d_dot, r_f_d, F0_B,
+              constants, joint_integral):
     """Eq. (27) corrected for mu = P mu_f (shape.shape_law) at the base attitude R0, the
     attitude error R_e = R0,d^T R0 with its exponential coordinates xi_e, phi and the
     joints r, the shape system's M, C(r, mu) mu, S_E and mu, the desired rates w0,d and
-    its rate, r_f,d's derivatives 0..2 (3, n) and the commanded base force F0_B; the
-    joint integral acts where k_i_r > 0. Returns (tau0 and tau_r, gamma_e, omega_e,
-    r_f)."""
+    its rate, r_f,d's derivatives 0..2 (3, n) and the commanded base force F0_B, with
+    z1 and the gains of ``constants`` (`shape_constants`'); the joint integral acts
+    where k_i_r > 0. Returns (tau0 and tau_r, gamma_e, omega_e, r_f)."""
     n = r.shape[0]
     size = mu.shape[0]
+    k_gamma, k_mu, k_i_r = shape_gains(constants, n)
+    z1 = constants[SHAPE.z1: SHAPE.z1 + 3]
     w0 = mu[:SHAPE_JOINTS].copy()
     a, a_dot = tangent_map(R0, w0, z1)
     P, P_inv = shape_velocity_map(a, size)
@@ -143,16 +150,18 @@ def shape_law(R0, R_e, xi_e, phi, r, M, C_mu, S_E, mu, z1, w0_d, w0_d_dot, r_f_d
 
 
 @njit(**_OPTIONS)
-def _next_memory(memory, q_e, phi, gamma_e, k_i_r, period, joint_integral_limit,
-                 integrate):
-    """The law's memory after a tick: q_e, phi and (when ``integrate``) the joint
-    integral one period on, clamped at |k_i_r integral| <= joint_integral_limit."""
+def _next_memory(memory, q_e, phi, gamma_e, constants, n, integrate):
+    """The law's memory after a tick of an n-joint arm: q_e, phi and (when
+    ``integrate``) the joint integral one control period on, clamped at
+    |k_i_r integral| <= joint_integral_limit (of ``constants``)."""
     next_memory = memory.copy()
     next_memory[MEMORY_Q_REFERENCE: MEMORY_Q_REFERENCE + 4] = q_e
     next_memory[MEMORY_PHI_BRANCH] = phi
     if integrate:
+        k_i_r = shape_gains(constants, n)[2]
+        period, limit = constants[SHAPE.control_period], constants[SHAPE.joint_integral_limit]
         for j in range(k_i_r.shape[0]):
-            bound = joint_integral_limit / (k_i_r[j] if k_i_r[j] > 0.0 else 1.0)
+            bound = limit / (k_i_r[j] if k_i_r[j] > 0.0 else 1.0)
             value = memory[MEMORY_JOINT_INTEGRAL + j] + period * gamma_e[SHAPE_JOINTS + j]
             next_memory[MEMORY_JOINT_INTEGRAL + j] = min(max(value, -bound), bound)
     return next_memory
@@ -175,27 +184,24 @@ def shape_tick(x, y2, F_d, M_drake, bias, p_com_W, J_c, memory, integrate, const
     ``memory``."""
     q, v, n = split_state(x)
     c = constants
-    k_gamma, k_mu, k_i_r = shape_gains(c, n)
-    z1, z1_perp = c[SHAPE_Z1: SHAPE_Z1 + 3], c[SHAPE_Z1_PERP: SHAPE_Z1_PERP + 3]
-    force_margin_min, tilt_margin_min = c[SHAPE_FORCE_MARGIN], c[SHAPE_TILT_MARGIN]
+    z1 = c[SHAPE.z1: SHAPE.z1 + 3]
     # ----- the desired attitude, eqs. (15)-(18), from R0l,d and F_d (order 2)
     _, R0l_t, r_f_t = y2_blocks(y2, n)
     R0l_d = to_coefficients(R0l_t[:3].copy())
     r_f_d = r_f_t[:3].copy()  # derivatives 0..2
     R0_d, w0_d, w0_d_dot, force, F0_B, margin_force = desired_attitude(
-        R0l_d.reshape(3, 3, 3), to_coefficients(F_d.reshape(3, 3)), z1, z1_perp,
-        c[SHAPE_GRAVITY_FORCE: SHAPE_GRAVITY_FORCE + 3], c[SHAPE_RATE_LIMIT],
-        c[SHAPE_ACCELERATION_LIMIT], force_margin_min)
+        R0l_d.reshape(3, 3, 3), to_coefficients(F_d.reshape(3, 3)), c)
     command = np.zeros(command_size(n))
     diagnostics = np.zeros(shape_diagnostics_size(n))
-    if margin_force < force_margin_min:
+    if margin_force < c[SHAPE.force_margin_min]:
         return THEOREM1_SINGULAR, margin_force, command, diagnostics, memory
     # ----- the decomposition (2)-(3) and the actual phi (Lemma 1 of R0 about z1)
     R0 = rotation_from_quaternion(q[QUATERNION: QUATERNION + 4])
     _, S_E, M, C_mu, mu = project(R0, q[BASE_POSITION: BASE_POSITION + 3], v, M_drake,
                                   bias, p_com_W, J_c)
-    phi, tilt = lemma1_angle(R0, z1, c[SHAPE_PERP_X: SHAPE_PERP_X + 3],
-                             c[SHAPE_PERP_Y: SHAPE_PERP_Y + 3], memory[MEMORY_PHI_BRANCH],
+    tilt_margin_min = c[SHAPE.tilt_margin_min]
+    phi, tilt = lemma1_angle(R0, z1, c[SHAPE.perp_x: SHAPE.perp_x + 3],
+                             c[SHAPE.perp_y: SHAPE.perp_y + 3], memory[MEMORY_PHI_BRANCH],
                              tilt_margin_min)
     if tilt < tilt_margin_min:
         return LEMMA1_SINGULAR, tilt, command, diagnostics, memory
@@ -206,8 +212,8 @@ def shape_tick(x, y2, F_d, M_drake, bias, p_com_W, J_c, memory, integrate, const
     # ----- eq. (27) in r_f coordinates, mu = P mu_f (shape.shape_law)
     r = q[JOINT_POSITIONS:]
     torques, gamma_e, w_e, r_f = shape_law(
-        R0, R_e, xi_e, phi, r, M, C_mu, S_E, mu, z1, w0_d, w0_d_dot, r_f_d, F0_B, k_gamma,
-        k_mu, k_i_r, memory[MEMORY_JOINT_INTEGRAL:])
+        R0, R_e, xi_e, phi, r, M, C_mu, S_E, mu, w0_d, w0_d_dot, r_f_d, F0_B, c,
+        memory[MEMORY_JOINT_INTEGRAL:])
     command[COMMAND_F0_Z1] = force[0]
     command[COMMAND_F0_Z1PERP] = force[1]
     command[COMMAND_TAU0:] = torques
@@ -215,8 +221,7 @@ def shape_tick(x, y2, F_d, M_drake, bias, p_com_W, J_c, memory, integrate, const
         xi_e, 1.0 if q_e[0] < 0.0 else 0.0, margin_force,
         math.sqrt(w_e[0] ** 2 + w_e[1] ** 2 + w_e[2] ** 2), r_f, r_f_d[0])
     return OK, margin_force, command, diagnostics, _next_memory(
-        memory, q_e, phi, gamma_e, k_i_r, c[SHAPE_PERIOD], c[SHAPE_INTEGRAL_LIMIT],
-        integrate)
+        memory, q_e, phi, gamma_e, c, n, integrate)
 
 
 @njit(**_OPTIONS)

@@ -8,7 +8,9 @@ Compiled kernels read the same offsets as module constants, taken from the layou
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections import namedtuple
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -82,6 +84,26 @@ class Layout:
                                  f"got {size}")
             packed[part] = value
         return packed
+
+    def pack_from(self, source, **values) -> np.ndarray:
+        """``pack`` with every block named as a field of the dataclass ``source`` (a
+        config) read from that field, and the others from ``values``: a gain is then
+        packed where the config declares it, by its name, with no argument list to keep
+        in step. A block given both ways is refused (one source per block)."""
+        fields = {field.name for field in dataclasses.fields(source)} & set(self.names)
+        twice = fields & values.keys()
+        if twice:
+            raise ValueError(f"blocks {sorted(twice)} given by {type(source).__name__} "
+                             "and by name")
+        return self.pack(**values, **{name: getattr(source, name) for name in fields})
+
+    def offsets(self, until: str | None = None):
+        """The blocks' offsets as a named tuple (``offsets().kp``), for the compiled
+        kernels to read as a module constant (numba freezes a global tuple); only up to
+        block ``until`` when given, for a layout whose later blocks move with the arm's
+        size."""
+        names = self.names if until is None else self.names[: self._index(until) + 1]
+        return namedtuple("Offsets", names)(*(self.offset(name) for name in names))
 
     # Computed once per layout (the layouts of the hot paths are built once and cached).
     @cached_property

@@ -9,7 +9,8 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_aerial.control.config import ControllerConfig
-from drake_aerial.control.locked import clamp_integral, integral_rate, saturate
+from drake_aerial.control.locked import (
+    clamp_integral, feedback_acceleration, integral_rate, saturate)
 from drake_aerial.dynamics.decomposition import DynamicsDecomposition
 from drake_aerial.math.jet import Jet
 from drake_aerial.model.parameters import AerialManipulatorParameters
@@ -128,6 +129,16 @@ class GeometricController(LeafSystem):
         tau = M @ (known + base_acceleration) + h
         return tau[angular], tau[joints]
 
+    def thrust_force(self, e_x, e_v, integral, p_ddot_d) -> np.ndarray:
+        """The force the thrust makes, F_d - m g, with F_d the paper platform's locked law
+        (39) at the COM error e_x, its rate e_v and the integral: the same gains,
+        integral and saturation (control.locked; tests/test_quadrotor.py holds it to
+        `locked_force`)."""
+        config = self._config
+        a_fb = feedback_acceleration(config, e_x, e_v, integral)
+        a_fb = saturate(Jet.constant(a_fb, 0), config.acceleration_limit).value
+        return self._m * (a_fb + p_ddot_d) - self._m * self._g
+
     def _tick(self, context, state):
         n, config, gains = self._n, self._config, self._quadrotor
         x = self._state.Eval(context)
@@ -136,13 +147,10 @@ class GeometricController(LeafSystem):
         p_c_d, R_d_ref, r_d, Omega_d, Omega_d_dot, _ = unpack_reference(
             self._reference.Eval(context), n)
         p, p_dot = self._decomposition.com_state(q, v)
-        e_x, e_v = p - p_c_d[0], p_dot - p_c_d[1]
-        # The paper platform's translational feedback: same gains, integral, saturation.
+        e_x = p - p_c_d[0]
         ki = np.asarray(config.ki, float)
         integral = context.get_discrete_state(self._integral).value()
-        a_fb = (-np.asarray(config.kp) * e_x - np.asarray(config.kv) * e_v - ki * integral)
-        a_fb = saturate(Jet.constant(a_fb, 0), config.acceleration_limit).value
-        F = self._m * (a_fb + p_c_d[2]) - self._m * self._g
+        F = self.thrust_force(e_x, p_dot - p_c_d[1], integral, p_c_d[2])
         R = self._layout.rotation(q)
         R_d = desired_attitude(F, R_d_ref[0] @ self._u, self._u)
         command = attitude_law(R=R, Omega=R.T @ layout.velocities.block(v, "w_WB_W"), F=F,

@@ -73,13 +73,9 @@ class LockedController(ControllerSystem):
         if self._wrench is not None:
             sources.add(self._wrench.ticket())
         p = controller_parameters
-        config = self._config
-        # The constant arguments of the compiled law (control.locked_kernel.locked_tick).
-        self._ki = np.asarray(config.ki, float)
+        # The constants of the compiled law (control.locked_kernel.locked_tick).
         self._constants = locked_kernel.locked_constants(
-            config.kp, config.kv, self._ki, config.integral_limit, config.integral_zone,
-            config.acceleration_limit, self._decomposition.m, p.z1, p.z1_perp,
-            [0.0, 0.0, -p.total_mass * p.gravity], [0.0, 0.0, -p.gravity], FORCE_MARGIN_MIN)
+            self._config, p, self._decomposition.m, FORCE_MARGIN_MIN)
         self._geometry = geometry_constants(p, TILT_MARGIN_MIN)
         # Where the constants hold the weight m g and the gravity vector g.
         self._weight = LOCKED_CONSTANTS.slice("gravity_force")

@@ -16,7 +16,7 @@ from drake_aerial.control.layouts import (
     DIAGNOSTICS_OMEGA_E_NORM, DIAGNOSTICS_XI_E, MEMORY_Q_REFERENCE, shape_constants_layout,
     shape_diagnostics_layout, shape_memory_layout)
 from drake_aerial.control.shape import ShapeGains
-from drake_aerial.math.so3 import TILT_MARGIN_MIN, check_tilt, unit_perpendicular
+from drake_aerial.math.so3 import TILT_MARGIN_MIN, check_tilt
 from drake_aerial.model.geometry_kernels import geometry_constants
 from drake_aerial.model.layouts import COMMAND_TAU0, command_layout
 from drake_aerial.model.parameters import AerialManipulatorParameters
@@ -95,14 +95,9 @@ class ShapeController(ControllerSystem):
         self._integrating = bool(np.any(self._gains.k_i_r > 0))
         p = controller_parameters
         config = self._config
-        x = unit_perpendicular(p.z1)
-        # The constant arguments of the compiled law (control.shape_kernel.shape_tick).
+        # The constants of the compiled law (control.shape_kernel.shape_tick).
         self._constants = shape_kernel.shape_constants(
-            self._gains.k_gamma, self._gains.k_mu, self._gains.k_i_r,
-            config.control_period, config.joint_integral_limit, p.z1, p.z1_perp, x,
-            np.cross(p.z1, x), [0.0, 0.0, -p.total_mass * p.gravity],
-            config.desired_rate_limit, config.desired_acceleration_limit,
-            FORCE_MARGIN_MIN, TILT_MARGIN_MIN)
+            config, p, self._gains, FORCE_MARGIN_MIN, TILT_MARGIN_MIN)
         # The model's geometry, for the COM and its Jacobian (geometry_kernels.com_and_jacobian).
         self._geometry = geometry_constants(p, TILT_MARGIN_MIN)
         # Where the constants hold the model's weight m g.

@@ -52,8 +52,7 @@ class WrenchObserver(LeafSystem):
         self._state = self.DeclareVectorInputPort("plant_state", StateLayout(n).size)
         self._applied = self.DeclareVectorInputPort("applied", command_layout(n).size)
         self._constants = compensation_kernel.observer_constants(
-            self._decomposition.m, control_period, config.filter_gain(control_period),
-            p.z1, p.z1_perp, [0.0, 0.0, -p.gravity], config.limits(n), n=n)
+            self._config, p, self._decomposition.m, control_period)
         self._geometry = geometry_constants(p, TILT_MARGIN_MIN)
         # The kernel's memory (control.layouts.observer_memory_layout) in two groups: the
         # estimate (the output, first) and the rest.
