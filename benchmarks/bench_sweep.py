@@ -8,10 +8,12 @@ the sweep's own scheduling (one sample per worker in flight). "one run" is the m
 wall time of a sample in the 1-worker run (build, simulate, metrics). Two rates per
 executor: over the whole run (the worker start-up included: spawning, imports, dask's
 cluster) and steady (from the first round of completions to the last). Writes
-benchmarks/results_sweep.json.
+benchmarks/results_sweep.json. Without dask.distributed (the optional ``dask`` extra) the
+dask row says it is skipped.
 """
 
 import argparse
+import importlib.util
 import json
 import statistics
 import time
@@ -24,6 +26,14 @@ from drake_aerial.experiments.sampling import draw_samples, load_sweep
 
 CONFIGS = {"1 worker": Where(workers=1), "2 workers": Where(workers=2),
            "dask-local 2": Where(dask_local=2)}
+
+
+def dask_missing() -> str | None:
+    """Why the dask row cannot run (None: it can)."""
+    if importlib.util.find_spec("dask") is None or importlib.util.find_spec(
+            "dask.distributed") is None:
+        return "dask.distributed is not installed (pip install 'drake-aerial[dask]')"
+    return None
 
 
 def run(where: Where, samples) -> dict:
@@ -52,8 +62,13 @@ def main():
     scenario = load_scenario(scenario_name="paper",
                              scenario_text=f"{{duration: {args.duration}}}")
     samples = draw_samples(scenario, load_sweep(sweep_name="perturbed"), args.samples)
-    results = {}
+    results, skipped = {}, {}
     for name, where in CONFIGS.items():
+        reason = dask_missing() if where.dask_local is not None else None
+        if reason is not None:
+            skipped[name] = reason
+            print(f"{name}: skipped: {reason}", flush=True)
+            continue
         results[name] = run(where, samples)
         print(name, json.dumps(results[name]), flush=True)
     one_run = results["1 worker"]["median_sample_wall_s"]
@@ -76,8 +91,11 @@ def main():
               f"{'n/a' if steady is None else format(steady, '10.2f'):>10}  "
               f"{r['wall_over_ideal']:12.2f}  {r['throughput_vs_1']:10.2f}  "
               f"{'n/a' if steady_x is None else format(steady_x, '8.2f'):>8}")
+    for name, reason in skipped.items():
+        print(f"{name:>14}  skipped: {reason}")
     args.out.write_text(json.dumps({"samples": args.samples, "duration_s": args.duration,
-                                    "one_run_s": one_run, "results": results},
+                                    "one_run_s": one_run, "results": results,
+                                    "skipped": skipped},
                                    indent=2) + "\n")
     print(f"wrote {args.out}")
 

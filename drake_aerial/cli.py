@@ -564,6 +564,17 @@ def _write_traceback(argv) -> Path:
     raise OSError("no writable folder for the traceback")
 
 
+def _drake_failure_mid_run(error: Exception) -> bool:
+    """A RuntimeError out of a running simulation (the integrator could not take a step,
+    a system's event failed): the simulation failed. One out of building or wiring the
+    diagram is a bug, reported with its traceback."""
+    if not isinstance(error, RuntimeError) or isinstance(
+            error, (NotImplementedError, RecursionError)):
+        return False
+    from drake_aerial.simulation.run import raised_while_advancing
+    return raised_while_advancing(error)
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     args = _parser().parse_args(argv)
@@ -585,8 +596,7 @@ def main(argv=None) -> int:
         if _bad_input(e):
             print(f"{prefix}: error: {e}", file=sys.stderr)
             return EXIT_BAD_INPUT
-        if isinstance(e, RuntimeError) and not isinstance(
-                e, (NotImplementedError, RecursionError)):  # Drake's failures mid-run
+        if _drake_failure_mid_run(e):
             print(f"{prefix}: failed: {one_line(e)}", file=sys.stderr)
             return EXIT_FAILED
         if isinstance(e, OSError):  # the system's refusal: disk full, permissions, ...

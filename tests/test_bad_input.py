@@ -148,12 +148,12 @@ def test_one_seed_range():
 
 
 def test_a_drake_failure_mid_run_is_one_line(tmp_path, capsys, monkeypatch):
-    from drake_aerial.simulation import run
+    from drake_aerial.control import shape_kernel
 
-    def fail(*args, **kwargs):
+    def fail(*args, **kwargs):   # raised inside the running simulation
         raise RuntimeError("Integrator failed to take a step\n of the minimum size")
 
-    monkeypatch.setattr(run, "simulate", fail)
+    monkeypatch.setattr(shape_kernel, "shape_tick_on_model", fail)
     out = tmp_path / "out"
     assert main(["simulate", "--out", str(out), "--scenario_text", "{duration: 0.05}"]) == 1
     err = capsys.readouterr().err.strip().splitlines()

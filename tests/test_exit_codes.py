@@ -247,6 +247,29 @@ def test_a_bug_inside_a_blocks_tick_is_an_internal_error_not_bad_input(
     assert not out.exists()
 
 
+def test_a_runtime_error_building_the_diagram_is_an_internal_error(
+        tmp_path, monkeypatch, capsys):
+    """A RuntimeError out of building or wiring the diagram (Drake's DiagramBuilder
+    refuses a connection: a bug) is not "the simulation failed": exit 1 as an internal
+    error, its traceback saved; nothing is written to --out."""
+    from drake_aerial.simulation import diagram
+
+    def miswired(*args, **kwargs):
+        raise RuntimeError("DiagramBuilder::Connect: input port u of shape_controller is "
+                           "already connected")
+
+    monkeypatch.setattr(diagram, "build_diagram", miswired)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    out = tmp_path / "out"
+    assert main(["simulate", "--out", str(out), "--scenario_text", "{duration: 0.05}"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(
+        "drake-aerial simulate: internal error (a bug of drake-aerial, not of the input): "
+        "RuntimeError: DiagramBuilder::Connect"), err
+    (traceback,) = (tmp_path / "cache" / "drake-aerial").iterdir()
+    assert "miswired" in traceback.read_text() and not out.exists()
+
+
 def test_bad_input_is_exit_2_and_drakes_failure_mid_run_is_exit_1_failed(
         tmp_path, monkeypatch, capsys):
     """The other two classes through the same path: a BadInputError from validation (the

@@ -16,7 +16,7 @@ from drake_aerial.control.force_admittance import LAGS, ORDER, ForceAdmittance
 from drake_aerial.control.force_task import ForceTaskConfig
 from drake_aerial.planning.layouts import y1_layout
 from drake_aerial.planning.trajectories import ScrewTrajectory, JointReference
-from drake_aerial.systems.force_loop import ForceLoop
+from drake_aerial.systems.force_loop import DIAGNOSTICS_LAYOUT, ForceLoop
 from drake_aerial.systems.trajectory_source import FlatOutputTrajectorySource
 from drake_aerial.validation import BadInputError
 
@@ -114,7 +114,8 @@ def test_the_simulated_offset_is_the_step_response_along_the_normal():
     tangential = p - np.einsum("j,kt->kjt", n_hat, -delta)
     diagnostics = loop.GetOutputPort("force_diagnostics").Eval(
         loop.GetMyContextFromRoot(simulator.get_context()))
-    assert diagnostics[0] == 0.0 and diagnostics[1] == pytest.approx(1.5, rel=1e-15)
+    assert DIAGNOSTICS_LAYOUT.block(diagnostics, "f_d") == 0.0
+    assert DIAGNOSTICS_LAYOUT.block(diagnostics, "sensed") == pytest.approx(1.5, rel=1e-15)
     # Nothing but rounding off the normal (per derivative order: their scales differ).
     for k in range(ORDER):
         assert np.max(np.abs(tangential[k])) <= 8 * EPS * np.max(np.abs(p[k]))

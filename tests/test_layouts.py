@@ -219,6 +219,27 @@ def test_a_layout_refuses_what_does_not_fit():
         Layout.of(("a", 1), ("a", 2))
 
 
+def test_a_layout_packs_a_configs_fields_by_name_and_gives_its_offsets():
+    import dataclasses
+
+    @dataclasses.dataclass
+    class Config:
+        gain: list
+        limit: float
+        unused: float = 7.0
+
+    layout = Layout.of(("limit", ()), ("gain", 3), ("mass", ()))
+    vector = layout.pack_from(Config(gain=[1.0, 2.0, 3.0], limit=4.0), mass=5.0)
+    np.testing.assert_array_equal(vector, [4.0, 1.0, 2.0, 3.0, 5.0])
+    with pytest.raises(ValueError, match="given by Config and by name"):
+        layout.pack_from(Config(gain=[1.0, 2.0, 3.0], limit=4.0), mass=5.0, limit=1.0)
+    with pytest.raises(ValueError, match="blocks"):   # a block neither gives
+        layout.pack_from(Config(gain=[1.0, 2.0, 3.0], limit=4.0))
+    offsets = layout.offsets()
+    assert offsets == (0, 1, 4) and (offsets.limit, offsets.gain, offsets.mass) == (0, 1, 4)
+    assert layout.offsets(until="gain")._fields == ("limit", "gain")
+
+
 # ----- no module but the layouts computes a size or an offset from n ---------------------
 ROOT = __import__("pathlib").Path(__file__).resolve().parent.parent
 LAYOUT_MODULES = {"drake_aerial/math/layout.py", "drake_aerial/model/layouts.py",

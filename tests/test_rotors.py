@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from drake_aerial.cli import main
-from drake_aerial.control.allocation import EXACT, SCALED, TORQUE_KEPT, Allocator
+from drake_aerial.math.allocation import EXACT, SCALED, TORQUE_KEPT, Allocator
 from drake_aerial.model.layouts import command_layout, disturbance_layout, velocities_layout
 from drake_aerial.model.parameters import paper_parameters
 from drake_aerial.model.plant import StateLayout, make_plant
@@ -162,7 +162,7 @@ def test_the_null_space_moves_the_minimum_norm_solution_into_the_bounds():
 
 
 def test_the_active_set_projection_is_the_closed_form_on_the_hexarotor():
-    """The N >= 7 path (control.projection) on the hexarotor's one null direction gives
+    """The N >= 7 path (math.projection) on the hexarotor's one null direction gives
     the closed form's thrusts."""
     allocator = allocator_of(shipped_platform())
     rng = np.random.default_rng(8)

@@ -4,6 +4,7 @@ each is checked against what its description promises."""
 import json
 import math
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,10 +18,39 @@ SHIPPED = scenario_names()
 SLOW = os.environ.get("DRAKE_AERIAL_SLOW_TESTS") == "1"
 
 
-def test_the_shipped_list_is_the_documented_one():
-    assert SHIPPED == ["paper", "three_joint", "waypoints", "paper_nominal", "hybrid_demo",
-                       "paper_compensated", "steep_waypoints", "paper_urdf", "paper_rotors",
-                       "inspector", "wall_push", "pipe_probe"]
+USER_GUIDE = Path(__file__).resolve().parent.parent / "docs" / "user_guide.md"
+
+
+def documented_scenarios(text: str) -> list:
+    """The first column (names in backticks) of the first table under the user guide's
+    "## Scenarios" heading."""
+    section = text.split("\n## Scenarios\n", 1)[1].split("\n## ", 1)[0]
+    names, started = [], False
+    for line in section.splitlines():
+        if not line.startswith("|"):
+            if started:
+                break
+            continue
+        started = True
+        first = line.strip("|").split("|")[0].strip()
+        if first == "name" or set(first) <= set("-: "):   # the header and its rule
+            continue
+        names.append(first.strip("`"))
+    return names
+
+
+def test_the_user_guides_table_lists_exactly_the_shipped_scenarios():
+    documented = documented_scenarios(USER_GUIDE.read_text())
+    assert len(set(documented)) == len(documented), documented
+    assert sorted(documented) == sorted(SHIPPED)
+
+
+def test_the_table_reader_reads_a_table():
+    """The reader above can fail: it reads the names of the section's first table."""
+    text = ("# Guide\n\n## Scenarios\n\nSome text.\n\n| name | what |\n|---|---|\n"
+            "| `a` | one |\n| `b` | two |\n\nAfter.\n\n| `c` | not it |\n\n## Next\n"
+            "| `d` | no |\n")
+    assert documented_scenarios(text) == ["a", "b"]
 
 
 #: Shipped scenarios whose plain interpolation is singular on purpose: `plan` refuses

@@ -14,6 +14,9 @@ INFINITE_OK = frozenset({"controller.acceleration_limit", "controller.desired_ra
 
 @dataclass
 class ControllerConfig:
+    # The defaults are the paper's printed laws (every addition below off) with modest
+    # gains of our own; they are not the paper example's gains, which the shipped
+    # scenarios merge from scenarios.yaml's `_paper_gains` (docs/results.md).
     # Locked controller (39): F_d = m (-kp p_e - kv p_e_dot + p_d_ddot); per world axis,
     # in 1/s^2 and 1/s.
     kp: list[float] = field(default_factory=lambda: [16.0, 16.0, 16.0])

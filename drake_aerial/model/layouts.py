@@ -4,9 +4,8 @@ the model's geometry constants (of the compiled COM maps) and the inertial facto
 
 Each is one `Layout`; the compiled kernels take the fixed offsets as the module constants
 below (taken from the layouts) and the n-dependent ones from the compiled helpers, which
-tests/test_layouts.py checks against the layouts. numba caches a kernel keyed on its own
-file: after changing a layout here, clear the caches
-(``find drake_aerial -name '*.nb[ic]' -delete``).
+tests/test_layouts.py checks against the layouts. A changed layout drops numba's cached
+kernels on the next import (drake_aerial.kernel_cache).
 """
 
 from __future__ import annotations

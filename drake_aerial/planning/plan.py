@@ -83,7 +83,7 @@ def compute_plan(parameters: AerialManipulatorParameters, trajectory, joint_refe
     generated from ``parameters``); ``joint_limits``: (lower, upper) per joint (rad, or
     JointLimit entries), a column margin_limit_rJ for each joint with finite ones (the
     distance to the nearer limit, negative outside); ``allocator``: a rotor platform's
-    allocation (control.allocation.Allocator; None: the ideal wrench), the thrusts of the
+    allocation (math.allocation.Allocator; None: the ideal wrench), the thrusts of the
     feed-forward (F0, tau0) and their margin as columns (rotor_envelope)."""
     n = parameters.n
     bounds = [limit_bounds(limit) for limit in joint_limits]

@@ -17,15 +17,16 @@ f = B^+ w + Z^T c: for N = 5 there is no c (the unique solution), for N = 6 the
 maximum over the scalar c is in closed form (at a crossing of two of the 2N lines), for
 N >= 7 it is a linear program (Drake's MathematicalProgram).
 
-The thrusts a plan shows are the allocation's (the allocator's ``allocate``): the exact
-solution inside the envelope, what the allocation's priority gives outside (flagged).
-The allocator is passed in (control.allocation.Allocator or anything with B, f_min,
-f_max, pinv, null and allocate), so planning imports no control code.
+The thrusts a plan shows are the allocation's (`math.allocation.Allocator.allocate`):
+the exact solution inside the envelope, what the allocation's priority gives outside
+(flagged).
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from drake_aerial.math.allocation import EXACT, Allocator
 
 #: The thrust columns' flag: 0 inside the envelope, 1 where the allocation could not
 #: make the wrench exactly.
@@ -35,7 +36,7 @@ INSIDE, OUTSIDE = 0.0, 1.0
 class RotorEnvelope:
     """The margin of wrenches to one platform's thrust bounds, and their allocation."""
 
-    def __init__(self, allocator):
+    def __init__(self, allocator: Allocator):
         self.allocator = allocator
         B = np.asarray(allocator.B, dtype=float)
         self.B = B
@@ -99,7 +100,7 @@ class RotorEnvelope:
         inside the envelope; outside, the allocation's (its wrench differs from w)."""
         w = np.asarray(w, dtype=float)
         result = self.allocator.allocate(w)
-        return np.asarray(result.thrusts, float), INSIDE if result.status == 0 else OUTSIDE
+        return np.asarray(result.thrusts, float), INSIDE if result.status == EXACT else OUTSIDE
 
     def rotor_columns(self, w) -> np.ndarray:
         """The plan's rotor columns of one sample: thrust_1..N, rotor_outside,

@@ -1,25 +1,37 @@
-# Shipped scenarios. Each top-level key is a scenario name for --scenario_name; fields
-# left out take the defaults of drake_aerial.scenario.Scenario (the paper's example).
+# Shipped scenarios. Each top-level key is a scenario name for --scenario_name (a key
+# starting with _ is a template, not a scenario); fields left out take the defaults of
+# drake_aerial.scenario.Scenario: the paper's example (model, screw, perturbations) with
+# the controller's defaults (drake_aerial/control/config.py), which are the printed laws
+# with placeholder gains, NOT the paper example's gains below. A scenario that runs the
+# paper's gains merges them (`controller: {<<: *paper_gains, ...}`) and overrides what
+# it changes; `waypoints`, `paper_nominal`, `hybrid_demo` and `steep_waypoints` run the
+# defaults.
+
+# The gains of the paper's example (docs/results.md, "The paper's example"; chosen by
+# measurement, docs/design.md §13), for the two-joint arm (a three-joint one overrides
+# the joint channels).
+_paper_gains: &paper_gains
+  kp: [36.0, 36.0, 36.0]
+  kv: [12.0, 12.0, 12.0]
+  ki: [20.0, 20.0, 20.0]
+  k_xi: 20.0
+  k_omega: 3.0
+  k_r: [2.0, 2.0]
+  k_rdot: [0.12, 0.08]
+  ki_r: [2.0, 2.0]
+  acceleration_limit: 8.0
+  desired_rate_limit: 10.0
+  desired_acceleration_limit: 100.0
+  # The lead cancels the 41 ms actuator lag and leaves a 10 ms one.
+  lag_compensation_lead: 0.041
+  lag_compensation_pole: 0.01
 
 # The paper's numerical example (section IV; docs/design.md §3), in Drake's z-up frames,
-# with everything on: 41 ms lag, 1.5 ms delay, random disturbances, 20 % model error.
-# Gains: see README "Gains".
+# with everything on: 41 ms lag, 1.5 ms delay, random disturbances, 20 % model error,
+# and the paper example's gains.
 paper:
   controller:
-    kp: [36.0, 36.0, 36.0]
-    kv: [12.0, 12.0, 12.0]
-    ki: [20.0, 20.0, 20.0]
-    k_xi: 20.0
-    k_omega: 3.0
-    k_r: [2.0, 2.0]
-    k_rdot: [0.12, 0.08]
-    ki_r: [2.0, 2.0]
-    acceleration_limit: 8.0
-    desired_rate_limit: 10.0
-    desired_acceleration_limit: 100.0
-    # The lead cancels the 41 ms actuator lag and leaves a 10 ms one (README).
-    lag_compensation_lead: 0.041
-    lag_compensation_pole: 0.01
+    <<: *paper_gains
 
 # The three-joint arm (joints 2 and 3 with non-parallel axes) on the paper's screw, with
 # the paper's perturbations and the paper's gains but for the third, lighter joint channel
@@ -28,19 +40,10 @@ paper:
 three_joint:
   model: three_joint
   controller:
-    kp: [36.0, 36.0, 36.0]
-    kv: [12.0, 12.0, 12.0]
-    ki: [20.0, 20.0, 20.0]
-    k_xi: 20.0
-    k_omega: 3.0
+    <<: *paper_gains
     k_r: [2.0, 2.0, 1.0]
     k_rdot: [0.12, 0.08, 0.04]
     ki_r: [2.0]
-    acceleration_limit: 8.0
-    desired_rate_limit: 10.0
-    desired_acceleration_limit: 100.0
-    lag_compensation_lead: 0.041
-    lag_compensation_pole: 0.01
   joint_references:
     - {value: 0.3, amplitude: 0.2, frequency: 0.25}
     - {value: -0.2}
@@ -98,19 +101,9 @@ hybrid_demo:
 # the inertia errors' effect, so the slow conditional integrals are off.
 paper_compensated:
   controller:
-    kp: [36.0, 36.0, 36.0]
-    kv: [12.0, 12.0, 12.0]
+    <<: *paper_gains
     ki: [0.0, 0.0, 0.0]
-    k_xi: 20.0
-    k_omega: 3.0
-    k_r: [2.0, 2.0]
-    k_rdot: [0.12, 0.08]
     ki_r: [0.0, 0.0]
-    acceleration_limit: 8.0
-    desired_rate_limit: 10.0
-    desired_acceleration_limit: 100.0
-    lag_compensation_lead: 0.041
-    lag_compensation_pole: 0.01
   compensation:
     force_observer: true
     torque_observer: true
@@ -158,20 +151,7 @@ paper_urdf:
     end_effector_frame: end_effector
     z1_perp: [0.0, 0.0, 1.0]
   controller:
-    kp: [36.0, 36.0, 36.0]
-    kv: [12.0, 12.0, 12.0]
-    ki: [20.0, 20.0, 20.0]
-    k_xi: 20.0
-    k_omega: 3.0
-    k_r: [2.0, 2.0]
-    k_rdot: [0.12, 0.08]
-    ki_r: [2.0, 2.0]
-    acceleration_limit: 8.0
-    desired_rate_limit: 10.0
-    desired_acceleration_limit: 100.0
-    # The lead cancels the 41 ms actuator lag and leaves a 10 ms one (README).
-    lag_compensation_lead: 0.041
-    lag_compensation_pole: 0.01
+    <<: *paper_gains
 
 # The paper's example on a rotor-level platform (docs/design.md, "The rotor platform"):
 # six rotors 0.3 m from the base COM at 60 degree steps (rotor 0 on +x), spins
@@ -188,20 +168,8 @@ paper_urdf:
 # on it (docs/design.md, "The rotor platform").
 paper_rotors:
   controller:
-    kp: [36.0, 36.0, 36.0]
-    kv: [12.0, 12.0, 12.0]
-    ki: [20.0, 20.0, 20.0]
+    <<: *paper_gains
     integral_zone: 0.1
-    k_xi: 20.0
-    k_omega: 3.0
-    k_r: [2.0, 2.0]
-    k_rdot: [0.12, 0.08]
-    ki_r: [2.0, 2.0]
-    acceleration_limit: 8.0
-    desired_rate_limit: 10.0
-    desired_acceleration_limit: 100.0
-    lag_compensation_lead: 0.041
-    lag_compensation_pole: 0.01
   platform:
     rotors:
       - {position: [0.3, 0.0, 0.0], spin: 1,
@@ -254,19 +222,10 @@ inspector:
   duration: 10.0
   disturbance: {amplitude: [2.0, 2.0, 2.0, 0.2, 0.2, 0.2, 0.1, 0.1, 0.005]}
   controller:
-    kp: [36.0, 36.0, 36.0]
-    kv: [12.0, 12.0, 12.0]
-    ki: [20.0, 20.0, 20.0]
-    k_xi: 20.0
-    k_omega: 3.0
+    <<: *paper_gains
     k_r: [2.0, 2.0, 1.0]
     k_rdot: [0.12, 0.08, 0.04]
     ki_r: [2.0]
-    acceleration_limit: 8.0
-    desired_rate_limit: 10.0
-    desired_acceleration_limit: 100.0
-    lag_compensation_lead: 0.041
-    lag_compensation_pole: 0.01
 
 # A force task (docs/design.md "Force tasks"): with the paper's perturbations (41 ms lag,
 # 1.5 ms delay, random disturbances, 20 % model error), the tool (a compliant probe: a
@@ -279,19 +238,9 @@ inspector:
 # position reference along the normal; metrics over the press at the full force.
 wall_push:
   controller:
-    kp: [36.0, 36.0, 36.0]
-    kv: [12.0, 12.0, 12.0]
+    <<: *paper_gains
     ki: [0.0, 0.0, 0.0]
-    k_xi: 20.0
-    k_omega: 3.0
-    k_r: [2.0, 2.0]
-    k_rdot: [0.12, 0.08]
     ki_r: [0.0, 0.0]
-    acceleration_limit: 8.0
-    desired_rate_limit: 10.0
-    desired_acceleration_limit: 100.0
-    lag_compensation_lead: 0.041
-    lag_compensation_pole: 0.01
   compensation:
     force_observer: true
     torque_observer: true
@@ -331,19 +280,9 @@ wall_push:
 # wall_push).
 pipe_probe:
   controller:
-    kp: [36.0, 36.0, 36.0]
-    kv: [12.0, 12.0, 12.0]
+    <<: *paper_gains
     ki: [0.0, 0.0, 0.0]
-    k_xi: 20.0
-    k_omega: 3.0
-    k_r: [2.0, 2.0]
-    k_rdot: [0.12, 0.08]
     ki_r: [0.0, 0.0]
-    acceleration_limit: 8.0
-    desired_rate_limit: 10.0
-    desired_acceleration_limit: 100.0
-    lag_compensation_lead: 0.041
-    lag_compensation_pole: 0.01
   compensation:
     force_observer: true
     torque_observer: true

@@ -27,7 +27,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import (
     ConstantVectorSource, Demultiplexer, LogVectorOutput, MatrixGain, Multiplexer)
 
-from drake_aerial.control.compensation import estimate_size
+from drake_aerial.control.layouts import estimate_layout
 from drake_aerial.dynamics.decomposition import DynamicsDecomposition
 from drake_aerial.model.layouts import command_layout, disturbance_layout
 from drake_aerial.model.parameters import AerialManipulatorParameters
@@ -313,12 +313,13 @@ def add_observer(builder: DiagramBuilder, scenario: Scenario, controller_paramet
 
 def connect_observer_force(builder: DiagramBuilder, observer: WrenchObserver,
                            loop: ForceLoop, n: int) -> None:
-    """wrench_estimate's f_hat (world frame, its first three entries) -> the force
-    loop's contact_force_W, through ``observer_force`` (a Demultiplexer)."""
-    size = estimate_size(n)
-    split = builder.AddNamedSystem("observer_force", Demultiplexer([3, size - 3]))
+    """wrench_estimate's f_hat (world frame) -> the force loop's contact_force_W, through
+    ``observer_force`` (a Demultiplexer into the estimate's blocks)."""
+    layout = estimate_layout(n)
+    split = builder.AddNamedSystem("observer_force", Demultiplexer(layout.sizes))
     builder.Connect(observer.GetOutputPort("wrench_estimate"), split.get_input_port())
-    builder.Connect(split.get_output_port(0), loop.GetInputPort("contact_force_W"))
+    builder.Connect(split.get_output_port(layout.names.index("f_hat_W")),
+                    loop.GetInputPort("contact_force_W"))
 
 
 def add_contact_outputs(builder: DiagramBuilder, scenario: Scenario, plant) -> dict:

@@ -11,6 +11,7 @@ import pathlib
 import numpy as np
 
 from drake_aerial.atomic import atomic_path
+from drake_aerial.math.allocation import STATUS_LAYOUT
 
 DPI = 110
 SNAPSHOT_PERIOD = 0.1  # s, between drawn configurations in Fig. 4
@@ -374,7 +375,8 @@ def _fig_rotor_thrusts(log: dict):
         ax_f.axhline(value, color="k", lw=0.8)
     ax_f.set_ylabel("thrust (N)")
     legend_outside(ax_f)
-    ax_s.plot(t, np.asarray(log["allocation_status"], float)[:, 1], "k", lw=1.0)
+    ax_s.plot(t, STATUS_LAYOUT.block(np.asarray(log["allocation_status"], float), "scale"),
+              "k", lw=1.0)
     ax_s.set_ylabel("allocation scale s")
     ax_s.set_ylim(-0.05, 1.05)
     fig.tight_layout(rect=NOTE_RECT)

@@ -9,6 +9,9 @@ import math
 
 import numpy as np
 
+from drake_aerial.control.layouts import estimate_layout
+from drake_aerial.systems.force_loop import DIAGNOSTICS_LAYOUT
+
 #: The series keys this module adds to the log (time_series).
 FORCE_KEYS = ("normal_force", "normal_force_sensed", "normal_force_desired",
               "force_offset", "tangential_error", "in_contact", "press_window")
@@ -25,7 +28,8 @@ def force_series(config, logs: dict, series: dict) -> dict:
     true_force = logs.get("contact_force_true_W", zeros)
     # What the loop reads: the wrist sensor, or the observer's f_hat (force_source).
     if config.force_source == "observer":
-        sensed = logs["wrench_estimate"][:, :3]
+        # (f_hat_W's place does not depend on the arm's n)
+        sensed = logs["wrench_estimate"][:, estimate_layout(0).slice("f_hat_W")]
     else:
         sensed = logs.get("contact_force_W", zeros)
     normal_force = true_force @ n_hat
@@ -34,8 +38,8 @@ def force_series(config, logs: dict, series: dict) -> dict:
     return {
         "normal_force": normal_force,
         "normal_force_sensed": sensed @ n_hat,
-        "normal_force_desired": diagnostics[:, 0],
-        "force_offset": diagnostics[:, 2],
+        "normal_force_desired": DIAGNOSTICS_LAYOUT.block(diagnostics, "f_d"),
+        "force_offset": DIAGNOSTICS_LAYOUT.block(diagnostics, "delta")[:, 0],
         "tangential_error": tangential,
         "in_contact": normal_force > config.contact_threshold,
         "press_window": np.array(config.press_window, float),

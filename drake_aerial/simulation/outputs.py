@@ -14,6 +14,7 @@ from drake_aerial.atomic import atomic_path
 from drake_aerial.control.layouts import shape_diagnostics_layout
 from drake_aerial.control.shape import shape_velocity_map
 from drake_aerial.dynamics.decomposition import DynamicsDecomposition
+from drake_aerial.math.allocation import EXACT, STATUS_LAYOUT
 from drake_aerial.model.layouts import command_layout
 from drake_aerial.model.plant import StateLayout, make_plant
 from drake_aerial.simulation.force_outputs import (
@@ -210,7 +211,7 @@ def rotor_report(platform, series: dict, window) -> dict:
     bound and the fraction outside the envelope (the allocation's priority applied),
     the rotor most often at a bound, over the run and over the window."""
     commands, thrusts = series["rotor_thrust_commands"], series["rotor_thrusts"]
-    status = series["allocation_status"][:, 0]
+    status = STATUS_LAYOUT.block(series["allocation_status"], "status")
     f_min, f_max = platform.thrust_bounds()
     tolerance = AT_BOUND_TOLERANCE * (f_max - f_min)
     at_bound = (commands <= f_min + tolerance) | (commands >= f_max - tolerance)
@@ -222,7 +223,7 @@ def rotor_report(platform, series: dict, window) -> dict:
         per_rotor = at_bound[rows].mean(axis=0)
         worst = int(np.argmax(per_rotor))
         return {"at_bound_fraction": float(at_bound[rows].any(axis=1).mean()),
-                "outside_envelope_fraction": float((status[rows] != 0).mean()),
+                "outside_envelope_fraction": float((status[rows] != EXACT).mean()),
                 "worst_rotor": worst, "worst_rotor_at_bound_fraction": float(per_rotor[worst])}
     return {"count": platform.count, "thrust_min_N": f_min.tolist(),
             "thrust_max_N": f_max.tolist(),

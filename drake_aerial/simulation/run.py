@@ -79,15 +79,34 @@ def simulate(scenario: Scenario, *, closed_loop: ClosedLoopBase | None = None,
         simulator.set_monitor(reporter)
     start = wallclock.perf_counter()
     try:
-        simulator.Initialize()
-        simulator.AdvanceTo(duration)
-    except SystemExit as e:  # a failed assertion inside Drake: not the caller's exit
-        raise RuntimeError(" ".join(str(e).split())) from None
+        advance(simulator, duration)
     finally:
         if reporter is not None:
             reporter.close()
     wall = wallclock.perf_counter() - start
     return collect_result(closed_loop, simulator, wall_time=wall, diverged=monitor.diverged)
+
+
+def advance(simulator: Simulator, duration: float) -> None:
+    """Initialize and AdvanceTo(duration): where Drake's failures mid-run come from (the
+    integrator, a system's event). The command line tells them from a bug by this frame
+    in the error's traceback (`raised_while_advancing`)."""
+    try:
+        simulator.Initialize()
+        simulator.AdvanceTo(duration)
+    except SystemExit as e:  # a failed assertion inside Drake: not the caller's exit
+        raise RuntimeError(" ".join(str(e).split())) from None
+
+
+def raised_while_advancing(error: BaseException) -> bool:
+    """Whether ``error`` came out of `advance` (a simulation that could not go on), not
+    out of building or wiring the diagram (a bug)."""
+    tb = error.__traceback__
+    while tb is not None:
+        if tb.tb_frame.f_code is advance.__code__:
+            return True
+        tb = tb.tb_next
+    return False
 
 
 def collect_result(closed_loop: ClosedLoopBase, simulator: Simulator, *,

@@ -8,14 +8,16 @@ from pydrake.systems.framework import LeafSystem
 
 from drake_aerial.control.force_admittance import ORDER, ForceAdmittance
 from drake_aerial.control.force_task import ForceTaskConfig
+from drake_aerial.math.layout import Layout
 from drake_aerial.planning.layouts import y1_layout
 from drake_aerial.systems.caching import object_value_producer
 
 #: The discrete state: the filter's state z, the held force error e_F, the time of the
 #: last tick and the normal force sensed there.
-_Z, _E, _T, _SENSED = slice(0, ORDER), ORDER, ORDER + 1, ORDER + 2
-#: force_diagnostics: f_d, the sensed normal force <n, F> at the last tick, delta 0..4.
-DIAGNOSTICS_SIZE = 2 + ORDER
+STATE_LAYOUT = Layout.of(("z", ORDER), ("e_F", ()), ("t", ()), ("sensed", ()))
+#: force_diagnostics: f_d, the sensed normal force <n, F> at the last tick, delta and
+#: its derivatives 1..4.
+DIAGNOSTICS_LAYOUT = Layout.of(("f_d", ()), ("sensed", ()), ("delta", ORDER))
 
 
 class ForceLoop(LeafSystem):
@@ -71,7 +73,7 @@ class ForceLoop(LeafSystem):
         size = self._layout.size
         self._y1 = self.DeclareVectorInputPort("y1_derivatives", size)
         self._force = self.DeclareVectorInputPort("contact_force_W", 3)
-        self._state = self.DeclareDiscreteState(ORDER + 3)
+        self._state = self.DeclareDiscreteState(STATE_LAYOUT.size)
         self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._tick)
         self._delta = self.DeclareCacheEntry(
             description="delta_derivatives",
@@ -81,7 +83,7 @@ class ForceLoop(LeafSystem):
             "y1_derivatives", size, self._calc_y1,
             prerequisites_of_calc={self._delta.ticket(), self._y1.ticket()})
         self.DeclareVectorOutputPort(
-            "force_diagnostics", DIAGNOSTICS_SIZE, self._calc_diagnostics,
+            "force_diagnostics", DIAGNOSTICS_LAYOUT.size, self._calc_diagnostics,
             prerequisites_of_calc={self._delta.ticket(), self.xd_ticket()})
 
     @property
@@ -93,8 +95,9 @@ class ForceLoop(LeafSystem):
         return float(self._normal @ self._force.Eval(context))
 
     def _advanced(self, context, state) -> np.ndarray:
-        dt = context.get_time() - state[_T]
-        return self._filter.advance(state[_Z], state[_E], dt)
+        dt = context.get_time() - float(STATE_LAYOUT.block(state, "t"))
+        return self._filter.advance(STATE_LAYOUT.block(state, "z"),
+                                    float(STATE_LAYOUT.block(state, "e_F")), dt)
 
     def _tick(self, context, discrete_state) -> None:
         state = context.get_discrete_state(self._state).get_value()
@@ -110,8 +113,8 @@ class ForceLoop(LeafSystem):
             e = 0.0
         if self._holds_without_task and desired == 0.0:
             e = 0.0
-        updated = np.concatenate([z, [e, t, sensed]])
-        discrete_state.get_mutable_vector(self._state).SetFromVector(updated)
+        discrete_state.get_mutable_vector(self._state).SetFromVector(
+            STATE_LAYOUT.pack(z=z, e_F=e, t=t, sensed=sensed))
 
     def _calc_delta(self, context) -> np.ndarray:
         state = context.get_discrete_state(self._state).get_value()
@@ -132,5 +135,6 @@ class ForceLoop(LeafSystem):
     def _calc_diagnostics(self, context, output) -> None:
         state = context.get_discrete_state(self._state).get_value()
         desired = self._config.desired_normal_force(context.get_time())
-        output.SetFromVector(np.concatenate([[desired, state[_SENSED]],
-                                             self._delta.Eval(context)]))
+        output.SetFromVector(DIAGNOSTICS_LAYOUT.pack(
+            f_d=desired, sensed=float(STATE_LAYOUT.block(state, "sensed")),
+            delta=self._delta.Eval(context)))

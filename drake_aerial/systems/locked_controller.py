@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from drake_aerial.control import locked_kernel
-from drake_aerial.control.allocation import EXACT
+from drake_aerial.math.allocation import EXACT, STATUS_LAYOUT
 from drake_aerial.control.config import ControllerConfig
 from drake_aerial.control.layouts import LOCKED_CONSTANTS
 from drake_aerial.math.jet import Jet
@@ -55,8 +55,9 @@ class LockedController(ControllerSystem):
         super().__init__(controller_parameters=controller_parameters, config=config,
                          compensated=compensated)
         # Read by the integral's update only: F_d does not depend on it (no feedthrough).
-        self._allocation_status = (self.DeclareVectorInputPort("allocation_status", 2)
-                                   if anti_windup else None)
+        self._allocation_status = (
+            self.DeclareVectorInputPort("allocation_status", STATUS_LAYOUT.size)
+            if anti_windup else None)
         self._sampled = config.control_period > 0
         if self._sampled:
             self._integral = self.DeclareDiscreteState(3)
@@ -109,8 +110,8 @@ class LockedController(ControllerSystem):
     def saturated(self, context) -> bool:
         """Whether the integral is held: the rotor allocation is outside its envelope
         (always False without ``anti_windup``)."""
-        return (self._allocation_status is not None
-                and self._allocation_status.Eval(context)[0] != EXACT)
+        return (self._allocation_status is not None and STATUS_LAYOUT.block(
+            self._allocation_status.Eval(context), "status") != EXACT)
 
     def _integrate(self, context, state):
         if self.saturated(context):

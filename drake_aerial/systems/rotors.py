@@ -1,5 +1,5 @@
 """The rotor platform as Drake systems (docs/design.md, "The rotor platform"):
-``rotor_allocation`` ((F0, tau0) -> N thrusts, control.allocation), the motors (a
+``rotor_allocation`` ((F0, tau0) -> N thrusts, math.allocation), the motors (a
 first-order lag per rotor, Drake's LinearSystem, started at the hover thrusts) and
 RotorInputMapping (Drake's Propeller on the base, plus the joint torques and the
 disturbance through InputMapping)."""
@@ -9,14 +9,16 @@ from __future__ import annotations
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant, Propeller, PropellerInfo
-from pydrake.systems.framework import BasicVector, Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import Demultiplexer, LinearSystem, MatrixGain, Multiplexer
 
-from drake_aerial.control.allocation import Allocator
+from drake_aerial.math.allocation import STATUS_LAYOUT, Allocator
+from drake_aerial.math.layout import Layout
 from drake_aerial.model import sdf
 from drake_aerial.model.layouts import command_layout, disturbance_layout
 from drake_aerial.model.parameters import AerialManipulatorParameters
 from drake_aerial.model.rotors import WRENCH_SIZE, PlatformConfig, allocation_matrix
+from drake_aerial.systems.caching import object_value_producer
 from drake_aerial.systems.input_mapping import base_wrench_infos, wrench_gain
 
 
@@ -28,7 +30,7 @@ def make_allocator(platform: PlatformConfig,
 
 
 class RotorAllocation(LeafSystem):
-    """(<F0, z1>, <F0, z1_perp>, tau0) -> the rotor thrusts (control.allocation).
+    """(<F0, z1>, <F0, z1_perp>, tau0) -> the rotor thrusts (math.allocation).
 
     .. pydrake_system::
 
@@ -56,21 +58,32 @@ class RotorAllocation(LeafSystem):
                  start=None):
         super().__init__()
         self.allocator = allocator
-        self._last = None
         self.delay_steps = int(delay_steps) if period > 0 else 0
         count = allocator.B.shape[1]
+        #: One held sample: the thrusts and the status port's (STATUS_LAYOUT).
+        self._sample_layout = Layout.of(("thrusts", count), ("status", STATUS_LAYOUT.size))
         self._wrench = self.DeclareVectorInputPort("wrench", WRENCH_SIZE)
         if self.delay_steps == 0:
-            sources = {self._wrench.ticket()}
-            self.DeclareVectorOutputPort("thrusts", count, self._thrusts,
-                                         prerequisites_of_calc=sources)
-            self.DeclareVectorOutputPort("status", 2, self._status,
-                                         prerequisites_of_calc=sources)
+            # The allocation of the input, once per input value, in the context's cache
+            # (both outputs read it).
+            allocation = self.DeclareCacheEntry(
+                description="allocation", value_producer=object_value_producer(
+                    lambda context: self.allocator.allocate(self._wrench.Eval(context))),
+                prerequisites_of_calc={self._wrench.ticket()})
+            self.DeclareVectorOutputPort(
+                "thrusts", count, lambda context, output: output.SetFromVector(
+                    allocation.Eval(context).thrusts),
+                prerequisites_of_calc={allocation.ticket()})
+            self.DeclareVectorOutputPort(
+                "status", STATUS_LAYOUT.size, lambda context, output: output.SetFromVector(
+                    allocation.Eval(context).status_vector()),
+                prerequisites_of_calc={allocation.ticket()})
             return
         first = self._sample(np.zeros(WRENCH_SIZE) if start is None else start)
+        layout = self._sample_layout
         # The sample the outputs show, and the N - 1 younger ones (oldest first).
-        self._held_thrusts = self.DeclareDiscreteState(first[:count])
-        self._held_status = self.DeclareDiscreteState(first[count:])
+        self._held_thrusts = self.DeclareDiscreteState(layout.block(first, "thrusts"))
+        self._held_status = self.DeclareDiscreteState(layout.block(first, "status"))
         self._pending = (self.DeclareDiscreteState(np.tile(first, self.delay_steps - 1))
                          if self.delay_steps > 1 else None)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._tick)
@@ -78,46 +91,32 @@ class RotorAllocation(LeafSystem):
         self.DeclareStateOutputPort("status", self._held_status)
 
     def _sample(self, w) -> np.ndarray:
-        """(thrusts, status, scale) of the allocation of w."""
+        """The allocation of w as one held sample (``_sample_layout``)."""
         result = self.allocator.allocate(np.asarray(w, dtype=float))
-        return np.concatenate([result.thrusts, [float(result.status), result.scale]])
+        return self._sample_layout.pack(thrusts=result.thrusts,
+                                        status=result.status_vector())
 
     def _tick(self, context, discrete_state) -> None:
-        count = self.allocator.B.shape[1]
+        layout = self._sample_layout
         sample = self._sample(self._wrench.Eval(context))
         if self._pending is not None:  # shown: the oldest pending sample; the new one queued
             pending = context.get_discrete_state(self._pending).value()
-            sample, younger = pending[:count + 2], np.concatenate([pending[count + 2:], sample])
+            sample, younger = (pending[:layout.size],
+                               np.concatenate([pending[layout.size:], sample]))
             discrete_state.set_value(self._pending, younger)
-        discrete_state.set_value(self._held_thrusts, sample[:count])
-        discrete_state.set_value(self._held_status, sample[count:])
+        discrete_state.set_value(self._held_thrusts, layout.block(sample, "thrusts"))
+        discrete_state.set_value(self._held_status, layout.block(sample, "status"))
 
     def set_start(self, context, start) -> None:
         """Every held sample at the allocation of ``start`` (the sampled form)."""
         if self.delay_steps == 0:
             return
-        count = self.allocator.B.shape[1]
+        layout = self._sample_layout
         sample = self._sample(start)
-        context.SetDiscreteState(self._held_thrusts, sample[:count])
-        context.SetDiscreteState(self._held_status, sample[count:])
+        context.SetDiscreteState(self._held_thrusts, layout.block(sample, "thrusts"))
+        context.SetDiscreteState(self._held_status, layout.block(sample, "status"))
         if self._pending is not None:
             context.SetDiscreteState(self._pending, np.tile(sample, self.delay_steps - 1))
-
-    def _allocate(self, context):
-        """The allocation of the input, kept for the last input value (a pure function
-        of it): upstream of the continuous lags, the port is re-evaluated at every
-        derivative evaluation while its value changes at control ticks only."""
-        w = self._wrench.Eval(context)
-        if self._last is None or not np.array_equal(w, self._last[0]):
-            self._last = (np.array(w), self.allocator.allocate(w))
-        return self._last[1]
-
-    def _thrusts(self, context, output: BasicVector) -> None:
-        output.SetFromVector(self._allocate(context).thrusts)
-
-    def _status(self, context, output: BasicVector) -> None:
-        result = self._allocate(context)
-        output.SetFromVector([float(result.status), result.scale])
 
 
 def motors(time_constants: np.ndarray, start: np.ndarray | None = None) -> LinearSystem:

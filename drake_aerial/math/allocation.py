@@ -7,7 +7,7 @@ minimum-norm solution B^+ w moved along the null space of B to the admissible po
 nearest to it (the admissible thrusts of least norm). N = 5: no null space. N = 6: one
 direction, and the admissible interval of its coefficient is the intersection of one
 interval per rotor (closed form). N >= 7: the nearest point of the admissible polytope
-of null-space coefficients (control.projection, a finite active-set method).
+of null-space coefficients (math.projection, a finite active-set method).
 
 Outside the envelope the priority is tau0 first:
 
@@ -29,10 +29,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drake_aerial.control.projection import nearest_to_origin
+from drake_aerial.math.layout import Layout
+from drake_aerial.math.projection import nearest_to_origin
 
 #: The status of an allocation.
 EXACT, TORQUE_KEPT, SCALED = 0, 1, 2
+#: An allocation's status as a packed vector (RotorAllocation's ``status`` port): the
+#: status code and the scale s.
+STATUS_LAYOUT = Layout.of(("status", ()), ("scale", ()))
 #: The wrench rows of the force part and of tau0.
 FORCE, TORQUE = slice(0, 2), slice(2, 5)
 
@@ -42,6 +46,10 @@ class AllocationResult:
     thrusts: np.ndarray   # f (N), within the bounds
     status: int           # EXACT, TORQUE_KEPT or SCALED
     scale: float          # s: 1 when EXACT
+
+    def status_vector(self) -> np.ndarray:
+        """(status, scale) packed as STATUS_LAYOUT."""
+        return STATUS_LAYOUT.pack(status=float(self.status), scale=float(self.scale))
 
 
 class Allocator:
@@ -71,49 +79,17 @@ class Allocator:
     def _precompute(self) -> None:
         """What every allocation of this map reuses (the allocation runs once per control
         tick): the slackened bounds and, for N = 6, the null vector's split into the
-        rotors it moves (live) and those it does not (flat)."""
+        rotors it moves (live) and those it does not (flat), as Python floats."""
         self._lo, self._hi = self.f_min - self.slack, self.f_max + self.slack
         if self.null.shape[0] != 1:
             return
         n = self.null[0]
-        self._flat = np.abs(n) <= 1e-12 * np.max(np.abs(n))
-        self._any_flat = bool(self._flat.any())
-        self._live = ~self._flat
-        self._n_live = n[self._live]
-        self._positive = self._n_live > 0
-        self._lo_live, self._hi_live = self._lo[self._live], self._hi[self._live]
+        flat = np.abs(n) <= 1e-12 * np.max(np.abs(n))
         # (index, lower, upper[, null-vector entry]) of the flat and the live rotors.
         lo, hi = self._lo.tolist(), self._hi.tolist()
-        self._flat_floats = [(i, lo[i], hi[i]) for i in np.flatnonzero(self._flat).tolist()]
+        self._flat_floats = [(i, lo[i], hi[i]) for i in np.flatnonzero(flat).tolist()]
         self._live_floats = [(i, lo[i], hi[i], float(n[i]))
-                             for i in np.flatnonzero(self._live).tolist()]
-
-    # ----- the closed form ---------------------------------------------------------
-    def _rows(self, g, h):
-        """Rows (a, b) of the conditions a s <= b on s, for f0(s) = g + s h, that the
-        null-space interval be nonempty (all bounds linear in s and in c)."""
-        lo, hi = self._lo, self._hi
-        if self.null.shape[0] == 0:
-            # f = g + s h within [lo, hi].
-            return np.concatenate([h, -h]), np.concatenate([hi - g, g - lo])
-        rows_a, rows_b = [], []
-        if self._any_flat:
-            flat, live = self._flat, self._live
-            rows_a, rows_b = [h[flat], -h[flat]], [hi[flat] - g[flat], g[flat] - lo[flat]]
-            g, h = g[live], h[live]
-        n = self._n_live
-        # c >= (L - g - s h) / n and c <= (U - g - s h) / n for n > 0 (swapped for n < 0):
-        # each bound alpha + beta s.
-        first, second, beta = (self._lo_live - g) / n, (self._hi_live - g) / n, -h / n
-        positive = self._positive
-        lower = np.where(positive, first, second)
-        upper = np.where(positive, second, first)
-        # lower_j(s) <= upper_k(s) for every pair: (beta_j - beta_k) s <= alpha_k - alpha_j.
-        pairs_a = (beta[:, None] - beta[None, :]).ravel()
-        pairs_b = (upper[None, :] - lower[:, None]).ravel()
-        if not rows_a:
-            return pairs_a, pairs_b
-        return np.concatenate(rows_a + [pairs_a]), np.concatenate(rows_b + [pairs_b])
+                             for i in np.flatnonzero(~flat).tolist()]
 
     def interval(self, f0) -> tuple[float, float] | None:
         """The admissible interval [c_lo, c_hi] of the null-space coefficient of
@@ -181,14 +157,17 @@ class Allocator:
         if self.null.shape[0] == 1:
             limit = self._scale_limit_of_floats(g.tolist(), h.tolist())
             return 1.0 if limit is None else float(min(1.0, max(0.0, limit)))
-        a, b = self._rows(g, h)
+        # N = 5: f = g + s h within [lo, hi], the rows a s <= b.
+        a = np.concatenate([h, -h])
+        b = np.concatenate([self._hi - g, g - self._lo])
         growing = a > 0
         limits = b[growing] / a[growing]
         return float(min(1.0, max(0.0, limits.min()))) if limits.size else 1.0
 
     def _scale_limit_of_floats(self, g, h) -> float | None:
-        """N = 6: the smallest b / a over ``_rows(g, h)``'s rows with a > 0 (None when
-        there is none), in Python floats: the same rows, the same IEEE operations."""
+        """N = 6: the smallest b / a over the rows a s <= b on s that keep the null-space
+        interval of g + s h nonempty (every bound linear in s and in the coefficient),
+        with a > 0 (None when there is none), in Python floats."""
         rows = []
         for i, lo, hi in self._flat_floats:
             rows += [(h[i], hi - g[i]), (-h[i], g[i] - lo)]
@@ -235,4 +214,5 @@ class Allocator:
         return AllocationResult(f, status, s)
 
 
-__all__ = ["Allocator", "AllocationResult", "EXACT", "TORQUE_KEPT", "SCALED"]
+__all__ = ["Allocator", "AllocationResult", "EXACT", "TORQUE_KEPT", "SCALED",
+           "STATUS_LAYOUT"]
