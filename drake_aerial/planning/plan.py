@@ -86,7 +86,7 @@ def compute_plan(parameters: AerialManipulatorParameters, trajectory, joint_refe
     generated from ``parameters``); ``joint_limits``: (lower, upper) per joint (rad, or
     JointLimit entries), a column margin_limit_rJ for each joint with finite ones (the
     distance to the nearer limit, negative outside); ``allocator``: a rotor platform's
-    allocation (control.allocation.Allocator; None: the ideal wrench), the thrusts of the
+    allocation (math.allocation.Allocator; None: the ideal wrench), the thrusts of the
     feed-forward (F0, tau0) and their margin as columns (rotor_envelope). ``p_BC``: the
     controller's base frame C in a model file's base frame B (model.base_frame), whose
     origin and velocity the rows then give (None: C is B)."""

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from drake_aerial.control import locked_kernel
-from drake_aerial.control.allocation import EXACT
+from drake_aerial.math.allocation import EXACT, STATUS_LAYOUT
 from drake_aerial.control.config import ControllerConfig
 from drake_aerial.control.layouts import LOCKED_CONSTANTS
 from drake_aerial.math.jet import Jet
@@ -55,8 +55,9 @@ class LockedController(ControllerSystem):
         super().__init__(controller_parameters=controller_parameters, config=config,
                          compensated=compensated)
         # Read by the integral's update only: F_d does not depend on it (no feedthrough).
-        self._allocation_status = (self.DeclareVectorInputPort("allocation_status", 2)
-                                   if anti_windup else None)
+        self._allocation_status = (
+            self.DeclareVectorInputPort("allocation_status", STATUS_LAYOUT.size)
+            if anti_windup else None)
         self._sampled = config.control_period > 0
         if self._sampled:
             self._integral = self.DeclareDiscreteState(3)
@@ -73,13 +74,9 @@ class LockedController(ControllerSystem):
         if self._wrench is not None:
             sources.add(self._wrench.ticket())
         p = controller_parameters
-        config = self._config
-        # The constant arguments of the compiled law (control.locked_kernel.locked_tick).
-        self._ki = np.asarray(config.ki, float)
+        # The constants of the compiled law (control.locked_kernel.locked_tick).
         self._constants = locked_kernel.locked_constants(
-            config.kp, config.kv, self._ki, config.integral_limit, config.integral_zone,
-            config.acceleration_limit, self._decomposition.m, p.z1, p.z1_perp,
-            [0.0, 0.0, -p.total_mass * p.gravity], [0.0, 0.0, -p.gravity], FORCE_MARGIN_MIN)
+            self._config, p, self._decomposition.m, FORCE_MARGIN_MIN)
         self._geometry = geometry_constants(p, TILT_MARGIN_MIN)
         # Where the constants hold the weight m g and the gravity vector g.
         self._weight = LOCKED_CONSTANTS.slice("gravity_force")
@@ -113,8 +110,8 @@ class LockedController(ControllerSystem):
     def saturated(self, context) -> bool:
         """Whether the integral is held: the rotor allocation is outside its envelope
         (always False without ``anti_windup``)."""
-        return (self._allocation_status is not None
-                and self._allocation_status.Eval(context)[0] != EXACT)
+        return (self._allocation_status is not None and STATUS_LAYOUT.block(
+            self._allocation_status.Eval(context), "status") != EXACT)
 
     def _integrate(self, context, state):
         if self.saturated(context):
