@@ -15,7 +15,7 @@ from drake_aerial.model.plant import StateLayout, end_effector_pose, make_plant
 from drake_aerial.model.rotors import tilted_rotors
 from drake_aerial.planning.branches import Branches, reference_branches
 from drake_aerial.planning.default_trajectory import (
-    JOINT_MARGIN, default_trajectory, joint_reference_values, nearest_phase, period_margin,
+    JOINT_MARGIN, arm_length, default_trajectory, joint_reference_values, nearest_phase, period_margin,
     sized_screw)
 from drake_aerial.planning.flat_platform import flat_platform_plan_line
 from drake_aerial.planning.flatness import initial_branches
@@ -77,9 +77,14 @@ def test_the_paper_model_gets_the_papers_screw_started_at_its_end_effector():
     p, (R_WB, p_WB, r) = paper_parameters(), PAPER_START
     screw, references = default_trajectory(p, (R_WB, p_WB), r)
     paper = ScrewTrajectory()
-    # The same circle, rates, climb and axis as the paper's.
-    for name in ("radius", "angular_rate", "handedness", "climb_rate", "attitude_rate"):
+    # The paper's rates and axis; its circle and climb scaled to the arm's reach.
+    reach = arm_length(p, r)
+    assert 0.3 < reach < 0.4
+    for name in ("angular_rate", "handedness", "attitude_rate"):
         assert getattr(screw, name) == pytest.approx(getattr(paper, name), rel=1e-15)
+    for name in ("radius", "climb_rate"):
+        assert getattr(screw, name) == pytest.approx(getattr(paper, name) * reach
+                                                     / paper.radius, rel=1e-15)
     np.testing.assert_allclose(screw.attitude_axis, np.divide(
         paper.attitude_axis, np.linalg.norm(paper.attitude_axis)), rtol=1e-15)
     # What differs: the screw starts at the end effector's start pose (the paper's starts

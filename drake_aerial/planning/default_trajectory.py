@@ -5,10 +5,11 @@ The paper's screw (ScrewTrajectory's defaults) flies a circle of 2 m at sqrt(2) 
 while climbing at 1 m/s (downward in Drake's z-up world) and turns the end effector at
 the same rate about an axis 26.6 deg from the vertical. Here:
 
-- radius and climb are the paper's times s = min(1, L / L_paper), L the distance from
-  joint 1 to the end effector at the start configuration (L_paper the paper's, at its
-  start): the rates stay the paper's, so the accelerations (and the base's tilt and force
-  per unit mass) are at most the paper's;
+- radius and climb are the paper's times s = min(1, L / R_paper), L the distance from
+  joint 1 to the end effector at the start configuration (the arm's reach) and R_paper
+  the paper's 2 m radius: a circle of the arm's reach around the start, at the paper's
+  rates, so the accelerations (the base's tilt and force per unit mass) are s times the
+  paper's (0.17 of them on the paper's own arm);
 - the offset puts the screw's start at the end effector's start position, and the
   attitude phase makes exp(phase hat(a)) the rotation about a nearest the end effector's
   start attitude (exact when that is a rotation about a, e.g. the identity);
@@ -65,10 +66,6 @@ def arm_length(parameters: AerialManipulatorParameters, r) -> float:
     return float(np.linalg.norm(arm_geometry(parameters, np.asarray(r, float)[1:]).p_ee))
 
 
-def paper_arm_length() -> float:
-    return arm_length(paper_parameters(), PAPER_START_JOINTS)
-
-
 def nearest_phase(R, axis) -> float:
     """The angle t maximising tr(exp(t hat(a))^T R), a = axis / |axis|: the rotation
     about a nearest R (Rodrigues: tr = tr R + sin t tr(hat(a)^T R) + (1 - cos t) tr(hat(a)^2 R))."""
@@ -116,7 +113,7 @@ def sized_screw(parameters, start_pose, initial_joints, *, tilt=1.0,
     radius."""
     paper = ScrewTrajectory()
     R_WE, p_WE = end_effector_pose(parameters, *start_pose, initial_joints)
-    scale = min(1.0, arm_length(parameters, initial_joints) / paper_arm_length())
+    scale = min(1.0, arm_length(parameters, initial_joints) / paper.radius)
     radius = paper.radius * scale * radius_fraction
     axis = tilted_axis(tilt)
     return ScrewTrajectory(
