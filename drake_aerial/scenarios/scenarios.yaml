@@ -402,4 +402,4 @@ hexarotor_arm:
     end_effector_frame: tool0
   platform:
     rotor_links: [rotor_0, rotor_1, rotor_2, rotor_3, rotor_4, rotor_5]
-    rotor_defaults: {thrust_min: 0.0, thrust_max: 15.0, time_constant: 0.01}
+    rotor_defaults: {thrust_min: 0.0, thrust_max: 20.0, time_constant: 0.01}

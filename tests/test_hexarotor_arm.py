@@ -1,0 +1,61 @@
+"""The shipped xacro example, as its authors would publish a robot, through the commands
+with its own defaults: simulate, plan and sweep exit 0 and do not diverge; compare names
+why the quadrotor baseline cannot fly it."""
+
+import json
+
+import numpy as np
+import pytest
+
+from drake_aerial.cli import main
+from drake_aerial.scenario import load_scenario, resolve
+
+SHORT = "{duration: 1.0, metrics_window_start: 0.5}"
+
+
+def test_it_takes_the_robots_own_defaults():
+    resolved = resolve(load_scenario(scenario_name="hexarotor_arm"))
+    notes = resolved.notes()
+    assert any(note.startswith("lumped 10 bodies") for note in notes)
+    assert any(note.startswith("welded 6 joints") for note in notes)
+    assert any(note.startswith("no gains given") for note in notes)
+    assert any(note.startswith("no start given") for note in notes)
+    assert resolved.platform.count == 6 and resolved.p_BC is not None
+    # The gains: the paper's scaled (the locked law's per unit mass kept).
+    paper = load_scenario(scenario_name="paper").controller
+    assert resolved.scenario.controller.kp == paper.kp
+    assert resolved.scenario.controller.k_xi != paper.k_xi
+    # The start is on the reference: the plan's first row is the start.
+    from drake_aerial.experiments.plan_outputs import scenario_plan
+    plan = scenario_plan(load_scenario(scenario_name="hexarotor_arm",
+                                       scenario_text="{duration: 0.02}"))
+    start = resolved.scenario
+    np.testing.assert_allclose(plan.block("p_WB_")[0], start.initial_base_position,
+                               atol=1e-9)
+    np.testing.assert_allclose(plan.block("r_")[0], start.initial_joints, atol=1e-9)
+
+
+@pytest.mark.parametrize("command", [
+    ["simulate", "--scenario_text", SHORT],
+    ["plan", "--scenario_text", "{duration: 2.0}"],
+    ["sweep", "--seeds", "0,1", "--workers", "1", "--scenario_text", SHORT],
+])
+def test_the_commands_exit_0(command, tmp_path, capsys):
+    out = tmp_path / "out"
+    code = main([command[0], "--scenario_name", "hexarotor_arm", "--out", str(out),
+                 *command[1:]])
+    printed = capsys.readouterr()
+    assert code == 0, printed.err
+    assert "no gains given" in printed.out or command[0] == "sweep"
+    if command[0] == "simulate":
+        metrics = json.loads((out / "metrics.json").read_text())
+        assert metrics["diverged"] is False
+        assert np.isfinite(metrics["ee_position_error_rms_m"])
+
+
+def test_compare_says_why_the_baseline_cannot_fly_it(tmp_path, capsys):
+    code = main(["compare", "--scenario_name", "hexarotor_arm", "--out", str(tmp_path / "c"),
+                 "--scenario_text", SHORT])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "quadrotor baseline" in err[0]
+    assert not (tmp_path / "c").exists()
