@@ -8,6 +8,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 
+from drake_aerial.control.config import ControllerConfig
 from drake_aerial.math.jet import Jet
 from drake_aerial.math.so3 import exp_so3
 from drake_aerial.math.jet import hat
@@ -170,3 +171,9 @@ def _draw(rng, name, default, n):
         drawn = entries * rng.uniform(0.2, 2.0, entries.size)
     return drawn.tolist() if isinstance(default, list) else float(drawn[0])
 
+
+
+#: A gain given as its default in a model-file scenario's YAML: the package's own
+#: defaults (gains, trajectory, start) rather than the robot's (the user guide's "A
+#: robot's own defaults"), for tests that fly the paper's model from a file.
+PACKAGE_GAINS = (f"controller: {{kp: {dataclasses.asdict(ControllerConfig())['kp']}}}")

@@ -189,7 +189,8 @@ def _joint1(w: _Writer, d: float) -> tuple[list, list]:
 def _arm(w: _Writer, d: float) -> None:
     rng, real = w.rng, w.real
     parent = real.base_body
-    for i in range(1, real.n + 1):
+    n = real.n
+    for i in range(1, n + 1):
         if i == 1:
             xyz, rpy = _joint1(w, d)
         else:

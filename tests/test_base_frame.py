@@ -57,7 +57,7 @@ def test_the_state_of_c_is_the_plants_kinematics_of_the_point():
     for _ in range(5):
         q = np.concatenate([rng.normal(size=4), rng.normal(size=3), rng.normal(size=n)])
         q[:4] /= np.linalg.norm(q[:4])
-        x = np.concatenate([q, rng.normal(size=6 + n)])
+        x = np.concatenate([q, rng.normal(size=StateLayout(n).velocities.size)])
         plant.SetPositionsAndVelocities(context, x)
         p_BC = rng.normal(size=3) * 0.1
         p_WC = plant.CalcPointsPositions(context, base, p_BC, world).ravel()
@@ -67,7 +67,7 @@ def test_the_state_of_c_is_the_plants_kinematics_of_the_point():
         layout = StateLayout(n)
         q_C, v_C = layout.q(x_C), layout.v(x_C)
         np.testing.assert_allclose(layout.positions.block(q_C, "p_WB"), p_WC, atol=1e-14)
-        np.testing.assert_allclose(layout.velocities.block(v_C, "v_WB_W"), J @ x[7 + n:],
+        np.testing.assert_allclose(layout.velocities.block(v_C, "v_WB_W"), J @ StateLayout(n).v(x),
                                    atol=1e-13)
         np.testing.assert_array_equal(layout.positions.block(q_C, "r"), q[7:])
         np.testing.assert_allclose(state_of_b(x_C, p_BC, n), x, atol=1e-14)

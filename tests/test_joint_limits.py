@@ -21,6 +21,8 @@ from drake_aerial.planning.trajectories import evaluate_flat_output
 from drake_aerial.scenario import load_scenario, resolve
 from drake_aerial.systems.flatness_inverse import FlatnessInverse, y2_derivatives
 
+from helpers import PACKAGE_GAINS
+
 URDF = (MODELS_DIR / "paper_arm.urdf").read_text()
 JOINT1_AXIS = '<axis xyz="0 -1 0"/>\n  </joint>\n\n  <link name="link2">'
 TWO_PI = 2.0 * math.pi
@@ -36,7 +38,7 @@ def _limited_paper(tmp_path, lower, upper, extra=""):
     (tmp_path / "arm.urdf").write_text(text)
     (tmp_path / "s.yaml").write_text(
         "s: {model_file: {file: arm.urdf, base_body: base, end_effector_frame: "
-        f"end_effector}}, duration: 3.0{extra}}}\n")
+        f"end_effector}}, duration: 3.0, {PACKAGE_GAINS}{extra}}}\n")
     return load_scenario(filename=str(tmp_path / "s.yaml"), scenario_name="s")
 
 

@@ -10,6 +10,8 @@ from drake_aerial.cli import main
 from drake_aerial.model.joint_stops import JointStopConfig, stop_torques
 from drake_aerial.model.plant import MODELS_DIR
 
+from helpers import PACKAGE_GAINS
+
 URDF = (MODELS_DIR / "paper_arm.urdf").read_text()
 #: The stated overshoot of the default stops (JointStopConfig's comment).
 OVERSHOOT = 0.02
@@ -33,6 +35,7 @@ def _run(tmp_path, name, stops: str) -> dict:
         "s: {model_file: {file: arm.urdf, base_body: base, end_effector_frame: "
         f"end_effector}}, duration: 1.5, metrics_window_start: 0.5, log_period: 0.0005,"
         " initial_joints: [-0.5, 0.2], joint_references: [{value: 0.45}]"
+        f", {PACKAGE_GAINS}"
         f"{stops}}}\n")
     out = tmp_path / name
     assert main(["simulate", "--scenario_file", str(tmp_path / "s.yaml"), "--scenario_name",

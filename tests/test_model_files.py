@@ -17,6 +17,8 @@ from drake_aerial.scenario import Scenario, load_scenario
 from drake_aerial.simulation.diagram import build_diagram
 from drake_aerial.simulation.outputs import joint_limit_report
 
+from helpers import PACKAGE_GAINS
+
 URDF = (MODELS_DIR / "paper_arm.urdf").read_text()
 FIELDS = "base_body: base, end_effector_frame: end_effector"
 
@@ -267,7 +269,7 @@ def test_joint_limit_report_against_the_logged_joints(tmp_path, capsys):
     # Joint 2 limited to [-0.1, 0.3] rad: the paper's run leaves that (r2 reaches 0.78).
     text = _replace('<limit lower="-1.5" upper="1.5"', '<limit lower="-0.1" upper="0.3"')
     scenarios = _scenario_file(tmp_path, text, extra=", duration: 1.5, "
-                               "metrics_window_start: 0.5")
+                               f"metrics_window_start: 0.5, {PACKAGE_GAINS}")
     out = tmp_path / "out"
     assert main(["simulate", "--scenario_file", scenarios, "--scenario_name", "s",
                  "--out", str(out)]) == 0

@@ -257,7 +257,10 @@ def test_a_scenario_changed_after_build_diagram_is_refused(change, field):
 def test_a_drake_assertion_is_a_runtime_error_not_system_exit():
     scenario = load_scenario(scenario_text="{duration: 0.01}")
     closed_loop = build_diagram(scenario)
-    closed_loop.scenario.duration = -5.0  # behind the API's back
+    # Behind the API's back: the run's scenario and the copy it checks against, both.
+    for changed in {id(s): s for s in (closed_loop.scenario, closed_loop.resolved.source)
+                    if s is not None}.values():
+        changed.duration = -5.0
     with pytest.raises(RuntimeError, match="boundary_time"):
         simulate(closed_loop.scenario, closed_loop=closed_loop)
 

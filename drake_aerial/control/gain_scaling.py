@@ -61,7 +61,7 @@ def shape_mass_matrix(parameters: AerialManipulatorParameters, q, *,
         raise BadInputError(f"q has shape {q.shape}; the {n}-joint plant has "
                             f"{StateLayout(n).positions.size} finite positions")
     decomposition = DynamicsDecomposition(make_plant(parameters, url=model_url), n)
-    d = decomposition.evaluate(q, np.zeros(6 + n))
+    d = decomposition.evaluate(q, np.zeros(StateLayout(n).velocities.size))
     P, _ = shape_velocity_map(d.R_WB, parameters.z1, n)
     M_f = P.T @ d.M @ P
     return 0.5 * (M_f + M_f.T)
@@ -156,7 +156,7 @@ def condition_28(parameters: AerialManipulatorParameters, config: ControllerConf
         raise BadInputError(f"condition (28) needs >= 2 times and one row of positions "
                             f"per time; got {len(times)} and {positions.shape[0]}")
     decomposition = DynamicsDecomposition(make_plant(parameters, url=model_url), n)
-    zero_velocity = np.zeros(6 + n)
+    zero_velocity = np.zeros(StateLayout(n).velocities.size)
     M_f = []
     for q in positions:
         d = decomposition.evaluate(q, zero_velocity)
