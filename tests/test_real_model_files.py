@@ -22,6 +22,7 @@ from real_files import (
 from drake_aerial.model.model_file import ModelFile, load_model_file
 from drake_aerial.model.plant import check_layout, make_plant, ModelNames
 from drake_aerial.validation import BadInputError
+from drake_aerial.scenario import load_scenario, resolve
 
 #: Relative to each quantity's largest entry. The controller's numbers are read to 15
 #: significant digits (model/chain.py); Drake's composite sums the members' inertias
@@ -318,6 +319,16 @@ def test_z1_perp_made_exactly_perpendicular(tmp_path):
     assert 1e-7 < abs(np.asarray(real.z1_perp) @ real.z1) < 1e-4
     assert abs(z1_perp @ z1) <= 1e-16 and abs(np.linalg.norm(z1_perp) - 1.0) <= 1e-16
     assert np.linalg.norm(z1_perp - real.z1_perp) < 1e-4
+
+
+def test_z1_perp_within_rounding_taken_as_given():
+    """A file whose angles are exact (the shipped inspector: z1 from Drake's rotations,
+    ~1e-15 off perpendicular to the given z1_perp) keeps z1_perp as written, so it flies
+    as it did before the correction existed."""
+    from drake_aerial.model.chain import EXACT_ORTHOGONALITY
+    parameters = resolve(load_scenario(scenario_name="inspector")).parameters
+    assert list(parameters.z1_perp) == [0.0, 0.0, 1.0]
+    assert 0.0 < abs(np.asarray(parameters.z1_perp) @ parameters.z1) <= EXACT_ORTHOGONALITY
 
 
 def test_sdformat_rotor_welded_and_lumped(tmp_path):

@@ -177,9 +177,16 @@ def controller_base_origin(chain: ChainGeometry) -> tuple[np.ndarray, float]:
     return p_Wcom - normal, distance
 
 
+#: Within this (|z1_perp . z1| and |norm - 1|), z1_perp is taken as given: what a file
+#: whose axes are exact leaves after Drake's rotations (rounding, ~1e-15), far inside
+#: what the laws feel; a file written with rounded angles is corrected to exact.
+EXACT_ORTHOGONALITY = 1e-9
+
+
 def _z1_perp(chain: ChainGeometry, axis) -> list[float]:
     """z1_perp checked within chain.angle_tolerance (norm, and perpendicularity to z1),
-    then made unit and exactly perpendicular (Gram-Schmidt); as given when it is."""
+    then made unit and exactly perpendicular (Gram-Schmidt) unless it is within
+    EXACT_ORTHOGONALITY of that already."""
     tol = chain.angle_tolerance
     z1_perp = np.asarray(chain.z1_perp, float)
     if z1_perp.shape != (3,) or not np.all(np.isfinite(z1_perp)) or abs(
@@ -192,7 +199,8 @@ def _z1_perp(chain: ChainGeometry, axis) -> list[float]:
             f"model_file.z1_perp={list(chain.z1_perp)} is not perpendicular to z1 = "
             f"{_fmt(axis)}, the axis of joint {chain.joints[0].name!r} (|z1_perp . z1| = "
             f"{abs(along):.3g} > model_file.angle_tolerance = {tol:g})")
-    if along != 0.0 or float(np.linalg.norm(z1_perp)) != 1.0:
+    if abs(along) > EXACT_ORTHOGONALITY or abs(float(np.linalg.norm(z1_perp)) - 1.0) > \
+            EXACT_ORTHOGONALITY:
         z1_perp = z1_perp - along * axis
         z1_perp = z1_perp / np.linalg.norm(z1_perp)
     return [float(x) for x in z1_perp]
