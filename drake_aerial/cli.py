@@ -243,12 +243,9 @@ def _write_quadrotor_graph(scenario, out_dir: Path, *, svg: bool) -> list:
     """The quadrotor baseline's graph, for models it supports (a planar arm)."""
     from drake_aerial.validation import BadInputError
     from drake_aerial.quadrotor.diagram import build_quadrotor_diagram
-    from drake_aerial.model.spec import resolve_model
-    from drake_aerial.quadrotor.reference import check_planar_arm
     from drake_aerial.simulation.graphs import quadrotor_graphs, write_graphs
     try:
-        check_planar_arm(resolve_model(scenario.model_spec()).parameters)
-        quadrotor = build_quadrotor_diagram(scenario)
+        quadrotor = build_quadrotor_diagram(scenario)   # checks the arm is planar
     except BadInputError:  # e.g. three_joint's non-parallel axes, or a tilted start
         return []
     return write_graphs(quadrotor_graphs(quadrotor), out_dir, svg=svg)

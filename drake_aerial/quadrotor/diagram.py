@@ -16,7 +16,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from drake_aerial.model.plant import add_plant_with_scene_graph
 from drake_aerial.quadrotor.config import QuadrotorConfig
-from drake_aerial.quadrotor.reference import check_planar_arm
+from drake_aerial.quadrotor.reference import AXIS_TOLERANCE, check_planar_arm
 from drake_aerial.quadrotor.systems import GeometricController, QuadrotorReferenceSource
 from drake_aerial.scenario import Scenario, resolve
 from drake_aerial.simulation.diagram import (
@@ -37,6 +37,15 @@ class QuadrotorClosedLoop(ClosedLoopBase):
     reference: QuadrotorReferenceSource
 
 
+def axis_tolerance(resolved) -> float:
+    """How far (rad) check_planar_arm lets the joint axes and the thrust axis be from
+    the planar arm's: a model file's model_file.angle_tolerance (its angles are written
+    to a few decimals, its axes read as written), AXIS_TOLERANCE for a model given as
+    numbers."""
+    loaded = resolved.model.loaded
+    return AXIS_TOLERANCE if loaded is None else float(loaded.model_file.angle_tolerance)
+
+
 def build_quadrotor_diagram(scenario: Scenario,
                             quadrotor: QuadrotorConfig | None = None) -> QuadrotorClosedLoop:
     if not isinstance(scenario, Scenario):
@@ -45,7 +54,8 @@ def build_quadrotor_diagram(scenario: Scenario,
     resolved = resolve(scenario)  # frozen: what this diagram is built from
     scenario, parameters = resolved.scenario, resolved.parameters
     quadrotor = (quadrotor or QuadrotorConfig()).validate()
-    check_planar_arm(parameters)
+    tolerance = axis_tolerance(resolved)
+    check_planar_arm(parameters, tolerance)
     controller_parameters = resolved.controller_parameters
     builder = DiagramBuilder()
     plant, _ = add_plant_with_scene_graph(builder, parameters, url=resolved.model.url,
@@ -64,7 +74,7 @@ def build_quadrotor_diagram(scenario: Scenario,
     reference = builder.AddNamedSystem("quadrotor_reference", QuadrotorReferenceSource(
         parameters=controller_parameters, pose_trajectory=pose_trajectory,
         joint_references=joints, iterations=quadrotor.reference_iterations,
-        initial_theta=float(np.sum(scenario.initial_joints))))
+        initial_theta=float(np.sum(scenario.initial_joints)), axis_tolerance=tolerance))
     controller = builder.AddNamedSystem("geometric_controller", GeometricController(
         controller_parameters=controller_parameters, config=scenario.controller,
         quadrotor=quadrotor, trim=trim))

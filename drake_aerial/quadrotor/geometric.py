@@ -5,6 +5,8 @@ Translation (their eqs. 15-16, here on the system COM, for which m p_ddot = f R 
 holds with the arm attached): F = m (a_fb + p_d_ddot) - m g, a_fb = -k_x e_x - k_v e_v
 (- k_i * integral: the same integral and saturation as the paper platform's locked law
 (39), so that both reject the model's weight error alike); b3,d = F / |F|; f = F . R e3.
+Here e3 is the body's thrust axis t, z1_perp (the base's z within the model's
+tolerance, reference.check_planar_arm; exactly it for a generated model).
 Attitude (their eqs. 10-11, 17): e_R = 1/2 vee(R_d^T R - R^T R_d), e_Omega = Omega - R^T
 R_d Omega_d, and the body angular acceleration the torque must produce,
 alpha = -k_R e_R - k_Omega e_Omega - hat(Omega) R^T R_d Omega_d + R^T R_d Omega_d_dot
@@ -21,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from drake_aerial.math.jet import hat, vee
+from drake_aerial.quadrotor.reference import thrust_basis
 from drake_aerial.validation import BadInputError
 
 
@@ -33,9 +36,11 @@ class AttitudeCommand:
     e_Omega: np.ndarray
 
 
-def desired_attitude(F: np.ndarray, u_reference: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """R_d with R_d z = F / |F| and R_d u the projection of ``u_reference`` (the
-    reference base's u axis, in the world) onto the plane normal to it (Lee's b1,d)."""
+def desired_attitude(F: np.ndarray, u_reference: np.ndarray, u: np.ndarray,
+                     t=(0.0, 0.0, 1.0)) -> np.ndarray:
+    """R_d with R_d t = F / |F| (t: the thrust axis, the base's z) and R_d u the
+    projection of ``u_reference`` (the reference base's u axis, in the world) onto the
+    plane normal to it (Lee's b1,d)."""
     b3 = F / np.linalg.norm(F)
     w = u_reference - (u_reference @ b3) * b3
     norm = np.linalg.norm(w)
@@ -43,19 +48,19 @@ def desired_attitude(F: np.ndarray, u_reference: np.ndarray, u: np.ndarray) -> n
         raise BadInputError("the quadrotor's heading is undefined: the reference joint axis "
                             "is parallel to the thrust direction")
     w = w / norm
-    z = np.array([0.0, 0.0, 1.0])
-    basis = np.column_stack([u, np.cross(z, u), z])
-    return np.column_stack([w, np.cross(b3, w), b3]) @ basis.T
+    return np.column_stack([w, np.cross(b3, w), b3]) @ thrust_basis(
+        u, np.asarray(t, float)).T
 
 
 def attitude_law(*, R: np.ndarray, Omega: np.ndarray, F: np.ndarray, R_d: np.ndarray,
                  Omega_d: np.ndarray, Omega_d_dot: np.ndarray, k_R: float,
-                 k_Omega: float) -> AttitudeCommand:
-    """Thrust and body angular acceleration of the geometric law (module docstring)."""
+                 k_Omega: float, t=(0.0, 0.0, 1.0)) -> AttitudeCommand:
+    """Thrust (along the body's thrust axis t, the base's z) and body angular
+    acceleration of the geometric law (module docstring)."""
     e_R = 0.5 * vee(R_d.T @ R - R.T @ R_d)
     relative = R.T @ R_d
     e_Omega = Omega - relative @ Omega_d
     alpha = (-k_R * e_R - k_Omega * e_Omega - hat(Omega) @ relative @ Omega_d
              + relative @ Omega_d_dot)
-    return AttitudeCommand(R_d=R_d, thrust=float(F @ R[:, 2]), alpha=alpha, e_R=e_R,
-                           e_Omega=e_Omega)
+    return AttitudeCommand(R_d=R_d, thrust=float(F @ (R @ np.asarray(t, float))),
+                           alpha=alpha, e_R=e_R, e_Omega=e_Omega)

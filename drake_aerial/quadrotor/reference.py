@@ -1,17 +1,20 @@
 """The quadrotor platform's reference from the 6-D end-effector reference (pure math).
 
-A base whose force is a thrust along its z axis must tilt that axis, b3, onto the
-direction of m p_c_ddot - m g (p_c: the system COM). With every joint turning about one
-axis u of the base (u perpendicular to z), the end-effector attitude the base allows is
-R_B Rot_u(theta), theta = r1 + ... + rn, and R_E u = R_B u: of the desired attitude R_E,d
-the base can follow the heading only, and the arm one angle. The reference is therefore
+A base whose force is a thrust along one body axis t (z1_perp, the base's z) must tilt
+that axis, b3 = R_B t, onto the direction of m p_c_ddot - m g (p_c: the system COM).
+With every joint turning about one axis u of the base (joint 1's, perpendicular to t),
+the end-effector attitude the base allows is R_B Rot_u(theta) R_LE, theta = r1 + ... +
+rn, R_LE the end-effector frame in the last link's; so R_L = R_E R_LE^T, the last link's
+attitude, has R_L u = R_B u: of the desired attitude R_E,d the base can follow the
+heading only, and the arm one angle. The reference is therefore
 
-- b3 from the COM acceleration, the base's u axis the projection of R_E,d u onto the
+- b3 from the COM acceleration, the base's u axis the projection of R_L,d u onto the
   plane perpendicular to b3 (Lee et al.'s b1,d, built from the end effector's heading),
-- theta maximising tr(Rot_u(theta)^T R_B^T R_E,d) (the nearest reachable attitude),
+- theta maximising tr(Rot_u(theta)^T R_B^T R_L,d) (the nearest reachable attitude),
   r2..rn from the scenario's joint references and r1 = theta - (r2 + ... + rn),
 - the COM placed so that the end effector sits at p_E,d: p_c = p_E,d - R_B (a(r) - c(r)),
-  a and c the end effector's and the COM's offsets from the base origin (base frame).
+  a and c the end effector's and the COM's offsets from the base origin (base frame),
+  the arm's forward kinematics of eq. (13) (planning.flatness.arm_geometry).
 
 b3 depends on p_c_ddot, which depends on R_B: the fixed point is found on jets by
 ``iterations`` substitutions, each costing two derivative orders (so the pose is taken
@@ -26,11 +29,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drake_aerial.math.jet import Jet, atan2, cross, dot, hat, sin_cos, sqrt, vee
+from drake_aerial.math.jet import (
+    Jet, atan2, cross, dot, hat, rotation_about_axis, sin_cos, sqrt, vee)
 from drake_aerial.model.parameters import AerialManipulatorParameters
+from drake_aerial.planning.flatness import arm_geometry
 from drake_aerial.validation import BadInputError
 
-#: Tolerance on "every joint turns about the same axis u, perpendicular to z and x".
+#: Tolerance (rad) on "every joint turns about the same axis u, perpendicular to the
+#: base's x and z, and the thrust axis is the base's z" for a model given as numbers; a
+#: model file's is its model_file.angle_tolerance (angles written to 4 decimals).
 AXIS_TOLERANCE = 1e-9
 
 
@@ -46,22 +53,32 @@ class QuadrotorReferenceSample:
     residual: float          # rad: angle between b3 and the direction p_c asks for
 
 
-def check_planar_arm(parameters: AerialManipulatorParameters) -> np.ndarray:
-    """The common joint axis u; BadInputError unless every joint turns about it and u is
-    perpendicular to the thrust axis z and to the links' x."""
-    if not parameters.is_generated():
-        raise BadInputError("the quadrotor baseline needs the generated arm geometry (each "
-                            "link along its x axis, COM at mid-length, no products of "
-                            "inertia, the end-effector frame aligned with the last link)")
+def check_planar_arm(parameters: AerialManipulatorParameters,
+                     tolerance: float = AXIS_TOLERANCE) -> np.ndarray:
+    """The common joint axis u (joint 1's); one-line BadInputError unless, within
+    ``tolerance``, every joint turns about it (a planar arm), z1_perp (the thrust axis)
+    is the base's z and u is perpendicular to the base's x and z. The arm's geometry is
+    free (ArmGeometry)."""
     axes = parameters.axes()
     u = axes[0]
-    if any(np.linalg.norm(a - u) > AXIS_TOLERANCE for a in axes[1:]):
-        raise BadInputError("the quadrotor baseline needs every joint about joint 1's axis "
-                            "(a planar arm, as the 'paper' model); this model's axes differ")
-    if abs(u[2]) > AXIS_TOLERANCE or abs(u[0]) > AXIS_TOLERANCE:
-        raise BadInputError(f"the quadrotor baseline needs joint 1's axis {u.tolist()} "
-                            "perpendicular to the base's x and z (thrust) axes")
+    for i, axis in enumerate(axes[1:], start=2):
+        if np.linalg.norm(axis - u) > tolerance:
+            raise BadInputError(
+                f"the quadrotor baseline needs every joint about joint 1's axis {_fmt(u)} "
+                f"(a planar arm; within {tolerance:g}): joint {i}'s axis is {_fmt(axis)}")
+    t = np.asarray(parameters.z1_perp, float)
+    if np.linalg.norm(t - [0.0, 0.0, 1.0]) > tolerance:
+        raise BadInputError(f"the quadrotor baseline needs z1_perp {_fmt(t)} to be the "
+                            f"base's z axis, its thrust axis (within {tolerance:g})")
+    if abs(u[2]) > tolerance or abs(u[0]) > tolerance:
+        raise BadInputError(f"the quadrotor baseline needs joint 1's axis {_fmt(u)} "
+                            f"perpendicular to the base's x and z (thrust) axes (within "
+                            f"{tolerance:g})")
     return u
+
+
+def _fmt(v) -> str:
+    return "(" + ", ".join(f"{x + 0.0:.6g}" for x in np.asarray(v, float)) + ")"
 
 
 def _normalized(v: Jet) -> Jet:
@@ -73,20 +90,47 @@ def _columns(*vectors: Jet) -> Jet:
     return Jet(np.stack([v.c[: order + 1] for v in vectors], axis=-1))
 
 
+def thrust_basis(u: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """The base frame's (u, t x u, t) as columns: R_B = (R_B u, R_B t x R_B u, R_B t)
+    times its transpose (u is perpendicular to t: z1 and z1_perp)."""
+    return np.column_stack([u, np.cross(t, u), t])
+
+
 class ArmGeometry:
     """Offsets of the end effector and of the system COM from the base origin, in the
-    base frame, as functions of the joints (all about u)."""
+    base frame, as functions of the joints (all about u), and the axes the base turns
+    them by: u (joint 1's), the thrust axis t (z1_perp) and R_LE."""
 
-    def __init__(self, parameters: AerialManipulatorParameters):
-        self.u = check_planar_arm(parameters)
+    def __init__(self, parameters: AerialManipulatorParameters,
+                 tolerance: float = AXIS_TOLERANCE):
+        self.u = check_planar_arm(parameters, tolerance)
+        self.t = np.asarray(parameters.z1_perp, float)
+        self.R_LE = parameters.end_effector_rotation()
+        self.aligned_end_effector = not any(float(x) != 0.0
+                                            for x in parameters.end_effector_rpy)
+        self._parameters = parameters
+        # The generated geometry with every axis exactly u, perpendicular to x: the
+        # closed form Rot_u(theta) x = cos x + sin (u x x) along each link (exact there).
+        self._closed_form = parameters.is_generated() and all(
+            np.array_equal(axis, self.u) for axis in parameters.axes()) and (
+            self.u[0] == 0.0)
         self.lengths = np.array([link.length for link in parameters.links])
         self.masses = np.array([link.mass for link in parameters.links])
         self.total_mass = parameters.total_mass
         x = np.array([1.0, 0.0, 0.0])
-        self._x, self._ux = x, np.cross(self.u, x)   # Rot_u(theta) x = cos x + sin (u x x)
+        self._x, self._ux = x, np.cross(self.u, x)
 
     def offsets(self, r: Jet) -> tuple[Jet, Jet]:
-        """(a, c): end effector and COM positions relative to the base origin."""
+        """(a, c): end effector and COM positions relative to the base origin: link 1's
+        frame turned by Rot_z1(r1) from the base's, the arm in it as eq. (13) places it
+        (planning.flatness.arm_geometry: every link frame, joint offset and COM)."""
+        if self._closed_form:
+            return self._closed_form_offsets(r)
+        arm = arm_geometry(self._parameters, Jet(r.c[:, 1:]))
+        R1 = rotation_about_axis(self._parameters.z1, r[0])
+        return R1 @ arm.p_ee, R1 @ arm.p_com
+
+    def _closed_form_offsets(self, r: Jet) -> tuple[Jet, Jet]:
         joint = Jet.constant(np.zeros(3), r.order)
         com = Jet.constant(np.zeros(3), r.order)
         theta = None
@@ -99,21 +143,25 @@ class ArmGeometry:
             joint = joint + direction * self.lengths[k]
         return joint, com
 
+    def last_link_attitude(self, R_E):
+        """R_L = R_E R_LE^T (array or jet): the last link's attitude of an end-effector
+        attitude; R_E itself for an end-effector frame aligned with the last link."""
+        return R_E if self.aligned_end_effector else R_E @ self.R_LE.T
 
 
-def base_attitude(b3: Jet, R_E: Jet, u: np.ndarray) -> Jet:
-    """R_B with R_B z = b3 and R_B u the projection of R_E u onto the plane normal to b3."""
-    u_E = R_E @ u
-    w = _normalized(u_E - b3 * dot(u_E, b3))
-    z = np.array([0.0, 0.0, 1.0])
-    basis = np.column_stack([u, np.cross(z, u), z])   # base frame: (u, z x u, z)
-    return _columns(w, cross(b3, w), b3) @ basis.T
+def base_attitude(b3: Jet, R_L: Jet, u: np.ndarray, t: np.ndarray) -> Jet:
+    """R_B with R_B t = b3 and R_B u the projection of R_L u onto the plane normal to b3
+    (R_L: the last link's attitude)."""
+    u_L = R_L @ u
+    w = _normalized(u_L - b3 * dot(u_L, b3))
+    return _columns(w, cross(b3, w), b3) @ thrust_basis(u, t).T
 
 
-def reachable_angle(R_B: Jet, R_E: Jet, u: np.ndarray, value=None) -> Jet:
-    """theta maximising tr(Rot_u(theta)^T R_B^T R_E): Rot_u = cos (I - u u^T) + sin hat(u)
-    + u u^T, so the trace is cos(theta) c + sin(theta) s + const."""
-    M = R_B.T @ R_E
+def reachable_angle(R_B: Jet, R_L: Jet, u: np.ndarray, value=None) -> Jet:
+    """theta maximising tr(Rot_u(theta)^T R_B^T R_L) (R_L: the last link's attitude):
+    Rot_u = cos (I - u u^T) + sin hat(u) + u u^T, so the trace is cos(theta) c +
+    sin(theta) s + const."""
+    M = R_B.T @ R_L
     K = hat(u)
     P = np.eye(3) - np.outer(u, u)
     s = (M * K).sum(-1).sum(-1)
@@ -125,11 +173,13 @@ class QuadrotorReference:
     """The reference of the module docstring along a pose trajectory."""
 
     def __init__(self, *, parameters: AerialManipulatorParameters, pose_trajectory,
-                 joint_references, iterations: int = 2, initial_theta: float | None = None):
+                 joint_references, iterations: int = 2, initial_theta: float | None = None,
+                 axis_tolerance: float = AXIS_TOLERANCE):
         """``initial_theta`` (r1 + ... + rn at the start) picks theta's branch at the first
         evaluation, as the paper platform's references start nearest the actual
-        configuration; theta then follows itself continuously."""
-        self.arm = ArmGeometry(parameters)
+        configuration; theta then follows itself continuously. ``axis_tolerance``:
+        check_planar_arm's."""
+        self.arm = ArmGeometry(parameters, axis_tolerance)
         self._pose = pose_trajectory
         self._joints = list(joint_references)
         self._g = np.array([0.0, 0.0, -parameters.gravity])
@@ -141,10 +191,10 @@ class QuadrotorReference:
         return Jet(np.stack([j.jet(t, order).c for j in self._joints], axis=-1)) \
             if self._joints else Jet(np.zeros((order + 1, 0)))
 
-    def _pose_at(self, b3: Jet, R_E: Jet, p_E: Jet, rest: Jet):
+    def _pose_at(self, b3: Jet, R_L: Jet, p_E: Jet, rest: Jet):
         u = self.arm.u
-        R_B = base_attitude(b3, R_E, u)
-        theta = reachable_angle(R_B, R_E, u, value=self._near(R_B, R_E))
+        R_B = base_attitude(b3, R_L, u, self.arm.t)
+        theta = reachable_angle(R_B, R_L, u, value=self._near(R_B, R_L))
         rest = Jet(rest.c[: theta.order + 1])
         first = theta - rest.sum(-1) if rest.shape[0] else theta
         r = Jet(np.concatenate([first.c[:, None], rest.c], axis=1))
@@ -152,19 +202,20 @@ class QuadrotorReference:
         p_c = p_E - R_B @ (a - c)
         return R_B, r, p_c
 
-    def _near(self, R_B: Jet, R_E: Jet):
-        theta = float(reachable_angle(Jet(R_B.c[:1]), Jet(R_E.c[:1]), self.arm.u).value)
+    def _near(self, R_B: Jet, R_L: Jet):
+        theta = float(reachable_angle(Jet(R_B.c[:1]), Jet(R_L.c[:1]), self.arm.u).value)
         if self._theta is not None:
             theta += 2 * np.pi * np.round((self._theta - theta) / (2 * np.pi))
         return theta
 
     def evaluate(self, t: float) -> QuadrotorReferenceSample:
         R_E, p_E = self._pose.pose(t, self.order)
+        R_L = self.arm.last_link_attitude(R_E)
         rest = self._rest(t, self.order)
         p_c = p_E   # the first guess: the COM accelerates as the end effector
         for _ in range(self.iterations + 1):
             b3 = _normalized(p_c.differentiate().differentiate() - self._g)
-            R_B, r, p_c = self._pose_at(b3, R_E, p_E, rest)
+            R_B, r, p_c = self._pose_at(b3, R_L, p_E, rest)
         b3_wanted = _normalized(p_c.differentiate().differentiate() - self._g).value
         residual = float(np.arccos(np.clip(b3_wanted @ b3.value, -1.0, 1.0)))
         self._theta = float(np.sum(r.value))

@@ -19,7 +19,7 @@ from drake_aerial.model.plant import StateLayout, make_plant
 from drake_aerial.quadrotor.config import QuadrotorConfig
 from drake_aerial.quadrotor.layouts import reference_layout
 from drake_aerial.quadrotor.geometric import attitude_law, desired_attitude
-from drake_aerial.quadrotor.reference import QuadrotorReference
+from drake_aerial.quadrotor.reference import AXIS_TOLERANCE, QuadrotorReference
 from drake_aerial.validation import BadInputError
 
 
@@ -50,12 +50,13 @@ class QuadrotorReferenceSource(LeafSystem):
     """
 
     def __init__(self, *, parameters: AerialManipulatorParameters, pose_trajectory,
-                 joint_references, iterations: int, initial_theta: float | None = None):
+                 joint_references, iterations: int, initial_theta: float | None = None,
+                 axis_tolerance: float = AXIS_TOLERANCE):
         super().__init__()
         self._reference = QuadrotorReference(
             parameters=parameters, pose_trajectory=pose_trajectory,
             joint_references=joint_references, iterations=iterations,
-            initial_theta=initial_theta)
+            initial_theta=initial_theta, axis_tolerance=axis_tolerance)
         self._n = parameters.n
         self.DeclareVectorOutputPort("reference", reference_layout(self._n).size, self._calc,
                                      prerequisites_of_calc={self.time_ticket()})
@@ -67,7 +68,8 @@ class QuadrotorReferenceSource(LeafSystem):
 class GeometricController(LeafSystem):
     """Lee et al.'s geometric law on the base and computed torque on the joints, on the
     controller's (perturbed) model; the command has the paper platform's layout with the
-    force along z1 held at zero: u = (0, f, tau0, tau_r) (z1_perp is the body z axis).
+    force along z1 held at zero: u = (0, f, tau0, tau_r): the thrust axis t is z1_perp
+    (the base's z; reference.check_planar_arm), the heading axis u joint 1's, z1.
 
     .. pydrake_system::
 
@@ -80,7 +82,7 @@ class GeometricController(LeafSystem):
 
     The base torque and the joint torques are the controller model's inverse dynamics
     for the base's angular acceleration R alpha and the joints' r_d_ddot - k_r e -
-    k_rdot e_dot, with the thrust f R e3 at the base origin (``_torques``).
+    k_rdot e_dot, with the thrust f R t at the base origin (``_torques``).
     """
 
     def __init__(self, *, controller_parameters: AerialManipulatorParameters,
@@ -90,11 +92,9 @@ class GeometricController(LeafSystem):
         if config.control_period <= 0:
             raise BadInputError("the quadrotor baseline needs controller.control_period > 0 "
                                 "(it is sampled like the paper platform's controllers)")
-        if np.linalg.norm(np.asarray(p.z1_perp) - [0.0, 0.0, 1.0]) > 1e-12:
-            raise BadInputError("the quadrotor baseline needs z1_perp = (0, 0, 1), the thrust "
-                                "axis")
         self._n, self._config, self._quadrotor = p.n, config, quadrotor.validate()
         self._u = np.asarray(p.z1, float)
+        self._t = np.asarray(p.z1_perp, float)
         self._g = np.array([0.0, 0.0, -p.gravity])
         self._plant = make_plant(p)
         self._context = self._plant.CreateDefaultContext()
@@ -152,14 +152,15 @@ class GeometricController(LeafSystem):
         integral = context.get_discrete_state(self._integral).value()
         F = self.thrust_force(e_x, p_dot - p_c_d[1], integral, p_c_d[2])
         R = self._layout.rotation(q)
-        R_d = desired_attitude(F, R_d_ref[0] @ self._u, self._u)
+        R_d = desired_attitude(F, R_d_ref[0] @ self._u, self._u, self._t)
         command = attitude_law(R=R, Omega=R.T @ layout.velocities.block(v, "w_WB_W"), F=F,
                                R_d=R_d, Omega_d=Omega_d,
                                Omega_d_dot=Omega_d_dot, k_R=gains.k_R,
-                               k_Omega=gains.k_Omega)
+                               k_Omega=gains.k_Omega, t=self._t)
         r, r_dot = layout.positions.block(q, "r"), layout.velocities.block(v, "rdot")
         r_ddot = r_d[2] - gains.k_r * (r - r_d[0]) - gains.k_rdot * (r_dot - r_d[1])
-        tau0_W, tau_r = self._torques(x, R @ command.alpha, command.thrust * R[:, 2], r_ddot)
+        tau0_W, tau_r = self._torques(x, R @ command.alpha, command.thrust * (R @ self._t),
+                                      r_ddot)
         u = command_layout(n).pack(F0_z1=0.0, F0_z1perp=command.thrust, tau0=R.T @ tau0_W,
                                    tau_r=tau_r)
         state.get_mutable_discrete_state(self._command).set_value(u)
