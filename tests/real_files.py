@@ -10,7 +10,8 @@ plate; a passive cable guide on a revolute joint; a force sensor welded to the l
 and a gripper finger on a prismatic joint; joint damping (0.1 and 0.005 N m s/rad);
 every angle written to 4 decimals (``rpy="1.5708 0 -3.1416"``); .dae visual meshes and
 .dae, .obj and primitive collision geometry; transmissions of the arm's joints and of
-one rotor.
+one rotor. ``random_planar_real_file``: the same with a planar arm (every joint about the
+base's y axis, or against it), the quadrotor baseline's.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from pydrake.math import RollPitchYaw, RotationMatrix
 
 from geometry_files import random_inertia, rotation
 
@@ -170,11 +172,13 @@ def _base(w: _Writer) -> None:
         real.welded.append(f"rotor_{i}_joint")
 
 
-def _joint1(w: _Writer, d: float) -> tuple[list, list]:
-    """Joint 1's origin and rpy: its axis (z of its frame, turned by a 4-decimal rpy)
-    hung below the airframe, ``d`` from the lumped base COM."""
+def _joint1(w: _Writer, d: float, yaws=(0.0, math.pi / 2, math.pi, -math.pi / 2)
+            ) -> tuple[list, list]:
+    """Joint 1's origin and rpy: its axis (z of its frame, turned by a 4-decimal rpy
+    whose yaw is one of ``yaws``) hung below the airframe, ``d`` from the lumped base
+    COM."""
     rng, real = w.rng, w.real
-    yaw = [0.0, math.pi / 2, math.pi, -math.pi / 2][rng.integers(4)]
+    yaw = yaws[rng.integers(len(yaws))]
     rpy = [four(math.pi / 2), 0.0, four(yaw)]
     real.z1 = rotation(rpy) @ np.array([0.0, 0.0, 1.0])
     _, com = real.base_com()
@@ -186,12 +190,24 @@ def _joint1(w: _Writer, d: float) -> tuple[list, list]:
     return list(xyz), rpy
 
 
-def _arm(w: _Writer, d: float) -> None:
+def _planar_joint(rng) -> tuple[list, list]:
+    """Joint i >= 2 of a planar arm, in its parent link's frame (whose z is the arm's
+    axis, to 4-decimal angles): anywhere in the plane and a little along the axis, the
+    frame turned in the plane and flipped (the axis -u) on a coin toss."""
+    xyz = [four(0.12 + 0.05 * rng.uniform()), four(rng.uniform(-0.04, 0.04)),
+           four(rng.uniform(-0.02, 0.02))]
+    return xyz, [four([0.0, math.pi][rng.integers(2)]), 0.0,
+                 four(rng.uniform(-math.pi / 2, math.pi / 2))]
+
+
+def _arm(w: _Writer, d: float, planar: bool = False) -> None:
     rng, real = w.rng, w.real
     parent = real.base_body
     for i in range(1, real.n + 1):
         if i == 1:
-            xyz, rpy = _joint1(w, d)
+            xyz, rpy = _joint1(w, d, (0.0, math.pi)) if planar else _joint1(w, d)
+        elif planar:
+            xyz, rpy = _planar_joint(rng)
         else:
             xyz, rpy = [four(0.12 + 0.05 * rng.uniform()), 0.0, four(rng.uniform(-0.02, 0.02))], \
                 NICE_RPY[rng.integers(8)]
@@ -213,10 +229,19 @@ def _arm(w: _Writer, d: float) -> None:
            (0, 0, 0), mass=0.01, size=0.02, into="link_1", limit=False)
     real.welded.append("cable_guide_joint")
     last = f"link_{real.n}"
-    w.link("ft_sensor", last, "ft_sensor_joint", "fixed", [0.1, 0.0, 0.0], (0, math.pi / 2, 0),
+    # A planar arm's sensor turns in the plane (about the link's z, the axis), and its
+    # tool frame is the base's at q = 0 turned in the plane (about the base's y) by up to
+    # 1 rad, as a 4-decimal rpy.
+    sensor_rpy = (0, 0, four(rng.uniform(-1.0, 1.0))) if planar else (0, math.pi / 2, 0)
+    w.link("ft_sensor", last, "ft_sensor_joint", "fixed", [0.1, 0.0, 0.0], sensor_rpy,
            mass=0.03, size=0.03, into=last)
+    tool_rpy = (0, 0, math.pi / 2)
+    if planar:
+        R_BT = rotation([0.0, rng.uniform(-1.0, 1.0), 0.0])
+        tool_rpy = [four(x) for x in RollPitchYaw(RotationMatrix(
+            real.bodies["ft_sensor"].R_BL.T @ R_BT)).vector()]
     w.link(real.end_effector_frame, "ft_sensor", "tool0_joint", "fixed", [0.0, 0.0, 0.04],
-           (0, 0, math.pi / 2), mass=0.0, size=0.0, into=last)
+           tool_rpy, mass=0.0, size=0.0, into=last)
     w.link("finger", real.end_effector_frame, "finger_joint", "prismatic", [0.0, 0.01, 0.02],
            (0, 0, 0), mass=0.02, size=0.03, into=last,
            extra=_collision(real, "dae", "finger"))
@@ -229,6 +254,23 @@ def _transmission(joint: str) -> str:
             f'interface/EffortJointInterface</hardwareInterface></joint><actuator name="'
             f'{joint}_motor"><mechanicalReduction>1</mechanicalReduction></actuator>'
             "</transmission>")
+
+
+def random_planar_real_file(seed: int, n: int = 3, offset: float = 0.0) -> RealFile:
+    """A random file of the real kind whose arm is planar (the quadrotor baseline's): its
+    joints all about the base's y axis or against it, to the file's 4-decimal angles
+    (joint 1's frame turned by (1.5708, 0, 0 or 3.1416)); link frames turned in the
+    plane and flipped, joints off the plane's axis by up to 2 cm, off-axis COMs and
+    products of inertia, the end-effector frame the base's turned in the plane (by up to
+    1 rad about y); joint 1's axis
+    ``offset`` from the lumped base COM (0: through it), the base link's frame off it."""
+    rng = np.random.default_rng(seed)
+    real = RealFile(n=n, seed=seed)
+    w = _Writer(rng, real)
+    _base(w)
+    _arm(w, offset, planar=True)
+    real.welded.sort()
+    return real
 
 
 def random_real_file(seed: int, n: int | None = None, offset: float | None = None) -> RealFile:

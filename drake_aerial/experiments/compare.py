@@ -32,7 +32,9 @@ def run_platform(closed_loop) -> dict:
     """Simulates a closed loop (paper or quadrotor) to its scenario's duration
     (``simulate``): the time series of its EE errors and base attitude (roll-pitch-yaw,
     yaw unwrapped), whether it diverged, and its ``metrics``."""
-    result = simulate(closed_loop.scenario, closed_loop=closed_loop)
+    # The scenario as given (a robot's own defaults are filled in closed_loop.scenario).
+    result = simulate(closed_loop.resolved.source or closed_loop.scenario,
+                      closed_loop=closed_loop)
     series = time_series(result)
     rpy = np.array([RollPitchYaw(RotationMatrix(R)).vector()
                     for R in series["R_WB"]]).reshape(-1, 3)

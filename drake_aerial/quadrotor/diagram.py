@@ -9,6 +9,7 @@ lag compensator and disturbance draw as ``build_diagram`` gives the paper platfo
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -16,7 +17,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from drake_aerial.model.plant import add_plant_with_scene_graph
 from drake_aerial.quadrotor.config import QuadrotorConfig
-from drake_aerial.quadrotor.reference import AXIS_TOLERANCE, check_planar_arm
+from drake_aerial.quadrotor.reference import AXIS_TOLERANCE, check_planar_arm, joint_signs
 from drake_aerial.quadrotor.systems import GeometricController, QuadrotorReferenceSource
 from drake_aerial.scenario import Scenario, resolve
 from drake_aerial.simulation.diagram import (
@@ -46,6 +47,25 @@ def axis_tolerance(resolved) -> float:
     return AXIS_TOLERANCE if loaded is None else float(loaded.model_file.angle_tolerance)
 
 
+def check_level_start(resolved, trim: np.ndarray, tolerance: float) -> None:
+    """One-line BadInputError unless the start leaves no weight along joint 1's axis
+    (within ``tolerance``: a thrust-only base cannot hold it); ``trim`` is the paper
+    platform's hover trim (F0_z1, F0_z1perp, ...)."""
+    if abs(trim[0]) <= tolerance * abs(trim[1]):
+        return
+    p = resolved.controller_parameters
+    tilt = math.degrees(math.asin(min(1.0, abs(trim[0]) / (p.total_mass * p.gravity))))
+    source, scenario = resolved.source, resolved.scenario
+    if source is not None and source.initial_base_rpy != scenario.initial_base_rpy:
+        fix = ("it is the robot's own start, on the paper platform's reference; give a "
+               "level one (initial_base_rpy: [0, 0, 0] and initial_joints)")
+    else:
+        fix = "initial_base_rpy must leave it horizontal"
+    raise BadInputError(f"the quadrotor baseline starts level (its thrust makes no force "
+                        f"along joint 1's axis), but at the start that axis is {tilt:.3g} "
+                        f"deg from horizontal: {fix}")
+
+
 def build_quadrotor_diagram(scenario: Scenario,
                             quadrotor: QuadrotorConfig | None = None) -> QuadrotorClosedLoop:
     if not isinstance(scenario, Scenario):
@@ -64,9 +84,7 @@ def build_quadrotor_diagram(scenario: Scenario,
     plant.SetDefaultPositions(q0)
     # The paper platform's hover trim; a thrust-only base has no force along z1.
     trim = hover_trim(controller_parameters, q0)
-    if abs(trim[0]) > 1e-9 * abs(trim[1]):
-        raise BadInputError("the quadrotor baseline starts level: initial_base_rpy must leave "
-                            "no weight along joint 1's axis")
+    check_level_start(resolved, trim, tolerance)
     trim[0] = 0.0
     pose_trajectory, joints = resolved.pose_trajectory, resolved.joint_references
     source = builder.AddNamedSystem("flat_output_trajectory", FlatOutputTrajectorySource(
@@ -74,7 +92,8 @@ def build_quadrotor_diagram(scenario: Scenario,
     reference = builder.AddNamedSystem("quadrotor_reference", QuadrotorReferenceSource(
         parameters=controller_parameters, pose_trajectory=pose_trajectory,
         joint_references=joints, iterations=quadrotor.reference_iterations,
-        initial_theta=float(np.sum(scenario.initial_joints)), axis_tolerance=tolerance))
+        initial_theta=float(np.sum(joint_signs(parameters) * scenario.initial_joints)),
+        axis_tolerance=tolerance))
     controller = builder.AddNamedSystem("geometric_controller", GeometricController(
         controller_parameters=controller_parameters, config=scenario.controller,
         quadrotor=quadrotor, trim=trim))

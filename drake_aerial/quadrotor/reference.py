@@ -2,16 +2,17 @@
 
 A base whose force is a thrust along one body axis t (z1_perp, the base's z) must tilt
 that axis, b3 = R_B t, onto the direction of m p_c_ddot - m g (p_c: the system COM).
-With every joint turning about one axis u of the base (joint 1's, perpendicular to t),
-the end-effector attitude the base allows is R_B Rot_u(theta) R_LE, theta = r1 + ... +
-rn, R_LE the end-effector frame in the last link's; so R_L = R_E R_LE^T, the last link's
+With every joint turning about one axis u of the base (joint 1's, perpendicular to t;
+a joint's axis may be -u), the end-effector attitude the base allows is R_B
+Rot_u(theta) R_LE, theta = s1 r1 + ... + sn rn (s_i = +-1 as joint i's axis is +-u, s1 =
+1), R_LE the end-effector frame in the last link's; so R_L = R_E R_LE^T, the last link's
 attitude, has R_L u = R_B u: of the desired attitude R_E,d the base can follow the
 heading only, and the arm one angle. The reference is therefore
 
 - b3 from the COM acceleration, the base's u axis the projection of R_L,d u onto the
   plane perpendicular to b3 (Lee et al.'s b1,d, built from the end effector's heading),
 - theta maximising tr(Rot_u(theta)^T R_B^T R_L,d) (the nearest reachable attitude),
-  r2..rn from the scenario's joint references and r1 = theta - (r2 + ... + rn),
+  r2..rn from the scenario's joint references and r1 = theta - (s2 r2 + ... + sn rn),
 - the COM placed so that the end effector sits at p_E,d: p_c = p_E,d - R_B (a(r) - c(r)),
   a and c the end effector's and the COM's offsets from the base origin (base frame),
   the arm's forward kinematics of eq. (13) (planning.flatness.arm_geometry).
@@ -56,16 +57,17 @@ class QuadrotorReferenceSample:
 def check_planar_arm(parameters: AerialManipulatorParameters,
                      tolerance: float = AXIS_TOLERANCE) -> np.ndarray:
     """The common joint axis u (joint 1's); one-line BadInputError unless, within
-    ``tolerance``, every joint turns about it (a planar arm), z1_perp (the thrust axis)
-    is the base's z and u is perpendicular to the base's x and z. The arm's geometry is
-    free (ArmGeometry)."""
+    ``tolerance``, every joint turns about it or -u (a planar arm), z1_perp (the thrust
+    axis) is the base's z and u is perpendicular to the base's x and z. The arm's
+    geometry is free (ArmGeometry)."""
     axes = parameters.axes()
     u = axes[0]
     for i, axis in enumerate(axes[1:], start=2):
-        if np.linalg.norm(axis - u) > tolerance:
+        if min(np.linalg.norm(axis - u), np.linalg.norm(axis + u)) > tolerance:
             raise BadInputError(
-                f"the quadrotor baseline needs every joint about joint 1's axis {_fmt(u)} "
-                f"(a planar arm; within {tolerance:g}): joint {i}'s axis is {_fmt(axis)}")
+                f"the quadrotor baseline needs a planar arm, every joint about joint 1's "
+                f"axis {_fmt(u)} or against it (within {tolerance:g}): joint {i}'s axis is "
+                f"{_fmt(axis)}")
     t = np.asarray(parameters.z1_perp, float)
     if np.linalg.norm(t - [0.0, 0.0, 1.0]) > tolerance:
         raise BadInputError(f"the quadrotor baseline needs z1_perp {_fmt(t)} to be the "
@@ -75,6 +77,12 @@ def check_planar_arm(parameters: AerialManipulatorParameters,
                             f"perpendicular to the base's x and z (thrust) axes (within "
                             f"{tolerance:g})")
     return u
+
+
+def joint_signs(parameters: AerialManipulatorParameters) -> np.ndarray:
+    """s_i = +-1: joint i's axis along joint 1's axis u or against it (a planar arm)."""
+    u = parameters.axes()[0]
+    return np.array([1.0 if float(axis @ u) > 0.0 else -1.0 for axis in parameters.axes()])
 
 
 def _fmt(v) -> str:
@@ -98,12 +106,13 @@ def thrust_basis(u: np.ndarray, t: np.ndarray) -> np.ndarray:
 
 class ArmGeometry:
     """Offsets of the end effector and of the system COM from the base origin, in the
-    base frame, as functions of the joints (all about u), and the axes the base turns
-    them by: u (joint 1's), the thrust axis t (z1_perp) and R_LE."""
+    base frame, as functions of the joints (all about +-u), and the axes the base turns
+    them by: u (joint 1's), the thrust axis t (z1_perp), R_LE and the joints' signs."""
 
     def __init__(self, parameters: AerialManipulatorParameters,
                  tolerance: float = AXIS_TOLERANCE):
         self.u = check_planar_arm(parameters, tolerance)
+        self.signs = joint_signs(parameters)
         self.t = np.asarray(parameters.z1_perp, float)
         self.R_LE = parameters.end_effector_rotation()
         self.aligned_end_effector = not any(float(x) != 0.0
@@ -175,7 +184,7 @@ class QuadrotorReference:
     def __init__(self, *, parameters: AerialManipulatorParameters, pose_trajectory,
                  joint_references, iterations: int = 2, initial_theta: float | None = None,
                  axis_tolerance: float = AXIS_TOLERANCE):
-        """``initial_theta`` (r1 + ... + rn at the start) picks theta's branch at the first
+        """``initial_theta`` (s1 r1 + ... + sn rn at the start) picks theta's branch at the first
         evaluation, as the paper platform's references start nearest the actual
         configuration; theta then follows itself continuously. ``axis_tolerance``:
         check_planar_arm's."""
@@ -196,7 +205,7 @@ class QuadrotorReference:
         R_B = base_attitude(b3, R_L, u, self.arm.t)
         theta = reachable_angle(R_B, R_L, u, value=self._near(R_B, R_L))
         rest = Jet(rest.c[: theta.order + 1])
-        first = theta - rest.sum(-1) if rest.shape[0] else theta
+        first = theta - (rest * self.arm.signs[1:]).sum(-1) if rest.shape[0] else theta
         r = Jet(np.concatenate([first.c[:, None], rest.c], axis=1))
         a, c = self.arm.offsets(r)
         p_c = p_E - R_B @ (a - c)
@@ -218,7 +227,7 @@ class QuadrotorReference:
             R_B, r, p_c = self._pose_at(b3, R_L, p_E, rest)
         b3_wanted = _normalized(p_c.differentiate().differentiate() - self._g).value
         residual = float(np.arccos(np.clip(b3_wanted @ b3.value, -1.0, 1.0)))
-        self._theta = float(np.sum(r.value))
+        self._theta = float(np.sum(self.arm.signs * r.value))
         W = R_B.T @ R_B.differentiate()     # hat(Omega), order 1
         omega = vee(W)
         return QuadrotorReferenceSample(
