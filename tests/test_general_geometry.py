@@ -256,12 +256,19 @@ def test_bad_general_geometry_is_refused(change, expected):
     assert expected in str(error.value)
 
 
-def test_the_quadrotor_baseline_refuses_general_geometry():
+def test_the_quadrotor_baseline_takes_general_geometry_on_a_planar_arm_only():
+    """General geometry (offsets, COMs, products, a turned end-effector frame) is the
+    baseline's (tests/test_quadrotor_model_file.py checks it against Drake); joint axes
+    that are not all +-z1 are not."""
     from helpers import random_general_arm
     from drake_aerial.quadrotor.reference import check_planar_arm
     from drake_aerial.validation import BadInputError
-    with pytest.raises(BadInputError, match="needs the generated arm geometry"):
-        check_planar_arm(random_general_arm(np.random.default_rng(0), 2))
+    parameters = random_general_arm(np.random.default_rng(0), 2)
+    with pytest.raises(BadInputError, match="needs a planar arm, every joint about joint "
+                                            "1's axis"):
+        check_planar_arm(parameters)
+    parameters.links[1].joint_axis = [0.0, 1.0, 0.0]
+    np.testing.assert_array_equal(check_planar_arm(parameters.validate()), [0.0, -1.0, 0.0])
 
 
 def test_a_custom_model_of_general_geometry_from_yaml(tmp_path):

@@ -1,6 +1,6 @@
 """The shipped xacro example, as its authors would publish a robot, through the commands
 with its own defaults: simulate, plan and sweep exit 0 and do not diverge; compare names
-why the quadrotor baseline cannot fly it."""
+why the quadrotor baseline cannot fly it (its arm is not planar)."""
 
 import json
 
@@ -57,5 +57,7 @@ def test_compare_says_why_the_baseline_cannot_fly_it(tmp_path, capsys):
     code = main(["compare", "--scenario_name", "hexarotor_arm", "--out", str(tmp_path / "c"),
                  "--scenario_text", SHORT])
     err = capsys.readouterr().err.strip().splitlines()
-    assert code == 2 and len(err) == 1 and "quadrotor baseline" in err[0]
+    # Its wrist rolls about the arm (base x), not about joint 1's axis (base y).
+    assert code == 2 and len(err) == 1 and "quadrotor baseline needs a planar arm" in err[0]
+    assert "joint 3's axis is (1, 0, 0)" in err[0]
     assert not (tmp_path / "c").exists()

@@ -21,7 +21,7 @@ from drake_aerial.math.jet import Jet
 from drake_aerial.model import sdf
 from drake_aerial.model.chain import ANGLE_TOLERANCE
 from drake_aerial.model.model_file import ModelFile, load_model_file
-from drake_aerial.model.parameters import LinkParameters, paper_parameters
+from drake_aerial.model.parameters import paper_parameters
 from drake_aerial.model.plant import StateLayout, make_plant
 from drake_aerial.planning.trajectories import JointReference, ScrewTrajectory
 from drake_aerial.quadrotor.reference import (
@@ -257,19 +257,22 @@ def test_what_the_baseline_cannot_fly_is_one_line_naming_it(parameters, expected
 
 
 def test_a_flipped_joint_turns_the_arm_the_other_way():
-    """A joint about -u: theta = r1 - r2, so the reference's r2 is its reference and r1
-    carries theta + r2; the plant check above holds for it (seeds 1, 3, "numbers")."""
+    """A joint about -u: theta = r1 - r2. The paper's arm with joint 2 about -u and its
+    reference at 0.2 is the paper's arm with its reference at -0.2: the same r1 and COM
+    reference (and rates) but for round-off of the two paths (the kinematics of eq. (13)
+    and the closed form, a few ulps apart, through the fixed point's substitutions):
+    1e-13, about 150 ulps of a value of at most 3 m."""
     parameters = paper_parameters()
     parameters.links[1].joint_axis = (-U).tolist()
     assert joint_signs(parameters).tolist() == [1.0, -1.0]
-    reference = QuadrotorReference(parameters=parameters.validate(),
-                                   pose_trajectory=ScrewTrajectory(),
-                                   joint_references=[JointReference(value=0.2)])
-    sample = reference.evaluate(0.0)
+    flipped = QuadrotorReference(parameters=parameters.validate(),
+                                 pose_trajectory=ScrewTrajectory(),
+                                 joint_references=[JointReference(value=0.2)])
     same = QuadrotorReference(parameters=paper_parameters(),
                               pose_trajectory=ScrewTrajectory(),
-                              joint_references=[JointReference(value=-0.2)]).evaluate(0.0)
-    # The same arm motion: joint 2 at 0.2 about -u is joint 2 at -0.2 about u.
-    assert sample.r.value[1] == 0.2
-    np.testing.assert_allclose(sample.r.value[0], same.r.value[0], rtol=0, atol=1e-12)
-    np.testing.assert_allclose(sample.p_c.value, same.p_c.value, rtol=0, atol=1e-12)
+                              joint_references=[JointReference(value=-0.2)])
+    for t in (0.0, 1.0, 3.0):
+        ours, theirs = flipped.evaluate(t), same.evaluate(t)
+        assert ours.r.value[1] == 0.2
+        np.testing.assert_allclose(ours.r.c[:, 0], theirs.r.c[:, 0], rtol=0, atol=1e-13)
+        np.testing.assert_allclose(ours.p_c.c, theirs.p_c.c, rtol=0, atol=1e-13)
