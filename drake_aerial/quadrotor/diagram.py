@@ -109,5 +109,6 @@ def build_quadrotor_diagram(scenario: Scenario,
     diagram = builder.Build()
     diagram.set_name(DIAGRAM_NAME)
     return QuadrotorClosedLoop(
-        diagram=diagram, resolved=resolved, plant=plant, reference=reference, controller=controller, actuation=actuation, loggers=loggers,
+        diagram=diagram, resolved=resolved, plant=plant, reference=reference,
+        controller=controller, actuation=actuation, loggers=loggers,
         initial_state=(q0, v0), trim=trim)
