@@ -20,6 +20,7 @@ LAYERS = (
     ("dynamics",),             # the dynamics in the paper's coordinates
     ("planning",),             # flat outputs, the flatness inverse, feed-forward, plans
     ("control",),              # the control laws, pure math
+    ("sensing",),              # the sensors' models and the state estimator, pure math
     ("systems",),              # the paper's blocks as Drake systems
     ("scenario",),             # the typed Scenario and its YAML loading
     ("visualization",),        # Meshcat
