@@ -52,31 +52,64 @@ class Log:
     innovations: list = field(default_factory=list)
 
 
+class _Sensors:
+    """The IMU, the pose sensor and the encoders: their models and held samples."""
+
+    def __init__(self, motion, setup: Setup, n: int):
+        self.motion, self.setup = motion, setup
+        self.imu = ImuModel(config=setup.imu_sensor, seed=setup.seed)
+        self.pose = (PoseModel(config=setup.pose_sensor, seed=setup.seed)
+                     if setup.pose_sensor is not None else None)
+        self.sample = np.zeros(IMU_SAMPLE.size)
+        self.sample[-1] = -math.inf
+        self.walks = self.imu.initial_walks()
+        self.released = NO_POSE.copy()
+        latency = 0 if self.pose is None else setup.pose_sensor.latency_periods
+        self.waiting = [NO_POSE.copy() for _ in range(latency)]
+        self.encoder_layout = encoder_sample_layout(n)
+        self.encoder = self.encoder_layout.pack(r=np.zeros(n), sample_time=-math.inf)
+
+    def periods(self) -> dict:
+        periods = {"imu": self.setup.imu_sensor.period, "encoders": self.setup.encoder_period}
+        if self.pose is not None:
+            periods["pose"] = self.setup.pose_sensor.period
+        return periods
+
+    def take(self, due: set, t: float, pose_index: int) -> None:
+        """The samples due at t, from the motion there."""
+        motion = self.motion
+        if "imu" in due:
+            self.sample, self.walks = self.imu.sample(
+                self.walks, motion.w_WB_B(t), motion.specific_force_B(t), t)
+        if "pose" in due:
+            # (R through the plant state's quaternion, as PoseSensor reads it.)
+            R_WB = rotation_from_quaternion(quaternion_wxyz(motion.rotation(t)))
+            measured = self.pose.measure(pose_index, motion.position(t), R_WB, t)
+            if self.waiting:
+                self.released = self.waiting.pop()
+                self.waiting.insert(0, measured)
+            else:
+                self.released = measured
+        if "encoders" in due:
+            self.encoder = self.encoder_layout.pack(
+                r=quantize(motion.joints(t)[0], self.setup.encoders.resolution), sample_time=t)
+
+
 def run(motion, setup: Setup, duration: float, initial_nominal, initial_joints,
         log_every: int = 1) -> Log:
-    imu = ImuModel(config=setup.imu_sensor, seed=setup.seed)
-    pose = (PoseModel(config=setup.pose_sensor, seed=setup.seed)
-            if setup.pose_sensor is not None else None)
-    pose_filter = setup.pose_filter or setup.pose_sensor
-    base = BaseFilter(imu=setup.imu_filter or setup.imu_sensor, pose=pose_filter,
-                      config=setup.estimator, gravity=setup.gravity)
+    """Steps the sensors and the estimator from t = 0 to ``duration``, logging every
+    ``log_every``-th IMU tick."""
+    base = BaseFilter(imu=setup.imu_filter or setup.imu_sensor,
+                      pose=setup.pose_filter or setup.pose_sensor, config=setup.estimator,
+                      gravity=setup.gravity)
     joints = JointFilter(n=len(initial_joints[0]),
                          bandwidth_hz=setup.estimator.joint_filter_bandwidth_hz,
                          period=setup.encoder_period)
-    encoder_layout = encoder_sample_layout(joints.n)
-    periods = {"imu": setup.imu_sensor.period, "encoders": setup.encoder_period}
-    if pose is not None:
-        periods["pose"] = setup.pose_sensor.period
+    sensors = _Sensors(motion, setup, joints.n)
+    periods = sensors.periods()
     counts = {name: 0 for name in periods}
     filter_state = base.initial_state(initial_nominal)
     joint_state = joints.initial_state(*initial_joints)
-    sample = np.zeros(IMU_SAMPLE.size)
-    sample[-1] = -math.inf
-    walks = imu.initial_walks()
-    released = NO_POSE.copy()
-    latency = 0 if pose is None else setup.pose_sensor.latency_periods
-    waiting = [NO_POSE.copy() for _ in range(latency)]
-    encoder = encoder_layout.pack(r=np.zeros(joints.n), sample_time=-math.inf)
     log = Log()
     while True:
         # Drake's periodic event times: k * period.
@@ -85,43 +118,33 @@ def run(motion, setup: Setup, duration: float, initial_nominal, initial_joints,
         if t > duration:
             return log
         due = {name for name, time in times.items() if time == t}
-        for name in due:
-            counts[name] += 1
-        logged = "imu" in due and (counts["imu"] - 1) % log_every == 0
+        logged = "imu" in due and counts["imu"] % log_every == 0
         if logged:
-            log.times.append(t)
-            log.predicted.append(base.predict(filter_state, sample, t))
-            log.covariance_diagonal.append(np.diag(covariance_of(base.current(filter_state))))
-            log.predicted_w_WB_W.append(base.angular_velocity_W(log.predicted[-1], sample))
-            log.predicted_joints.append(joints.estimate(joints.read(joint_state, encoder), t))
-        new_filter, new_joints = filter_state, joint_state
+            _log_outputs(log, base, joints, filter_state, joint_state, sensors, t)
+        bias = sensors.imu.bias(sensors.walks)
         if "imu" in due:
-            new_filter, innovation = base.tick(filter_state, sample,
-                                               released if pose is not None else None, t)
+            pose = sensors.released if sensors.pose is not None else None
+            filter_state, innovation = base.tick(filter_state, sensors.sample, pose, t)
             if innovation is not None:
                 log.innovations.append(innovation)
         if "encoders" in due:
-            new_joints = joints.read(joint_state, encoder)
-        bias = imu.bias(walks)
-        if "imu" in due:
-            sample, walks = imu.sample(walks, motion.w_WB_B(t), motion.specific_force_B(t), t)
-        if "pose" in due:
-            # (R through the plant state's quaternion, as PoseSensor reads it.)
-            R_WB = rotation_from_quaternion(quaternion_wxyz(motion.rotation(t)))
-            measured = pose.measure(counts["pose"] - 1, motion.position(t), R_WB, t)
-            if latency:
-                released = waiting.pop()
-                waiting.insert(0, measured)
-            else:
-                released = measured
-        if "encoders" in due:
-            encoder = encoder_layout.pack(
-                r=quantize(motion.joints(t)[0], setup.encoders.resolution), sample_time=t)
-        filter_state, joint_state = new_filter, new_joints
+            joint_state = joints.read(joint_state, sensors.encoder)
+        sensors.take(due, t, counts.get("pose", 0))
+        for name in due:
+            counts[name] += 1
         if logged:
             log.entries.append(base.current(filter_state).copy())
             log.truth.append(motion.nominal(t, bias))
             log.joints.append(joint_state.copy())
+
+
+def _log_outputs(log, base, joints, filter_state, joint_state, sensors, t):
+    """What Drake's loggers read at t, before the updates there."""
+    log.times.append(t)
+    log.predicted.append(base.predict(filter_state, sensors.sample, t))
+    log.covariance_diagonal.append(np.diag(covariance_of(base.current(filter_state))))
+    log.predicted_w_WB_W.append(base.angular_velocity_W(log.predicted[-1], sensors.sample))
+    log.predicted_joints.append(joints.estimate(joints.read(joint_state, sensors.encoder), t))
 
 
 def nominal_of(entry) -> np.ndarray:

@@ -9,7 +9,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_aerial.math import jet
 from drake_aerial.math.jet import Jet
-from drake_aerial.math.so3 import exp_so3, hat, quaternion_wxyz
+from drake_aerial.math.so3 import exp_so3, quaternion_wxyz
 from drake_aerial.model.plant import StateLayout
 from drake_aerial.sensing.layouts import NOMINAL
 
@@ -195,4 +195,4 @@ def binomial_interval(count: int, p: float, level: float = 0.95) -> tuple[int, i
 
 
 __all__ = ["PaperLikeMotion", "MotionSource", "chi2_interval", "chi2_quantile",
-           "binomial_interval", "hat"]
+           "binomial_interval"]

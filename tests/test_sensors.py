@@ -316,3 +316,11 @@ def test_the_same_seed_gives_the_same_bits_and_another_seed_others():
     # Each sensor its own stream of the seed.
     assert not np.array_equal(SampleDraws(seed=7, name="imu", normals=6).row(0),
                               SampleDraws(seed=7, name="pose_sensor", normals=6).row(0))
+
+
+def test_the_intervals_are_the_tabulated_ones():
+    """The tests' chi-square and binomial intervals against printed tables."""
+    low, high = chi2_interval(10)
+    assert (round(low, 3), round(high, 3)) == (3.247, 20.483)
+    assert round(chi2_quantile(0.95, 3), 3) == 7.815
+    assert binomial_interval(10, 0.5) == (2, 8)      # P(X <= 1) = P(X >= 9) = 0.0107
