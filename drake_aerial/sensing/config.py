@@ -22,10 +22,10 @@ _G = 9.80665
 @dataclass
 class ImuConfig:
     """A six-axis MEMS IMU rigidly on the base body, its axes the base frame's, at the
-    base frame's origin: a consumer part of the class used on research multirotors (a
-    gyroscope of about 0.014 deg/s/sqrt(Hz) and an accelerometer of about
-    175 micro-g/sqrt(Hz) noise density, +-2000 deg/s and +-16 g full scale, read at its
-    1 kHz output data rate). Sample k, at t_k = k / rate_hz, of each sensor is
+    base frame's origin: a consumer part of the class used on research multirotors (the
+    BMI088 / ICM-42688 kind: a gyroscope of about 0.014 deg/s/sqrt(Hz) and an
+    accelerometer of about 175 micro-g/sqrt(Hz) noise density, the noisier end of that
+    class, +-2000 deg/s and +-16 g full scale, read at a 1 kHz output data rate). Sample k, at t_k = k / rate_hz, of each sensor is
 
         y_k = clip(truth(t_k) + b_k + constant_bias + sigma n_k, -range, range),
         b_{k+1} = b_k + walk sqrt(1 / rate_hz) m_k,     b_0 = 0,
