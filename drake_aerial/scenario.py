@@ -37,6 +37,7 @@ from drake_aerial.planning.trajectories import (
     JointReference, ScrewTrajectory, WaypointTrajectory)
 from drake_aerial.systems.config import ActuatorConfig, DisturbanceConfig
 from drake_aerial import bounds, yaml_input
+from drake_aerial.loop.registry import check_features
 from drake_aerial.scenario_files import load_named, named_entries
 from drake_aerial.validation import (  # noqa: F401 - MAX_SEED: public here too
     MAX_SEED, BadInputError, check_fields, check_positive, one_line)
@@ -185,22 +186,13 @@ class Scenario:
         if len(self.joint_references) not in (n - 1, 1):
             raise BadInputError(f"joint_references has {len(self.joint_references)} entries; "
                                 f"{model.description} needs n - 1 = {n - 1} (or one for all)")
-        if self.force_task is not None:
-            self.force_task.validate()
-            if not self.controller.control_period > 0:
-                raise BadInputError("force_task needs controller.control_period > 0 (the "
-                                    "force loop samples the force at the control tick)")
-            if self.force_task.desired_force > 0 and self.environment.tool is None:
-                raise BadInputError("force_task.desired_force > 0 needs environment.tool (the "
-                                    "wrist sensor that reads the contact force)")
-            if self.force_task.force_source == "observer":
-                self._validate_observer_force_source()
+        # Each feature's own checks against the rest (drake_aerial.loop: its module).
+        check_features(self, model)
         flat_output(self, n)  # the trajectory and the joint references, over the run
         if len(self.initial_joints) != n:
             raise BadInputError(f"initial_joints has {len(self.initial_joints)} entries; "
                                 f"{model.description} needs n = {n}")
         self.controller.validate(n)
-        self.compensation.validate(self.controller.control_period)
         self.actuators.validate()
         platform = self.platform
         if platform is not None:
@@ -210,19 +202,7 @@ class Scenario:
         if self.actuators.delay_enabled and self.controller.control_period <= 0:
             raise BadInputError("actuators.delay_enabled needs controller.control_period > 0 "
                                 "(the delay is whole control periods)")
-        self.disturbance.validate(n)
-        self.joint_stops.validate()
-        if self.joint_stops.enabled and not any(
-                limit.finite for limit in model.joint_limits):
-            raise BadInputError("joint_stops.enabled needs joints with limits: a model_file "
-                                "whose chain has finite joint limits")
-        if self.disturbance.enabled and (self.duration / self.disturbance.sample_interval
-                                         > MAX_DISTURBANCE_SAMPLES):
-            raise BadInputError(f"duration={self.duration!r} over disturbance.sample_interval="
-                                f"{self.disturbance.sample_interval!r} needs more than "
-                                f"{MAX_DISTURBANCE_SAMPLES:.0e} disturbance samples")
         self.uncertainty.validate(n)
-        self.environment.validate()
         self.plan_limits.validate(n, None if platform is None else np.subtract(
             *platform.thrust_bounds()[::-1]))
         for name in ("initial_base_position", "initial_base_rpy",
@@ -230,21 +210,6 @@ class Scenario:
             if len(getattr(self, name)) != 3:
                 raise BadInputError(f"{name}={getattr(self, name)!r} must be a 3-vector")
         return platform
-
-    def _validate_observer_force_source(self) -> None:
-        """force_task.force_source = observer: the wrench_observer must be possible and
-        its estimate must be able to hold the desired force."""
-        task, compensation = self.force_task, self.compensation
-        period = self.controller.control_period
-        if not compensation.time_constant >= 4 * period:
-            raise BadInputError(f"force_task.force_source=observer: compensation."
-                                f"time_constant={compensation.time_constant!r} must be >= 4 "
-                                f"control periods ({4 * period!r} s)")
-        if not compensation.force_limit > task.desired_force:
-            raise BadInputError(f"force_task.force_source=observer: compensation.force_limit="
-                                f"{compensation.force_limit!r} must exceed force_task."
-                                f"desired_force={task.desired_force!r} (the estimate is "
-                                "clamped there)")
 
     def _check_sizes(self) -> None:
         """The bounds of drake_aerial.bounds on what the scenario's sizes cost."""

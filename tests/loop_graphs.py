@@ -37,6 +37,7 @@ CASES = {
     "alone_joint_stops": ("inspector", "{joint_stops: {enabled: true}, %s}" % BARE, False,
                           "bare_inspector"),
     "alone_meshcat": ("paper", "{%s}" % BARE, True, "bare"),
+    "alone_base_frame": ("hexarotor_arm", "{platform: null, %s}" % BARE, False, "bare"),
     "no_lag_compensation": ("paper", "{controller: {lag_compensation_lead: 0.0}}", False,
                             "paper"),
     "no_disturbance": ("paper", "{disturbance: {enabled: false}}", False, "paper"),

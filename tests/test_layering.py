@@ -21,8 +21,9 @@ LAYERS = (
     ("planning",),             # flat outputs, the flatness inverse, feed-forward, plans
     ("control",),              # the control laws, pure math
     ("systems",),              # the paper's blocks as Drake systems
-    ("scenario",),             # the typed Scenario and its YAML loading
     ("visualization",),        # Meshcat
+    ("loop",),                 # the closed loop's builder: the bus, a module per feature
+    ("scenario",),             # the typed Scenario and its YAML loading
     ("simulation",),           # the closed-loop diagram, simulate, outputs, figures
     ("quadrotor",),            # the baseline of compare
     ("experiments",),          # compare, sweeps, the plan and optimize files
@@ -171,3 +172,46 @@ def test_the_checks_find_a_back_arrow_and_a_cycle_in_any_import_form(tmp_path):
     assert back_arrows(edges, layers) == ["low -> high (pkg/low/a.py:2)"]
     del edges[("low", "high")]
     assert cycles(nodes_of(root), edges) == [] and back_arrows(edges, layers) == []
+
+
+#: Inside loop/: the modules every step may import; only the registry imports the steps.
+LOOP_SHARED = {"builder", "step"}
+
+
+def loop_module_edges(root: pathlib.Path = PACKAGE / "loop") -> dict:
+    """{(module, module): [line, ...]} of imports between the modules of loop/."""
+    edges = {}
+    for path in sorted(root.glob("*.py")):
+        for statement in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+            names = []
+            if isinstance(statement, ast.ImportFrom) and statement.module:
+                names = [statement.module] + [f"{statement.module}.{alias.name}"
+                                              for alias in statement.names]
+            elif isinstance(statement, ast.Import):
+                names = [alias.name for alias in statement.names]
+            targets = {name.split(".")[2] for name in names
+                       if name.split(".")[:2] == ["drake_aerial", "loop"]
+                       and len(name.split(".")) > 2}
+            for target in sorted(targets):
+                if (root / f"{target}.py").is_file() and target != path.stem:
+                    edges.setdefault((path.stem, target), []).append(statement.lineno)
+    return edges
+
+
+def test_the_loops_feature_modules_import_no_other_step():
+    """A feature is one module: it reads the others through the bus, never their code;
+    the builder and the step record import no step."""
+    edges = loop_module_edges()
+    offending = sorted(f"{a} -> {b}" for a, b in edges
+                       if a != "registry" and b not in LOOP_SHARED)
+    assert offending == []
+    assert not any(a in LOOP_SHARED and b not in LOOP_SHARED for a, b in edges)
+    assert ("registry", "rotors") in edges and ("rotors", "step") in edges
+
+
+def test_the_loop_module_check_finds_a_step_importing_another(tmp_path):
+    (tmp_path / "step.py").write_text("")
+    (tmp_path / "rotors.py").write_text("from drake_aerial.loop.step import Step\n")
+    (tmp_path / "contact.py").write_text("import os\n\n"
+                                         "def f():\n    from drake_aerial.loop import rotors\n")
+    assert loop_module_edges(tmp_path) == {("rotors", "step"): [1], ("contact", "rotors"): [4]}

@@ -17,7 +17,7 @@ from pydrake.multibody.plant import MultibodyPlant
 
 from drake_aerial.model import sdf
 from drake_aerial.scenario import load_scenario
-from drake_aerial.simulation import diagram as diagram_module
+from drake_aerial.loop import plant as plant_step
 from drake_aerial.simulation.diagram import build_diagram
 from drake_aerial.simulation.outputs import metrics, time_series
 from drake_aerial.simulation.run import simulate
@@ -45,10 +45,11 @@ def _numbers(values: dict) -> np.ndarray:
 
 
 def _plant_without_geometry(builder, parameters, *, url=None, model_file=None,
-                            environment=None, platform=None):
+                            environment=None, platform=None, contact=False, additions=()):
     """The plant as built before it had geometry: a plain MultibodyPlant of the model with
     every <visual> removed, and no SceneGraph (and no environment, no platform)."""
     assert (environment is None or not environment.enabled) and platform is None
+    assert not contact and not additions
     plant = MultibodyPlant(0.0)
     text = re.sub(r"\s*<visual .*?</visual>", "", sdf.to_sdf(parameters), flags=re.S)
     assert "<visual" not in text and "<inertial>" in text
@@ -73,7 +74,7 @@ def test_geometry_and_visualizer_change_nothing(monkeypatch):
     assert inspector.NumGeometriesWithRole(Role.kIllustration) == 1 + n + 3
     assert inspector.NumGeometriesWithRole(Role.kProximity) == 0
     with monkeypatch.context() as patch:
-        patch.setattr(diagram_module, "add_plant_with_scene_graph", _plant_without_geometry)
+        patch.setattr(plant_step, "add_plant_with_scene_graph", _plant_without_geometry)
         bare, bare_result, bare_values = _run(scenario)
     assert bare.scene_graph is None
     np.testing.assert_allclose(_numbers(values), _numbers(bare_values), rtol=1e-12, atol=0)

@@ -95,26 +95,34 @@ def make_plant(parameters: AerialManipulatorParameters, *, url: str | None = Non
 def add_plant_with_scene_graph(builder, parameters: AerialManipulatorParameters, *,
                                url: str | None = None, model_file: ModelSource | None = None,
                                environment: EnvironmentConfig | None = None,
-                               platform: PlatformConfig | None = None):
+                               platform: PlatformConfig | None = None,
+                               contact: bool = False, additions=()):
     """The aerial manipulator as a finalized, continuous plant registered with a SceneGraph
     (``AddMultibodyPlant``: systems named ``plant`` and ``scene_graph``), so that its
     visual geometry can be drawn (Meshcat). With ``model_file`` (a model file's
     ``LoadedModel``, whose parameters are ``parameters``) the plant is parsed from that
-    file itself. ``environment`` adds walls, pipes and a tool (``model.environment``;
-    nothing when it is empty). ``platform`` draws its rotors on the base body
-    (``model.rotor_visuals``: illustration only). Returns (plant, scene_graph)."""
+    file itself, with its collision geometry when there is ``contact`` (or an
+    ``environment`` to touch). ``environment`` adds walls, pipes and a tool
+    (``model.environment``; nothing when it is empty). ``platform`` draws its rotors on
+    the base body (``model.rotor_visuals``: illustration only). Each of ``additions``,
+    ``addition(plant, names)``, runs after those, before the plant is finalized (the
+    closed loop's features add their world and visuals so). Returns (plant,
+    scene_graph)."""
     plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(time_step=0.0), builder)
     if model_file is None:
         add_aerial_manipulator(plant, parameters, url=url)
         names = ModelNames.generated(parameters.n)
     else:
-        model_file.add_to(plant, contact=environment is not None and environment.enabled)
+        model_file.add_to(plant, contact=contact or (environment is not None
+                                                     and environment.enabled))
         plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -parameters.gravity])
         names = model_file.names
     if environment is not None:
         add_environment(plant, environment, names.end_effector_frame)
     if platform is not None:
         add_rotor_visuals(plant, platform, names.base_body)
+    for addition in additions:
+        addition(plant, names)
     plant.Finalize()
     check_layout(plant, parameters.n, names)
     return plant, scene_graph

@@ -14,15 +14,18 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_aerial.model.plant import add_plant_with_scene_graph
+from drake_aerial.loop.actuators import Actuation
+from drake_aerial.loop.base_frame import BASE_FRAME
+from drake_aerial.loop.builder import LoopBuilder
+from drake_aerial.loop.plant import add_plant, hover_trim
+from drake_aerial.loop.reference import FLAT_OUTPUT
+from drake_aerial.loop.registry import ACTUATION, build_loop
+from drake_aerial.loop.step import Step, always
 from drake_aerial.quadrotor.config import QuadrotorConfig
 from drake_aerial.quadrotor.reference import check_planar_arm
 from drake_aerial.quadrotor.systems import GeometricController, QuadrotorReferenceSource
 from drake_aerial.scenario import Scenario, resolve
-from drake_aerial.simulation.diagram import (
-    ClosedLoopBase, add_actuation, add_loggers, controller_state, hover_trim,
-    initial_plant_state, logged_ports)
-from drake_aerial.systems.trajectory_source import FlatOutputTrajectorySource
+from drake_aerial.simulation.diagram import ClosedLoopBase
 from drake_aerial.validation import BadInputError
 
 DIAGRAM_NAME = "quadrotor_closed_loop"
@@ -37,48 +40,56 @@ class QuadrotorClosedLoop(ClosedLoopBase):
     reference: QuadrotorReferenceSource
 
 
+def _add_plant(loop, scenario) -> None:
+    """The plant without the features' additions (no world, no rotors drawn), and the
+    paper platform's hover trim, on a thrust-only base: no force along z1."""
+    add_plant(loop, with_additions=False)
+    trim = hover_trim(loop.resolved.controller_parameters, loop.parts["initial_state"][0])
+    if abs(trim[0]) > 1e-9 * abs(trim[1]):
+        raise BadInputError("the quadrotor baseline starts level: initial_base_rpy must leave "
+                            "no weight along joint 1's axis")
+    trim[0] = 0.0
+    loop.parts["trim"] = trim
+
+
+def _controller(quadrotor: QuadrotorConfig):
+    def add(loop, scenario) -> None:
+        """quadrotor_reference -> geometric_controller on controller_state; publishes
+        command (logged) and actuator_command."""
+        resolved = loop.resolved
+        parameters = resolved.controller_parameters
+        reference = loop.add("quadrotor_reference", QuadrotorReferenceSource(
+            parameters=parameters, pose_trajectory=resolved.pose_trajectory,
+            joint_references=resolved.joint_references,
+            iterations=quadrotor.reference_iterations,
+            initial_theta=float(np.sum(scenario.initial_joints))))
+        controller = loop.add("geometric_controller", GeometricController(
+            controller_parameters=parameters, config=scenario.controller,
+            quadrotor=quadrotor, trim=loop.parts["trim"]))
+        loop.subscribe("controller_state", controller.GetInputPort("plant_state"))
+        loop.connect(reference.get_output_port(), controller.GetInputPort("reference"))
+        loop.publish("command", controller.GetOutputPort("u"))
+        loop.publish("actuator_command", controller.GetOutputPort("u"))
+        loop.log("command")
+    return Step("quadrotor_controller", always, add)
+
+
 def build_quadrotor_diagram(scenario: Scenario,
                             quadrotor: QuadrotorConfig | None = None) -> QuadrotorClosedLoop:
     if not isinstance(scenario, Scenario):
         raise TypeError(f"build_quadrotor_diagram needs a Scenario, got "
                         f"{type(scenario).__name__}")
     resolved = resolve(scenario)  # frozen: what this diagram is built from
-    scenario, parameters = resolved.scenario, resolved.parameters
     quadrotor = (quadrotor or QuadrotorConfig()).validate()
-    check_planar_arm(parameters)
-    controller_parameters = resolved.controller_parameters
-    builder = DiagramBuilder()
-    plant, _ = add_plant_with_scene_graph(builder, parameters, url=resolved.model.url,
-                                          model_file=resolved.model.loaded)
-    q0, v0 = initial_plant_state(resolved)
-    plant.SetDefaultPositions(q0)
-    # The paper platform's hover trim; a thrust-only base has no force along z1.
-    trim = hover_trim(controller_parameters, q0)
-    if abs(trim[0]) > 1e-9 * abs(trim[1]):
-        raise BadInputError("the quadrotor baseline starts level: initial_base_rpy must leave "
-                            "no weight along joint 1's axis")
-    trim[0] = 0.0
-    pose_trajectory, joints = resolved.pose_trajectory, resolved.joint_references
-    source = builder.AddNamedSystem("flat_output_trajectory", FlatOutputTrajectorySource(
-        pose_trajectory=pose_trajectory, joint_references=joints))
-    reference = builder.AddNamedSystem("quadrotor_reference", QuadrotorReferenceSource(
-        parameters=controller_parameters, pose_trajectory=pose_trajectory,
-        joint_references=joints, iterations=quadrotor.reference_iterations,
-        initial_theta=float(np.sum(scenario.initial_joints))))
-    controller = builder.AddNamedSystem("geometric_controller", GeometricController(
-        controller_parameters=controller_parameters, config=scenario.controller,
-        quadrotor=quadrotor, trim=trim))
-    state = plant.get_state_output_port()
-    builder.Connect(controller_state(builder, resolved, state),
-                    controller.GetInputPort("plant_state"))
-    builder.Connect(reference.get_output_port(), controller.GetInputPort("reference"))
-    actuation = add_actuation(builder, resolved, plant, controller.GetOutputPort("u"),
-                              trim=trim)
-    logged = logged_ports(state=state, command=controller.GetOutputPort("u"),
-                          actuation=actuation, source=source)
-    loggers = add_loggers(builder, logged, scenario.log_period)
-    diagram = builder.Build()
+    check_planar_arm(resolved.parameters)
+    loop = LoopBuilder(DiagramBuilder(), resolved)
+    loggers = build_loop(loop, (Step("plant", always, _add_plant), FLAT_OUTPUT,
+                                _controller(quadrotor), BASE_FRAME, *ACTUATION))
+    diagram = loop.builder.Build()
     diagram.set_name(DIAGRAM_NAME)
+    parts = loop.parts
     return QuadrotorClosedLoop(
-        diagram=diagram, resolved=resolved, plant=plant, reference=reference, controller=controller, actuation=actuation, loggers=loggers,
-        initial_state=(q0, v0), trim=trim)
+        diagram=diagram, resolved=resolved, plant=parts["plant"],
+        reference=parts["quadrotor_reference"], controller=parts["geometric_controller"],
+        actuation=Actuation.of(loop), loggers=loggers, initial_state=parts["initial_state"],
+        trim=parts["trim"])
