@@ -37,7 +37,7 @@ RIG = """{{trajectory: !WaypointTrajectory {{times: [0, 1, 3, {duration}],
   positions: [[1.35, 0, 0], [1.35, 0, 0], [1.38, 0, 0], [1.38, 0, 0]],
   rpy: [[0, 0, 0], [0, 0, 0], [0, 0, 0], [0, 0, 0]]}},
 initial_base_position: [0.9693571211807412, 0.0, 0.03246256865191301],
-initial_joints: [-0.2, 0.2], disturbance: {{enabled: false}}, duration: {duration},
+initial_joints: [-0.2, 0.2], disturbance: null, duration: {duration},
 log_period: 0.0009765625, {gains}
 simulator_config: {{max_step_size: {max_step}}},
 environment: {{contact_model: {model}, stiction_tolerance: {stiction},

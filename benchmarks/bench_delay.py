@@ -15,7 +15,7 @@ from pathlib import Path
 
 from cpu_timing import interleaved_summary
 
-CASES = {"no_delay": (None, "{actuators: {delay_enabled: false}}"),
+CASES = {"no_delay": (None, "{actuators: {delay: 0.0}}"),
          "shipped_delay": (None, "{}"),
          "delay_1s": (None, "{actuators: {delay: 1.0}}")}
 

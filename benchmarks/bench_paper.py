@@ -200,7 +200,7 @@ def _tick_timer(n: int):
     scenario.custom_model = _arm(n)
     scenario.joint_references = [JointReference(value=0.2)] * (n - 1)
     scenario.initial_joints = [-0.5] + [0.2] * (n - 1)
-    scenario.uncertainty.enabled = False
+    scenario.uncertainty = None
     scenario.controller.k_r = [1.0] * n
     scenario.controller.k_rdot = [0.1] * n
     scenario.controller.ki_r = [2.0] * n

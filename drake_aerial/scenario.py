@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from pydrake.common.yaml import yaml_dump_typed
 from pydrake.math import RollPitchYaw
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
@@ -44,6 +45,9 @@ from drake_aerial.validation import (  # noqa: F401 - MAX_SEED: public here too
 
 SCENARIOS_FILE = Path(__file__).resolve().parent / "scenarios" / "scenarios.yaml"
 DEFAULT_SCENARIO_NAME = "paper"
+#: The sections a default scenario has that may be null (off): YAML dumps omit a null
+#: field, which a load would read as the default, so ``scenario_yaml`` writes them.
+OPTIONAL_SECTIONS_ON_BY_DEFAULT = ("disturbance", "uncertainty")
 #: More disturbance samples than this (duration / sample_interval) is surely a typo.
 MAX_DISTURBANCE_SAMPLES = bounds.MAX_DISTURBANCE_SAMPLES
 
@@ -85,7 +89,9 @@ class Scenario:
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     # Estimation and compensation beyond the paper's law (its Remark 8): momentum
     # observers of the external force on the COM and on the shape system, fed forward
-    # into (39) and (27). Everything off (the default): the paper's law, the same diagram.
+    # into (39) and (27) as force_observer and torque_observer say (neither, the
+    # default: the paper's law, the same diagram); their settings serve a force task
+    # whose force_source is the observer too.
     compensation: CompensationConfig = field(default_factory=CompensationConfig)
     # Actuator lag and delay between the controller and the plant.
     actuators: ActuatorConfig = field(default_factory=ActuatorConfig)
@@ -94,11 +100,12 @@ class Scenario:
     # allocation and the motors in place of the actuators' lag on the base channels
     # (docs/user_guide.md, "A rotor platform"). None (the default): the ideal wrench.
     platform: typing.Optional[PlatformConfig] = None
-    # Random forces and torques on the plant.
-    disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
+    # Random forces and torques on the plant (the paper's, by default); null: none.
+    disturbance: typing.Optional[DisturbanceConfig] = field(
+        default_factory=DisturbanceConfig)
     # Spring-damper stops at the model file's joint limits (drake_aerial/model/
-    # joint_stops.py): off by default, when the limits are only reported.
-    joint_stops: JointStopConfig = field(default_factory=JointStopConfig)
+    # joint_stops.py). Null (the default): none, the limits are only reported.
+    joint_stops: typing.Optional[JointStopConfig] = None
     # A force task on a surface (drake_aerial/control/force_task.py): the phases approach,
     # press, slide, retreat (their pose reference replaces `trajectory` unless
     # pose_from_phases is false) and the normal force loop (systems/force_loop.py)
@@ -108,8 +115,10 @@ class Scenario:
     # A world to touch: walls, pipes and a tool on the end effector with a wrist force
     # sensor (drake_aerial/model/environment.py). Empty by default: nothing added.
     environment: EnvironmentConfig = field(default_factory=EnvironmentConfig)
-    # Errors of the controller's model (masses and inertias).
-    uncertainty: UncertaintyConfig = field(default_factory=UncertaintyConfig)
+    # Errors of the controller's model (masses and inertias; the paper's 20 %, by
+    # default); null: the controller's model is exact.
+    uncertainty: typing.Optional[UncertaintyConfig] = field(
+        default_factory=UncertaintyConfig)
     # Start of the window over which RMS and max errors are reported (s); the window
     # ends at `duration`.
     metrics_window_start: float = 3.0
@@ -166,10 +175,24 @@ class Scenario:
         from the model file's rotor links if it names them, the scenario with its
         robot's own defaults filled in (itself when it takes none), their notes)."""
         check_fields(self, infinite_ok=INFINITE_OK | PLAN_INFINITE_OK)
+        self._read_former_spellings()
         _check_simulator_config(self.simulator_config)
         model = resolve_model(self.model_spec())
         filled, notes = _with_robot_defaults(self, model)
         return model, filled._checked_against(model), filled, notes
+
+    def _read_former_spellings(self) -> None:
+        """The former spellings of off, in place, as the one: a section that is off is
+        null (``enabled: false``), so is a part set by one number
+        (``controller.lag_compensation_lead``: 0), and a lag or a delay that is none is
+        0 (``lag_enabled``, ``delay_enabled: false``) (docs/user_guide.md, "Saying
+        off")."""
+        for name in OPTIONAL_SECTIONS_ON_BY_DEFAULT + ("joint_stops",):
+            section = getattr(self, name)
+            if section is not None and not section.enabled:
+                setattr(self, name, None)
+        self.actuators.read_former_spellings()
+        self.controller.read_former_spellings()
 
     def _checked_against(self, model: ResolvedModel):
         """The checks of validate() that need the model; returns the platform."""
@@ -199,10 +222,12 @@ class Scenario:
             z1, z1_perp = model.parameters.z1, model.parameters.z1_perp
             platform = platform_from_file(platform, model.loaded, z1, z1_perp)
             platform.validate(z1, z1_perp)
-        if self.actuators.delay_enabled and self.controller.control_period <= 0:
-            raise BadInputError("actuators.delay_enabled needs controller.control_period > 0 "
-                                "(the delay is whole control periods)")
-        self.uncertainty.validate(n)
+        if self.actuators.has_delay and self.controller.control_period <= 0:
+            raise BadInputError(f"actuators.delay={self.actuators.delay!r} needs "
+                                "controller.control_period > 0 (the delay is whole control "
+                                "periods; 0: none)")
+        if self.uncertainty is not None:
+            self.uncertainty.validate(n)
         self.plan_limits.validate(n, None if platform is None else np.subtract(
             *platform.thrust_bounds()[::-1]))
         for name in ("initial_base_position", "initial_base_rpy",
@@ -237,7 +262,7 @@ class Scenario:
                 f"s to {duration / rate:.3g} s of wall-clock time, more than "
                 f"{bounds.MAX_PACED_WALL_TIME:g} s (0: as fast as possible)")
         actuators = self.actuators
-        if actuators.delay_enabled and period > 0 and (
+        if actuators.has_delay and period > 0 and (
                 actuators.delay / period > bounds.MAX_DELAY_STEPS):
             raise BadInputError(
                 f"actuators.delay={actuators.delay!r} is {actuators.delay / period:.3g} control "
@@ -438,6 +463,18 @@ def load_scenario(*, filename: str | Path | None = None, scenario_name: str | No
     return scenario.validate()
 
 
+def scenario_yaml(scenario: Scenario, child_name: str | None = None) -> str:
+    """Drake's YAML of ``scenario`` (under ``child_name``), which loads back as it: a
+    section a default scenario has but this one does not (OPTIONAL_SECTIONS_ON_BY_DEFAULT)
+    is written ``null``, where Drake's dump leaves a null field out and a load of that
+    would take the default."""
+    text = yaml_dump_typed(scenario, child_name=child_name)
+    indent = "" if child_name is None else "  "
+    nulls = "".join(f"{indent}{name}: null\n" for name in OPTIONAL_SECTIONS_ON_BY_DEFAULT
+                    if getattr(scenario, name) is None)
+    return text + nulls
+
+
 def scenario_names(filename: str | Path | None = None) -> list[str]:
     """The scenario names (top-level keys) of a scenarios file (or of a sweeps file)."""
     filename = Path(SCENARIOS_FILE if filename is None else filename)
@@ -447,4 +484,4 @@ def scenario_names(filename: str | Path | None = None) -> list[str]:
 
 
 __all__ = ["Scenario", "ResolvedScenario", "resolve", "with_robot_defaults", "load_scenario", "load_named",
-           "scenario_names", "SCENARIOS_FILE", "ShippedModel", "CustomModel", "ModelFile"]
+           "scenario_names", "scenario_yaml", "SCENARIOS_FILE", "ShippedModel", "CustomModel", "ModelFile"]

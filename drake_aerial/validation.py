@@ -8,6 +8,7 @@ floats, ints and lists the YAML schema declares).
 """
 
 import dataclasses
+import enum
 import math
 import numbers
 import types
@@ -30,6 +31,26 @@ class BadInputError(ValueError):
 def one_line(error: BaseException) -> str:
     """An exception's message on one line (its type's name when it has none)."""
     return " ".join(str(error).split()) or type(error).__name__
+
+
+class Choice(str, enum.Enum):
+    """A string choice of a configuration (YAML reads and writes its value): compares
+    equal to its value, and prints as it."""
+
+    def __str__(self) -> str:
+        return self.value
+
+    __format__ = str.__format__
+
+    @classmethod
+    def read(cls, name: str, value) -> "Choice":
+        """``value`` (a member, or its string) as a member; a BadInputError naming the
+        field ``name`` and the choices otherwise."""
+        try:
+            return cls(value)
+        except ValueError:
+            raise BadInputError(f"{name}={str(value)!r} must be one of "
+                                f"{', '.join(member.value for member in cls)}") from None
 
 
 def check_positive(name: str, value) -> None:

@@ -132,7 +132,8 @@ def random_config(rng, cls, n: int, **fixed):
 
     - a positive default d: uniform in [0.2 d, 2 d], per entry of a list;
     - a default of 0 (off): off one time in three, else uniform in [0, bound]
-      (ZERO_DEFAULT_BOUNDS, 1 for a field not there), per entry;
+      (ZERO_DEFAULT_BOUNDS, 1 for a field not there), per entry; a null default (off)
+      likewise, null where 0 would be drawn;
     - a default of inf (no cap): infinite one time in two, else uniform in its range
       (INFINITE_DEFAULT_RANGES, [1, 10] for a field not there);
     - a bool: either.
@@ -151,6 +152,9 @@ def random_config(rng, cls, n: int, **fixed):
 
 
 def _draw(rng, name, default, n):
+    if default is None:  # a null default (off): as a default of 0, null for 0
+        drawn = _draw(rng, name, 0.0, n)
+        return None if drawn == 0.0 else drawn
     if isinstance(default, bool):
         return bool(rng.integers(2))
     if isinstance(default, list):

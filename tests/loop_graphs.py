@@ -100,12 +100,18 @@ def graph(closed_loop) -> dict:
 
 def build_case(name: str):
     """The closed loop of case ``name`` (a shipped scenario, a CASES entry or QUADROTOR)."""
-    from drake_aerial.scenario import load_scenario
-    from drake_aerial.simulation.diagram import build_diagram
     if name == QUADROTOR:
         from drake_aerial.quadrotor.diagram import build_quadrotor_diagram
+        from drake_aerial.scenario import load_scenario
         return build_quadrotor_diagram(load_scenario(scenario_name="paper"))
     scenario_name, text, meshcat, _ = CASES.get(name, (name, "{}", False, None))
+    return build(scenario_name, text, meshcat)
+
+
+def build(scenario_name: str, text: str = "{}", meshcat: bool = False):
+    """The closed loop of a shipped scenario with ``text`` on top (and a Meshcat)."""
+    from drake_aerial.scenario import load_scenario
+    from drake_aerial.simulation.diagram import build_diagram
     kwargs = {}
     if meshcat:
         from drake_aerial.visualization.scene import start_meshcat

@@ -23,7 +23,8 @@ def test_the_observers_model_of_the_chain_applies_what_the_actuators_apply(text)
     closed_loop = build_diagram(scenario)
     model = closed_loop.diagram.GetSubsystemByName("actuator_model")
     names = [s.get_name() for s in model.GetSystems()]
-    assert ("lag_compensator" in names) == (scenario.controller.lag_compensation_lead > 0)
+    assert ("lag_compensator" in names) == (scenario.controller.lag_compensation_lead
+                                            is not None)
     assert (closed_loop.actuation.compensator is not None) == ("lag_compensator" in names)
     simulator, _ = make_simulator(closed_loop)
     assert isinstance(simulator, Simulator)

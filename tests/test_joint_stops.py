@@ -52,6 +52,6 @@ def test_a_joint_driven_against_its_stop_stays_within_the_overshoot(tmp_path):
 def test_stops_need_limits_and_sane_numbers(capsys):
     assert main(["plan", "--scenario_text", "{joint_stops: {enabled: true}}", "--out",
                  "/nonexistent/x"]) == 2
-    assert "joint_stops.enabled needs joints with limits" in capsys.readouterr().err
+    assert "joint_stops needs joints with limits" in capsys.readouterr().err
     with pytest.raises(Exception, match="joint_stops.stiffness"):
         JointStopConfig(stiffness=-1.0).validate()

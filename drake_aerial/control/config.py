@@ -1,13 +1,14 @@
 """Gains and settings of the paper's cascade controller (typed, for the Scenario)."""
 
 import math
+import typing
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from drake_aerial.validation import BadInputError, check_fields
 
-#: Settings where +inf means "off" (the paper's law), as dotted scenario paths.
+#: Settings where +inf means no limit (the paper's law), as dotted scenario paths.
 INFINITE_OK = frozenset({"controller.acceleration_limit", "controller.desired_rate_limit",
                          "controller.desired_acceleration_limit"})
 
@@ -56,8 +57,9 @@ class ControllerConfig:
     # Lag compensation (not in the paper): a lead-lag (1 + T_lead s) / (1 + T_pole s) on
     # every commanded channel, ahead of the actuators. With T_lead equal to the actuator
     # lag it turns the 41 ms lag into T_pole; the high-frequency gain is T_lead / T_pole.
-    # 0 (the default): no compensator, the paper's law.
-    lag_compensation_lead: float = 0.0
+    # T_lead null (the default): no compensator, the paper's law (0, its former
+    # spelling, still reads so).
+    lag_compensation_lead: typing.Optional[float] = None
     lag_compensation_pole: float = 0.01
     # Hysteresis delta of (25)-(26) (rad), > 0.
     delta: float = 0.1
@@ -102,14 +104,22 @@ class ControllerConfig:
             if not getattr(self, name) > 0:
                 raise BadInputError(
                     f"controller.{name}={getattr(self, name)!r} must be positive")
-        if not self.lag_compensation_lead >= 0:
-            raise BadInputError(f"controller.lag_compensation_lead="
-                                f"{self.lag_compensation_lead!r} must be >= 0 (0: off)")
-        if self.lag_compensation_lead > 0 and not self.lag_compensation_pole > 0:
+        self.read_former_spellings()
+        lead = self.lag_compensation_lead
+        if lead is not None and not lead > 0:
+            raise BadInputError(f"controller.lag_compensation_lead={lead!r} must be "
+                                "positive (null: no compensator)")
+        if lead is not None and not self.lag_compensation_pole > 0:
             raise BadInputError(f"controller.lag_compensation_pole="
                                 f"{self.lag_compensation_pole!r} must be positive")
         if not (0 < self.delta < math.pi):
             raise BadInputError(f"controller.delta={self.delta!r} must be in (0, pi)")
+        return self
+
+    def read_former_spellings(self) -> "ControllerConfig":
+        """lag_compensation_lead: 0 becomes null (no compensator), in place."""
+        if self.lag_compensation_lead == 0:
+            self.lag_compensation_lead = None
         return self
 
     def k_gamma(self, n: int) -> np.ndarray:

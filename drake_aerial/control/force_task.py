@@ -21,17 +21,25 @@ position along -normal. ``press_window`` is where the force is tracked (metrics)
 time.)
 """
 
-import math
+import typing
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from drake_aerial.planning.trajectories import WaypointTrajectory
-from drake_aerial.validation import BadInputError, check_fields
+from drake_aerial.validation import BadInputError, Choice, check_fields
 
 
-#: What the force loop can read as the contact force (ForceTaskConfig.force_source).
-FORCE_SOURCES = ("sensor", "observer")
+class ForceSource(Choice):
+    """What the force loop reads as the contact force (ForceTaskConfig.force_source)."""
+    #: The wrist sensor (environment.sensor).
+    SENSOR = "sensor"
+    #: The momentum observer's estimate of the external force on the COM.
+    OBSERVER = "observer"
+
+
+#: The force sources' YAML spellings.
+FORCE_SOURCES = tuple(source.value for source in ForceSource)
 
 #: The C^4 smoothstep s(x) on [0, 1]: s(0) = 0, s(1) = 1, derivatives 1..4 zero at both.
 _SMOOTHSTEP = np.polynomial.Polynomial([0, 0, 0, 0, 0, 126, -420, 540, -315, 70])
@@ -87,14 +95,16 @@ class ForceTaskConfig:
     contact_threshold: float = 0.05
     # The contact's stiffness as the loop takes it (N/m): the reference is pushed
     # f_d(t) / contact_stiffness into the surface ahead of the integral (the desired
-    # force's feed-forward, C^4 as f_d); 0: no feed-forward.
-    contact_stiffness: float = 0.0
-    # What the loop reads as the force of the environment on the tool: "sensor" the wrist
-    # sensor (environment.sensor), "observer" the momentum observer's estimate of the
-    # external force on the COM (block wrench_observer, compensation.time_constant and
-    # force_limit), which also holds every external force the controller's model does
-    # not explain (the disturbance, the model's mass error): no sensor at the wrist.
-    force_source: str = "sensor"
+    # force's feed-forward, C^4 as f_d); null (the default): no feed-forward (0, its
+    # former spelling, still reads so).
+    contact_stiffness: typing.Optional[float] = None
+    # What the loop reads as the force of the environment on the tool (a ForceSource,
+    # written as its value): "sensor" the wrist sensor (environment.sensor), "observer"
+    # the momentum observer's estimate of the external force on the COM (block
+    # wrench_observer, compensation.time_constant and force_limit), which also holds
+    # every external force the controller's model does not explain (the disturbance, the
+    # model's mass error): no sensor at the wrist.
+    force_source: str = ForceSource.SENSOR
 
     def validate(self) -> "ForceTaskConfig":
         """Raises BadInputError naming the first bad field. The phases may run past the
@@ -119,12 +129,12 @@ class ForceTaskConfig:
             if not getattr(self, name) > 0:
                 raise BadInputError(f"force_task.{name}={getattr(self, name)!r} must be "
                                     "positive")
-        if not self.contact_stiffness >= 0:
+        if self.contact_stiffness == 0:  # the former spelling of no feed-forward
+            self.contact_stiffness = None
+        if self.contact_stiffness is not None and not self.contact_stiffness > 0:
             raise BadInputError(f"force_task.contact_stiffness={self.contact_stiffness!r} "
-                                "must be >= 0 (0: no feed-forward)")
-        if self.force_source not in FORCE_SOURCES:
-            raise BadInputError(f"force_task.force_source={self.force_source!r} must be one "
-                                f"of {', '.join(FORCE_SOURCES)}")
+                                "must be positive (null: no feed-forward)")
+        self.force_source = ForceSource.read("force_task.force_source", self.force_source)
         if not self.standoff >= 0:
             raise BadInputError(f"force_task.standoff={self.standoff!r} must be >= 0")
         times = [("approach_end", self.approach_end), ("press_end", self.press_end),
@@ -164,7 +174,7 @@ class ForceTaskConfig:
     def feedforward_depth_derivatives(self, t: float) -> np.ndarray:
         """f_d(t) / contact_stiffness and its derivatives 1..4 (m, m/s, ...): how far the
         reference is pushed into the surface ahead of the loop's integral."""
-        if self.contact_stiffness == 0:
+        if not self.contact_stiffness:  # None (0: not yet validated)
             return np.zeros(5)
         return self.desired_force_derivatives(t) / self.contact_stiffness
 
@@ -193,4 +203,4 @@ class ForceTaskConfig:
         return np.asarray(p.value, float)
 
 
-__all__ = ["FORCE_SOURCES", "ForceTaskConfig"]
+__all__ = ["FORCE_SOURCES", "ForceSource", "ForceTaskConfig"]

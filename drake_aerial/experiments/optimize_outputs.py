@@ -14,7 +14,7 @@ from pydrake.common.yaml import yaml_dump_typed
 from drake_aerial.atomic import atomic_path
 from drake_aerial.experiments.plan_outputs import plan_arguments, write_plan
 from drake_aerial.planning.optimize import OptimizeResult, optimize_plan
-from drake_aerial.scenario import Scenario, joint_reference_list, resolve
+from drake_aerial.scenario import Scenario, joint_reference_list, resolve, scenario_yaml
 
 
 def optimize_scenario(scenario: Scenario, *, time_step: float | None = None) -> OptimizeResult:
@@ -39,8 +39,8 @@ def write_optimized(scenario: Scenario, name: str, out_dir: Path, *,
     paths = list(write_plan(result.plan, out_dir))
     files = {
         "trajectory.yaml": yaml_dump_typed(result.trajectory),
-        "scenario.yaml": yaml_dump_typed(optimized_scenario(scenario, result),
-                                         child_name=name),
+        "scenario.yaml": scenario_yaml(optimized_scenario(scenario, result),
+                                       child_name=name),
         "optimize.json": json.dumps(dict(result.to_json(), scenario=name), indent=2,
                                     allow_nan=False) + "\n",
     }

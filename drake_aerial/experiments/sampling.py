@@ -21,13 +21,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from pydrake.common.yaml import yaml_dump_typed
 from pydrake.math import RollPitchYaw
 
 from drake_aerial.model.model_file import ModelFile, resolve_path
 from drake_aerial.model.uncertainty import inertial_factors
 from drake_aerial.model.spec import resolve_model
-from drake_aerial.scenario import MAX_SEED, Scenario, load_named, with_robot_defaults
+from drake_aerial.scenario import (
+    MAX_SEED, Scenario, load_named, scenario_yaml, with_robot_defaults)
 from drake_aerial.scenario_files import one_line_errors
 from drake_aerial.validation import BadInputError, check_fields
 
@@ -173,16 +173,20 @@ def _sample(index: int, name: str, scenario: Scenario, parameters: dict,
     except BadInputError as e:  # which sample's drawn values are bad
         raise BadInputError(f"sample {name!r}: {e}") from None
     return Sample(index=index, name=name, parameters=parameters, inputs=inputs,
-                  scenario_yaml=yaml_dump_typed(scenario, child_name=name))
+                  scenario_yaml=scenario_yaml(scenario, child_name=name))
 
 
-def _factors(scenario: Scenario, seed: int) -> list[float]:
-    """The scenario's model-error factors for ``seed``, written explicitly (an empty list,
-    the scenario's own rule, when the model error is off)."""
-    if not scenario.uncertainty.enabled:
+def _set_factors(scenario: Scenario, seed: int, *, anew: bool = False) -> list[float]:
+    """Writes the scenario's model-error factors for ``seed`` explicitly (its own explicit
+    factors, unless drawn ``anew`` in its range); returns them (empty without a model
+    error: the scenario's own rule)."""
+    if scenario.uncertainty is None:
         return []
-    return inertial_factors(scenario.uncertainty,
-                            resolve_model(scenario.model_spec()).parameters, seed)
+    if anew:
+        scenario.uncertainty.factors = []
+    scenario.uncertainty.factors = inertial_factors(
+        scenario.uncertainty, resolve_model(scenario.model_spec()).parameters, seed)
+    return list(scenario.uncertainty.factors)
 
 
 def seed_samples(scenario: Scenario, seeds: list[int]) -> list[Sample]:
@@ -196,10 +200,9 @@ def seed_samples(scenario: Scenario, seeds: list[int]) -> list[Sample]:
     for index, seed in enumerate(seeds):
         run = copy.deepcopy(scenario)
         run.random_seed = int(seed)
-        run.uncertainty.factors = _factors(run, run.random_seed)
+        factors = _set_factors(run, run.random_seed)
         samples.append(_sample(index, f"seed_{seed}", run, {
-            "random_seed": run.random_seed,
-            "inertia_factors": list(run.uncertainty.factors)}, inputs))
+            "random_seed": run.random_seed, "inertia_factors": factors}, inputs))
     return samples
 
 
@@ -227,12 +230,11 @@ def draw_samples(scenario: Scenario, sweep: Sweep, count: int) -> list[Sample]:
         run = copy.deepcopy(scenario)
         if sweep.disturbance_seeds:
             run.random_seed = int(rng(_SEED_STREAM).integers(0, MAX_SEED + 1))
-        if sweep.inertia_factors:
-            run.uncertainty.factors = []  # drawn anew in the scenario's range
-            run.uncertainty.factors = _factors(
-                run, int(rng(_INERTIA_STREAM).integers(0, MAX_SEED + 1)))
+        if sweep.inertia_factors:  # drawn anew in the scenario's range
+            factors = _set_factors(run, int(rng(_INERTIA_STREAM).integers(0, MAX_SEED + 1)),
+                                   anew=True)
         else:
-            run.uncertainty.factors = _factors(run, run.random_seed)
+            factors = _set_factors(run, run.random_seed)
         state = rng(_STATE_STREAM)
         n = len(run.initial_joints)
         offsets = {
@@ -252,7 +254,7 @@ def draw_samples(scenario: Scenario, sweep: Sweep, count: int) -> list[Sample]:
         for name, value in gains.items():
             _set_gain(run, name, value)
         parameters = {"random_seed": run.random_seed,
-                      "inertia_factors": list(run.uncertainty.factors),
+                      "inertia_factors": factors,
                       **{key: [float(v) for v in value] for key, value in offsets.items()},
                       "gains": gains}
         if (sweep.wall_offset > 0 or sweep.wall_stiffness > 0) and run.environment.walls:

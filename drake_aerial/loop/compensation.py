@@ -35,7 +35,7 @@ def _add(loop, config) -> None:
     model = loop.add("actuator_model", ActuatorModel(
         actuators=scenario.actuators, size=command_layout(parameters.n).size,
         control_period=controller_config.control_period,
-        lead=controller_config.lag_compensation_lead,
+        lead=controller_config.lag_compensation_lead or 0.0,
         pole=controller_config.lag_compensation_pole, trim=loop.parts["trim"],
         platform=resolved.platform, parameters=parameters))
     observer = loop.add("wrench_observer", WrenchObserver(

@@ -9,11 +9,6 @@ from drake_aerial.systems.disturbance import DisturbanceSource
 from drake_aerial.validation import BadInputError
 
 
-def _config(loop):
-    disturbance = loop.scenario.disturbance
-    return disturbance if disturbance.enabled else None
-
-
 def _add(loop, config) -> None:
     """Publishes the disturbance (the input mapping reads and logs it)."""
     scenario = loop.scenario
@@ -25,12 +20,15 @@ def _add(loop, config) -> None:
 
 def _check(scenario, model) -> None:
     config = scenario.disturbance
+    if config is None:
+        return
     config.validate(model.parameters.n)
-    if config.enabled and (scenario.duration / config.sample_interval
-                           > MAX_DISTURBANCE_SAMPLES):
+    if scenario.duration / config.sample_interval > MAX_DISTURBANCE_SAMPLES:
         raise BadInputError(f"duration={scenario.duration!r} over disturbance.sample_interval="
                             f"{config.sample_interval!r} needs more than "
                             f"{MAX_DISTURBANCE_SAMPLES:.0e} disturbance samples")
 
 
-DISTURBANCE = Step("disturbance", _config, _add, check=_check)
+#: Absent when the scenario's disturbance is null.
+DISTURBANCE = Step("disturbance", lambda loop: loop.scenario.disturbance, _add,
+                   check=_check)

@@ -4,6 +4,7 @@ contact force from the wrist sensor or from the wrench observer's estimate."""
 
 from __future__ import annotations
 
+from drake_aerial.control.force_task import ForceSource
 from drake_aerial.loop.step import Step
 from drake_aerial.systems.force_loop import ForceLoop
 from drake_aerial.validation import BadInputError
@@ -21,7 +22,7 @@ def _from_observer(loop, force_input) -> None:
 
 
 #: force_task.force_source -> how the loop's contact_force_W input is wired.
-FORCE_SOURCES = {"sensor": _from_sensor, "observer": _from_observer}
+FORCE_SOURCES = {ForceSource.SENSOR: _from_sensor, ForceSource.OBSERVER: _from_observer}
 
 
 def _add(loop, config) -> None:
@@ -47,7 +48,7 @@ def _check(scenario, model) -> None:
     if task.desired_force > 0 and scenario.environment.tool is None:
         raise BadInputError("force_task.desired_force > 0 needs environment.tool (the "
                             "wrist sensor that reads the contact force)")
-    if task.force_source == "observer":
+    if task.force_source == ForceSource.OBSERVER:
         _check_observer_source(scenario)
 
 

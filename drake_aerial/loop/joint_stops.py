@@ -8,11 +8,6 @@ from drake_aerial.systems.joint_stops import JointStops
 from drake_aerial.validation import BadInputError
 
 
-def _config(loop):
-    stops = loop.scenario.joint_stops
-    return stops if stops.enabled else None
-
-
 def _add(loop, config) -> None:
     """Reads plant_state (the true state: a stop is physics, not control)."""
     resolved = loop.resolved
@@ -26,10 +21,14 @@ def _add(loop, config) -> None:
 
 def _check(scenario, model) -> None:
     stops = scenario.joint_stops
+    if stops is None:
+        return
     stops.validate()
-    if stops.enabled and not any(limit.finite for limit in model.joint_limits):
-        raise BadInputError("joint_stops.enabled needs joints with limits: a model_file "
-                            "whose chain has finite joint limits")
+    if not any(limit.finite for limit in model.joint_limits):
+        raise BadInputError("joint_stops needs joints with limits: a model_file whose "
+                            "chain has finite joint limits")
 
 
-JOINT_STOPS = Step("joint_stops", _config, _add, check=_check)
+#: Absent when the scenario's joint_stops is null (the default).
+JOINT_STOPS = Step("joint_stops", lambda loop: loop.scenario.joint_stops, _add,
+                   check=_check)

@@ -8,23 +8,22 @@ from drake_aerial.model.layouts import command_layout
 from drake_aerial.systems.lag_compensator import lag_compensator
 
 
-def lead_lag(loop):
-    """(T_lead, T_pole) of the scenario's controller; None without a compensator."""
-    config = loop.scenario.controller
-    if not config.lag_compensation_lead > 0:
-        return None
-    return config.lag_compensation_lead, config.lag_compensation_pole
-
-
 def _add(loop, config) -> None:
     """``lag_compensator`` on LoopOptions.lead_channels, started at the trim; replaces
     actuator_command by its output."""
-    lead, pole = config
     compensator = loop.add("lag_compensator", lag_compensator(
-        lead=lead, pole=pole, size=command_layout(loop.resolved.n).size,
-        trim=loop.parts.get("trim"), channels=loop.options.lead_channels))
+        lead=config.lag_compensation_lead, pole=config.lag_compensation_pole,
+        size=command_layout(loop.resolved.n).size, trim=loop.parts.get("trim"),
+        channels=loop.options.lead_channels))
     command = loop.replace("actuator_command", compensator.get_output_port())
     loop.connect(command, compensator.get_input_port())
 
 
-LAG_COMPENSATION = Step("lag_compensation", lead_lag, _add)
+def _config(loop):
+    """The controller's config when it has a compensator (its lead is not null)."""
+    config = loop.scenario.controller
+    return None if config.lag_compensation_lead is None else config
+
+
+#: Absent when controller.lag_compensation_lead is null (the default).
+LAG_COMPENSATION = Step("lag_compensation", _config, _add)

@@ -6,7 +6,6 @@ rotor_allocation, motors, joint_lag and applied_input."""
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -16,7 +15,7 @@ from drake_aerial.loop.step import Step
 from drake_aerial.model.layouts import command_layout
 from drake_aerial.model.rotor_visuals import add_rotor_visuals
 from drake_aerial.model.rotors import WRENCH_SIZE
-from drake_aerial.systems.actuators import first_order_lag
+from drake_aerial.systems.actuators import delay_steps, first_order_lag
 from drake_aerial.systems.rotors import (
     RotorAllocation, RotorInputMapping, make_allocator, motors)
 
@@ -51,7 +50,7 @@ def _rotor_mapping(loop) -> RotorInputMapping:
 def _configure(loop, platform) -> None:
     options = loop.options
     # The motors are the base's actuators: no lag, and no lead, on F0 and tau0.
-    options.actuators = dataclasses.replace(options.actuators, lag_enabled=False)
+    options.actuators = options.actuators.without_lag()
     options.lead_channels = np.arange(command_layout(loop.resolved.n).size) >= WRENCH_SIZE
     options.anti_windup = True  # conditional integration (docs/design.md)
     options.input_mapping = _rotor_mapping
@@ -72,8 +71,8 @@ def _add(loop, platform) -> None:
     trim = None if trim is None else np.asarray(trim, dtype=float)
     split = loop.add("command_split", Demultiplexer([WRENCH_SIZE, n]))
     allocator = make_allocator(platform, resolved.parameters)
-    actuators = loop.parts["actuators"]
-    steps = actuators.delay_steps if actuators.delay is not None and period > 0 else 0
+    actuators = loop.options.actuators  # what the actuators step builds
+    steps = delay_steps(actuators.delay, period) if actuators.has_delay and period > 0 else 0
     allocation = loop.add("rotor_allocation", RotorAllocation(
         allocator, period=period, delay_steps=steps,
         start=None if trim is None else trim[:WRENCH_SIZE]))
@@ -92,7 +91,7 @@ def _add(loop, platform) -> None:
         thrusts = motor_system.get_output_port()
         loop.log("rotor_thrusts", thrusts)
     joints, joint_lag = split.get_output_port(1), None
-    if scenario.actuators.lag_enabled:
+    if scenario.actuators.has_lag:
         joint_lag = loop.add("joint_lag", first_order_lag(
             time_constant=scenario.actuators.lag_time_constant, size=n))
         if trim is not None:

@@ -31,13 +31,24 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.plant import ContactModel, CoulombFriction
 from pydrake.multibody.tree import SpatialInertia, UnitInertia, WeldJoint
 
-from drake_aerial.validation import BadInputError, check_positive
+from drake_aerial.validation import BadInputError, Choice, check_positive
 
 #: The tool's body and weld joint in the plant.
 TOOL_BODY = "tool"
 TOOL_JOINT = "tool_weld"
-#: The contact models a scenario may name, and Drake's.
-CONTACT_MODELS = {"point": ContactModel.kPoint, "hydroelastic": ContactModel.kHydroelastic}
+
+
+class ContactModelName(Choice):
+    """The contact models a scenario may name (EnvironmentConfig.contact_model)."""
+    #: Penalty point contact with Hunt-Crossley dissipation.
+    POINT = "point"
+    #: Hydroelastic contact (the geometry's hydroelastic_modulus).
+    HYDROELASTIC = "hydroelastic"
+
+
+#: Drake's contact model of each name.
+CONTACT_MODELS = {ContactModelName.POINT: ContactModel.kPoint,
+                  ContactModelName.HYDROELASTIC: ContactModel.kHydroelastic}
 WALL_RGBA = Rgba(0.6, 0.6, 0.55, 0.6)
 PIPE_RGBA = Rgba(0.55, 0.6, 0.7, 0.8)
 TOOL_RGBA = Rgba(0.95, 0.75, 0.1, 1.0)
@@ -141,8 +152,9 @@ class EnvironmentConfig:
     pipes: list[PipeConfig] = field(default_factory=list)
     # The tool; None: no tool (and no contact force ports).
     tool: typing.Optional[ToolConfig] = None
-    # "point" (penalty, Hunt-Crossley) or "hydroelastic".
-    contact_model: str = "point"
+    # "point" (penalty, Hunt-Crossley) or "hydroelastic" (a ContactModelName, written as
+    # its value).
+    contact_model: str = ContactModelName.POINT
     # The continuous plant's regularised (Stribeck) friction: the slip speed (m/s) at
     # which friction reaches its Coulomb value. Smaller is stiffer (see docs/design.md).
     stiction_tolerance: float = 0.01
@@ -153,9 +165,8 @@ class EnvironmentConfig:
         return bool(self.walls or self.pipes or self.tool is not None)
 
     def validate(self) -> "EnvironmentConfig":
-        if self.contact_model not in CONTACT_MODELS:
-            raise BadInputError(f"environment.contact_model={self.contact_model!r} is not one "
-                                f"of {', '.join(CONTACT_MODELS)}")
+        self.contact_model = ContactModelName.read("environment.contact_model",
+                                                   self.contact_model)
         check_positive("environment.stiction_tolerance", self.stiction_tolerance)
         for kind, items in (("walls", self.walls), ("pipes", self.pipes)):
             for i, item in enumerate(items):
@@ -175,7 +186,7 @@ class EnvironmentConfig:
             if not (math.isfinite(self.tool.mass) and self.tool.mass >= 0):
                 raise BadInputError(f"environment.tool.mass={self.tool.mass!r} must be a "
                                     "finite number >= 0")
-        if (self.contact_model == "hydroelastic" and self.tool is not None
+        if (self.contact_model == ContactModelName.HYDROELASTIC and self.tool is not None
                 and self.tool.hydroelastic_modulus == 0):
             for name, item in self._obstacles():
                 if item.hydroelastic_modulus == 0:
@@ -216,7 +227,7 @@ def add_environment(plant, config: EnvironmentConfig, end_effector_frame: str
     config.validate()
     plant.set_contact_model(CONTACT_MODELS[config.contact_model])
     plant.set_stiction_tolerance(config.stiction_tolerance)
-    hydroelastic = config.contact_model == "hydroelastic"
+    hydroelastic = config.contact_model == ContactModelName.HYDROELASTIC
     world = plant.world_body()
     for i, wall in enumerate(config.walls):
         X_WG = RigidTransform(RollPitchYaw(wall.rpy), wall.position)

@@ -1,13 +1,13 @@
 """Joint stops: a spring-damper pushing a joint back inside its limits (pure math).
 
-A continuous MultibodyPlant ignores joint limits. With ``joint_stops.enabled`` the run
+A continuous MultibodyPlant ignores joint limits. With a ``joint_stops`` section the run
 applies, beyond a limit, the generalized force
 
     tau = -stiffness (r - limit) - damping rdot,
 
 never pulling the joint further out (0 where it would), and nothing inside the limits:
 a stop like Drake's discrete-plant limits, as a penalty on the continuous plant. Off by
-default (the shipped runs do not have it).
+default (the shipped runs do not have it): the scenario's joint_stops is null.
 """
 
 import math
@@ -20,8 +20,10 @@ from drake_aerial.validation import BadInputError
 
 @dataclass
 class JointStopConfig:
-    # Apply the stops at every joint with finite limits (a model file's).
-    enabled: bool = False
+    # The former spelling of the section's presence, still read: false is
+    # joint_stops: null (no stops). The stops act at every joint with finite limits (a
+    # model file's).
+    enabled: bool = True
     # The stop's spring (N m/rad) and damper (N m s/rad). The defaults hold a joint the
     # paper's controller drives against a stop within 0.02 rad (tests/test_joint_stops.py);
     # with the paper's link 2 (0.0016 kg m^2 about its joint) they make a stop of 350 rad/s,

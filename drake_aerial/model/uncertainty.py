@@ -16,6 +16,8 @@ MAX_REDRAWS = 1000
 
 @dataclass
 class UncertaintyConfig:
+    # The former spelling of the section's presence, still read: false is
+    # uncertainty: null (the controller's model exact).
     enabled: bool = True
     # Each factor is drawn uniformly from [1 - range, 1 + range] (the paper's 20 %).
     range: float = 0.2
@@ -35,18 +37,19 @@ class UncertaintyConfig:
         return self
 
 
-def inertial_factors(config: UncertaintyConfig, parameters: AerialManipulatorParameters,
-                     seed: int) -> list[float]:
-    """The factors a run uses: explicit, all ones when disabled, else drawn from ``seed``.
+def inertial_factors(config: UncertaintyConfig | None,
+                     parameters: AerialManipulatorParameters, seed: int) -> list[float]:
+    """The factors a run uses: explicit, all ones without uncertainty (None), else drawn
+    from ``seed``.
 
     Independent factors on the three principal moments of a slender link can break the
     triangle inequality (no physical body has such moments); such a body's inertia
     factors are redrawn from the same stream, so the draw stays a function of the seed.
     """
     n = parameters.n
-    config.validate(n)
-    if not config.enabled:
+    if config is None or not config.enabled:
         return [1.0] * inertial_factors_layout(n).size
+    config.validate(n)
     if config.factors:
         return [float(f) for f in config.factors]
     rng = np.random.default_rng(seed)

@@ -5,7 +5,8 @@
 # with placeholder gains, NOT the paper example's gains below. A scenario that runs the
 # paper's gains merges them (`controller: {<<: *paper_gains, ...}`) and overrides what
 # it changes; `waypoints`, `paper_nominal`, `hybrid_demo` and `steep_waypoints` run the
-# defaults.
+# defaults. A part a scenario leaves out of the defaults is null (`disturbance: null`),
+# a lag or a delay that is none is 0 (docs/user_guide.md, "Saying off").
 
 # The gains of the paper's example (docs/results.md, "The paper's example"; chosen by
 # measurement, docs/design.md §13), for the two-joint arm (a three-joint one overrides
@@ -64,9 +65,9 @@ waypoints:
 # reference (tests/test_accuracy.py; 1e-5 leaves 2.3e-8 m of integration error at 10 s).
 paper_nominal:
   controller: {ki: [0.0, 0.0, 0.0], control_period: 0.0}
-  actuators: {lag_enabled: false, delay_enabled: false}
-  disturbance: {enabled: false}
-  uncertainty: {enabled: false}
+  actuators: {lag_time_constant: 0.0, delay: 0.0}
+  disturbance: null
+  uncertainty: null
   simulator_config: {integration_scheme: runge_kutta3, use_error_control: true,
                      max_step_size: 0.01, accuracy: 3.0e-6}
 
@@ -83,9 +84,9 @@ hybrid_demo:
   initial_base_rpy: [0.0, 3.0, 0.0]
   initial_base_angular_velocity: [0.0, 14.0, 0.0]
   initial_joints: [-0.2, 0.2]
-  actuators: {lag_enabled: false, delay_enabled: false}
-  disturbance: {enabled: false}
-  uncertainty: {enabled: false}
+  actuators: {lag_time_constant: 0.0, delay: 0.0}
+  disturbance: null
+  uncertainty: null
   duration: 5.0
   metrics_window_start: 4.0
   # The witness isolates the jump to the accuracy of an error-controlled integrator
@@ -135,9 +136,9 @@ steep_waypoints:
   duration: 9.0
   metrics_window_start: 7.0
   controller: {ki: [0.0, 0.0, 0.0], control_period: 0.0}
-  actuators: {lag_enabled: false, delay_enabled: false}
-  disturbance: {enabled: false}
-  uncertainty: {enabled: false}
+  actuators: {lag_time_constant: 0.0, delay: 0.0}
+  disturbance: null
+  uncertainty: null
   simulator_config: {integration_scheme: runge_kutta3, use_error_control: true,
                      max_step_size: 0.01, accuracy: 3.0e-6}
 

@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 
+from drake_aerial.control.force_task import ForceSource
 from drake_aerial.control.layouts import estimate_layout
 from drake_aerial.systems.force_loop import DIAGNOSTICS_LAYOUT
 
@@ -27,7 +28,7 @@ def force_series(config, logs: dict, series: dict) -> dict:
     zeros = np.zeros((t.size, 3))
     true_force = logs.get("contact_force_true_W", zeros)
     # What the loop reads: the wrist sensor, or the observer's f_hat (force_source).
-    if config.force_source == "observer":
+    if config.force_source == ForceSource.OBSERVER:
         # (f_hat_W's place does not depend on the arm's n)
         sensed = logs["wrench_estimate"][:, estimate_layout(0).slice("f_hat_W")]
     else:

@@ -6,7 +6,6 @@ the allocation and the motors (add_rotor_model)."""
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -111,7 +110,7 @@ def add_rotor_model(builder: DiagramBuilder, *, actuators: ActuatorConfig, size:
     joint lag at its tau_r."""
     wrench_size = WRENCH_SIZE
     chain = add_actuator_chain(
-        builder, actuators=dataclasses.replace(actuators, lag_enabled=False), size=size,
+        builder, actuators=actuators.without_lag(), size=size,
         control_period=control_period, lead=lead, pole=pole, trim=trim,
         compensated=np.arange(size) >= wrench_size)
     builder.ExportInput(chain.command, "command")
@@ -139,7 +138,7 @@ def add_rotor_model(builder: DiagramBuilder, *, actuators: ActuatorConfig, size:
         builder.Connect(thrusts, rotor_lag.get_input_port())
         thrusts = rotor_lag.get_output_port()
     joints = split.get_output_port(1)
-    if actuators.lag_enabled:
+    if actuators.has_lag:
         joint_lag = builder.AddNamedSystem("joint_lag", first_order_lag(
             time_constant=actuators.lag_time_constant, size=parameters.n))
         joint_lag.configure_default_state(trim[wrench_size:])

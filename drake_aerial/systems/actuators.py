@@ -109,12 +109,12 @@ class Actuators(Diagram):
         builder = DiagramBuilder()
         self.delay = self.lag = None
         chain = []
-        if config.delay_enabled:
+        if config.has_delay:
             self.delay_steps = delay_steps(config.delay, control_period)
             self.delay = builder.AddNamedSystem("delay", delay_line(
                 steps=self.delay_steps, size=size, period=control_period, trim=trim))
             chain.append(self.delay)
-        if config.lag_enabled:
+        if config.has_lag:
             self.lag = builder.AddNamedSystem("lag", first_order_lag(
                 time_constant=config.lag_time_constant, size=size))
             chain.append(self.lag)

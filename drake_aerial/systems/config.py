@@ -6,6 +6,7 @@ time.)
 """
 
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -21,26 +22,53 @@ _SHORT_AMPLITUDES = disturbance_layout(1).size
 
 @dataclass
 class ActuatorConfig:
-    # First-order lag time constant (s) and whether the lag is simulated.
+    # First-order lag time constant (s); 0: no lag (the limit is exact: the lag's block
+    # is left out).
     lag_time_constant: float = 0.041
-    lag_enabled: bool = True
-    # Pure delay (s) and whether it is simulated. The command is sampled and held at the
-    # control period h; the delay is realised as N whole periods of a discrete shift
-    # register, N chosen so that N h + h/2 (the hold's own average delay) is nearest to it.
+    # Pure delay (s); 0: none. The command is sampled and held at the control period h;
+    # the delay is realised as N whole periods of a discrete shift register, N >= 1
+    # chosen so that N h + h/2 (the hold's own average delay) is nearest to it.
     delay: float = 0.0015
+    # Former spellings of 0 above, still read: false is lag_time_constant: 0 (delay: 0).
+    lag_enabled: bool = True
     delay_enabled: bool = True
 
-    def validate(self) -> "ActuatorConfig":
-        if self.lag_enabled and not (0 < self.lag_time_constant < math.inf):
-            raise BadInputError(f"actuators.lag_time_constant={self.lag_time_constant!r} "
-                                "must be positive and finite")
-        if self.delay_enabled and not (0 < self.delay < math.inf):
-            raise BadInputError(f"actuators.delay={self.delay!r} must be positive and finite")
+    @property
+    def has_lag(self) -> bool:
+        return self.lag_enabled and self.lag_time_constant != 0
+
+    @property
+    def has_delay(self) -> bool:
+        return self.delay_enabled and self.delay != 0
+
+    def read_former_spellings(self) -> "ActuatorConfig":
+        """lag_enabled / delay_enabled: false become a lag / delay of 0 (in place)."""
+        if not self.lag_enabled:
+            self.lag_time_constant, self.lag_enabled = 0.0, True
+        if not self.delay_enabled:
+            self.delay, self.delay_enabled = 0.0, True
         return self
+
+    def validate(self) -> "ActuatorConfig":
+        """Checks the numbers (the former spellings of off read first)."""
+        self.read_former_spellings()
+        if not (0 <= self.lag_time_constant < math.inf):
+            raise BadInputError(f"actuators.lag_time_constant={self.lag_time_constant!r} "
+                                "must be finite and >= 0 (0: no lag)")
+        if not (0 <= self.delay < math.inf):
+            raise BadInputError(f"actuators.delay={self.delay!r} must be finite and >= 0 "
+                                "(0: none)")
+        return self
+
+    def without_lag(self) -> "ActuatorConfig":
+        """The same actuators without their lag (a rotor platform's base channels)."""
+        return dataclasses.replace(self, lag_time_constant=0.0, lag_enabled=True)
 
 
 @dataclass
 class DisturbanceConfig:
+    # The former spelling of the section's presence, still read: false is
+    # disturbance: null (none).
     enabled: bool = True
     # Bound |d_i| <= amplitude_i of (force on the base incl. the unactuated direction (N),
     # torque on the base (N m), joint torques (N m)), base frame: one entry per channel

@@ -7,7 +7,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from drake_aerial.control.force_admittance import ORDER, ForceAdmittance
-from drake_aerial.control.force_task import ForceTaskConfig
+from drake_aerial.control.force_task import ForceSource, ForceTaskConfig
 from drake_aerial.math.layout import Layout
 from drake_aerial.planning.layouts import y1_layout
 from drake_aerial.systems.caching import object_value_producer
@@ -67,7 +67,7 @@ class ForceLoop(LeafSystem):
         self._normal = config.unit_normal()
         self._filter = ForceAdmittance(config.gain, config.time_constant)
         self._period = float(control_period)
-        self._holds_without_task = config.force_source == "observer"
+        self._holds_without_task = config.force_source == ForceSource.OBSERVER
         self._layout = y1_layout(n)
         self._p = self._layout.slice("p_WE")
         size = self._layout.size
