@@ -9,14 +9,16 @@ import numpy as np
 import pytest
 
 from drake_aerial.experiments.plan_outputs import scenario_plan
-from drake_aerial.math.so3 import log_so3
+from drake_aerial.math.jet import rotation_about_axis
+from drake_aerial.math.so3 import exp_so3, log_so3
 from drake_aerial.model.parameters import paper_parameters
 from drake_aerial.model.plant import StateLayout, end_effector_pose, make_plant
 from drake_aerial.model.rotors import tilted_rotors
 from drake_aerial.planning.branches import Branches, reference_branches
 from drake_aerial.planning.default_trajectory import (
-    JOINT_MARGIN, default_trajectory, joint_reference_values, nearest_phase, period_margin,
-    sized_screw)
+    JOINT_MARGIN, candidate_axes, default_trajectory, joint_reference_values, least_tilt_margin, nearest_phase, period_check, sized_screw,
+    tilted_axis)
+from drake_aerial.planning.default_trajectory import end_effector_pose as forward_pose
 from drake_aerial.planning.flat_platform import flat_platform_plan_line
 from drake_aerial.planning.flatness import initial_branches
 from drake_aerial.planning.plan import compute_plan
@@ -46,14 +48,18 @@ def angle_between(R, S) -> float:
 
 
 def random_robot(seed: int, n: int):
-    """A wrist arm, its start (a random base pose, joints inside random limits but for the
+    """A wrist arm, its start (a random base position and yaw, the base within 0.2 rad of
+    level on odd seeds, level on even ones; joints inside random limits but for the
     last, which starts outside) and its limits."""
     rng = np.random.default_rng(seed)
     parameters = wrist_arm(rng, n)
     r = rng.uniform(-0.6, 0.6, n)
     limits = [(-2.0, 2.0)] + [(x - 1.2, x + 1.0) for x in r[1:]]
     limits[-1] = (r[-1] + 0.3, r[-1] + 1.0)
-    R_WB = random_rotation(rng) if seed % 2 else np.eye(3)
+    yaw = rotation_about_axis(np.array([0.0, 0.0, 1.0]), rng.uniform(-np.pi, np.pi))
+    tilt = rng.normal(size=3)
+    tilt *= rng.uniform(0.0, 0.2) / np.linalg.norm(tilt)
+    R_WB = yaw @ exp_so3(tilt) if seed % 2 else np.eye(3)
     return parameters, (R_WB, rng.normal(size=3)), r, limits
 
 
@@ -61,7 +67,6 @@ def test_nearest_phase_is_the_nearest_rotation_about_the_axis():
     rng = np.random.default_rng(0)
     axis = ScrewTrajectory().attitude_axis
     a = np.asarray(axis) / np.linalg.norm(axis)
-    from drake_aerial.math.jet import rotation_about_axis
     for _ in range(5):
         R = random_rotation(rng)
         phase = nearest_phase(R, axis)
@@ -89,6 +94,8 @@ def test_the_paper_model_gets_the_papers_screw_started_at_its_end_effector():
     np.testing.assert_allclose(p_t.value, p_E, atol=POSE_TOLERANCE)
     assert angle_between(R_t.value, R_E) < POSE_TOLERANCE
     assert screw.attitude_phase == 0.0 and paper.attitude_phase == math.pi
+    # The paper's axis keeps Lemma 1's tilt margin at 2 sin^2(26.57 deg) = 0.4.
+    assert least_tilt_margin(p, screw.attitude_axis, r[1:]) == pytest.approx(0.4, rel=1e-12)
     assert np.linalg.norm(paper.pose(0.0, 0)[1].value - p_E) > 1.0
     assert [j.value for j in references] == [0.5]
 
@@ -109,26 +116,52 @@ def test_the_plan_of_the_default_stays_inside_the_limits(seed, n):
     assert np.all(np.isfinite(plan.data))
     margins = plan.block("margin_limit_r")
     assert margins.shape[1] == n and margins.min() >= 0.0
+    # PlanLimits' default margins from the singularities.
+    assert plan.column("margin_tilt").min() >= 0.1 and plan.column("margin_force").min() >= 0.1
     lower, upper = np.array(limits).T
     joints = plan.block("r_")
     assert np.all((joints >= lower) & (joints <= upper))
 
 
-def test_a_tight_joint_1_tilts_the_axis_toward_the_vertical():
-    parameters, start, r, _ = random_robot(14, 4)
+def _one_period(parameters, screw, references, start, r, limits=()):
+    branches = reference_branches(parameters, start[0], r, limits,
+                                  lambda: evaluate_flat_output(screw, references, 0.0))
+    return compute_plan(parameters, screw, references, initial_branches=branches,
+                        duration=2 * math.pi / screw.angular_rate, time_step=0.01,
+                        joint_limits=limits)
+
+
+@pytest.mark.parametrize("seed, n", [(15, 3), (16, 4)])
+def test_the_least_tilt_margin_over_a_turn_is_the_plans(seed, n):
+    parameters, start, r, _ = random_robot(seed, n)
     references = [JointReference(value=v) for v in joint_reference_values(r)]
-    vertical = sized_screw(parameters, start, r, tilt=0.0)
-    # On the vertical axis the reference co-rotates with the circle: r1 is constant.
-    r1 = start_on_reference(parameters, vertical, references,
-                            initial_branches(parameters, start[0], r))[2][0]
-    limits = [(r1 - 0.3, r1 + 0.3)] + [(-math.inf, math.inf)] * 3
-    paper_tilt = sized_screw(parameters, start, r, tilt=1.0)
-    assert period_margin(parameters, paper_tilt, references, start, r, limits) < 0
+    R_WE, _ = forward_pose(parameters, start[0], start[1], r)
+    axis = tilted_axis(1.0, 1.0)
+    screw = sized_screw(parameters, start, r, axis, nearest_phase(R_WE, axis))
+    plan = _one_period(parameters, screw, references, start, r)
+    # The samples miss the least margin by at most its curvature over half a step.
+    assert plan.column("margin_tilt").min() == pytest.approx(
+        least_tilt_margin(parameters, axis, r[1:]), abs=(0.005 * screw.angular_rate) ** 2)
+
+
+def test_a_tight_joint_1_takes_another_axis():
+    parameters, start, r, _ = random_robot(14, 4)
+    rest = joint_reference_values(r)
+    references = [JointReference(value=v) for v in rest]
+    R_WE, _ = forward_pose(parameters, start[0], start[1], r)
+    first_axis, first_phase = candidate_axes(parameters, R_WE, rest)[0]
+    first = sized_screw(parameters, start, r, first_axis, first_phase)
+    r1 = _one_period(parameters, first, references, start, r).column("r_1")
+    low, high = r1.min(), r1.max()
+    limits = [(low + 0.3 * (high - low), high + 1.0)] + [(-math.inf, math.inf)] * 3
+    assert period_check(parameters, first, references, start, r, limits).startswith("joint 1")
     screw, _ = default_trajectory(parameters, start, r, limits)
-    assert screw.attitude_axis != paper_tilt.attitude_axis
-    assert period_margin(parameters, screw, references, start, r, limits) >= 0.02
-    with pytest.raises(BadInputError, match="no default screw"):
-        default_trajectory(parameters, start, r, [(r1 + 1.0, r1 + 1.1)] + limits[1:])
+    assert screw.attitude_axis != first.attitude_axis
+    assert period_check(parameters, screw, references, start, r, limits) is None
+    assert _one_period(parameters, screw, references, start, r, limits).block(
+        "margin_limit_r").min() >= 0.0
+    with pytest.raises(BadInputError, match="no default screw .*joint 1"):
+        default_trajectory(parameters, start, r, [(high + 1.0, high + 1.05)] + limits[1:])
 
 
 def test_joint_references_inside_their_limits():

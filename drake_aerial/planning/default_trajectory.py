@@ -14,11 +14,20 @@ the same rate about an axis 26.6 deg from the vertical. Here:
   start attitude (exact when that is a rotation about a, e.g. the identity);
 - joints 2..n hold their start angles, or, when a start is outside its limits (with a
   margin), the middle of them;
+- the reference must keep PlanLimits' default margins from Lemma 1's and Theorem 1's
+  singularities. Lemma 1's (link 1's axis R1 z1 = -z1 in the world) matters most: the
+  end effector turns about the world-fixed axis a, so R1 z1 = R_t (Q_n R_LE)^T z1 sweeps
+  the cone about a through b = (Q_n R_LE)^T z1, and its least tilt margin over a turn is
+  1 - cos|angle(a, -z1) - angle(a, b)| whatever the phase. The paper's axis keeps 0.4 on
+  the paper's arm; on another arm the axis is turned about the vertical (its azimuth),
+  among those whose cone keeps the margin the one whose nearest rotation is nearest the
+  start attitude (the paper's azimuth on a tie). A vertical axis would pass a horizontal
+  z1 through -z1 after half a turn: the tilt is only halved, never removed;
 - joint 1 is not a flat output (r1 = r1a - phi): with the attitude turning with the
   circle (the axis's vertical part co-rotates with it), r1 swings about a constant as the
-  tilted part nods the end effector (about 1 rad peak to peak on the paper's model). When
-  that swing leaves joint 1's limits, or the reference is singular, the axis is tilted
-  less (halved, down to the vertical, where r1 is constant), then the radius shrinks.
+  tilted part nods the end effector (about 1 rad peak to peak on the paper's model).
+  When the swing leaves joint 1's limits, or a margin is not kept, the next axis is
+  tried, then the halved tilt, then smaller radii.
 
 The screw's relative motion has the circle's period (the attitude turns at the same
 rate and the climb is steady), so one period of samples checks the whole run.
@@ -35,6 +44,7 @@ from drake_aerial.math.so3 import SingularConfigurationError
 from drake_aerial.model.parameters import AerialManipulatorParameters, paper_parameters
 from drake_aerial.planning.branches import limit_bounds, limit_margin, reference_branches
 from drake_aerial.planning.flatness import arm_geometry, flatness_inverse
+from drake_aerial.planning.limits import PlanLimits
 from drake_aerial.planning.trajectories import (
     JointReference, ScrewTrajectory, evaluate_flat_output)
 from drake_aerial.validation import BadInputError
@@ -43,13 +53,19 @@ from drake_aerial.validation import BadInputError
 PAPER_START_JOINTS = (-0.5, 0.5)
 #: How far inside its limits a joint reference is put (rad; a quarter of a narrower range).
 JOINT_MARGIN = 0.1
-#: Samples over one period for the joint-limit and singularity check; the least margin
+#: Samples over one period for the limit and singularity checks; the least joint margin
 #: kept at them (rad) covers r1 between samples (its swing's curvature over a step).
 PERIOD_SAMPLES = 64
 SAMPLED_MARGIN = 0.02
-#: The axis tilts (fractions of the paper's) and radii (fractions of the sized one) tried.
-TILTS = (1.0, 0.5, 0.25, 0.0)
-RADII = (1.0, 0.5, 0.25, 0.0)
+#: The axis tilts (fractions of the paper's), its azimuths (a full turn in this many
+#: steps) and the radii (fractions of the sized one) tried; at most MAX_CHECKS screws
+#: are checked over a period.
+TILTS = (1.0, 0.5)
+AZIMUTHS = 12
+RADII = (1.0, 0.5, 0.25)
+MAX_CHECKS = 12
+#: The margins kept: PlanLimits' defaults.
+MARGINS = PlanLimits()
 
 
 def end_effector_pose(parameters: AerialManipulatorParameters, R_WB, p_WB, r):
@@ -96,56 +112,97 @@ def joint_reference_values(initial_joints, joint_limits=()) -> list[float]:
     return values
 
 
-def tilted_axis(tilt: float, axis=None) -> list[float]:
-    """The paper's attitude axis turned toward the vertical it co-rotates about, to the
-    fraction ``tilt`` of its angle from it (1: the paper's, 0: the vertical)."""
-    a = np.asarray(ScrewTrajectory().attitude_axis if axis is None else axis, float)
+def tilted_axis(tilt: float, azimuth: float = 0.0) -> np.ndarray:
+    """The paper's attitude axis with its angle from the vertical scaled by ``tilt`` (1:
+    the paper's), then turned about the vertical by ``azimuth`` (rad)."""
+    a = np.asarray(ScrewTrajectory().attitude_axis, float)
     a = a / np.linalg.norm(a)
     vertical = np.array([0.0, 0.0, math.copysign(1.0, a[2])])
     angle = math.acos(float(np.clip(a @ vertical, -1.0, 1.0)))
-    if angle == 0.0:
-        return vertical.tolist()
-    return ((math.sin((1.0 - tilt) * angle) * vertical + math.sin(tilt * angle) * a)
-            / math.sin(angle)).tolist()
+    tilted = (math.sin((1.0 - tilt) * angle) * vertical
+              + math.sin(tilt * angle) * a) / math.sin(angle)
+    return rotation_about_axis(np.array([0.0, 0.0, 1.0]), azimuth) @ tilted
 
 
-def sized_screw(parameters, start_pose, initial_joints, *, tilt=1.0,
+def _angle(u, v) -> float:
+    return math.acos(float(np.clip(u @ v / (np.linalg.norm(u) * np.linalg.norm(v)),
+                                   -1.0, 1.0)))
+
+
+def least_tilt_margin(parameters: AerialManipulatorParameters, axis, rest) -> float:
+    """Lemma 1's least tilt margin 1 + z1^T R1 z1 over a turn of the attitude about
+    ``axis`` with joints 2..n at ``rest`` (module docstring)."""
+    geometry = arm_geometry(parameters, np.asarray(rest, float))
+    z1 = parameters.z1
+    b = (geometry.Q[-1] @ geometry.R_LE).T @ z1
+    return 1.0 - math.cos(abs(_angle(axis, -z1) - _angle(axis, b)))
+
+
+def candidate_axes(parameters, R_WE, rest) -> list[tuple[np.ndarray, float]]:
+    """(axis, phase) pairs in the order tried: by tilt, then by how far the phase's
+    rotation is from the start attitude R_WE (the paper's azimuth first on a tie),
+    those whose cone keeps the tilt margin only."""
+    candidates = []
+    for tilt in TILTS:
+        row = []
+        for k in range(AZIMUTHS):
+            axis = tilted_axis(tilt, 2.0 * math.pi * k / AZIMUTHS)
+            if least_tilt_margin(parameters, axis, rest) < MARGINS.min_tilt_margin:
+                continue
+            phase = nearest_phase(R_WE, axis)
+            cosine = 0.5 * (float(np.trace(rotation_about_axis(axis, phase).T @ R_WE)) - 1.0)
+            row.append((round(math.acos(min(1.0, max(-1.0, cosine))), 9), k, axis, phase))
+        candidates += [(axis, phase) for _, _, axis, phase in sorted(row, key=lambda x: x[:2])]
+    return candidates
+
+
+def sized_screw(parameters, start_pose, initial_joints, axis, phase, *,
                 radius_fraction=1.0) -> ScrewTrajectory:
-    """The paper's screw sized to the arm and started at the end effector's start pose
-    (module docstring); ``tilt`` and ``radius_fraction`` scale the axis's tilt and the
-    radius."""
+    """The paper's screw sized to the arm, started at the end effector's start position,
+    with the attitude axis and phase given (module docstring)."""
     paper = ScrewTrajectory()
-    R_WE, p_WE = end_effector_pose(parameters, *start_pose, initial_joints)
+    _, p_WE = end_effector_pose(parameters, *start_pose, initial_joints)
     scale = min(1.0, arm_length(parameters, initial_joints) / paper_arm_length())
     radius = paper.radius * scale * radius_fraction
-    axis = tilted_axis(tilt)
     return ScrewTrajectory(
         radius=radius, angular_rate=paper.angular_rate, handedness=paper.handedness,
         climb_rate=paper.climb_rate * scale,
-        offset=(p_WE - np.array([radius, 0.0, 0.0])).tolist(), attitude_axis=axis,
-        attitude_rate=paper.angular_rate, attitude_phase=nearest_phase(R_WE, axis))
+        offset=(p_WE - np.array([radius, 0.0, 0.0])).tolist(),
+        attitude_axis=[float(x) for x in axis], attitude_rate=paper.angular_rate,
+        attitude_phase=float(phase))
 
 
-def period_margin(parameters, screw, references, start_pose, initial_joints,
-                  joint_limits) -> float:
-    """The least distance (rad) of any joint of the reference to its limits over one
-    period of the screw, from the branches the plan starts on (+inf without limits);
-    raises SingularConfigurationError where the reference is singular."""
-    R_WB = np.asarray(start_pose[0], float)
+def period_check(parameters, screw, references, start_pose, initial_joints,
+                 joint_limits) -> str | None:
+    """Why the reference over one period of the screw, from the branches the plan starts
+    on, comes too near a joint limit or a singularity (MARGINS), or None when it does
+    not; a singular reference is such a cause too."""
     branches = reference_branches(
-        parameters, R_WB, initial_joints, joint_limits,
+        parameters, np.asarray(start_pose[0], float), initial_joints, joint_limits,
         lambda: evaluate_flat_output(screw, references, 0.0))
     bounds = [limit_bounds(limit) for limit in joint_limits]
-    current, least = (branches.r1a, branches.phi), math.inf
+    weight = parameters.total_mass * parameters.gravity
+    current = (branches.r1a, branches.phi)
     for t in np.linspace(0.0, 2.0 * math.pi / screw.angular_rate, PERIOD_SAMPLES + 1):
-        reference = flatness_inverse(
-            parameters, evaluate_flat_output(screw, references, float(t)),
-            r1a_branch=current[0], phi_branch=current[1],
-            rest_offsets=branches.rest_offsets)
+        try:
+            reference = flatness_inverse(
+                parameters, evaluate_flat_output(screw, references, float(t)),
+                r1a_branch=current[0], phi_branch=current[1],
+                rest_offsets=branches.rest_offsets)
+        except SingularConfigurationError as error:
+            return str(error)
         current = (float(reference.r1a.value), float(reference.phi.value))
+        at = f" at t={t:.3g} s"
         for j, (lower, upper) in enumerate(bounds):
-            least = min(least, float(limit_margin(reference.r[j], lower, upper)))
-    return least
+            if float(limit_margin(reference.r[j], lower, upper)) < SAMPLED_MARGIN:
+                return f"joint {j + 1} at {reference.r[j]:.3g} rad{at}, limits [{lower:g}, {upper:g}]"
+        if reference.margin_tilt < MARGINS.min_tilt_margin:
+            return f"tilt margin {reference.margin_tilt:.3g}{at}"
+        if reference.margin_force < MARGINS.min_force_margin:
+            return f"force margin {reference.margin_force:.3g}{at}"
+        if np.linalg.norm(reference.F0_B) < MARGINS.min_net_force_fraction * weight:
+            return f"net force {np.linalg.norm(reference.F0_B):.3g} N{at}"
+    return None
 
 
 def default_trajectory(parameters: AerialManipulatorParameters, start_pose, initial_joints,
@@ -153,8 +210,8 @@ def default_trajectory(parameters: AerialManipulatorParameters, start_pose, init
     """(screw, references of joints 2..n) for a robot starting at ``start_pose`` = (R_WB,
     p_WB) with joints ``initial_joints``; ``joint_limits``: (lower, upper) per joint (rad,
     or JointLimit entries; empty: none). The first screw of the module docstring's
-    sequence whose reference stays regular and inside the limits over a period; a
-    BadInputError when none does."""
+    sequence whose reference keeps the limits and margins over a period; a BadInputError
+    naming the last cause when none of the first MAX_CHECKS does."""
     initial_joints = np.asarray(initial_joints, dtype=float)
     if initial_joints.shape != (parameters.n,) or not np.all(np.isfinite(initial_joints)):
         raise BadInputError(f"initial_joints={initial_joints.tolist()} must be "
@@ -162,28 +219,23 @@ def default_trajectory(parameters: AerialManipulatorParameters, start_pose, init
     if len(joint_limits) not in (0, parameters.n):
         raise BadInputError(f"joint_limits has {len(joint_limits)} entries; give one per "
                             f"joint ({parameters.n}) or none")
-    references = [JointReference(value=v)
-                  for v in joint_reference_values(initial_joints, joint_limits)]
-    candidates = ([(tilt, 1.0) for tilt in TILTS]
-                  + [(0.0, radius) for radius in RADII[1:]])
-    cause = ""
-    for tilt, radius in candidates:
-        screw = sized_screw(parameters, start_pose, initial_joints, tilt=tilt,
+    rest = joint_reference_values(initial_joints, joint_limits)
+    references = [JointReference(value=v) for v in rest]
+    R_WE, _ = end_effector_pose(parameters, *start_pose, initial_joints)
+    axes = candidate_axes(parameters, R_WE, rest)
+    cause = "no attitude axis keeps Lemma 1's tilt margin"
+    checks = [(axis, phase, radius) for radius in RADII for axis, phase in axes]
+    for axis, phase, radius in checks[:MAX_CHECKS]:
+        screw = sized_screw(parameters, start_pose, initial_joints, axis, phase,
                             radius_fraction=radius)
-        try:
-            margin = period_margin(parameters, screw, references, start_pose,
-                                   initial_joints, joint_limits)
-        except SingularConfigurationError as error:
-            cause = str(error)
-            continue
-        if margin >= SAMPLED_MARGIN:
+        cause = period_check(parameters, screw, references, start_pose, initial_joints,
+                             joint_limits) or ""
+        if not cause:
             return screw, references
-        cause = f"a joint comes {-margin:.3g} rad beyond its limits" if margin < 0 else (
-            f"a joint comes within {margin:.3g} rad of its limits")
-    raise BadInputError(f"no default screw keeps the reference regular and inside the "
-                        f"joint limits ({cause}, even on the vertical axis at rest); give "
-                        "a trajectory")
+    raise BadInputError(f"no default screw keeps the reference inside the joint limits and "
+                        f"away from the singularities ({cause}); give a trajectory")
 
 
 __all__ = ["default_trajectory", "end_effector_pose", "arm_length", "nearest_phase",
-           "joint_reference_values", "sized_screw", "period_margin", "tilted_axis"]
+           "joint_reference_values", "sized_screw", "period_check", "tilted_axis",
+           "candidate_axes", "least_tilt_margin"]
