@@ -120,3 +120,25 @@ def test_drake_trajectory_tracks_its_piecewise_pose():
     out = _run_script("drake_trajectory.py", "--duration", "1.0")
     assert "tracked the PiecewisePose for 1 s (diverged: False)" in out
     assert "joint 2 at the end:" in out
+
+
+def test_near_miss_offsets_writes_its_table_and_figure(tmp_path):
+    """Two offsets, one seed, one law, a short hold: the variant files, the results, a
+    table row per offset with the command that repeats it, and the figure."""
+    import json
+    out = tmp_path / "nm"
+    _run_script("near_miss_offsets.py", "--out", str(out), "--offsets", "0", "3",
+                "--seeds", "0", "--laws", "paper", "--duration", "0.5", "--hold_duration",
+                "0.5", "--hold_axes", "x", "--hold_time_constants", "0.05")
+    records = json.loads((out / "results.json").read_text())
+    assert [(r["part"], r["offset_cm"]) for r in records] == [
+        ("tracking", 0), ("tracking", 3), ("hold", 5)]
+    assert [r["joint1_offset_m"] for r in records] == pytest.approx([0.0, 0.03, 0.05],
+                                                                     abs=1e-15)
+    table = (out / "table.md").read_text()
+    for d in ("0", "3"):
+        assert (f"near_miss_offsets.py --out near_miss --parts tracking --offsets {d} "
+                "--seeds 0 --laws paper`") in table
+    assert "--parts hold --hold_axes x --hold_offset 5 --hold_time_constants 0.05`" in table
+    assert (out / "near_miss_offsets.png").stat().st_size > 1e4
+    assert (out / "paper_arm_z3cm.urdf").is_file() and (out / "paper_arm_x5cm.urdf").is_file()

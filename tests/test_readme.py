@@ -18,8 +18,9 @@ What a page may contain, and how it is run:
       (--seeds), on one worker (--workers);
     * plan and diagram run as written.
   The other lines of sh blocks are `make TARGET` (the target must exist in the Makefile)
-  and `.venv/bin/python benchmarks/SCRIPT ...` (the script must exist; timing is the
-  benchmarks' job, never the suite's); any other line fails the test.
+  and `.venv/bin/python benchmarks/SCRIPT ...` or `.venv/bin/python examples/SCRIPT ...`
+  (the script must exist; timing is the benchmarks' job, never the suite's, and the
+  examples run in tests/test_examples.py); any other line fails the test.
 - ```text blocks are synopses and sample output, and are not run; ```yaml blocks are
   loaded (a scenario) or compared with the shipped file they quote (a sweep).
 - Prose may name a command (`drake-aerial plan`) but not spell out a command line with
@@ -173,7 +174,8 @@ def test_every_sh_line_is_a_command_the_suite_knows(page):
             continue
         if words[0] == "make":
             assert re.search(rf"^{re.escape(words[1])}:", makefile, flags=re.M), line
-        elif words[0] == ".venv/bin/python" and words[1].startswith("benchmarks/"):
+        elif words[0] == ".venv/bin/python" and words[1].startswith(("benchmarks/",
+                                                                     "examples/")):
             assert (ROOT / words[1]).is_file(), line
         else:
             pytest.fail(f"{_page_id(page)}: an sh line the suite cannot check: {line}")
