@@ -5,7 +5,9 @@ base COM; URDF and xacro) load, and the controller's lumped model in its base fr
 the file's: the composite of every arm body's group against Drake's
 MultibodyPlant.CalcSpatialInertia on the file, the end-effector pose of the kernels and
 of the generated plant against the file's plant, the kinetic energy against a closed
-form of the base COM's move; every new field's bad value is one line."""
+form of the base COM's move, `plan`'s end effector (MultibodyPlant's forward kinematics
+of the file at the plan's rows) against the flat output; every new field's bad value is
+one line."""
 
 import math
 
@@ -165,6 +167,71 @@ def test_the_lumped_model_is_the_files_composite(tmp_path, seed):
         moved = 0.5 * m_b * (np.sum((v_WC + np.cross(w, R @ d_B)) ** 2) - v_WC @ v_WC)
         _close(generated.CalcKineticEnergy(gen_context) + moved,
                plant.CalcKineticEnergy(context), "kinetic energy")
+
+
+#: `plan`'s end effector against the flat output. The plan's numerical path from the flat
+#: output (R_t, p_t) to a row (q_WB, p_WB, r) and back through MultibodyPlant's forward
+#: kinematics of the file: R1 = R_t (Q_n R_LE)^T and p_WC = p_t - R1 p_ee (eqs. (12)-(13)),
+#: r1 = r1a - phi, R_WB = R1 exp(-r1 z1^), p_WB = p_WC - R_WB p_BC, the quaternion, then
+#: Drake's pose composition along the file's joints: a few tens of 3 x 3 products and
+#: rotations about axes by angles |r| < 7 rad (a whole turn of r1a's branch), each off by
+#: a few eps relative, on positions of at most 2.5 m (the robot's own screws here) and
+#: lever arms below 0.5 m: ~1e-14 m and rad. The controller's parameters are the file's
+#: to 15 significant digits (5e-16 relative of lengths below 0.5 m), and z1_perp, made
+#: perpendicular to the 4-decimal z1, only chooses the base attitude, whose joints the
+#: row gives with it. 1e-12 leaves a factor 100 and is 1000 times tighter than the 1e-9
+#: the issue asks for (measured: up to 1.1e-15 m and 2.3e-15 in R's entries).
+PLAN_TOLERANCE = 1e-12
+#: The robot's own screw is refused for seed 2 (no attitude axis keeps Lemma 1's tilt
+#: margin with its tool frame; `default_trajectory` names the cause), so it is left out.
+PLAN_SEEDS = (0, 1, 3, 4, 5, 6, 7)
+
+
+@pytest.mark.parametrize("seed", PLAN_SEEDS)
+def test_the_plans_end_effector_is_on_the_flat_output(tmp_path, seed):
+    """`plan` on a file of the real kind with the robot's own defaults (its screw and its
+    start on the reference): at every row, the end-effector frame of MultibodyPlant's
+    forward kinematics of the file as published (its base link at the row's q_WB, p_WB,
+    its chain joints at r, every other joint at 0: where the loading welds them) is the
+    flat output's pose at the row's time."""
+    from pydrake.common.eigen_geometry import Quaternion
+    from pydrake.math import RigidTransform, RotationMatrix
+    from pydrake.multibody.parsing import Parser
+    from drake_aerial.experiments.plan_outputs import scenario_plan
+    from drake_aerial.planning.trajectories import evaluate_flat_output
+    from drake_aerial.scenario import load_scenario, resolve
+    real = random_real_file(seed)
+    path = _write(tmp_path, real)
+    (tmp_path / "s.yaml").write_text(
+        f"s: {{model_file: {{file: {path.name}, base_body: {real.base_body}, "
+        f"end_effector_frame: {real.end_effector_frame}, z1_perp: "
+        f"{[float(x) for x in real.z1_perp]}}}, duration: 4.5}}\n")  # a period of the screw
+    scenario = load_scenario(filename=str(tmp_path / "s.yaml"), scenario_name="s")
+    plan = scenario_plan(scenario)
+    pose, references = resolve(scenario).flat_output
+    assert any(note.startswith("no trajectory given") for note in plan.notes)
+    plant = MultibodyPlant(0.0)
+    Parser(plant).AddModels(str(path))
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+    base = plant.GetBodyByName(real.base_body)
+    joints = [plant.GetJointByName(name) for name in real.chain]
+    frame = plant.GetFrameByName(real.end_effector_frame)
+    quaternions, positions, angles = (plan.block("q_WB_"), plan.block("p_WB_"),
+                                      plan.block("r_"))
+    assert quaternions.shape[1] == 4 and angles.shape[1] == real.n
+    worst = np.zeros(2)
+    for t, quaternion, p_WB, r in zip(plan.column("t"), quaternions, positions, angles):
+        plant.SetFreeBodyPose(context, base, RigidTransform(
+            RotationMatrix(Quaternion(quaternion)), p_WB))
+        for joint, angle in zip(joints, r):
+            joint.set_angle(context, angle)
+        X_WE = frame.CalcPoseInWorld(context)
+        flat = evaluate_flat_output(pose, references, float(t))
+        worst = np.maximum(worst, [np.max(np.abs(X_WE.translation() - flat.p_t.value)),
+                                   np.max(np.abs(X_WE.rotation().matrix() - flat.R_t.value))])
+    assert plan.data.shape[0] == 451 and np.max(np.abs(positions)) < 2.5
+    assert np.all(worst <= PLAN_TOLERANCE), worst
 
 
 def _proximity(loaded, contact: bool):
