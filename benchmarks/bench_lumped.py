@@ -16,6 +16,7 @@ benchmarks/results_lumped.json.
 from __future__ import annotations
 
 import argparse
+import copy
 import dataclasses
 import json
 import statistics
@@ -24,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_aerial.model.rotors import PlatformConfig
 from drake_aerial.model.spec import CustomModel
 from drake_aerial.scenario import load_scenario, resolve
 from drake_aerial.simulation.diagram import build_diagram
@@ -33,19 +35,21 @@ NAMES = ("file", "by_hand")
 
 
 def scenarios(duration: float) -> dict:
-    """{name: Scenario}: the shipped xacro example and its lumped model by hand, started
-    at the same physical pose (the hand-written base frame is the file's moved onto the
-    COM)."""
+    """{name: Scenario}: the shipped xacro example and its lumped model by hand, flying
+    the same gains, trajectory and rotors (the file's own defaults and its rotor links,
+    as resolved) from the same physical pose (the hand-written base frame is the file's
+    moved onto the COM, where the resolved rotors already are)."""
     file = load_scenario(scenario_name="hexarotor_arm", scenario_text=(
         f"{{duration: {duration}}}"))
     resolved = resolve(file)
-    parameters = resolved.parameters
+    filled, parameters = resolved.scenario, resolved.parameters
+    p_BC = np.zeros(3) if resolved.p_BC is None else resolved.p_BC
     by_hand = dataclasses.replace(
-        file, model=CustomModel(**{f.name: getattr(parameters, f.name)
-                                   for f in dataclasses.fields(parameters)}),
-        initial_base_position=list(np.asarray(file.initial_base_position) + (
-            file.initial_rotation() @ np.asarray(resolved.p_BC if resolved.p_BC is not None
-                                                 else np.zeros(3)))))
+        filled, model=CustomModel(**{f.name: getattr(parameters, f.name)
+                                     for f in dataclasses.fields(parameters)}),
+        platform=PlatformConfig(rotors=copy.deepcopy(resolved.platform.rotors)),
+        initial_base_position=list(np.asarray(filled.initial_base_position)
+                                   + filled.initial_rotation() @ p_BC))
     return {"file": file, "by_hand": by_hand}
 
 

@@ -265,9 +265,11 @@ def test_simulate_on_the_urdf_gives_the_papers_metrics(tmp_path):
 
 def test_joint_limit_report_against_the_logged_joints(tmp_path, capsys):
     # Joint 2 limited to [-0.1, 0.3] rad: the paper's run leaves that (r2 reaches 0.78).
+    # A gain given (the ControllerConfig default) keeps the scenario's own screw and start,
+    # not the robot's defaults (which keep the joints inside their limits).
     text = _replace('<limit lower="-1.5" upper="1.5"', '<limit lower="-0.1" upper="0.3"')
     scenarios = _scenario_file(tmp_path, text, extra=", duration: 1.5, "
-                               "metrics_window_start: 0.5")
+                               "metrics_window_start: 0.5, controller: {kp: [16.0, 16.0, 16.0]}")
     out = tmp_path / "out"
     assert main(["simulate", "--scenario_file", scenarios, "--scenario_name", "s",
                  "--out", str(out)]) == 0

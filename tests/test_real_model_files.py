@@ -14,6 +14,10 @@ import math
 import numpy as np
 import pytest
 from pydrake.geometry import Role
+from pydrake.common.eigen_geometry import Quaternion
+from pydrake.math import RigidTransform
+from pydrake.multibody.math import SpatialVelocity
+from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import DiagramBuilder
 
@@ -21,6 +25,7 @@ from geometry_files import random_state
 from real_files import (
     file_state, kernel_end_effector, random_real_file, to_urdf, to_xacro, write_meshes,
     write_package)
+from drake_aerial.model.layouts import positions_layout, velocities_layout
 from drake_aerial.model.model_file import ModelFile, load_model_file
 from drake_aerial.model.plant import check_layout, make_plant, ModelNames
 from drake_aerial.validation import BadInputError
@@ -111,20 +116,54 @@ def test_what_the_loading_changed(tmp_path, seed):
                in note for note in loaded.notes(contact=True))
 
 
+def _published(path) -> MultibodyPlant:
+    """The file as published: every body and joint of it (rotors spinning, the finger
+    sliding), no geometry, finalized."""
+    plant = MultibodyPlant(0.0)
+    Parser(plant).AddModels(str(path))
+    plant.Finalize()
+    return plant
+
+
+def _set_published(plant, context, real, q, v) -> list[int]:
+    """Sets the published plant to the run's state (q, v) (every joint off the arm at
+    rest at 0, where the loading welds it); returns the indices of the run's velocities
+    in the published plant's."""
+    n = real.n
+    P, V = positions_layout(n), velocities_layout(n)
+    base = plant.GetBodyByName(real.base_body)
+    wxyz = P.block(q, "quaternion_WB")
+    plant.SetFreeBodyPose(context, base, RigidTransform(
+        Quaternion(wxyz / np.linalg.norm(wxyz)), P.block(q, "p_WB")))
+    plant.SetFreeBodySpatialVelocity(context, base, SpatialVelocity(
+        V.block(v, "w_WB_W"), V.block(v, "v_WB_W")))
+    joints = [plant.GetJointByName(name) for name in real.chain]
+    for joint, angle, rate in zip(joints, P.block(q, "r"), V.block(v, "rdot")):
+        joint.set_angle(context, angle)
+        joint.set_angular_rate(context, rate)
+    start = base.floating_velocities_start_in_v()
+    return list(range(start, start + 6)) + [joint.velocity_start() for joint in joints]
+
+
 @pytest.mark.parametrize("seed", SEEDS)
 def test_the_lumped_model_is_the_files_composite(tmp_path, seed):
     """At random states: each link's mass, COM and inertia in the generated plant of the
-    controller's parameters against Drake's composite of its group on the file; the
-    base's mass and central inertia, its COM moved onto joint 1's axis by exactly
-    p_BCcom; the totals; the end-effector pose of the kernels and of the generated plant
-    against the file's (X_WB = X_WC X_CB); the kinetic energy against the closed form of
-    the base COM's move, 1/2 m_b (|v_C + w x R d|^2 - |v_C|^2)."""
+    controller's parameters against Drake's composite of its group on the file as
+    published; the base's mass and central inertia, its COM moved onto joint 1's axis by
+    exactly p_BCcom; the totals; the end-effector pose of the kernels, of the generated
+    plant and of the run's plant against the file's (X_WB = X_WC X_CB); the kinetic
+    energy against the closed form of the base COM's move, 1/2 m_b (|v_C + w x R d|^2 -
+    |v_C|^2). The run's plant has one body per arm body (its welded bodies merged) and
+    is the file's with the joints off the arm locked at 0: its mass matrix, bias and
+    gravity terms are the file's on the arm's coordinates."""
     real, loaded = _load(tmp_path, seed)
     parameters = loaded.parameters
     n = parameters.n
-    plant = MultibodyPlant(0.0)
-    loaded.add_to(plant)
-    plant.Finalize()
+    plant = _published(tmp_path / "uav.urdf")
+    run = MultibodyPlant(0.0)
+    loaded.add_to(run)
+    run.Finalize()
+    assert run.num_bodies() == n + 2   # the world, the base and the links
     generated = make_plant(parameters)
     names = ModelNames.generated(n)
     m_b, com_B = real.base_com()
@@ -135,38 +174,48 @@ def test_the_lumped_model_is_the_files_composite(tmp_path, seed):
         q_C, v_C = _state(rng, n)
         q, v, R = file_state(loaded, q_C, v_C)
         context, gen_context = plant.CreateDefaultContext(), generated.CreateDefaultContext()
-        plant.SetPositions(context, q)
-        plant.SetVelocities(context, v)
+        run_context = run.CreateDefaultContext()
+        arm = _set_published(plant, context, real, q, v)
+        run.SetPositions(run_context, q)
+        run.SetVelocities(run_context, v)
         generated.SetPositions(gen_context, q_C)
         generated.SetVelocities(gen_context, v_C)
-        for arm, gen_name in zip([real.base_body] + [f"link_{i}" for i in range(1, n + 1)],
-                                 [names.base_body, *names.links]):
-            group = [b.name for b in real.bodies.values() if b.into == arm and b.mass > 0]
-            mass, com, inertia = _composite(plant, context, group, arm)
+        for body, gen_name in zip([real.base_body] + [f"link_{i}" for i in range(1, n + 1)],
+                                  [names.base_body, *names.links]):
+            group = [b.name for b in real.bodies.values() if b.into == body and b.mass > 0]
+            mass, com, inertia = _composite(plant, context, group, body)
             gen_mass, gen_com, gen_inertia = _composite(generated, gen_context, [gen_name],
                                                         gen_name)
-            _close(gen_mass, mass, f"{arm}: mass")
-            _close(gen_inertia, inertia, f"{arm}: central inertia")
-            moved = R @ d_B if arm == real.base_body else 0.0
-            _close(gen_com + moved, com, f"{arm}: COM")
+            _close(gen_mass, mass, f"{body}: mass")
+            _close(gen_inertia, inertia, f"{body}: central inertia")
+            moved = R @ d_B if body == real.base_body else 0.0
+            _close(gen_com + moved, com, f"{body}: COM")
         mass, com, _ = _composite(plant, context, everything, real.base_body)
         gen_mass, gen_com, _ = _composite(generated, gen_context,
                                           [names.base_body, *names.links], names.base_body)
         _close(gen_mass, mass, "total mass")
         _close(gen_com + m_b / mass * (R @ d_B), com, "total COM")
-        frame = plant.GetFrameByName(real.end_effector_frame)
-        X = frame.CalcPoseInWorld(context)
+        X = plant.GetFrameByName(real.end_effector_frame).CalcPoseInWorld(context)
         R_t, p_t = kernel_end_effector(parameters, q_C)
         X_gen = generated.GetFrameByName(names.end_effector_frame).CalcPoseInWorld(
             gen_context)
-        for what, (rotation, position) in {"kernels": (R_t, p_t), "generated plant": (
-                X_gen.rotation().matrix(), X_gen.translation())}.items():
+        X_run = run.GetFrameByName(real.end_effector_frame).CalcPoseInWorld(run_context)
+        for what, (rotation, position) in {
+                "kernels": (R_t, p_t),
+                "generated plant": (X_gen.rotation().matrix(), X_gen.translation()),
+                "run's plant": (X_run.rotation().matrix(), X_run.translation())}.items():
             _close(rotation, X.rotation().matrix(), f"end-effector attitude ({what})")
             _close(position, X.translation(), f"end-effector position ({what})")
         w, v_WC = v_C[:3], v_C[3:6]
         moved = 0.5 * m_b * (np.sum((v_WC + np.cross(w, R @ d_B)) ** 2) - v_WC @ v_WC)
         _close(generated.CalcKineticEnergy(gen_context) + moved,
                plant.CalcKineticEnergy(context), "kinetic energy")
+        _close(run.CalcMassMatrix(run_context),
+               plant.CalcMassMatrix(context)[np.ix_(arm, arm)], "run's plant: mass matrix")
+        _close(run.CalcBiasTerm(run_context), plant.CalcBiasTerm(context)[arm],
+               "run's plant: bias term")
+        _close(run.CalcGravityGeneralizedForces(run_context),
+               plant.CalcGravityGeneralizedForces(context)[arm], "run's plant: gravity")
 
 
 #: `plan`'s end effector against the flat output. The plan's numerical path from the flat
@@ -194,9 +243,7 @@ def test_the_plans_end_effector_is_on_the_flat_output(tmp_path, seed):
     forward kinematics of the file as published (its base link at the row's q_WB, p_WB,
     its chain joints at r, every other joint at 0: where the loading welds them) is the
     flat output's pose at the row's time."""
-    from pydrake.common.eigen_geometry import Quaternion
-    from pydrake.math import RigidTransform, RotationMatrix
-    from pydrake.multibody.parsing import Parser
+    from pydrake.math import RotationMatrix
     from drake_aerial.experiments.plan_outputs import scenario_plan
     from drake_aerial.planning.trajectories import evaluate_flat_output
     from drake_aerial.scenario import load_scenario, resolve

@@ -5,7 +5,8 @@ body of the arm: the base or a link moved by a chain joint (every other joint is
 once ``model.prepare`` has welded the joints off the arm). For the controller's
 parameters each arm body takes the composite of its group exactly: mass, COM and
 inertia of the rigid union, Drake's MultibodyPlant.CalcSpatialInertia at the
-configuration given. The plant keeps the bodies themselves (Drake handles the welds).
+configuration given. A URDF's run plant merges the groups the same way
+(``model.merging``); an SDFormat file's keeps the bodies (Drake handles the welds).
 """
 
 from __future__ import annotations

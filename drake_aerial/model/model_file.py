@@ -10,8 +10,9 @@ end-effector frame), lumps every body welded to an arm body into it
 frame C and the links' parameter frames (``model.chain``), and returns a
 ``LoadedModel``: the parameters for the controllers' models, the names of the chain,
 the joint limits, and what was changed (``LoadedModel.notes``). The plant of a run is
-parsed from the prepared file itself (``LoadedModel.add_to``), so its bodies, visuals
-and meshes are the file's. Every problem is one BadInputError line naming the element.
+parsed from the prepared file itself (``LoadedModel.add_to``), so its visuals and meshes
+are the file's; a URDF's lumped groups are merged into one body each there
+(``model.merging``). Every problem is one BadInputError line naming the element.
 """
 
 # (No `from __future__ import annotations`: Drake's yaml_load_typed reads ModelFile's
@@ -30,7 +31,7 @@ from pydrake.multibody.parsing import PackageMap, Parser
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_aerial.model import lumping, packages
+from drake_aerial.model import lumping, merging, packages
 from drake_aerial.model.chain import (
     ANGLE_TOLERANCE, MAX_JOINT1_OFFSET, POSITION_TOLERANCE, BodyGeometry, ChainGeometry,
     JointGeometry, controller_base_origin, parameters_from_chain)
@@ -129,7 +130,8 @@ class LoadedModel:
     unusable_meshes: tuple[str, ...] = ()
     #: Each chain joint's damping b (N m s/rad), kept in the plant.
     damping: tuple[tuple[str, float], ...] = ()
-    #: The prepared texts without and with contact (None: the file as it is).
+    #: The run's texts without and with contact, prepared and, for a URDF, its lumped
+    #: groups merged (None: the file as it is).
     _texts: tuple = (None, None)
 
     @property
@@ -257,15 +259,30 @@ def load_model_file(spec: ModelFile) -> LoadedModel:
     return _CACHE[key]
 
 
-def _prepared(spec: ModelFile, path: Path, expanded):
+def _prepared(spec: ModelFile, path: Path, expanded, *, as_text: bool = False):
     """The texts to parse without and with contact, what they leave out, the joints
-    welded."""
+    welded; ``as_text``: a text even where the file needs no change."""
     weld = joints_off_the_arm(path, expanded, spec.package_paths, spec.base_body,
                               spec.end_effector_frame)
     source = expanded if expanded is not None else path.read_text(errors="replace")
     texts = [prepare(source, kind_of(path), path.parent, weld, contact=contact,
-                     from_string=expanded is not None) for contact in (False, True)]
+                     from_string=expanded is not None or as_text)
+             for contact in (False, True)]
     return texts, weld
+
+
+def _run_texts(spec: ModelFile, path: Path, expanded, plant, instance, chain, found,
+               texts: tuple) -> tuple:
+    """The texts the run's plant is parsed from: a URDF's lumped groups merged into one
+    body each (``model.merging``), else the prepared ones."""
+    arm_bodies = [plant.GetBodyByName(spec.base_body, instance)] + [
+        joint.child_body() for joint in chain]
+    if kind_of(path) != "urdf" or not merging.merged_bodies(plant, instance, arm_bodies,
+                                                            found):
+        return texts
+    (bare, full), _ = _prepared(spec, path, expanded, as_text=True)
+    return tuple(merging.merge_urdf(prepared.text, plant, instance, arm_bodies, found)
+                 for prepared in (bare, full))
 
 
 def _load(spec: ModelFile, path: Path, expanded) -> LoadedModel:
@@ -291,7 +308,8 @@ def _load(spec: ModelFile, path: Path, expanded) -> LoadedModel:
         left_out_collisions=bare.left_out_collisions,
         unusable_collisions=full.left_out_collisions, unusable_meshes=full.unusable,
         damping=tuple((joint.name(), float(joint.default_damping())) for joint in chain),
-        _texts=(bare.text, full.text))
+        _texts=_run_texts(spec, path, expanded, plant, instance, chain, found,
+                          (bare.text, full.text)))
 
 
 def _parse_chain(plant: MultibodyPlant, spec: ModelFile, path: Path, text, *,
