@@ -24,7 +24,8 @@ the row) and near_miss_offsets.png (EE position and attitude RMS against d, each
 Runs are sequential; a 10 s run takes a few seconds once the kernels are compiled.
 
     .venv/bin/python examples/near_miss_offsets.py --out near_miss --seeds 0 1 2    # everything
-    .venv/bin/python examples/near_miss_offsets.py --out nm --offsets 0 4 --seeds 0 1 --parts tracking
+    .venv/bin/python examples/near_miss_offsets.py --out nm --offsets 0 4 --seeds 0 1 \
+        --parts tracking
     .venv/bin/python examples/near_miss_offsets.py --out nm --parts hold --hold_time_constants 0.1
 """
 
@@ -208,9 +209,9 @@ def figure(records: list, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.4), constrained_layout=True)
-    for ax, key, scale, label in ((axes[0], "ee_position_error_rms_m", 100, "EE position RMS (cm)"),
-                                  (axes[1], "ee_attitude_error_rms_rad", 180 / np.pi,
-                                   "EE attitude RMS (°)")):
+    for ax, key, scale, label in (
+            (axes[0], "ee_position_error_rms_m", 100, "EE position RMS (cm)"),
+            (axes[1], "ee_attitude_error_rms_rad", 180 / np.pi, "EE attitude RMS (°)")):
         for law, marker in zip(LAWS, "os^"):
             rows = [r for r in records if r["part"] == "tracking" and r["law"] == law]
             if not rows:
