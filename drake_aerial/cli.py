@@ -91,12 +91,19 @@ def _wrote(staging: Staging, paths) -> str:
 
 
 def run_plan(args) -> int:
-    from drake_aerial.experiments.plan_outputs import scenario_plan, summary_lines, write_plan
+    from drake_aerial.experiments.plan_outputs import (
+        flat_platform_refusal, scenario_plan, summary_lines, write_plan)
     from drake_aerial.math.so3 import SingularConfigurationError
+    from drake_aerial.model.rotors import FlatPlatformError
     from drake_aerial.model.spec import resolve_model
     from drake_aerial.planning.drake_trajectories import PoseKnots
     from drake_aerial.planning.trajectories import WaypointTrajectory
-    scenario = _load(args)
+    try:
+        scenario = _load(args)
+    except FlatPlatformError as flat:  # say what the plan asks of the flat platform
+        if flat.scenario is None:
+            raise
+        raise flat_platform_refusal(flat.scenario, flat, time_step=args.time_step) from None
     if args.optimize:
         return _run_optimize(args, scenario)
     with publish(args.out, owned={"plan.csv", "plan.png"}, command="plan") as staging:

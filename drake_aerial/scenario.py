@@ -26,7 +26,7 @@ from drake_aerial.model.joint_stops import JointStopConfig
 from drake_aerial.model.file_platform import platform_from_file
 from drake_aerial.model.model_file import ModelFile
 from drake_aerial.model.parameters import AerialManipulatorParameters
-from drake_aerial.model.rotors import PlatformConfig
+from drake_aerial.model.rotors import FlatPlatformError, PlatformConfig
 from drake_aerial.model.spec import (
     CustomModel, ModelSpec, ResolvedModel, ShippedModel, resolve_model)
 from drake_aerial.model.uncertainty import UncertaintyConfig, inertial_factors
@@ -470,7 +470,11 @@ def load_scenario(*, filename: str | Path | None = None, scenario_name: str | No
                           else filename, scenario_name or DEFAULT_SCENARIO_NAME,
                           scenario_text, given_out=given)
     scenario._given = frozenset(given)  # given_fields: what the YAML gave
-    return scenario.validate()
+    try:
+        return scenario.validate()
+    except FlatPlatformError as flat:  # `plan` says what the scenario asks of it
+        flat.scenario = scenario
+        raise
 
 
 def scenario_names(filename: str | Path | None = None) -> list[str]:

@@ -2,7 +2,9 @@
 directions are all parallel has no sideways force in span(z1, z1_perp); the report says
 so, with the rank of the allocation map (against numpy's matrix_rank), and its tilt
 fixes it (the tilted platform passes the checks, its lateral-to-normal ratio the closed
-form tan)."""
+form tan); `plan` on a flat-rotor model file names what its trajectory asks of the
+platform (the largest force along z1, when, the tilt that makes it) against the plan on
+the ideal wrench, and the shipped tilt short of that tilt leaves the envelope there."""
 
 import math
 
@@ -99,3 +101,53 @@ def test_validate_refuses_a_flat_platform_with_the_report():
 def test_a_bad_lateral_ratio_is_a_one_line_error(ratio):
     with pytest.raises(BadInputError, match="lateral_ratio=.* must be positive and finite"):
         flat_platform_report(flat(6), Z1, Z1_PERP, lateral_ratio=ratio)
+
+
+XACRO = "package://drake_aerial/hexarotor_arm/urdf/hexarotor_arm.urdf.xacro"
+
+
+def _hexarotor(tilt_deg: str, extra: str = "") -> str:
+    """hexarotor_arm with its rotors tilted by ``tilt_deg`` (its xacro argument)."""
+    return (f"{{model: !ModelFile {{file: {XACRO}, base_body: base_link, end_effector_frame: "
+            f"tool0, xacro_args: {{rotor_tilt_deg: '{tilt_deg}'}}}}, duration: 10.0{extra}}}")
+
+
+def test_plan_names_what_the_trajectory_asks_of_a_flat_rotor_file(tmp_path, capsys):
+    """The shipped xacro with its rotors flat (the rotor links read as the platform):
+    `plan` exits 2 with one line, writes nothing, and the line's numbers are the plan's
+    on the ideal wrench (the same scenario without a platform): the largest |F0_z1|, its
+    time, and the tilt atan(max |F0_z1| / F0_z1perp), with the rank it gives."""
+    import re
+    from drake_aerial.cli import main
+    from drake_aerial.experiments.plan_outputs import scenario_plan
+    out = tmp_path / "plan"
+    assert main(["plan", "--scenario_name", "hexarotor_arm", "--scenario_text",
+                 _hexarotor("0"), "--out", str(out)]) == 2
+    captured = capsys.readouterr()
+    (printed,) = captured.err.strip().splitlines()
+    assert "Traceback" not in captured.err and not out.exists()
+    assert "a force along z1 a flat platform cannot make" in printed
+    # simulate (and any other reader of the scenario) refuses it with the report alone.
+    with pytest.raises(BadInputError) as refused:
+        load_scenario(scenario_name="hexarotor_arm", scenario_text=_hexarotor("0"))
+    assert str(refused.value).startswith("platform.rotors: all 6 thrust directions are "
+                                         "parallel")
+    assert "; platform.rotors: all 6 thrust directions are parallel" in printed
+    ideal = scenario_plan(load_scenario(scenario_name="hexarotor_arm", scenario_text=(
+        _hexarotor("0", ", platform: null"))))
+    F0_z1, t = ideal.column("F0_z1"), ideal.column("t")
+    peak = int(np.argmax(np.abs(F0_z1)))
+    numbers = re.search(r"F0_z1 = (\S+) N at t = (\S+) s", printed)
+    assert float(numbers.group(1)) == F0_z1[peak] and float(numbers.group(2)) == t[peak]
+    assert abs(F0_z1[peak]) > 10.0   # newtons sideways: the whole weight's order
+    ratio = np.max(np.abs(F0_z1) / ideal.column("F0_z1perp"))
+    tilt = math.degrees(math.atan(ratio))
+    assert f"a tilt of at least {tilt:.2f} deg" in printed and printed.endswith("gives rank 5")
+    # The shipped 55 deg rotors are short of it (tan 55 deg < the ratio): at the steepest
+    # sample no thrusts within any bounds make the force, the plan is outside there.
+    assert math.tan(math.radians(55.0)) < ratio
+    steepest = int(np.argmax(np.abs(F0_z1) / ideal.column("F0_z1perp")))
+    shipped = scenario_plan(load_scenario(scenario_name="hexarotor_arm",
+                                          scenario_text="{duration: 10.0}"))
+    assert shipped.column("rotor_outside")[steepest] == 1.0
+    assert shipped.column("margin_rotor")[steepest] < 0.0

@@ -3,16 +3,20 @@ the plan as a table (plan.csv) and a figure (plan.png), and its printed summary.
 
 from __future__ import annotations
 
+import copy
 from pathlib import Path
 
 import numpy as np
 
 from drake_aerial.atomic import atomic_path
+from drake_aerial.model.rotors import FlatPlatformError
+from drake_aerial.planning.flat_platform import flat_platform_plan_line
 from drake_aerial.planning.branches import reference_branches
 from drake_aerial.planning.plan import Plan, base_rates, compute_plan, rotation_steps
 from drake_aerial.planning.trajectories import evaluate_flat_output
 from drake_aerial.scenario import (
     ResolvedScenario, Scenario, joint_reference_list, resolve)
+from drake_aerial.validation import BadInputError
 
 
 def scenario_branches(resolved: ResolvedScenario):
@@ -64,8 +68,13 @@ def scenario_plan(scenario: Scenario, *, time_step: float | None = None, traject
                   joint_references=None) -> Plan:
     """compute_plan of the scenario; ``trajectory`` and ``joint_references`` replace the
     scenario's (drake_aerial.scenario.flat_output); raises SingularConfigurationError at
-    a singularity."""
-    resolved = resolve(scenario, trajectory=trajectory, joint_references=joint_references)
+    a singularity. A flat platform is refused with what the plan asks of it
+    (``flat_platform_refusal``)."""
+    try:
+        resolved = resolve(scenario, trajectory=trajectory, joint_references=joint_references)
+    except FlatPlatformError as flat:
+        raise flat_platform_refusal(scenario, flat, time_step=time_step, trajectory=trajectory,
+                                    joint_references=joint_references) from None
     plan = compute_plan(
         trajectory=resolved.scenario.trajectory if trajectory is None else trajectory,
         joint_references=(joint_reference_list(resolved.scenario, resolved.n)
@@ -76,6 +85,19 @@ def scenario_plan(scenario: Scenario, *, time_step: float | None = None, traject
     plan.limits = scenario_limits(resolved)
     plan.notes = resolved.notes()
     return plan
+
+
+def flat_platform_refusal(scenario: Scenario, flat: FlatPlatformError, **plan_arguments
+                          ) -> BadInputError:
+    """The refusal of a flat platform naming what the scenario's plan asks of it: the
+    plan on the ideal wrench (the same scenario without its platform), its largest force
+    along z1, when, and the rotor tilt that makes it (planning.flat_platform); the
+    platform's own refusal when the plan needs no such force."""
+    ideal = copy.deepcopy(scenario)   # a deep copy keeps the fields the YAML gave
+    ideal.platform = None
+    line = flat_platform_plan_line(scenario_plan(ideal, **plan_arguments), flat.platform,
+                                   flat.z1, flat.z1_perp)
+    return BadInputError(line or str(flat))
 
 
 def summary_lines(plan: Plan) -> list[str]:

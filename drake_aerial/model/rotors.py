@@ -186,11 +186,27 @@ class PlatformConfig:
                 f"or none, got {constants.tolist()}")
         rank = allocation_rank(allocation_matrix(self, z1, z1_perp))
         if rank < WRENCH_SIZE:
-            raise BadInputError(flat_platform_report(self, z1, z1_perp) or (
+            report = flat_platform_report(self, z1, z1_perp)
+            if report is not None:
+                raise FlatPlatformError(report, platform=self, z1=z1, z1_perp=z1_perp)
+            raise BadInputError(
                 f"platform.rotors: the allocation map from the {count} thrusts to (F0, "
                 f"tau0) has rank {rank} < {WRENCH_SIZE}: some wrench direction cannot be "
-                "made (move or tilt the rotors)"))
+                "made (move or tilt the rotors)")
         return self
+
+
+class FlatPlatformError(BadInputError):
+    """A flat platform refused (its message: flat_platform_report), with what `plan`
+    needs to say what a trajectory would ask of it: the platform, the base frame's z1 and
+    z1_perp, and the scenario refused (set by load_scenario; None until then)."""
+
+    def __init__(self, message: str, *, platform, z1, z1_perp):
+        super().__init__(message)
+        self.platform = platform
+        self.z1 = np.asarray(z1, float)
+        self.z1_perp = np.asarray(z1_perp, float)
+        self.scenario = None
 
 
 def _check_rotor(name: str, rotor: RotorConfig, normal: np.ndarray) -> None:
@@ -344,6 +360,7 @@ def tilted_hexarotor(**kwargs) -> PlatformConfig:
     return tilted_rotors(6, **kwargs)
 
 
-__all__ = ["RotorConfig", "PlatformConfig", "allocation_matrix", "allocation_rank",
+__all__ = ["RotorConfig", "PlatformConfig", "FlatPlatformError", "allocation_matrix",
+           "allocation_rank",
            "flat_platform_report", "rotor_wrenches", "tilted_alternately", "tilted_hexarotor",
            "tilted_rotors"]
