@@ -27,7 +27,9 @@ TWO_PI = 2.0 * math.pi
 
 
 def _limited_paper(tmp_path, lower, upper, extra=""):
-    """`paper_urdf` with joint 1 limited to [lower, upper]."""
+    """`paper_urdf` with joint 1 limited to [lower, upper]. A gain given (the
+    ControllerConfig default; a plan does not read it) keeps the scenario's own screw and
+    start, the paper's, not the robot's defaults."""
     text = URDF.replace('<joint name="joint1" type="continuous">',
                         '<joint name="joint1" type="revolute">')
     assert text.count(JOINT1_AXIS) == 1
@@ -36,7 +38,7 @@ def _limited_paper(tmp_path, lower, upper, extra=""):
     (tmp_path / "arm.urdf").write_text(text)
     (tmp_path / "s.yaml").write_text(
         "s: {model_file: {file: arm.urdf, base_body: base, end_effector_frame: "
-        f"end_effector}}, duration: 3.0{extra}}}\n")
+        f"end_effector}}, duration: 3.0, controller: {{kp: [16.0, 16.0, 16.0]}}{extra}}}\n")
     return load_scenario(filename=str(tmp_path / "s.yaml"), scenario_name="s")
 
 
