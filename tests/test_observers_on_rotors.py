@@ -30,7 +30,7 @@ import pytest
 from drake_aerial.dynamics.decomposition import DynamicsDecomposition
 from drake_aerial.model.layouts import disturbance_layout
 from drake_aerial.model.plant import StateLayout, make_plant
-from drake_aerial.scenario import load_scenario
+from drake_aerial.scenario import load_scenario, resolve
 from drake_aerial.simulation.diagram import build_diagram
 from drake_aerial.simulation.run import make_simulator, simulate
 from drake_aerial.systems.disturbance import disturbance_samples
@@ -71,7 +71,7 @@ def _expected(decomposition, n, x, wrench):
 
 def _samples(scenario, states, applied, wrench):
     """Per logged sample: a = R0 F0, x_com, and the shape's (M, b, x_shape)."""
-    p = scenario.parameters()
+    p = resolve(scenario).parameters
     n = p.n
     decomposition = DynamicsDecomposition(make_plant(p), n)
     layout = StateLayout(n)
@@ -187,7 +187,7 @@ def test_a_constant_external_wrench_is_estimated_after_settling():
     text = ("{duration: 0.3, disturbance: {sample_interval: 100.0}, %s, %s}"
             % (EXACT, HOVER))
     scenario = _compensated_rotors(text)
-    n = scenario.parameters().n
+    n = resolve(scenario).n
     wrench = disturbance_samples(scenario.disturbance, n, scenario.random_seed,
                                  scenario.duration)[0]
     result = simulate(scenario)
