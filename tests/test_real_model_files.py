@@ -164,7 +164,7 @@ def test_the_lumped_model_is_the_files_composite(tmp_path, seed):
     run = MultibodyPlant(0.0)
     loaded.add_to(run)
     run.Finalize()
-    assert run.num_bodies() == n + 2   # the world, the base and the links
+    assert run.num_bodies() == len(['world', 'base']) + parameters.n  # and the links
     generated = make_plant(parameters)
     names = ModelNames.generated(n)
     m_b, com_B = real.base_com()
