@@ -143,11 +143,13 @@ def test_plan_names_what_the_trajectory_asks_of_a_flat_rotor_file(tmp_path, caps
     ratio = np.max(np.abs(F0_z1) / ideal.column("F0_z1perp"))
     tilt = math.degrees(math.atan(ratio))
     assert f"a tilt of at least {tilt:.2f} deg" in printed and printed.endswith("gives rank 5")
-    # The shipped 55 deg rotors are short of it (tan 55 deg < the ratio): at the steepest
-    # sample no thrusts within any bounds make the force, the plan is outside there.
-    assert math.tan(math.radians(55.0)) < ratio
+    # The xacro's default 55 deg rotors are short of it (tan 55 deg < the ratio): at the
+    # steepest sample no thrusts within any bounds make the force, the plan is outside
+    # there; the shipped scenario's 65 deg make it.
+    assert math.tan(math.radians(55.0)) < ratio < math.tan(math.radians(65.0))
     steepest = int(np.argmax(np.abs(F0_z1) / ideal.column("F0_z1perp")))
-    shipped = scenario_plan(load_scenario(scenario_name="hexarotor_arm",
-                                          scenario_text="{duration: 10.0}"))
-    assert shipped.column("rotor_outside")[steepest] == 1.0
-    assert shipped.column("margin_rotor")[steepest] < 0.0
+    for tilt, outside in (("55", True), ("65", False)):
+        plan = scenario_plan(load_scenario(scenario_name="hexarotor_arm", scenario_text=(
+            _hexarotor(tilt))))
+        assert (plan.column("rotor_outside")[steepest] == 1.0) == outside, tilt
+        assert (plan.column("margin_rotor")[steepest] < 0.0) == outside, tilt

@@ -395,12 +395,18 @@ wall_push_rotors:
 # continuous joints, damped joints, .dae collision meshes), its rotors read from its
 # rotor links. It gives no gains, no trajectory and no start: the run flies the robot's
 # own defaults (gains scaled from the paper's, a screw sized to the arm, the start on the
-# reference), with the paper's actuators and disturbance.
+# reference), with the paper's actuators and disturbance, the wrist's random torque
+# scaled to its gain (5 mN m: the paper's 0.1 N m is 1.4 rad against its 0.072 N m/rad).
+# Its rotors tilted 65 deg (the xacro's argument; its default 55 deg is short of the
+# 55.1 deg lateral-to-normal ratio the screw asks at 7.23 s: 78 cm RMS, rotors at their
+# bounds 40 % of the window). Seed 0: 0.65 cm, 1.0 deg RMS.
 hexarotor_arm:
   model: !ModelFile
     file: package://drake_aerial/hexarotor_arm/urdf/hexarotor_arm.urdf.xacro
     base_body: base_link
     end_effector_frame: tool0
+    xacro_args: {rotor_tilt_deg: '65'}
+  disturbance: {amplitude: [2.0, 2.0, 2.0, 0.2, 0.2, 0.2, 0.1, 0.1, 0.005]}
   platform:
     rotor_links: [rotor_0, rotor_1, rotor_2, rotor_3, rotor_4, rotor_5]
     rotor_defaults: {thrust_min: 0.0, thrust_max: 20.0, time_constant: 0.01}
