@@ -50,3 +50,26 @@ MAX_ROTORS = 32
 #: written out as YAML before the first runs (about 12 ms of CPU each): 5,000 take a
 #: minute.
 MAX_SWEEP_SAMPLES = 5_000
+
+# ----- counts of a scenario and of a model file (checked before any work) ---------------
+#: Joints of the arm (n): of a custom_model, or of a model file's chain. The controller's
+#: kernels grow as n^2 to n^3 at every control tick; real arms have up to 7 or 8.
+MAX_JOINTS = 16
+#: Walls and pipes of environment (each a collision geometry that every integrator step
+#: queries against the robot's).
+MAX_WALLS = 100
+MAX_PIPES = 100
+#: Waypoints (knots) of a trajectory: WaypointTrajectory.times, PoseKnots.times,
+#: JointKnots.times.
+MAX_WAYPOINTS = 2_000
+#: Bytes of a model file (URDF, SDFormat, xacro) and of each file it includes: read
+#: whole and parsed twice (an XML pass, then Drake's parser).
+MAX_MODEL_FILE_BYTES = 16 * 1024 * 1024
+#: Bodies (links), joints and geometries (visual and collision) of a model file, its
+#: includes counted: each is a body of Drake's plant, a joint of its tree or a geometry
+#: of its SceneGraph, built and drawn even when welded or left out of the controller.
+MAX_MODEL_BODIES = 256
+MAX_MODEL_JOINTS = 256
+MAX_MODEL_GEOMETRIES = 2_048
+#: Nesting depth of a model file's XML elements (URDF nests 5 deep, SDFormat about 8).
+MAX_MODEL_XML_DEPTH = 64

@@ -37,7 +37,8 @@ from pathlib import Path
 
 from drake_aerial.atomic import Staging, atomic_path, check_output_targets, publish
 
-from drake_aerial.validation import MAX_SEED, one_line
+from drake_aerial.validation import (
+    MAX_SEED, drake_condition, drake_failure, escaped, one_line)
 
 #: 128 + the signal's number: interrupted. EXIT_NOT_MET: the run went to the end but did not
 #: reach its goal (diverged; a sample diverged or failed; plan --optimize: infeasible).
@@ -533,6 +534,17 @@ def _parser() -> argparse.ArgumentParser:
 REPORT_TO = "report it with that file and the command line to the maintainers of drake-aerial"
 
 
+#: The longest line an error prints (characters): a message is never the input echoed.
+MAX_ERROR_LINE = 2000
+
+
+def _line(e: BaseException) -> str:
+    """The exception's message as one printable line (control characters escaped), cut
+    at MAX_ERROR_LINE."""
+    text = escaped(one_line(e))
+    return text if len(text) <= MAX_ERROR_LINE else text[:MAX_ERROR_LINE - 3] + "..."
+
+
 def _bad_input(e: BaseException) -> bool:
     from drake_aerial.atomic import OutputFolderError
     from drake_aerial.validation import BadInputError  # SingularConfigurationError is one
@@ -584,24 +596,29 @@ def main(argv=None) -> int:
             name = signal.Signals(_received[0]).name
             print(f"{prefix}: interrupted ({name})", file=sys.stderr)
             return 128 + _received[0]
-        if not isinstance(e, Exception):  # SystemExit, KeyboardInterrupt (not ours)
+        # pydrake raises a failed internal condition of Drake as SystemExit: a bug here
+        # (an input that causes one is refused before Drake sees it).
+        failure = drake_failure(e)
+        if not isinstance(e, Exception) and failure is None:  # SystemExit, KeyboardInterrupt
             raise
         if _bad_input(e):
-            print(f"{prefix}: error: {e}", file=sys.stderr)
+            print(f"{prefix}: error: {_line(e)}", file=sys.stderr)
             return EXIT_BAD_INPUT
         if isinstance(e, RuntimeError) and not isinstance(
                 e, (NotImplementedError, RecursionError)):  # Drake's failures mid-run
-            print(f"{prefix}: failed: {one_line(e)}", file=sys.stderr)
+            print(f"{prefix}: failed: {_line(e)}", file=sys.stderr)
             return EXIT_FAILED
         if isinstance(e, OSError):  # the system's refusal: disk full, permissions, ...
-            print(f"{prefix}: failed: {one_line(e)}", file=sys.stderr)
+            print(f"{prefix}: failed: {_line(e)}", file=sys.stderr)
             return EXIT_FAILED
         try:
             where = f"the traceback is in {_write_traceback(argv)}"
         except OSError:
             where = "the traceback could not be written"
+        what = (f"Drake's internal condition failed: {drake_condition(failure)}"
+                if failure is not None else f"{type(e).__name__}: {_line(e)}")
         print(f"{prefix}: internal error (a bug of drake-aerial, not of the input): "
-              f"{type(e).__name__}: {one_line(e)}; {where}; {REPORT_TO}", file=sys.stderr)
+              f"{what}; {where}; {REPORT_TO}", file=sys.stderr)
         return EXIT_FAILED
     finally:
         for signum, handler in previous.items():

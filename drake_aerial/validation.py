@@ -32,6 +32,49 @@ def one_line(error: BaseException) -> str:
     return " ".join(str(error).split()) or type(error).__name__
 
 
+#: The longest name read from a file that a message quotes (characters, escaped); a
+#: longer one is cut, its end shown as "...".
+MAX_SHOWN_NAME = 80
+
+
+def shown(name, limit: int = MAX_SHOWN_NAME) -> str:
+    """A name read from a file as a message quotes it: Python's repr (every control or
+    non-printable character escaped, so it cannot start a line of its own), cut to about
+    ``limit`` characters."""
+    text = repr(str(name))
+    return text if len(text) <= limit else f"{text[:limit - 4]}...{text[-1]}"
+
+
+def plain(name, limit: int = MAX_SHOWN_NAME) -> str:
+    """A name read from a file as a list or a note prints it, unquoted: every control or
+    non-printable character escaped, cut to about ``limit`` characters."""
+    text = escaped(name)
+    return text if len(text) <= limit else f"{text[:limit - 3]}..."
+
+
+def escaped(text: str) -> str:
+    """``text`` with every control or non-printable character escaped as repr does (a
+    message line that holds no line break, carriage return or terminal escape)."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in str(text))
+
+
+def drake_failure(error: BaseException) -> str | None:
+    """The message of a failed internal condition of Drake, else None: pydrake raises it
+    as SystemExit ("Failure at <file>:<line> in <function>(): condition '...' failed."),
+    which is no exit of the caller."""
+    if isinstance(error, SystemExit) and isinstance(error.code, str) and \
+            error.code.startswith("Failure at "):
+        return " ".join(error.code.split())
+    return None
+
+
+def drake_condition(message: str) -> str:
+    """The function and condition of Drake's failure message, without Drake's source
+    path: "Joint(): condition '...' failed"."""
+    _, _, rest = message.partition(" in ")
+    return rest.rstrip(".") or message
+
+
 def check_positive(name: str, value) -> None:
     """A finite number > 0 (bools are not numbers here)."""
     if not (_is_real(value) and math.isfinite(value) and value > 0):

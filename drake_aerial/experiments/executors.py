@@ -16,7 +16,10 @@ import contextlib
 import ctypes
 import logging
 import os
+import socket
+import struct
 import threading
+import time
 from dataclasses import dataclass
 
 from drake_aerial.experiments.worker_pool import WorkerPool
@@ -94,9 +97,76 @@ def _dask():
 
 def check_where(where: Where) -> None:
     """What can be checked of ``where`` without starting it (before anything is written):
-    dask is installed when asked for."""
+    dask is installed when asked for, and a scheduler's address answers as one."""
     if where.dask_local is not None or where.dask_scheduler is not None:
         _dask()
+    if where.dask_scheduler is not None:
+        check_scheduler(where.dask_scheduler)
+
+
+#: The largest first message of a dask scheduler read (bytes): its handshake (a few
+#: hundred bytes of msgpack) is far smaller; a larger length is not a scheduler's.
+MAX_HANDSHAKE_BYTES = 64 * 1024
+#: A key of every dask handshake (distributed.comm.core: Comm.handshake_info).
+_HANDSHAKE_KEY = b"pickle-protocol"
+
+
+def _tcp_address(address: str) -> tuple[str, int] | None:
+    """(host, port) of a tcp:// address (or host:port, which dask reads as one); None
+    for another scheme or form (dask checks those itself)."""
+    scheme, _, rest = address.rpartition("://")
+    if scheme not in ("", "tcp"):
+        return None
+    host, _, port = rest.rpartition(":")
+    host = host.strip("[]")
+    if not host or not port.isdigit() or not 0 < int(port) < 65536:
+        return None  # (dask names what is wrong with it)
+    return host, int(port)
+
+
+def _receive(sock, count: int, deadline: float) -> bytes:
+    data = b""
+    while len(data) < count:
+        sock.settimeout(max(deadline - time.monotonic(), 0.01))
+        chunk = sock.recv(count - len(data))
+        if not chunk:
+            raise ConnectionError("the connection was closed")
+        data += chunk
+    return data
+
+
+def check_scheduler(address: str, timeout: float = DASK_CONNECT_TIMEOUT_S) -> None:
+    """A bounded handshake with the server at ``address`` (tcp): connect, and read the
+    first message a dask scheduler sends, all within ``timeout`` s; a BadInputError when
+    nothing answers, or the answer is not dask's handshake (a length beyond
+    MAX_HANDSHAKE_BYTES, a frame count or frame sizes that do not add up, no handshake
+    key). Nothing read is trusted for a size before it is checked."""
+    target = _tcp_address(address)
+    if target is None:
+        return
+    deadline = time.monotonic() + timeout
+    where = f"--dask_scheduler {address}"
+    try:
+        with socket.create_connection(target, timeout=timeout) as sock:
+            try:
+                (total,) = struct.unpack("<Q", _receive(sock, 8, deadline))
+                if not 16 <= total <= MAX_HANDSHAKE_BYTES:
+                    raise ValueError
+                message = _receive(sock, total, deadline)
+                (frames,) = struct.unpack_from("<Q", message)
+                if not 1 <= frames <= 64 or 8 * (frames + 1) > total:
+                    raise ValueError
+                sizes = struct.unpack_from(f"<{frames}Q", message, 8)
+                if 8 * (frames + 1) + sum(sizes) != total or _HANDSHAKE_KEY not in message:
+                    raise ValueError
+            except (socket.timeout, TimeoutError):
+                raise BadInputError(f"{where}: not a dask scheduler (it sent no handshake "
+                                    f"within {timeout:g} s)") from None
+            except (ValueError, struct.error, ConnectionError):
+                raise BadInputError(f"{where}: not a dask scheduler (its first answer is "
+                                    "not dask's handshake)") from None
+    except OSError as e:
+        raise BadInputError(f"{where}: cannot connect ({one_line(e)})") from None
 
 
 @contextlib.contextmanager

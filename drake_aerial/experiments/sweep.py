@@ -44,7 +44,7 @@ import numpy as np
 from drake_aerial.atomic import LockedFolder, publish
 from drake_aerial.experiments.executors import Where, check_where, open_executor
 from drake_aerial.experiments.sampling import Sample
-from drake_aerial.validation import BadInputError
+from drake_aerial.validation import BadInputError, drake_condition, drake_failure
 
 RECORDS, SERIES, SAMPLES = "records.jsonl", "series", "samples"
 #: The summary set, published when every sample is recorded.
@@ -94,10 +94,13 @@ def run_sample(name: str, scenario_yaml: str) -> dict:
     start = time.perf_counter()
     try:
         values, series = _simulate(_load_sample(name, scenario_yaml))
-    except Exception as e:  # noqa: BLE001 - any failure of a sample is recorded
-        if _interrupted(e):
+    except (Exception, SystemExit) as e:  # noqa: BLE001 - any failure of a sample is recorded
+        failure = None if isinstance(e, Exception) else drake_failure(e)
+        if _interrupted(e) and failure is None:  # (a SystemExit not of Drake's: an exit)
             raise
-        return {"status": "failed", "error": f"{type(e).__name__}: {e}",
+        error = (f"{type(e).__name__}: {e}" if failure is None else
+                 f"Drake's internal condition failed: {drake_condition(failure)}")
+        return {"status": "failed", "error": error,
                 "traceback": traceback.format_exc(), "metrics": None, "series": None,
                 "wall_time_s": time.perf_counter() - start}
     return {"status": "diverged" if values["diverged"] else "ok", "error": None,
@@ -286,7 +289,9 @@ def _outcomes(executor, slots: int, samples: list[Sample]):
             sample = running.pop(future)
             try:
                 outcome = future.result()
-            except Exception as e:  # noqa: BLE001 - a dead worker fails its sample only
+            except (Exception, SystemExit) as e:  # noqa: BLE001 - a dead worker fails its
+                if not isinstance(e, Exception) and drake_failure(e) is None:  # sample only
+                    raise
                 outcome = _lost_worker(e)
             yield sample, outcome
 

@@ -18,6 +18,7 @@ and meshes are the file's. Every problem is one BadInputError line naming the el
 # field types at run time.)
 
 import copy
+import logging
 import math
 import numbers
 import typing
@@ -28,19 +29,21 @@ import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import PackageMap, Parser
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
+from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_aerial.model import lumping, packages
+from drake_aerial.model import file_checks, lumping, packages
 from drake_aerial.model.chain import (
     ANGLE_TOLERANCE, MAX_JOINT1_OFFSET, POSITION_TOLERANCE, BodyGeometry, ChainGeometry,
     JointGeometry, controller_base_origin, parameters_from_chain)
 from drake_aerial.model.parameters import AerialManipulatorParameters
 from drake_aerial.model.parsing import (
-    add_models, errors_of, joints_off_the_arm, kind_of, prefixed)
+    add_models, errors_of, joints_off_the_arm, kind_of, prefixed, tree_of)
 from drake_aerial.model.plant import ModelNames, add_package, check_layout
 from drake_aerial.model.prepare import USABLE_MESHES, prepare
 from drake_aerial.model.xacro_file import expand, is_xacro
-from drake_aerial.validation import BadInputError, one_line
+from drake_aerial.bounds import MAX_JOINTS, MAX_MAGNITUDE
+from drake_aerial.validation import BadInputError, check_fields, one_line, plain, shown
 
 #: The file types read (Drake's Parser reads others too: not this release).
 SUFFIXES = (".urdf", ".sdf", ".xacro")
@@ -99,6 +102,11 @@ def _list(names, at_most: int = 8) -> str:
     return ", ".join(names[:at_most]) + (", ..." if len(names) > at_most else "")
 
 
+def _shown_list(names, at_most: int = 8) -> str:
+    """Names read from the file, each escaped and cut (``validation.plain``)."""
+    return _list((plain(name) for name in names), at_most)
+
+
 @dataclass(frozen=True)
 class LoadedModel:
     """A checked model file: what the run and the controllers need of it."""
@@ -152,11 +160,11 @@ class LoadedModel:
         if self.lumped:
             mass = sum(lump.mass for lump in self.lumped)
             notes.append(f"lumped {_count(len(self.lumped), 'body', 'bodies')} ({mass:.3g} "
-                         "kg): " + _list(f"{lump.body} into {lump.into}"
+                         "kg): " + _list(f"{plain(lump.body)} into {plain(lump.into)}"
                                          for lump in self.lumped))
         if self.welded_joints:
             notes.append(f"welded {_count(len(self.welded_joints), 'joint', 'joints')} off "
-                         f"the arm at their zero position: {_list(self.welded_joints)}")
+                         f"the arm at their zero position: {_shown_list(self.welded_joints)}")
         left_out = self.unusable_collisions if contact else self.left_out_collisions
         if left_out:
             why = (f"meshes {', '.join(self.unusable_meshes)}: Drake's contact takes "
@@ -166,7 +174,7 @@ class LoadedModel:
         damped = [(joint, b) for joint, b in self.damping if b != 0.0]
         if damped:
             notes.append("joint damping kept in the plant, left to feedback: " + ", ".join(
-                f"{joint} {b:g} N m s/rad" for joint, b in damped))
+                f"{plain(joint)} {b:g} N m s/rad" for joint, b in damped))
         if self.joint1_offset > POSITION_TOLERANCE:
             notes.append(
                 f"joint 1's axis passes {100 * self.joint1_offset:.2f} cm from the base COM: "
@@ -245,9 +253,13 @@ def load_model_file(spec: ModelFile) -> LoadedModel:
     path = resolve_path(spec)
     stat = path.stat()
     expanded = None
+    text = file_checks.read_text(path, f"model file {path.name}")
     if is_xacro(path):
         package_map = packages.populate(PackageMap(), path, spec.package_paths)
         expanded = expand(path, spec.xacro_args, package_map)
+        file_checks.check_text(expanded, "urdf", f"model file {path.name} (as expanded)")
+    else:
+        file_checks.check_text(text, kind_of(path), f"model file {path.name}")
     key = (str(path), stat.st_mtime_ns, stat.st_size, expanded, spec.base_body,
            spec.end_effector_frame, repr(list(spec.z1_perp)), tuple(spec.package_paths),
            tuple(sorted(spec.xacro_args.items())), float(spec.angle_tolerance),
@@ -262,7 +274,7 @@ def _prepared(spec: ModelFile, path: Path, expanded):
     welded."""
     weld = joints_off_the_arm(path, expanded, spec.package_paths, spec.base_body,
                               spec.end_effector_frame)
-    source = expanded if expanded is not None else path.read_text(errors="replace")
+    source = expanded if expanded is not None else file_checks.read_text(path)
     texts = [prepare(source, kind_of(path), path.parent, weld, contact=contact,
                      from_string=expanded is not None) for contact in (False, True)]
     return texts, weld
@@ -272,17 +284,21 @@ def _load(spec: ModelFile, path: Path, expanded) -> LoadedModel:
     (bare, full), weld = _prepared(spec, path, expanded)
     builder = DiagramBuilder()
     plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=0.0), builder)
-    instance, chain, limits = _parse_chain(plant, spec, path, full.text, show_warnings=True)
-    with errors_of(path):
+    warnings = []
+    instance, chain, limits = _parse_chain(plant, spec, path, full.text, warnings=warnings)
+    with errors_of(path, full.text):
         plant.Finalize()
-    names = _names(spec, chain)
-    welded = tuple(name for name in weld
-                   if plant.GetJointByName(name, instance).type_name() == "weld")
     with prefixed(path):
+        names = _names(spec, chain)
+        welded = tuple(name for name in weld
+                       if plant.GetJointByName(name, instance).type_name() == "weld")
         check_layout(plant, len(chain), names)
         geometry, found = _geometry(plant, instance, spec, chain)
-        parameters = parameters_from_chain(geometry)
+        _check_numbers(geometry)
+        parameters = _held_to_bounds(parameters_from_chain(geometry), chain)
         p_BC, offset = controller_base_origin(geometry)
+    for line in warnings:  # (Drake's own, made safe) once the file is taken
+        logging.getLogger("drake").warning("%s", line)
     return LoadedModel(
         model_file=spec, path=str(path), names=names, joint_limits=limits,
         _parameters=parameters, p_BC=tuple(float(x) for x in p_BC), joint1_offset=offset,
@@ -295,13 +311,15 @@ def _load(spec: ModelFile, path: Path, expanded) -> LoadedModel:
 
 
 def _parse_chain(plant: MultibodyPlant, spec: ModelFile, path: Path, text, *,
-                 show_warnings: bool = False):
+                 warnings: list | None = None):
     """Parses the file (or its prepared ``text``) into the plant and finds the chain;
     returns (model instance, the chain's revolute joints, their limits). Adds the chain
-    joints' missing actuators."""
-    instances = add_models(plant, path, text, spec.package_paths,
-                           show_warnings=show_warnings)
+    joints' missing actuators. ``warnings``: a list for Drake's parse warnings."""
+    instances = add_models(plant, path, text, spec.package_paths, warnings=warnings)
     with prefixed(path):
+        file_checks.check_counts({"bodies": plant.num_bodies() - 1,
+                                  "joints": plant.num_joints(),
+                                  "geometries": _geometries(plant)}, "with its includes")
         if len(instances) != 1:
             raise BadInputError(f"the file holds {len(instances)} models; this release "
                                 "takes one")
@@ -319,8 +337,50 @@ def _article(kind: str) -> str:
 
 
 def _names_of(items) -> str:
-    names = sorted(items)
-    return ", ".join(names[:8]) + (", ..." if len(names) > 8 else "")
+    return _shown_list(sorted(items))
+
+
+def _geometries(plant: MultibodyPlant) -> int:
+    """The geometries the parse registered (none without a SceneGraph)."""
+    if not plant.geometry_source_is_registered():
+        return 0
+    bodies = [plant.get_body(BodyIndex(i)) for i in range(plant.num_bodies())]
+    return sum(len(plant.GetVisualGeometriesForBody(body)) +
+               len(plant.GetCollisionGeometriesForBody(body)) for body in bodies)
+
+
+_WHAT = {"mass": "mass", "p_WB": "position", "com_B": "centre of mass",
+         "inertia_B": "inertia", "position": "position"}
+
+
+def _check_numbers(geometry: ChainGeometry) -> None:
+    """Every number read from the file's plant finite and within bounds.MAX_MAGNITUDE
+    (as a custom_model's), before any arithmetic on them: beyond it products overflow."""
+    items = [(f"body {shown(body.name)}", body) for body in
+             [geometry.base] + [joint.child for joint in geometry.joints]]
+    checks = [(what, key, getattr(body, key)) for what, body in items
+              for key in ("mass", "p_WB", "com_B", "inertia_B")]
+    checks += [(f"joint {shown(joint.name)}", "position", joint.p_W)
+               for joint in geometry.joints]
+    checks.append((f"frame {shown(geometry.end_effector_name)}", "position", geometry.p_WE))
+    for what, key, value in checks:
+        values = np.asarray(value, float).ravel()
+        bad = values[~(np.abs(values) <= MAX_MAGNITUDE)]
+        if bad.size:
+            raise BadInputError(
+                f"{what}: its {_WHAT[key]} holds {bad[0]:g}, beyond the bound "
+                f"{MAX_MAGNITUDE:g} of every number of a model (products of such values "
+                "overflow)")
+
+
+def _held_to_bounds(parameters: AerialManipulatorParameters, chain: list):
+    """The parameters read from the file held to the bounds of a custom_model's (every
+    number finite and within bounds.MAX_MAGNITUDE), each named by its body."""
+    check_fields(parameters.base, "base body: ")
+    for joint, link in zip(chain, parameters.links):
+        check_fields(link, f"link {shown(joint.child_body().name())} (joint "
+                           f"{shown(joint.name())}): ")
+    return parameters
 
 
 def _chain(plant: MultibodyPlant, instance, spec: ModelFile) -> list:
@@ -328,33 +388,33 @@ def _chain(plant: MultibodyPlant, instance, spec: ModelFile) -> list:
     world = plant.world_body().index()
     bodies = [plant.get_body(i) for i in plant.GetBodyIndices(instance)]
     joints = [plant.get_joint(j) for j in plant.GetJointIndices(instance)]
-    inboard = {joint.child_body().index(): joint for joint in joints}
+    inboard = tree_of(plant, instance)
     if not plant.HasBodyNamed(spec.base_body, instance):
-        raise BadInputError(f"model_file.base_body={spec.base_body!r}: no such body (bodies: "
-                            f"{_names_of(b.name() for b in bodies)})")
+        raise BadInputError(f"model_file.base_body={shown(spec.base_body)}: no such body "
+                            f"(bodies: {_names_of(b.name() for b in bodies)})")
     base = plant.GetBodyByName(spec.base_body, instance)
     for joint in joints:
         if joint.parent_body().index() == world:
             raise BadInputError(
-                f"joint {joint.name()!r} ({joint.type_name()}) holds body "
-                f"{joint.child_body().name()!r} to the world; the paper's platform has exactly "
-                f"one free body, the base")
+                f"joint {shown(joint.name())} ({joint.type_name()}) holds body "
+                f"{shown(joint.child_body().name())} to the world; the paper's platform has "
+                f"exactly one free body, the base")
     if base.index() in inboard:
         joint = inboard[base.index()]
         raise BadInputError(
-            f"body {base.name()!r} is not free: joint {joint.name()!r} "
-            f"({joint.type_name()}) holds it to body {joint.parent_body().name()!r}; the "
+            f"body {shown(base.name())} is not free: joint {shown(joint.name())} "
+            f"({joint.type_name()}) holds it to body {shown(joint.parent_body().name())}; the "
             "base must be the model's one free body")
     for body in bodies:
         if body.index() not in inboard and body.index() not in (world, base.index()):
             raise BadInputError(
-                f"body {body.name()!r} is a second free body (no joint holds it to the base "
-                f"{base.name()!r}); the paper's platform has exactly one free body")
+                f"body {shown(body.name())} is a second free body (no joint holds it to the "
+                f"base {shown(base.name())}); the paper's platform has exactly one free body")
     name = spec.end_effector_frame
     if not plant.HasFrameNamed(name, instance):
         frames = [plant.get_frame(i).name() for i in plant.GetFrameIndices(instance)]
-        raise BadInputError(f"model_file.end_effector_frame={name!r}: no such frame (frames: "
-                            f"{_names_of(f for f in frames if f)})")
+        raise BadInputError(f"model_file.end_effector_frame={shown(name)}: no such frame "
+                            f"(frames: {_names_of(f for f in frames if f)})")
     body = plant.GetFrameByName(name, instance).body()
     path = []
     while body.index() != base.index():
@@ -370,26 +430,31 @@ def _chain(plant: MultibodyPlant, instance, spec: ModelFile) -> list:
             chain.append(joint)
         elif kind != "weld":
             raise BadInputError(
-                f"joint {joint.name()!r} on the chain from {base.name()!r} to frame {name!r} "
-                f"is {_article(kind)} {kind} joint; the paper's arm has only revolute joints")
+                f"joint {shown(joint.name())} on the chain from {shown(base.name())} to frame "
+                f"{shown(name)} is {_article(kind)} {kind} joint; the paper's arm has only "
+                "revolute joints")
+    if len(chain) > MAX_JOINTS:
+        raise BadInputError(f"{len(chain)} revolute joints between the base "
+                            f"{shown(base.name())} and frame {shown(name)}, more than "
+                            f"{MAX_JOINTS} (drake_aerial.bounds.MAX_JOINTS)")
     if not chain:
-        raise BadInputError(f"no revolute joint between the base {base.name()!r} and frame "
-                            f"{name!r}; the arm needs at least one (n >= 1)")
+        raise BadInputError(f"no revolute joint between the base {shown(base.name())} and "
+                            f"frame {shown(name)}; the arm needs at least one (n >= 1)")
     for body in bodies:
         if body.index() in on_chain or body.index() == world:
             continue
         joint = inboard[body.index()]
         if joint.type_name() != "weld":  # a joint the preparation could not weld
             raise BadInputError(
-                f"joint {joint.name()!r} ({joint.type_name()}) moves body {body.name()!r}, "
-                f"off the chain from {base.name()!r} to frame {name!r}; the paper's "
-                "platform has no branch (a joint off the arm is welded when the file "
+                f"joint {shown(joint.name())} ({joint.type_name()}) moves body "
+                f"{shown(body.name())}, off the chain from {shown(base.name())} to frame "
+                f"{shown(name)}; the paper's platform has no branch (a joint off the arm is welded when the file "
                 "itself holds it)")
     for body in bodies:
         inertia = body.default_spatial_inertia()
         if body.default_mass() > 0 and not inertia.IsPhysicallyValid():
             raise BadInputError(
-                f"body {body.name()!r}: its mass and inertia are not physically valid "
+                f"body {shown(body.name())}: its mass and inertia are not physically valid "
                 f"(Drake's SpatialInertia::IsPhysicallyValid): {one_line(inertia)}")
     return chain
 
@@ -407,9 +472,9 @@ def _add_actuators(plant: MultibodyPlant, chain: list) -> None:
             plant.AddJointActuator(f"{joint.name()}_actuator", joint, math.inf)
         elif actuator.default_reflected_inertia() != 0.0:
             raise BadInputError(
-                f"actuator {actuator.name()!r} of joint {joint.name()!r}: reflected inertia "
-                f"{actuator.default_reflected_inertia():g} kg m^2 (rotor inertia times the "
-                "gear ratio squared); the paper's model has none")
+                f"actuator {shown(actuator.name())} of joint {shown(joint.name())}: reflected "
+                f"inertia {actuator.default_reflected_inertia():g} kg m^2 (rotor inertia times "
+                "the gear ratio squared); the paper's model has none")
 
 
 def _names(spec: ModelFile, chain: list) -> ModelNames:

@@ -15,7 +15,8 @@ from pathlib import Path
 
 from pydrake.multibody.parsing import PackageMap
 
-from drake_aerial.validation import BadInputError, one_line
+from drake_aerial.model import redaction
+from drake_aerial.validation import BadInputError
 
 SUFFIX = ".xacro"
 _LOG = logging.getLogger(__name__)
@@ -78,9 +79,10 @@ def expand(path: Path, args: dict, package_map: PackageMap) -> str:
                 f"{missing.name!r} (known: {known}; give its folder in "
                 "model_file.package_paths)") from None
         first = str(error).strip().splitlines()[0] if str(error).strip() else ""
-        raise BadInputError(f"model file {path.name}: xacro: "
-                            f"{one_line(first) if first else type(error).__name__}") from None
+        first = redaction.safe(first, path) if first else type(error).__name__
+        raise BadInputError(f"model file {path.name}: xacro: {first}") from None
     for line in err.getvalue().splitlines():
         if line.strip():
-            _LOG.warning("model file %s: xacro: %s", path.name, line.strip())
+            _LOG.warning("model file %s: xacro: %s", path.name,
+                         redaction.safe(line.strip(), path))
     return document.toxml()

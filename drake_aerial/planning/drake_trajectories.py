@@ -34,7 +34,7 @@ from drake_aerial.math.jet import Jet, rotation_about_axis
 from drake_aerial.planning import drake_trajectory_kernels as kernels
 from drake_aerial import yaml_input
 from drake_aerial.planning.trajectories import (
-    FLAT_ORDER, JointTrajectory, PoseTrajectory, compiled_joints)
+    FLAT_ORDER, JointTrajectory, PoseTrajectory, check_waypoint_count, compiled_joints)
 from drake_aerial.validation import BadInputError
 
 #: Default least continuity at an interior knot: C^2 keeps the COM acceleration, and so
@@ -616,6 +616,7 @@ class PoseKnots(_BuiltOnce):
         if cached is not None and cached[0] == key:
             return cached[1]
         knots = self.knots()
+        check_waypoint_count("trajectory.times", knots.times)
         times = np.asarray(knots.times, float)
         if times.ndim != 1 or times.size < 2 or np.any(np.diff(times) <= 0):
             raise BadInputError(f"trajectory.times={knots.times!r} must be >= 2 strictly "
@@ -685,6 +686,7 @@ class JointKnots(_BuiltOnce):
         cached = getattr(self, "_drake", None)
         if cached is not None and cached[0] == key:
             return cached[1]
+        check_waypoint_count("joint knots times", self.times)
         times = np.asarray(self.times, float)
         if times.ndim != 1 or times.size < 2 or np.any(np.diff(times) <= 0):
             raise BadInputError(f"joint knots times={self.times!r} must be >= 2 strictly "

@@ -18,6 +18,7 @@ from pydrake.math import RollPitchYaw
 from drake_aerial.math.jet import Jet, rotation_about_axis
 from drake_aerial.math.so3 import log_so3
 from drake_aerial.planning import trajectory_kernels
+from drake_aerial.bounds import MAX_WAYPOINTS
 from drake_aerial.validation import BadInputError
 
 #: Derivative order every flat output supplies (COM snap needs the 4th).
@@ -153,6 +154,13 @@ def _smoothstep_jet(tau: float, duration: float, order: int) -> Jet:
     return Jet.from_derivatives(values)
 
 
+def check_waypoint_count(name: str, times) -> None:
+    """At most bounds.MAX_WAYPOINTS times, checked before anything is built of them."""
+    if isinstance(times, (list, tuple, np.ndarray)) and len(times) > MAX_WAYPOINTS:
+        raise BadInputError(f"{name} has {len(times)} entries, more than {MAX_WAYPOINTS} "
+                            "waypoints (drake_aerial.bounds)")
+
+
 @dataclass
 class WaypointTrajectory:
     """Timed end-effector pose waypoints, joined by a C^4 interpolation that comes to
@@ -170,6 +178,7 @@ class WaypointTrajectory:
         default_factory=lambda: [[0.0, 0.0, 0.0], [0.0, 0.0, 0.5]])
 
     def validate(self) -> "WaypointTrajectory":
+        check_waypoint_count("trajectory.times", self.times)
         times = np.asarray(self.times, dtype=float)
         if times.ndim != 1 or times.size < 2 or np.any(np.diff(times) <= 0):
             raise BadInputError(f"trajectory.times={self.times!r} must be >= 2 strictly "

@@ -19,6 +19,7 @@ from drake_aerial.model.plant import StateLayout, make_plant
 from drake_aerial.simulation.force_outputs import (
     force_metrics, force_series, force_summary_rows)
 from drake_aerial.simulation.run import SimulationResult
+from drake_aerial.validation import plain
 
 
 def _aligned(logs: dict) -> tuple[np.ndarray, dict]:
@@ -197,6 +198,9 @@ def metrics(result: SimulationResult, series: dict) -> dict:
         unavailable["condition_28"] = values["condition_28"].pop("unavailable")
     values = finite_or_null(values, unavailable)
     values["unavailable"] = unavailable
+    # A number that overflowed is a diverged run, even when no state entry did.
+    values["diverged"] = values["diverged"] or any(
+        reason.startswith("not finite") for reason in unavailable.values())
     return values
 
 
@@ -320,7 +324,7 @@ def summary_table(values: dict) -> str:
         report = values["rotors"]
         rows.insert(-1, ("rotor thrusts", _rotor_text(report)))
     for row in values.get("joint_limits", []):
-        rows.insert(-1, (f"joint {row['joint']} limits", _joint_limit_text(row)))
+        rows.insert(-1, (f"joint {plain(row['joint'], 40)} limits", _joint_limit_text(row)))
     if "force_task" in values:
         for row in force_summary_rows(values["force_task"]):
             rows.insert(-1, row)
