@@ -50,6 +50,10 @@ MAX_ROTORS = 32
 #: written out as YAML before the first runs (about 12 ms of CPU each): 5,000 take a
 #: minute.
 MAX_SWEEP_SAMPLES = 5_000
+#: Gains a sweep samples (sweep.gains; a controller has about 20 settings). A grid's
+#: values are at most MAX_SWEEP_SAMPLES per gain; the product of the grids is never
+#: built (sample i takes entry i mod G).
+MAX_SWEEP_GAINS = 64
 
 # ----- counts of a scenario and of a model file (checked before any work) ---------------
 #: Joints of the arm (n): of a custom_model, or of a model file's chain. The controller's
@@ -73,3 +77,47 @@ MAX_MODEL_JOINTS = 256
 MAX_MODEL_GEOMETRIES = 2_048
 #: Nesting depth of a model file's XML elements (URDF nests 5 deep, SDFormat about 8).
 MAX_MODEL_XML_DEPTH = 64
+#: Files an SDFormat model file includes, each include counted (nested ones too).
+MAX_MODEL_INCLUDES = 64
+#: Folders looked through for package.xml files under a model_file.package_paths
+#: folder that is not itself a package (Drake's PackageMap.PopulateFromFolder would
+#: crawl a whole file system).
+MAX_PACKAGE_FOLDERS = 10_000
+#: model_file.package_paths folders (each looked through up to MAX_PACKAGE_FOLDERS).
+MAX_PACKAGE_PATHS = 64
+
+#: The list fields the bounds above cap ("Class.field": the bound's name), checked as
+#: the YAML is read (before Drake's loader builds an entry of them) and by
+#: validation.check_fields (a scenario built in Python), before any entry is looked at.
+LIST_BOUNDS = {
+    "EnvironmentConfig.walls": "MAX_WALLS",
+    "EnvironmentConfig.pipes": "MAX_PIPES",
+    "AerialManipulatorParameters.links": "MAX_JOINTS",
+    "Scenario.initial_joints": "MAX_JOINTS",
+    "Scenario.joint_references": "MAX_JOINTS",
+    "WaypointTrajectory.times": "MAX_WAYPOINTS",
+    "WaypointTrajectory.positions": "MAX_WAYPOINTS",
+    "WaypointTrajectory.rpy": "MAX_WAYPOINTS",
+    "PoseKnots.times": "MAX_WAYPOINTS",
+    "PoseKnots.positions": "MAX_WAYPOINTS",
+    "PoseKnots.position_derivatives": "MAX_WAYPOINTS",
+    "PoseKnots.rpy": "MAX_WAYPOINTS",
+    "PoseKnots.quaternions": "MAX_WAYPOINTS",
+    "PoseKnots.quaternion_derivatives": "MAX_WAYPOINTS",
+    "JointKnots.times": "MAX_WAYPOINTS",
+    "JointKnots.values": "MAX_WAYPOINTS",
+    "JointKnots.derivatives": "MAX_WAYPOINTS",
+    "ModelFile.package_paths": "MAX_PACKAGE_PATHS",
+    "Sweep.gains": "MAX_SWEEP_GAINS",
+    # A grid of more values than samples is never run through (--samples, --seeds).
+    "GainSampling.values": "MAX_SWEEP_SAMPLES",
+    "PlatformConfig.rotors": "MAX_ROTORS",
+    "PlatformConfig.rotor_links": "MAX_ROTORS",
+    "PlatformConfig.rotor_spins": "MAX_ROTORS",
+}
+
+
+def list_bound(owner: str, field: str) -> tuple[str, int] | None:
+    """(the bound's name, its value) of the list field ``owner.field``, else None."""
+    name = LIST_BOUNDS.get(f"{owner}.{field}")
+    return None if name is None else (name, globals()[name])

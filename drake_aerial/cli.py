@@ -148,7 +148,7 @@ def run_simulate(args) -> int:
     from drake_aerial.simulation.figures import write_figures
     from drake_aerial.simulation.graphs import diagram_dot
     from drake_aerial.simulation.outputs import (
-        metrics, summary_table, time_series, write_outputs)
+        metrics, overflowed, summary_table, time_series, write_outputs)
     from drake_aerial.simulation.run import simulate
     from drake_aerial.simulation.divergence import DESCRIPTION as DIVERGED
     from drake_aerial.visualization.scene import write_replay
@@ -189,6 +189,10 @@ def run_simulate(args) -> int:
         input(f"the run's replay is in Meshcat at {meshcat.web_url()}; press Enter to exit")
     if result.diverged:
         print(f"the run diverged at t = {result.sim_time:g} s ({DIVERGED})", file=sys.stderr)
+        return EXIT_NOT_MET
+    if values["diverged"]:  # (its state stayed finite, a metric did not)
+        print(f"the run diverged: {', '.join(overflowed(values['unavailable']))} not finite "
+              "(metrics.json: null)", file=sys.stderr)
         return EXIT_NOT_MET
     return EXIT_OK
 
@@ -604,15 +608,16 @@ def main(argv=None) -> int:
             name = signal.Signals(_received[0]).name
             print(f"{prefix}: interrupted ({name})", file=sys.stderr)
             return 128 + _received[0]
-        # pydrake raises a failed internal condition of Drake as SystemExit: a bug here
-        # (an input that causes one is refused before Drake sees it).
+        # pydrake raises a failed internal condition of Drake as SystemExit (mid-run, a
+        # RuntimeError of its text): a bug here (an input that causes one is refused
+        # before Drake sees it; in validation it is a BadInputError).
         failure = drake_failure(e)
         if not isinstance(e, Exception) and failure is None:  # SystemExit, KeyboardInterrupt
             raise
         if _bad_input(e):
             print(f"{prefix}: error: {_line(e)}", file=sys.stderr)
             return EXIT_BAD_INPUT
-        if _drake_failure_mid_run(e):
+        if failure is None and _drake_failure_mid_run(e):
             print(f"{prefix}: failed: {_line(e)}", file=sys.stderr)
             return EXIT_FAILED
         if isinstance(e, OSError):  # the system's refusal: disk full, permissions, ...

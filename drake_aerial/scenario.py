@@ -39,7 +39,8 @@ from drake_aerial.systems.config import ActuatorConfig, DisturbanceConfig
 from drake_aerial import bounds, yaml_input
 from drake_aerial.scenario_files import load_named, named_entries
 from drake_aerial.validation import (  # noqa: F401 - MAX_SEED: public here too
-    MAX_SEED, BadInputError, check_fields, check_positive, one_line)
+    MAX_SEED, BadInputError, check_fields, check_positive, drake_condition, drake_failure,
+    one_line)
 
 SCENARIOS_FILE = Path(__file__).resolve().parent / "scenarios" / "scenarios.yaml"
 DEFAULT_SCENARIO_NAME = "paper"
@@ -161,9 +162,22 @@ class Scenario:
         return self
 
     def _validated(self) -> tuple:
-        """validate(), returning (the resolved model, the platform with its rotors read
-        from the model file's rotor links if it names them, the scenario with its
-        robot's own defaults filled in (itself when it takes none), their notes)."""
+        """validate(), returning what ``_resolved`` does. A failed internal condition of
+        Drake (pydrake raises it as SystemExit, no exit of the caller's) on the way is a
+        BadInputError: validation only reads the input, so the input caused it."""
+        try:
+            return self._resolved()
+        except SystemExit as error:
+            failure = drake_failure(error)
+            if failure is None:
+                raise
+            raise BadInputError(f"Drake refused the scenario: {drake_condition(failure)}"
+                                ) from None
+
+    def _resolved(self) -> tuple:
+        """The checks of validate(), returning (the resolved model, the platform with its
+        rotors read from the model file's rotor links if it names them, the scenario with
+        its robot's own defaults filled in (itself when it takes none), their notes)."""
         check_fields(self, infinite_ok=INFINITE_OK | PLAN_INFINITE_OK)
         _check_simulator_config(self.simulator_config)
         model = resolve_model(self.model_spec())
@@ -398,12 +412,16 @@ def _with_robot_defaults(scenario: Scenario, model: ResolvedModel) -> tuple:
             name = path.split(".")[1]
             setattr(reference, name, copy.deepcopy(getattr(scenario.controller, name)))
     loaded = model.loaded
-    defaults = robot_defaults(
-        model.parameters, joint_limits=model.joint_limits,
-        p_BC=np.array(loaded.p_BC, float), reference_config=reference,
-        trajectory=scenario.trajectory, joint_references=scenario.joint_references,
-        R_WB=scenario.initial_rotation(), p_WB=scenario.initial_base_position,
-        initial_joints=scenario.initial_joints, given=given)
+    try:
+        defaults = robot_defaults(
+            model.parameters, joint_limits=model.joint_limits,
+            p_BC=np.array(loaded.p_BC, float), reference_config=reference,
+            trajectory=scenario.trajectory, joint_references=scenario.joint_references,
+            R_WB=scenario.initial_rotation(), p_WB=scenario.initial_base_position,
+            initial_joints=scenario.initial_joints, given=given)
+    except BadInputError as error:  # e.g. a model far from the paper's: gains past bounds
+        raise BadInputError(f"no gains given: the robot's own defaults (the paper's scaled "
+                            f"to this model, its screw and start): {error}") from None
     filled = copy.deepcopy(scenario)
     filled._given = None  # its fields are all given now
     for name in ("controller", "trajectory", "joint_references", "initial_base_position",

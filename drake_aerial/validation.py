@@ -3,18 +3,21 @@
 ``check_fields`` walks a dataclass tree against its type hints before any field-specific
 check runs, so that a NaN is reported as a NaN in the field that holds it, a string where
 a number belongs as such, a finite number beyond bounds.MAX_MAGNITUDE (1e9) as out of
-bounds, and numpy scalars and arrays are accepted (converted in place to the Python
+bounds, a list longer than its bound (bounds.LIST_BOUNDS) before any entry of it is looked
+at, and numpy scalars and arrays are accepted (converted in place to the Python
 floats, ints and lists the YAML schema declares).
 """
 
 import dataclasses
 import math
 import numbers
+import re
 import types
 import typing
 
 import numpy as np
 
+from drake_aerial import bounds
 from drake_aerial.bounds import MAX_MAGNITUDE
 
 #: Seeds are unsigned 32-bit integers, as Drake's RandomGenerator takes them.
@@ -61,11 +64,19 @@ def escaped(text: str) -> str:
 def drake_failure(error: BaseException) -> str | None:
     """The message of a failed internal condition of Drake, else None: pydrake raises it
     as SystemExit ("Failure at <file>:<line> in <function>(): condition '...' failed."),
-    which is no exit of the caller."""
-    if isinstance(error, SystemExit) and isinstance(error.code, str) and \
-            error.code.startswith("Failure at "):
-        return " ".join(error.code.split())
-    return None
+    which is no exit of the caller; raised inside a simulation (from a system's Python
+    callback, through Drake's C++) it comes back as a RuntimeError of the same text."""
+    if isinstance(error, SystemExit):
+        text = error.code if isinstance(error.code, str) else ""
+    elif isinstance(error, RuntimeError):
+        text = str(error)
+    else:
+        return None
+    return " ".join(text.split()) if _DRAKE_FAILURE.match(text) else None
+
+
+#: Drake's message of a failed DRAKE_DEMAND (drake/common/drake_assert_and_throw.cc).
+_DRAKE_FAILURE = re.compile(r"Failure at \S+:\d+ in .*\(\): condition '.*' failed")
 
 
 def drake_condition(message: str) -> str:
@@ -85,6 +96,25 @@ def _is_real(value) -> bool:
     return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
 
 
+def count_bound(owner: type, field: str) -> tuple[str, int] | None:
+    """(name, value) of the bound of drake_aerial.bounds on the list field ``field`` of
+    the dataclass ``owner`` (or of a class it derives from), else None."""
+    for cls in getattr(owner, "__mro__", ()):
+        found = bounds.list_bound(cls.__name__, field)
+        if found is not None:
+            return found
+    return None
+
+
+def check_count(owner: type, field: str, value, name: str) -> None:
+    """A list field within its bound (bounds.LIST_BOUNDS), checked before any entry."""
+    found = count_bound(owner, field)
+    if found is not None and isinstance(value, (list, tuple, np.ndarray)) and \
+            len(value) > found[1]:
+        raise BadInputError(f"{name} has {len(value)} entries, more than {found[1]} "
+                            f"(drake_aerial.bounds.{found[0]})")
+
+
 def check_fields(obj, path: str = "", *, infinite_ok: frozenset = frozenset()):
     """Type, NaN and infinity checks of every field of the dataclass ``obj`` (recursive).
 
@@ -92,6 +122,7 @@ def check_fields(obj, path: str = "", *, infinite_ok: frozenset = frozenset()):
     hints = typing.get_type_hints(type(obj))
     for f in dataclasses.fields(obj):
         name = f"{path}{f.name}"
+        check_count(type(obj), f.name, getattr(obj, f.name), name)
         value = _checked(getattr(obj, f.name), hints[f.name], name, infinite_ok)
         setattr(obj, f.name, value)
     return obj

@@ -13,8 +13,9 @@ name the source and the line:
 - no key appears twice in a mapping; the only tags are the schema's own (``!Name`` of a
   variant) and YAML's standard ones (``!!python/...`` is refused);
 - against the schema (the dataclass the document is read into): every key is a field,
-  every tag names an option of its field, and a number, a bool or a string is given as
-  such: a quoted '1' is a string, refused where a number belongs.
+  every tag names an option of its field, a list is within its bound
+  (``bounds.LIST_BOUNDS``: walls, joints, waypoints, ...), and a number, a bool or a
+  string is given as such: a quoted '1' is a string, refused where a number belongs.
 
 With ``quiet`` (a file that a scenario names, e.g. a ``knots_file``), messages name the
 field and the line but never quote the file's contents.
@@ -33,7 +34,7 @@ import numpy as np
 import yaml
 
 from drake_aerial.bounds import MAX_INPUT_BYTES, MAX_YAML_DEPTH, MAX_YAML_NODES
-from drake_aerial.validation import BadInputError
+from drake_aerial.validation import BadInputError, count_bound
 
 _STANDARD = "tag:yaml.org,2002:"
 #: libyaml's parser when PyYAML has it: the checks' pass is then fast even on input that
@@ -239,7 +240,18 @@ def _check_value(node, schema, path: str, where: _Where, given: set, *,
             if key.value not in fields:
                 raise where.error(key, path, f"the field {_name(key.value, where.quiet)} is "
                                              f"not one of {_type_name(schema)}'s")
+            _check_count(value, schema, key.value, _join(path, key.value), where)
             _check_value(value, fields[key.value], _join(path, key.value), where, given)
+
+
+def _check_count(node, schema, field: str, path: str, where: _Where) -> None:
+    """A list within its bound (drake_aerial.bounds.LIST_BOUNDS), before any entry of it is
+    read."""
+    found = count_bound(schema, field)
+    if found is not None and isinstance(node, yaml.SequenceNode) and \
+            len(node.value) > found[1]:
+        raise BadInputError(f"{where.source}:{_line(node)}: {path} has {len(node.value)} "
+                            f"entries, more than {found[1]} (drake_aerial.bounds.{found[0]})")
 
 
 def _check_union(node, schema, path: str, where: _Where, given: set) -> None:

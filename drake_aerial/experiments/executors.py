@@ -135,15 +135,17 @@ def _receive(sock, count: int, deadline: float) -> bytes:
     return data
 
 
-def check_scheduler(address: str, timeout: float = DASK_CONNECT_TIMEOUT_S) -> None:
+def check_scheduler(address: str, timeout: float | None = None) -> None:
     """A bounded handshake with the server at ``address`` (tcp): connect, and read the
-    first message a dask scheduler sends, all within ``timeout`` s; a BadInputError when
-    nothing answers, or the answer is not dask's handshake (a length beyond
-    MAX_HANDSHAKE_BYTES, a frame count or frame sizes that do not add up, no handshake
-    key). Nothing read is trusted for a size before it is checked."""
+    first message a dask scheduler sends, all within ``timeout`` s (None:
+    DASK_CONNECT_TIMEOUT_S); a BadInputError when nothing answers, or the answer is not
+    dask's handshake (a length beyond MAX_HANDSHAKE_BYTES, a frame count or frame sizes
+    that do not add up, no handshake key). Nothing read is trusted for a size before it
+    is checked."""
     target = _tcp_address(address)
     if target is None:
         return
+    timeout = DASK_CONNECT_TIMEOUT_S if timeout is None else timeout
     deadline = time.monotonic() + timeout
     where = f"--dask_scheduler {address}"
     try:
@@ -180,6 +182,10 @@ def _dask_client(where: Where):
             except (OSError, ValueError, TypeError) as e:
                 raise BadInputError(f"--dask_scheduler {where.dask_scheduler}: cannot "
                                     f"connect ({one_line(e)})") from None
+            except MemoryError:  # a size in an answer that passed the handshake's check
+                raise BadInputError(f"--dask_scheduler {where.dask_scheduler}: not a dask "
+                                    "scheduler (an answer announces more bytes than this "
+                                    "machine has)") from None
         else:
             # One single-threaded worker process per sample in flight (the GIL), no
             # dashboard (its port may be taken), and only errors in the log.

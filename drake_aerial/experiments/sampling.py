@@ -203,10 +203,16 @@ def seed_samples(scenario: Scenario, seeds: list[int]) -> list[Sample]:
     return samples
 
 
-def _gain_grid(sweep: Sweep) -> list[dict]:
+def _grid_point(sweep: Sweep, index: int) -> dict:
+    """Entry ``index`` mod G of the product of the gains' grids (itertools.product's
+    order: the last gain's values vary fastest), found without building the G points (a
+    grid of a few gains of many values each is more points than memory holds)."""
     gridded = [g for g in sweep.gains if g.values]
-    return [dict(zip((g.name for g in gridded), point))
-            for point in itertools.product(*(g.values for g in gridded))]
+    entries, rest = [], index % math.prod(len(g.values) for g in gridded)
+    for gain in reversed(gridded):
+        rest, i = divmod(rest, len(gain.values))
+        entries.append(gain.values[i])
+    return dict(zip((g.name for g in gridded), reversed(entries)))
 
 
 def _set_gain(scenario: Scenario, name: str, value: float) -> None:
@@ -219,7 +225,7 @@ def draw_samples(scenario: Scenario, sweep: Sweep, count: int) -> list[Sample]:
     """``--samples N``: samples 0..count-1 of ``sweep`` about ``scenario``."""
     scenario = with_robot_defaults(scenario)  # (a robot's own, as fields)
     sweep.validate()
-    grid = _gain_grid(sweep)
+    grid = any(g.values for g in sweep.gains)
     samples, inputs = [], inputs_digest(scenario)
     for index in range(count):
         def rng(stream):
@@ -244,7 +250,7 @@ def draw_samples(scenario: Scenario, sweep: Sweep, count: int) -> list[Sample]:
         run.initial_base_rpy = list(np.add(run.initial_base_rpy,
                                            offsets["base_rpy_offset_rad"]))
         run.initial_joints = list(np.add(run.initial_joints, offsets["joint_offsets_rad"]))
-        gains = dict(grid[index % len(grid)]) if grid else {}
+        gains = _grid_point(sweep, index) if grid else {}
         draws = rng(_GAIN_STREAM)
         for gain in sweep.gains:
             if not gain.values:

@@ -95,7 +95,7 @@ def run_sample(name: str, scenario_yaml: str) -> dict:
     try:
         values, series = _simulate(_load_sample(name, scenario_yaml))
     except (Exception, SystemExit) as e:  # noqa: BLE001 - any failure of a sample is recorded
-        failure = None if isinstance(e, Exception) else drake_failure(e)
+        failure = drake_failure(e)  # (SystemExit, or mid-run a RuntimeError of its text)
         if _interrupted(e) and failure is None:  # (a SystemExit not of Drake's: an exit)
             raise
         error = (f"{type(e).__name__}: {e}" if failure is None else

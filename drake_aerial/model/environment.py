@@ -31,8 +31,7 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.plant import ContactModel, CoulombFriction
 from pydrake.multibody.tree import SpatialInertia, UnitInertia, WeldJoint
 
-from drake_aerial import bounds
-from drake_aerial.validation import BadInputError, check_positive
+from drake_aerial.validation import BadInputError, check_count, check_positive
 
 #: The tool's body and weld joint in the plant.
 TOOL_BODY = "tool"
@@ -158,11 +157,8 @@ class EnvironmentConfig:
             raise BadInputError(f"environment.contact_model={self.contact_model!r} is not one "
                                 f"of {', '.join(CONTACT_MODELS)}")
         check_positive("environment.stiction_tolerance", self.stiction_tolerance)
-        for kind, items, bound in (("walls", self.walls, bounds.MAX_WALLS),
-                                   ("pipes", self.pipes, bounds.MAX_PIPES)):
-            if len(items) > bound:
-                raise BadInputError(f"environment.{kind} has {len(items)} entries, more than "
-                                    f"{bound} (drake_aerial.bounds)")
+        for kind in ("walls", "pipes"):  # (bounds.LIST_BOUNDS)
+            check_count(EnvironmentConfig, kind, getattr(self, kind), f"environment.{kind}")
         for kind, items in (("walls", self.walls), ("pipes", self.pipes)):
             for i, item in enumerate(items):
                 name = f"environment.{kind}[{i}]"

@@ -1,9 +1,11 @@
-"""A model file read as hostile input, before Drake's parser sees it: its size bounded,
-its bytes decoded strictly as UTF-8, its XML well-formed (no entity declared), its counts
-of bodies, joints and geometries bounded (drake_aerial.bounds), and the joint limits that
-Drake would assert on (a lower limit above the upper, a negative or NaN velocity limit)
-refused with the joint's name. Every refusal is one BadInputError line naming the file
-and the line, never quoting the file's text (expat's messages are a fixed vocabulary).
+"""A model file read as hostile input, before Drake's parser sees it: a regular file, its
+size bounded, its bytes decoded strictly as UTF-8, its XML well-formed (no entity
+declared), its counts of bodies, joints and geometries bounded (drake_aerial.bounds), its
+numbers finite and within bounds.MAX_MAGNITUDE (as a custom_model's), no kinematic loop,
+and the joint limits that Drake would assert on (a lower limit above the upper, a
+negative or NaN velocity limit) refused with the joint's name. Every refusal is one
+BadInputError line naming the file and the line, never quoting the file's text (expat's
+messages are a fixed vocabulary).
 
 The tree read here (``Element``) also gives the names the file declares and the words
 it holds, which ``model.redaction`` uses to reduce Drake's messages about the file to
@@ -13,6 +15,9 @@ what is safe to print.
 from __future__ import annotations
 
 import math
+import os
+import re
+import stat
 from dataclasses import dataclass, field
 from pathlib import Path
 from xml.parsers import expat
@@ -23,7 +28,7 @@ from drake_aerial.validation import BadInputError, shown
 #: The attributes and the elements (their text) whose values are names: the package
 #: prints them (escaped and cut, ``validation.shown``) when a message is about them.
 NAME_ATTRIBUTES = frozenset({"name", "link", "joint", "filename", "attached_to",
-                             "relative_to", "canonical_link", "type", "version"})
+                             "relative_to", "canonical_link"})
 NAME_ELEMENTS = frozenset({"uri", "parent", "child", "name", "attached_to"})
 #: Elements not part of the model's tree (a URDF transmission names joints too).
 _NOT_COUNTED_BELOW = frozenset({"transmission", "gazebo"})
@@ -68,15 +73,24 @@ def decode(data: bytes, what: str) -> str:
 
 
 def read_text(path: Path, what: str | None = None) -> str:
-    """The text of a model file (or of a file it includes): at most
-    bounds.MAX_MODEL_FILE_BYTES, strict UTF-8."""
+    """The text of a model file (or of a file it includes): a regular file (a FIFO or a
+    device is never opened for a blocking read), at most bounds.MAX_MODEL_FILE_BYTES,
+    strict UTF-8."""
     what = str(path) if what is None else what
     limit = bounds.MAX_MODEL_FILE_BYTES
     try:
-        with open(path, "rb") as f:
+        descriptor = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+    except OSError as error:
+        raise BadInputError(f"{what}: cannot be read ({error.strerror or error})") from None
+    try:
+        if not stat.S_ISREG(os.fstat(descriptor).st_mode):
+            raise BadInputError(f"{what}: not a regular file")
+        with os.fdopen(descriptor, "rb", closefd=False) as f:
             data = f.read(limit + 1)
     except OSError as error:
         raise BadInputError(f"{what}: cannot be read ({error.strerror or error})") from None
+    finally:
+        os.close(descriptor)
     if len(data) > limit:
         raise BadInputError(f"{what}: larger than {limit} bytes (drake_aerial.bounds."
                             "MAX_MODEL_FILE_BYTES)")
@@ -123,13 +137,28 @@ def parse(text: str, what: str) -> Element:
 
 
 def _counted(root: Element):
-    """The elements of the model's tree (not those inside a transmission)."""
+    """The elements of the model's tree (not those inside a transmission), in the
+    file's order."""
     stack = [root]
     while stack:
         element = stack.pop()
         yield element
         if element.tag not in _NOT_COUNTED_BELOW:
-            stack.extend(element.children)
+            stack.extend(reversed(element.children))
+
+
+def count(root: Element) -> dict:
+    """{"bodies": k, "joints": k, "geometries": k} of a URDF or SDFormat tree (its
+    includes not counted)."""
+    counts = {"bodies": 0, "joints": 0, "geometries": 0}
+    for element in _counted(root):
+        if element.tag == "link":
+            counts["bodies"] += 1
+        elif element.tag in _JOINTS:
+            counts["joints"] += 1
+        elif element.tag in ("visual", "collision"):
+            counts["geometries"] += 1
+    return counts
 
 
 def check_counts(counts: dict, what: str) -> None:
@@ -222,23 +251,86 @@ def _check_tree(scope: Element, kind: str, what: str) -> None:
             link = inboard[link][1]
 
 
-def check_model(root: Element, kind: str, what: str) -> None:
-    """The counts, kinematic tree and joint limits of a URDF or SDFormat tree (module
-    docstring)."""
-    counts = {"bodies": 0, "joints": 0, "geometries": 0}
-    for element in _counted(root):
-        if element.tag == "link":
-            counts["bodies"] += 1
-        elif element.tag in _JOINTS:
-            counts["joints"] += 1
-        elif element.tag in ("visual", "collision"):
-            counts["geometries"] += 1
+#: Numbers of a model file held to bounds.MAX_MAGNITUDE and finite, as a custom_model's
+#: are (masses, inertias, poses, axes, shapes, joint dynamics; not a joint's limits,
+#: which SDFormat writes as 1e16 when there is none, and which are only reported):
+#: URDF (element, attribute) pairs, and SDFormat elements whose text is numbers.
+URDF_NUMBERS = frozenset({
+    ("mass", "value"), ("origin", "xyz"), ("origin", "rpy"), ("axis", "xyz"),
+    ("box", "size"), ("cylinder", "radius"), ("cylinder", "length"), ("sphere", "radius"),
+    ("capsule", "radius"), ("capsule", "length"), ("mesh", "scale"),
+    ("dynamics", "damping"), ("dynamics", "friction"),
+    *(("inertia", key) for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"))})
+SDF_NUMBERS = frozenset({"mass", "ixx", "ixy", "ixz", "iyy", "iyz", "izz", "pose", "xyz",
+                         "size", "radius", "length", "scale", "damping", "friction",
+                         "spring_stiffness", "spring_reference"})
+_OWNERS = ("link", "joint", "drake:joint", "model", "frame")
+
+
+def _owned(root: Element):
+    """(element, the nearest link, joint, model or frame holding it) of the tree."""
+    stack = [(root, None)]
+    while stack:
+        element, owner = stack.pop()
+        yield element, owner
+        if element.tag in _NOT_COUNTED_BELOW:
+            continue
+        inner = element if element.tag in _OWNERS else owner
+        stack.extend((child, inner) for child in reversed(element.children))
+
+
+def _numbers_of(element: Element, kind: str):
+    """(what, text) of each number list the element holds that the bound applies to."""
+    if kind == "urdf":
+        for key, value in element.attributes.items():
+            if (element.tag, key) in URDF_NUMBERS:
+                yield f"{element.tag} {key}", value
+    elif element.tag in SDF_NUMBERS and not element.children:
+        yield element.tag, element.text
+
+
+def _check_numbers(root: Element, kind: str, what: str) -> None:
+    """The numbers of URDF_NUMBERS and SDF_NUMBERS finite and within MAX_MAGNITUDE
+    (beyond it products overflow within a step); a text that is not numbers is left to
+    Drake's parser."""
+    bound = bounds.MAX_MAGNITUDE
+    for element, owner in _owned(root):
+        for name, text in _numbers_of(element, kind):
+            values = [_number(word) for word in str(text).split()]
+            bad = [v for v in values if v is not None and not abs(v) <= bound]
+            if bad:
+                where = (f"{owner.tag.replace('drake:', '')} "
+                         f"{shown(owner.attributes.get('name', ''))}: " if owner else "")
+                problem = ("is not finite" if not math.isfinite(bad[0]) else
+                           f"is beyond the bound {bound:g} of every number of a model "
+                           "(drake_aerial.bounds.MAX_MAGNITUDE; products of such values "
+                           "overflow)")
+                raise BadInputError(f"{what}:{element.line}: {where}its {name} {bad[0]:g} "
+                                    f"{problem}")
+
+
+def _check_version(root: Element, kind: str, what: str) -> None:
+    """SDFormat's version attribute is a version (N.N): SDFormat reads it as numbers."""
+    version = root.attributes.get("version")
+    if kind == "sdf" and root.tag == "sdf" and version is not None and \
+            not re.fullmatch(r"\s*\d{1,3}\.\d{1,3}\s*", version):
+        raise BadInputError(f"{what}:{root.line}: the <sdf> element's version is not a "
+                            "version number (such as 1.9)")
+
+
+def check_model(root: Element, kind: str, what: str) -> dict:
+    """The version, counts, numbers, kinematic tree and joint limits of a URDF or
+    SDFormat tree (module docstring); returns the counts."""
+    _check_version(root, kind, what)
+    counts = count(root)
     check_counts(counts, what)
+    _check_numbers(root, kind, what)
     for element in _counted(root):
         if element.tag in _JOINTS:
             _check_limits(element, kind, what)
         if element.tag == ("robot" if kind == "urdf" else "model"):
             _check_tree(element, kind, what)
+    return counts
 
 
 def check_text(text: str, kind: str, what: str) -> Element:

@@ -13,7 +13,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import PackageMap
 from pydrake.multibody.plant import MultibodyPlant
 
-from drake_aerial.model import packages
+from drake_aerial.model import file_checks, packages
 from drake_aerial.model.model_file import LoadedModel
 from drake_aerial.model.parsing import add_models, kind_of
 from drake_aerial.model.prepare import prepare
@@ -31,7 +31,7 @@ def _rotor_plant(loaded: LoadedModel) -> MultibodyPlant:
     if is_xacro(path):
         expanded = expand(path, spec.xacro_args,
                           packages.populate(PackageMap(), path, spec.package_paths))
-    source = expanded if expanded is not None else path.read_text(errors="replace")
+    source = expanded if expanded is not None else file_checks.read_text(path)
     text = prepare(source, kind_of(path), path.parent, (), contact=False,
                    from_string=expanded is not None).text
     plant = MultibodyPlant(0.0)

@@ -36,6 +36,8 @@ from drake_aerial.model import file_checks, lumping, packages
 from drake_aerial.model.chain import (
     ANGLE_TOLERANCE, MAX_JOINT1_OFFSET, POSITION_TOLERANCE, BodyGeometry, ChainGeometry,
     JointGeometry, controller_base_origin, parameters_from_chain)
+from drake_aerial.model.includes import check_includes
+from drake_aerial.model.native_stderr import held_back
 from drake_aerial.model.parameters import AerialManipulatorParameters
 from drake_aerial.model.parsing import (
     add_models, errors_of, joints_off_the_arm, kind_of, prefixed, tree_of)
@@ -167,7 +169,7 @@ class LoadedModel:
                          f"the arm at their zero position: {_shown_list(self.welded_joints)}")
         left_out = self.unusable_collisions if contact else self.left_out_collisions
         if left_out:
-            why = (f"meshes {', '.join(self.unusable_meshes)}: Drake's contact takes "
+            why = (f"meshes {_shown_list(self.unusable_meshes)}: Drake's contact takes "
                    f"{', '.join(USABLE_MESHES)}" if contact else "no contact in this scenario")
             what = _count(left_out, "collision geometry", "collision geometries")
             notes.append(f"left out {what} ({why})")
@@ -254,13 +256,18 @@ def load_model_file(spec: ModelFile) -> LoadedModel:
     stat = path.stat()
     expanded = None
     text = file_checks.read_text(path, f"model file {path.name}")
+    package_map = packages.populate(PackageMap(), path, spec.package_paths)
+    included = []
     if is_xacro(path):
-        package_map = packages.populate(PackageMap(), path, spec.package_paths)
         expanded = expand(path, spec.xacro_args, package_map)
         file_checks.check_text(expanded, "urdf", f"model file {path.name} (as expanded)")
     else:
-        file_checks.check_text(text, kind_of(path), f"model file {path.name}")
-    key = (str(path), stat.st_mtime_ns, stat.st_size, expanded, spec.base_body,
+        root = file_checks.check_text(text, kind_of(path), f"model file {path.name}")
+        if kind_of(path) == "sdf":
+            included = check_includes(root, path, package_map, f"model file {path.name}")
+    versions = tuple((str(file), file.stat().st_mtime_ns, file.stat().st_size)
+                     for file in included)
+    key = (str(path), stat.st_mtime_ns, stat.st_size, versions, expanded, spec.base_body,
            spec.end_effector_frame, repr(list(spec.z1_perp)), tuple(spec.package_paths),
            tuple(sorted(spec.xacro_args.items())), float(spec.angle_tolerance),
            float(spec.max_joint1_offset))
@@ -286,7 +293,7 @@ def _load(spec: ModelFile, path: Path, expanded) -> LoadedModel:
     plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=0.0), builder)
     warnings = []
     instance, chain, limits = _parse_chain(plant, spec, path, full.text, warnings=warnings)
-    with errors_of(path, full.text):
+    with errors_of(path, full.text), held_back(f"model file {path.name}"):
         plant.Finalize()
     with prefixed(path):
         names = _names(spec, chain)
@@ -448,8 +455,8 @@ def _chain(plant: MultibodyPlant, instance, spec: ModelFile) -> list:
             raise BadInputError(
                 f"joint {shown(joint.name())} ({joint.type_name()}) moves body "
                 f"{shown(body.name())}, off the chain from {shown(base.name())} to frame "
-                f"{shown(name)}; the paper's platform has no branch (a joint off the arm is welded when the file "
-                "itself holds it)")
+                f"{shown(name)}; the paper's platform has no branch (a joint off the arm is "
+                "welded when the file itself holds it)")
     for body in bodies:
         inertia = body.default_spatial_inertia()
         if body.default_mass() > 0 and not inertia.IsPhysicallyValid():

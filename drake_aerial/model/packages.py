@@ -6,26 +6,61 @@ of ``ModelFile.package_paths``.
 
 from __future__ import annotations
 
-import xml.etree.ElementTree as ElementTree
+import collections
+import os
 from pathlib import Path
 
 from pydrake.multibody.parsing import PackageMap
 
+from drake_aerial import bounds
+from drake_aerial.model import file_checks
 from drake_aerial.model.plant import MODELS_DIR, PACKAGE_NAME
-from drake_aerial.validation import BadInputError, one_line
+from drake_aerial.validation import BadInputError
 
 
 def _add_package_xml(package_map: PackageMap, xml: Path) -> None:
-    """The package of one package.xml (a name already known keeps its first folder)."""
-    try:
-        name = ElementTree.parse(xml).getroot().findtext("name")
-    except ElementTree.ParseError as e:
-        raise BadInputError(f"{xml}: not a package.xml ({e})") from None
-    if name and not package_map.Contains(name.strip()):
+    """The package of one package.xml (a name already known keeps its first folder),
+    read as a model file is (``model.file_checks``: bounded, strict UTF-8, no entity);
+    a refusal quotes nothing of it."""
+    text = file_checks.read_text(xml)
+    root = file_checks.parse(text, str(xml))
+    if root.tag != "package":
+        raise BadInputError(f"{xml}: not a package.xml (its root element is not <package>)")
+    name = root.child("name")
+    if name is not None and name.text.strip() and not package_map.Contains(name.text.strip()):
         try:
             package_map.AddPackageXml(str(xml))
-        except Exception as e:  # noqa: BLE001 - Drake's errors are RuntimeErrors
-            raise BadInputError(f"{xml}: {one_line(e)}") from None
+        except Exception:  # noqa: BLE001 - Drake's errors are RuntimeErrors
+            raise BadInputError(f"{xml}: not a package.xml Drake reads") from None
+
+
+def _package_xmls(folder: Path) -> list[Path]:
+    """The package.xml files under ``folder`` (what PopulateFromFolder finds), breadth
+    first in name order, hidden folders (.git) left out; the folders looked through
+    bounded (bounds.MAX_PACKAGE_FOLDERS); a folder reached twice (a symbolic link's loop)
+    is looked through once."""
+    found, seen, pending = [], set(), collections.deque([folder])
+    while pending:
+        current = pending.popleft()
+        key = os.path.realpath(current)
+        if key in seen:
+            continue
+        seen.add(key)
+        if len(seen) > bounds.MAX_PACKAGE_FOLDERS:
+            raise BadInputError(f"model_file.package_paths: {folder} holds more than "
+                                f"{bounds.MAX_PACKAGE_FOLDERS} folders to look through for "
+                                "package.xml files (drake_aerial.bounds.MAX_PACKAGE_FOLDERS): "
+                                "give the folder of the package itself")
+        try:
+            entries = sorted(os.scandir(current), key=lambda entry: entry.name)
+            for entry in entries:
+                if entry.name == "package.xml" and entry.is_file():
+                    found.append(Path(entry.path))
+                elif not entry.name.startswith(".") and entry.is_dir():
+                    pending.append(Path(entry.path))
+        except OSError:
+            continue  # (unreadable: as for PopulateFromFolder, it holds no package)
+    return found
 
 
 def package_folders(path: Path, package_paths) -> list[Path]:
@@ -47,7 +82,8 @@ def populate(package_map: PackageMap, path: Path, package_paths=()) -> PackageMa
     """Adds the packages of the model file at ``path`` to ``package_map``: this package's
     models, the file's own package (the package.xml in its folder or the nearest parent),
     then each folder of ``package_paths``: its package.xml, or, without one, every
-    package under it (PackageMap.PopulateFromFolder). Returns the map."""
+    package under it (as PackageMap.PopulateFromFolder, bounded: ``_package_xmls``).
+    Returns the map."""
     if not package_map.Contains(PACKAGE_NAME):
         package_map.AddPackageXml(str(MODELS_DIR / "package.xml"))
     for folder in [path.parent, *path.parent.parents]:
@@ -58,5 +94,6 @@ def populate(package_map: PackageMap, path: Path, package_paths=()) -> PackageMa
         if (folder / "package.xml").is_file():
             _add_package_xml(package_map, folder / "package.xml")
         else:
-            package_map.PopulateFromFolder(str(folder))
+            for xml in _package_xmls(folder):
+                _add_package_xml(package_map, xml)
     return package_map

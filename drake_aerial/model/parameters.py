@@ -11,10 +11,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from drake_aerial.bounds import MAX_JOINTS, MIN_MASS
+from drake_aerial.bounds import MIN_MASS
 from drake_aerial.model.inertia import check_inertia, inertia_matrix, scale_inertia
 from drake_aerial.model.layouts import BODY_FACTORS, inertial_factors_layout
-from drake_aerial.validation import BadInputError, check_positive
+from drake_aerial.validation import BadInputError, check_count, check_positive
 
 #: How far joint 1 may sit from the base COM (m) before the model is rejected.
 JOINT1_OFFSET_TOLERANCE = 1e-12
@@ -133,9 +133,7 @@ class AerialManipulatorParameters:
         """Raises BadInputError with a one-line cause for a model the paper does not cover."""
         if len(self.links) < 1:
             raise BadInputError("the arm needs at least one link (n >= 1)")
-        if len(self.links) > MAX_JOINTS:
-            raise BadInputError(f"the arm has {len(self.links)} links, more than {MAX_JOINTS} "
-                                "joints (drake_aerial.bounds)")
+        check_count(AerialManipulatorParameters, "links", self.links, "links")  # n joints
         bodies = [("base", self.base)] + [
             (f"links[{i}]", link) for i, link in enumerate(self.links)]
         for name, body in bodies:

@@ -15,6 +15,8 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
 from drake_aerial.model import packages, redaction
+from drake_aerial.model.file_checks import LOOP
+from drake_aerial.model.native_stderr import held_back
 from drake_aerial.validation import (
     BadInputError, drake_condition, drake_failure, one_line, shown)
 
@@ -126,14 +128,11 @@ def add_models(plant: MultibodyPlant, path: Path, text: str | None, package_path
     returns the model instances. ``warnings``: a list for Drake's parse warnings."""
     parser = Parser(plant)
     packages.populate(parser.package_map(), path, package_paths)
-    with parse_warnings(path, text, keep=warnings), errors_of(path, text):
+    with parse_warnings(path, text, keep=warnings), errors_of(path, text), \
+            held_back(f"model file {path.name}"):
         if text is None:
             return parser.AddModels(file_name=str(path))
         return parser.AddModelsFromString(text, kind_of(path))
-
-
-LOOP = ("the paper's platform is a tree of bodies (Drake models a loop only through a "
-        "constraint)")
 
 
 def tree_of(plant: MultibodyPlant, instance) -> dict:

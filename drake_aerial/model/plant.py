@@ -19,6 +19,7 @@ from drake_aerial.math.so3 import rotation_from_quaternion
 from drake_aerial.model import sdf
 from drake_aerial.model.environment import EnvironmentConfig, add_environment
 from drake_aerial.model.layouts import positions_layout, state_layout, velocities_layout
+from drake_aerial.model.native_stderr import held_back
 from drake_aerial.model.parameters import SHIPPED_MODELS, AerialManipulatorParameters
 from drake_aerial.model.rotor_visuals import add_rotor_visuals
 from drake_aerial.model.rotors import PlatformConfig
@@ -115,7 +116,9 @@ def add_plant_with_scene_graph(builder, parameters: AerialManipulatorParameters,
         add_environment(plant, environment, names.end_effector_frame)
     if platform is not None:
         add_rotor_visuals(plant, platform, names.base_body)
-    plant.Finalize()
+    what = "the model" if model_file is None else f"model file {Path(model_file.path).name}"
+    with held_back(what):  # (a mesh's reader may print)
+        plant.Finalize()
     check_layout(plant, parameters.n, names)
     return plant, scene_graph
 

@@ -158,7 +158,7 @@ def check_waypoint_count(name: str, times) -> None:
     """At most bounds.MAX_WAYPOINTS times, checked before anything is built of them."""
     if isinstance(times, (list, tuple, np.ndarray)) and len(times) > MAX_WAYPOINTS:
         raise BadInputError(f"{name} has {len(times)} entries, more than {MAX_WAYPOINTS} "
-                            "waypoints (drake_aerial.bounds)")
+                            "(drake_aerial.bounds.MAX_WAYPOINTS)")
 
 
 @dataclass

@@ -36,15 +36,16 @@ DESCRIPTION = (f"a state entry went non-finite, the base went more than "
 
 def within_bounds(x: np.ndarray, p_reference: np.ndarray) -> bool:
     """Whether the plant state ``x`` is not diverged from the reference position
-    ``p_reference`` (3). Both bounds are equal, so the usual case is settled by one dot
-    product of x with the position made relative (every |e_i| <= |e|; a NaN or an infinity
-    fails it, and the exact test that follows)."""
+    ``p_reference`` (3). Both bounds are equal, so the usual case is settled by the largest
+    |entry| of x with the position made relative (a NaN fails it, and the exact test that
+    follows; no square is taken, which would overflow, and warn, on a huge entry)."""
     e = x.copy()
     e[_POSITION] -= p_reference
-    if e @ e <= DIVERGENCE_STATE_BOUND * DIVERGENCE_STATE_BOUND:
+    magnitude = np.abs(e)
+    if magnitude.max() <= DIVERGENCE_STATE_BOUND:
         return True
-    return bool(np.all(np.abs(e[_POSITION]) <= DIVERGENCE_POSITION_BOUND)
-                and np.all(np.abs(np.delete(e, _POSITION)) <= DIVERGENCE_STATE_BOUND))
+    return bool(np.all(magnitude[_POSITION] <= DIVERGENCE_POSITION_BOUND)
+                and np.all(np.delete(magnitude, _POSITION) <= DIVERGENCE_STATE_BOUND))
 
 
 class DivergenceMonitor:

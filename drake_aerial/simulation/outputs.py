@@ -200,10 +200,15 @@ def metrics(result: SimulationResult, series: dict) -> dict:
         unavailable["condition_28"] = values["condition_28"].pop("unavailable")
     values = finite_or_null(values, unavailable)
     values["unavailable"] = unavailable
-    # A number that overflowed is a diverged run, even when no state entry did.
-    values["diverged"] = values["diverged"] or any(
-        reason.startswith("not finite") for reason in unavailable.values())
+    values["diverged"] = values["diverged"] or bool(overflowed(unavailable))
     return values
+
+
+def overflowed(unavailable: dict) -> list:
+    """The metrics ``finite_or_null`` found not finite: a number that overflowed is a
+    diverged run, even when no state entry did (metrics never say diverged false beside
+    a non-finite peak)."""
+    return [key for key, reason in unavailable.items() if reason.startswith("not finite")]
 
 
 #: A thrust command within this fraction of its range from a bound is at the bound.
