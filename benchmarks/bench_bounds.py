@@ -78,7 +78,8 @@ def _padded_file(folder: Path) -> Path:
 
 
 def scenario_text(case: str, folder: Path) -> str:
-    """The case's scenario (files it names written into ``folder``)."""
+    """The case's scenario text over the paper's, or the path of a scenarios file whose
+    scenario ``s`` it is (files it names written into ``folder``)."""
     file_fields = "base_body: base, end_effector_frame: end_effector"
     if case == "paper":
         return "{}"
@@ -94,9 +95,10 @@ def scenario_text(case: str, folder: Path) -> str:
         n = bounds.MAX_JOINTS
         return (f"{{initial_joints: [{', '.join(['0.1'] * n)}], {JOINT_GAINS}, "
                 f"custom_model: {{links: [{', '.join([LINK] * n)}]}}}}")
-    if case == "model_file":
-        return (f"{{model_file: {{file: {_model_file(folder)}, {file_fields}}}, "
-                f"{JOINT_GAINS}}}")
+    if case == "model_file":  # (a file of its own: the robot's own gains, screw, start)
+        path = folder / "scenarios.yaml"
+        path.write_text(f"s: {{model_file: {{file: {_model_file(folder)}, {file_fields}}}}}\n")
+        return str(path)
     if case == "model_file_bytes":
         return (f"{{model_file: {{file: {_padded_file(folder)}, {file_fields}}}, "
                 "controller: {k_xi: 5.0}}")
@@ -122,7 +124,8 @@ def one_case(case: str, duration: float) -> dict:
     with tempfile.TemporaryDirectory() as folder:
         text = scenario_text(case, Path(folder))
         cpu, start = time.process_time(), time.perf_counter()
-        scenario = load_scenario(scenario_text=text)
+        scenario = (load_scenario(filename=text, scenario_name="s") if text.endswith(".yaml")
+                    else load_scenario(scenario_text=text))
         scenario.duration, scenario.metrics_window_start = duration, 0.0
         loaded = time.perf_counter()
         closed_loop = build_diagram(scenario)

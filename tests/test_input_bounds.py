@@ -36,9 +36,10 @@ def _links(count: int) -> str:
 # ----- a scenario's lists ---------------------------------------------------------------
 @pytest.mark.parametrize("count", [bounds.MAX_WALLS + 1, 20_000])
 def test_walls_beyond_the_bound_are_refused_before_any_is_read(tmp_path, capfd, count):
+    # (named with the text's line: the YAML reader's pass, before Drake's loader)
     _text_refused(capfd, tmp_path, "{environment: {walls: [" + "{}, " * count + "]}}",
-                  f"environment.walls has {count} entries, more than {bounds.MAX_WALLS} "
-                  "(drake_aerial.bounds.MAX_WALLS)")
+                  f"scenario_text:1: environment.walls has {count} entries, more than "
+                  f"{bounds.MAX_WALLS} (drake_aerial.bounds.MAX_WALLS)")
 
 
 def test_pipes_beyond_the_bound_are_refused(tmp_path, capfd):

@@ -15,6 +15,7 @@ integer (a line, a count). A path that exists on this machine is kept whole.
 
 from __future__ import annotations
 
+import itertools
 import os
 import re
 from pathlib import Path
@@ -130,8 +131,8 @@ class Redactor:
                 path = _local(value, folder)
                 if path is None:
                     continue
-                if path.is_dir():
-                    for inner in sorted(path.iterdir())[:8]:
+                if path.is_dir():  # (a few of its entries: a folder may hold many)
+                    for inner in sorted(itertools.islice(path.iterdir(), 64))[:8]:
                         self.add_file(inner)
                 else:
                     self.add_file(path)
