@@ -37,7 +37,8 @@ from pathlib import Path
 
 from drake_aerial.atomic import Staging, atomic_path, check_output_targets, publish
 
-from drake_aerial.validation import MAX_SEED, one_line
+from drake_aerial.validation import (
+    MAX_SEED, drake_condition, drake_failure, escaped, one_line)
 
 #: 128 + the signal's number: interrupted. EXIT_NOT_MET: the run went to the end but did not
 #: reach its goal (diverged; a sample diverged or failed; plan --optimize: infeasible).
@@ -154,7 +155,7 @@ def run_simulate(args) -> int:
     from drake_aerial.simulation.figures import write_figures
     from drake_aerial.simulation.graphs import diagram_dot
     from drake_aerial.simulation.outputs import (
-        metrics, summary_table, time_series, write_outputs)
+        metrics, overflowed, summary_table, time_series, write_outputs)
     from drake_aerial.simulation.run import simulate
     from drake_aerial.simulation.divergence import DESCRIPTION as DIVERGED
     from drake_aerial.visualization.scene import write_replay
@@ -195,6 +196,10 @@ def run_simulate(args) -> int:
         input(f"the run's replay is in Meshcat at {meshcat.web_url()}; press Enter to exit")
     if result.diverged:
         print(f"the run diverged at t = {result.sim_time:g} s ({DIVERGED})", file=sys.stderr)
+        return EXIT_NOT_MET
+    if values["diverged"]:  # (its state stayed finite, a metric did not)
+        print(f"the run diverged: {', '.join(overflowed(values['unavailable']))} not finite "
+              "(metrics.json: null)", file=sys.stderr)
         return EXIT_NOT_MET
     return EXIT_OK
 
@@ -537,6 +542,17 @@ def _parser() -> argparse.ArgumentParser:
 REPORT_TO = "report it with that file and the command line to the maintainers of drake-aerial"
 
 
+#: The longest line an error prints (characters): a message is never the input echoed.
+MAX_ERROR_LINE = 2000
+
+
+def _line(e: BaseException) -> str:
+    """The exception's message as one printable line (control characters escaped), cut
+    at MAX_ERROR_LINE."""
+    text = escaped(one_line(e))
+    return text if len(text) <= MAX_ERROR_LINE else text[:MAX_ERROR_LINE - 3] + "..."
+
+
 def _bad_input(e: BaseException) -> bool:
     from drake_aerial.atomic import OutputFolderError
     from drake_aerial.validation import BadInputError  # SingularConfigurationError is one
@@ -599,23 +615,29 @@ def main(argv=None) -> int:
             name = signal.Signals(_received[0]).name
             print(f"{prefix}: interrupted ({name})", file=sys.stderr)
             return 128 + _received[0]
-        if not isinstance(e, Exception):  # SystemExit, KeyboardInterrupt (not ours)
+        # pydrake raises a failed internal condition of Drake as SystemExit (mid-run, a
+        # RuntimeError of its text): a bug here (an input that causes one is refused
+        # before Drake sees it; in validation it is a BadInputError).
+        failure = drake_failure(e)
+        if not isinstance(e, Exception) and failure is None:  # SystemExit, KeyboardInterrupt
             raise
         if _bad_input(e):
-            print(f"{prefix}: error: {e}", file=sys.stderr)
+            print(f"{prefix}: error: {_line(e)}", file=sys.stderr)
             return EXIT_BAD_INPUT
-        if _drake_failure_mid_run(e):
-            print(f"{prefix}: failed: {one_line(e)}", file=sys.stderr)
+        if failure is None and _drake_failure_mid_run(e):
+            print(f"{prefix}: failed: {_line(e)}", file=sys.stderr)
             return EXIT_FAILED
         if isinstance(e, OSError):  # the system's refusal: disk full, permissions, ...
-            print(f"{prefix}: failed: {one_line(e)}", file=sys.stderr)
+            print(f"{prefix}: failed: {_line(e)}", file=sys.stderr)
             return EXIT_FAILED
         try:
             where = f"the traceback is in {_write_traceback(argv)}"
         except OSError:
             where = "the traceback could not be written"
+        what = (f"Drake's internal condition failed: {drake_condition(failure)}"
+                if failure is not None else f"{type(e).__name__}: {_line(e)}")
         print(f"{prefix}: internal error (a bug of drake-aerial, not of the input): "
-              f"{type(e).__name__}: {one_line(e)}; {where}; {REPORT_TO}", file=sys.stderr)
+              f"{what}; {where}; {REPORT_TO}", file=sys.stderr)
         return EXIT_FAILED
     finally:
         for signum, handler in previous.items():

@@ -20,6 +20,7 @@ from drake_aerial.model.plant import StateLayout, make_plant
 from drake_aerial.simulation.force_outputs import (
     force_metrics, force_series, force_summary_rows)
 from drake_aerial.simulation.run import SimulationResult
+from drake_aerial.validation import plain
 
 
 def _aligned(logs: dict) -> tuple[np.ndarray, dict]:
@@ -199,7 +200,15 @@ def metrics(result: SimulationResult, series: dict) -> dict:
         unavailable["condition_28"] = values["condition_28"].pop("unavailable")
     values = finite_or_null(values, unavailable)
     values["unavailable"] = unavailable
+    values["diverged"] = values["diverged"] or bool(overflowed(unavailable))
     return values
+
+
+def overflowed(unavailable: dict) -> list:
+    """The metrics ``finite_or_null`` found not finite: a number that overflowed is a
+    diverged run, even when no state entry did (metrics never say diverged false beside
+    a non-finite peak)."""
+    return [key for key, reason in unavailable.items() if reason.startswith("not finite")]
 
 
 #: A thrust command within this fraction of its range from a bound is at the bound.
@@ -322,7 +331,7 @@ def summary_table(values: dict) -> str:
         report = values["rotors"]
         rows.insert(-1, ("rotor thrusts", _rotor_text(report)))
     for row in values.get("joint_limits", []):
-        rows.insert(-1, (f"joint {row['joint']} limits", _joint_limit_text(row)))
+        rows.insert(-1, (f"joint {plain(row['joint'], 40)} limits", _joint_limit_text(row)))
     if "force_task" in values:
         for row in force_summary_rows(values["force_task"]):
             rows.insert(-1, row)
