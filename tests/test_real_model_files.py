@@ -501,3 +501,15 @@ def test_bad_new_fields_from_a_scenario_exit_2(tmp_path, capsys, fields, expecte
     out = tmp_path / "out"
     assert_bad_input(capsys, main, ["simulate", "--scenario_file", str(scenarios),
                                     "--scenario_name", "s", "--out", str(out)], expected, out)
+
+
+def test_a_rewritten_file_keeps_line_breaks_in_its_names():
+    """The prepared and merged texts parse back to the same names: a line break, a
+    carriage return and a tab in an attribute's value are written as references."""
+    from drake_aerial.model.prepare import parse_xml, to_xml
+    name = "joint2\nsecond\rthird\tfourth"
+    document = parse_xml('<robot name="r"><joint name="joint2&#10;second&#13;third&#9;'
+                         'fourth" type="fixed"/><link name="a&amp;b &#xE000;"/></robot>')
+    again = parse_xml(to_xml(document))
+    assert again.getElementsByTagName("joint")[0].getAttribute("name") == name
+    assert again.getElementsByTagName("link")[0].getAttribute("name") == "a&b \ue000"

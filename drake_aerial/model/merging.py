@@ -26,7 +26,7 @@ from __future__ import annotations
 from pydrake.math import RigidTransform, RollPitchYaw
 
 from drake_aerial.model import lumping
-from drake_aerial.model.prepare import parse_xml
+from drake_aerial.model.prepare import parse_xml, to_xml
 
 
 def _children(element, tag: str) -> list:
@@ -153,7 +153,7 @@ def merge_urdf(text: str | None, plant, instance, arm_bodies, found: dict) -> st
         if any(joint.getAttribute("name") in removed
                for joint in transmission.getElementsByTagName("joint")):
             root.removeChild(transmission)
-    return document.toxml()
+    return to_xml(document)
 
 
 __all__ = ["merge_urdf", "merged_bodies"]

@@ -41,6 +41,41 @@ class Prepared:
     unusable: tuple[str, ...]
 
 
+#: The characters an attribute's value keeps only as character references: written as
+#: themselves, a parser reads each as a space (XML's attribute-value normalization).
+_ATTRIBUTE_REFERENCES = {"\n": "&#10;", "\r": "&#13;", "\t": "&#9;"}
+
+
+def to_xml(document) -> str:
+    """The DOM as text that parses back to the same DOM: minidom's ``toxml`` writes a
+    line break, carriage return or tab inside an attribute's value as itself, which a
+    parser reads back as a space; here they are character references."""
+    marks = {}
+    for element in document.getElementsByTagName("*"):
+        for name, value in list(element.attributes.items()):
+            if any(c in value for c in _ATTRIBUTE_REFERENCES):
+                for c in _ATTRIBUTE_REFERENCES:
+                    if c in value:
+                        if c not in marks:
+                            marks[c] = _unused_mark(document, marks)
+                        value = value.replace(c, marks[c])
+                element.setAttribute(name, value)
+    text = document.toxml()
+    for c, mark in marks.items():
+        text = text.replace(mark, _ATTRIBUTE_REFERENCES[c])
+    return text
+
+
+def _unused_mark(document, taken: dict) -> str:
+    """A private-use character found nowhere in the document's text."""
+    text = document.toxml()
+    for code in range(0xE000, 0xF900):
+        mark = chr(code)
+        if mark not in text and mark not in taken.values():
+            return mark
+    raise ValueError("no private-use character left to mark an attribute's line break")
+
+
 def parse_xml(text: str):
     """The DOM of the text, or None when it is not XML (Drake's parser then reports)."""
     try:
@@ -164,4 +199,4 @@ def prepare(text: str, kind: str, folder: Path, weld: tuple[str, ...], *,
     if count == 0 and len(missing) == len(weld) and not from_string:
         return Prepared(None, 0, ())
     _absolute_meshes(root, kind, folder)
-    return Prepared(document.toxml(), count, tuple(sorted(unusable)))
+    return Prepared(to_xml(document), count, tuple(sorted(unusable)))

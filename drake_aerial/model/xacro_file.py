@@ -20,6 +20,7 @@ from pathlib import Path
 from pydrake.multibody.parsing import PackageMap
 
 from drake_aerial.model import file_checks, redaction
+from drake_aerial.model.prepare import to_xml
 from drake_aerial.validation import BadInputError, plain, shown
 
 SUFFIX = ".xacro"
@@ -118,7 +119,7 @@ def expand(path: Path, args: dict, package_map: PackageMap) -> str:
         if line.strip():
             _LOG.warning("model file %s: xacro: %s", path.name,
                          redaction.safe(line.strip(), path, files=_read_by_xacro(path)))
-    return document.toxml()
+    return to_xml(document)
 
 
 def _read_by_xacro(path: Path) -> list:
