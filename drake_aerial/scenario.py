@@ -36,6 +36,7 @@ from drake_aerial.planning.drake_trajectories import (
 from drake_aerial.planning.limits import INFINITE_OK as PLAN_INFINITE_OK, PlanLimits
 from drake_aerial.planning.trajectories import (
     JointReference, ScrewTrajectory, WaypointTrajectory)
+from drake_aerial.sensing.config import SensorsConfig
 from drake_aerial.systems.config import ActuatorConfig, DisturbanceConfig
 from drake_aerial import bounds, yaml_input
 from drake_aerial.loop.registry import check_features
@@ -115,6 +116,13 @@ class Scenario:
     # A world to touch: walls, pipes and a tool on the end effector with a wrist force
     # sensor (drake_aerial/model/environment.py). Empty by default: nothing added.
     environment: EnvironmentConfig = field(default_factory=EnvironmentConfig)
+    # The controller flies on what it can measure: an IMU on the base, motion capture of
+    # the base pose and joint encoders (each its rate, noise and latency), fused by a
+    # state estimator whose estimate every law and observer reads in place of the true
+    # state (drake_aerial/loop/sensing.py; docs/user_guide.md, "Sensors"). Its imu,
+    # joint_encoders and estimator are needed, pose_sensor null is dead reckoning. Null
+    # (the default): the laws read the plant's true state, the same diagram.
+    sensors: typing.Optional[SensorsConfig] = None
     # Errors of the controller's model (masses and inertias; the paper's 20 %, by
     # default); null: the controller's model is exact.
     uncertainty: typing.Optional[UncertaintyConfig] = field(

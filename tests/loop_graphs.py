@@ -38,6 +38,8 @@ CASES = {
                           "bare_inspector"),
     "alone_meshcat": ("paper", "{%s}" % BARE, True, "bare"),
     "alone_base_frame": ("hexarotor_arm", "{platform: null, %s}" % BARE, False, "bare"),
+    "alone_sensing": ("paper", "{sensors: {imu: {}, pose_sensor: {}, joint_encoders: {}, "
+                      "estimator: {}}, %s}" % BARE, False, "bare"),
     "no_lag_compensation": ("paper", "{controller: {lag_compensation_lead: 0.0}}", False,
                             "paper"),
     "no_disturbance": ("paper", "{disturbance: {enabled: false}}", False, "paper"),
@@ -140,11 +142,17 @@ def stored(data: dict, name: str) -> dict:
             "connections": sorted(edges)}
 
 
-def write(names: list[str]) -> None:
+def write(names: list[str], data: dict | None = None) -> None:
+    """Writes the entries of ``names`` (their base cases built too) into ``data`` (None:
+    a new file) and the file."""
     graphs = {name: graph(build_case(name)) for name in names}
-    data = {}
-    for name, built in graphs.items():
+    for name in names:
         base = base_of(name)
+        if base is not None and base not in graphs:
+            graphs[base] = graph(build_case(base))
+    data = {} if data is None else data
+    for name in names:
+        built, base = graphs[name], base_of(name)
         entry = {"systems": built["systems"], "loggers": built["loggers"]}
         if base is None:
             entry["connections"] = built["connections"]
@@ -161,3 +169,6 @@ if __name__ == "__main__" and sys.argv[1:] == ["--write"]:
     from drake_aerial.scenario import scenario_names
     write(scenario_names() + list(CASES) + [QUADROTOR])
     print(f"wrote {DATA}")
+elif __name__ == "__main__" and sys.argv[1:2] == ["--add"]:
+    write(sys.argv[2:], json.loads(DATA.read_text()))
+    print(f"added {', '.join(sys.argv[2:])} to {DATA}")

@@ -35,6 +35,7 @@ ALONE = {
     "joint_stops": ("alone_joint_stops", "bare_inspector"),
     "meshcat": ("alone_meshcat", "bare"),
     "base_frame": ("alone_base_frame", "bare"),
+    "sensing": ("alone_sensing", "bare"),
 }
 
 

@@ -19,6 +19,7 @@ from drake_aerial.loop.meshcat import MESHCAT
 from drake_aerial.loop.plant import PLANT
 from drake_aerial.loop.reference import FLAT_OUTPUT, FLATNESS_INVERSE
 from drake_aerial.loop.rotors import ROTORS
+from drake_aerial.loop.sensing import SENSING
 
 #: Everything between the controller's command and the plant: shared by the paper's
 #: closed loop, the quadrotor baseline's and the benchmark's floor.
@@ -38,6 +39,7 @@ CLOSED_LOOP = (
     FLATNESS_INVERSE,   # y1 -> y2 (Proposition 1, Theorem 1)
     CONTROLLER,         # the cascade (39) -> (27)
     FORCE_TASK,         # the normal force loop on y1
+    SENSING,            # sensors and the estimator in place of the true state
     BASE_FRAME,         # the state of the controller's base frame C
     *ACTUATION,
     JOINT_STOPS,        # spring-damper stops at the joint limits

@@ -237,7 +237,7 @@ inspector:
 # (paper_compensated, faster) stand in for the slow integrals, which would otherwise wind
 # up against the force loop. The normal force loop (systems/force_loop.py) offsets the
 # position reference along the normal; metrics over the press at the full force.
-wall_push:
+wall_push: &wall_push
   controller:
     <<: *paper_gains
     ki: [0.0, 0.0, 0.0]
@@ -404,3 +404,34 @@ hexarotor_arm:
   platform:
     rotor_links: [rotor_0, rotor_1, rotor_2, rotor_3, rotor_4, rotor_5]
     rotor_defaults: {thrust_min: 0.0, thrust_max: 20.0, time_constant: 0.01}
+
+# The sensors of a research lab's aerial manipulator (docs/user_guide.md, "Sensors"): a
+# consumer MEMS IMU at 1 kHz (0.014 deg/s/sqrt(Hz), 175 micro-g/sqrt(Hz), their bias
+# walks), motion capture at 120 Hz one period late (8.3 ms: latencies are whole periods,
+# and a system of about 10 ms at 120 Hz delivers each sample one period on), 1 mm and
+# 0.2 deg, 14-bit joint encoders at the control rate, and the state estimator. Retuned
+# for sensing: the joints' alpha-beta filter at 300 Hz (lag 1.1 ms) instead of 30 Hz
+# (10 ms): the paper's joint channel, stiff against the arm's small inertia, loses the
+# start's transient with the 10 ms one (measured: docs/results.md, "Flying on the
+# sensors").
+_realistic_sensors: &realistic_sensors
+  imu: {}
+  pose_sensor: {rate_hz: 120.0, latency_periods: 1, position_noise_m: 0.001,
+                attitude_noise_rad: 0.0034906585039886592}
+  joint_encoders: {bits: 14}
+  estimator: {joint_filter_bandwidth_hz: 300.0}
+
+# The paper's example (everything on, the paper's gains) flown on the realistic sensors
+# and the state estimator in place of the true state: every law and observer reads the
+# estimate, the metrics the truth.
+paper_sensed:
+  controller:
+    <<: *paper_gains
+  sensors: *realistic_sensors
+
+# wall_push on the realistic sensors: the force loop reads the wrist sensor as before,
+# the laws and the momentum observers the estimate.
+wall_push_sensed:
+  <<: *wall_push
+  sensors: *realistic_sensors
+

@@ -9,7 +9,7 @@ time.)
 
 import math
 import typing
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from drake_aerial.validation import BadInputError, check_positive
 
@@ -135,6 +135,37 @@ class JointEncoderConfig:
 
 
 @dataclass
+class AssumedNoiseConfig:
+    """The noise the estimator's model assumes, in place of the configured sensors' own
+    (the defaults are ImuConfig's and PoseSensorConfig's): for a filter that over- or
+    under-trusts its sensors, or for sensors of no noise (a filter of a noiseless model
+    is singular). Every entry must be positive."""
+    gyro_noise_density: float = 0.014 * _DEGREE
+    gyro_bias_random_walk: float = 2.0e-5
+    accel_noise_density: float = 175e-6 * _G
+    accel_bias_random_walk: float = 3.0e-4
+    position_noise_m: float = 1.0e-3
+    attitude_noise_rad: float = 0.2 * _DEGREE
+
+    def validate(self) -> "AssumedNoiseConfig":
+        for key in self.__dataclass_fields__:
+            check_positive(f"sensors.estimator.assumed_noise.{key}", getattr(self, key))
+        return self
+
+    def imu_model(self, imu: ImuConfig) -> ImuConfig:
+        """``imu`` (its rate, biases and ranges) with these densities."""
+        return replace(imu, gyro_noise_density=self.gyro_noise_density,
+                       gyro_bias_random_walk=self.gyro_bias_random_walk,
+                       accel_noise_density=self.accel_noise_density,
+                       accel_bias_random_walk=self.accel_bias_random_walk)
+
+    def pose_model(self, pose: PoseSensorConfig) -> PoseSensorConfig:
+        """``pose`` (its rate and latency) with these standard deviations."""
+        return replace(pose, position_noise_m=self.position_noise_m,
+                       attitude_noise_rad=self.attitude_noise_rad)
+
+
+@dataclass
 class EstimatorConfig:
     """The state estimator: an error-state Kalman filter of the base (position, velocity,
     attitude, the IMU's two biases) whose noise model is the configured sensors' own,
@@ -150,13 +181,27 @@ class EstimatorConfig:
     # its rate estimate lags a constant joint acceleration by 2 / (2 pi bandwidth) s
     # (docs/design.md, "Sensors and the state estimator").
     joint_filter_bandwidth_hz: float = 30.0
+    # The noise the filter assumes; null (the default): the configured sensors' own.
+    assumed_noise: typing.Optional[AssumedNoiseConfig] = None
 
     def validate(self) -> "EstimatorConfig":
         for key in ("initial_position_std_m", "initial_velocity_std_mps",
                     "initial_attitude_std_rad", "initial_gyro_bias_std",
                     "initial_accel_bias_std", "joint_filter_bandwidth_hz"):
             check_positive(f"sensors.estimator.{key}", getattr(self, key))
+        if self.assumed_noise is not None:
+            self.assumed_noise.validate()
         return self
+
+    def imu_model(self, imu: ImuConfig) -> ImuConfig:
+        """The IMU the filter assumes."""
+        return imu if self.assumed_noise is None else self.assumed_noise.imu_model(imu)
+
+    def pose_model(self, pose):
+        """The motion capture the filter assumes (None: none)."""
+        if pose is None or self.assumed_noise is None:
+            return pose
+        return self.assumed_noise.pose_model(pose)
 
 
 @dataclass
@@ -195,5 +240,5 @@ def _check_non_negative(name: str, value) -> None:
         raise BadInputError(f"{name}={value!r} must be a finite number >= 0")
 
 
-__all__ = ["ImuConfig", "PoseSensorConfig", "JointEncoderConfig", "EstimatorConfig",
-           "SensorsConfig"]
+__all__ = ["ImuConfig", "PoseSensorConfig", "JointEncoderConfig", "AssumedNoiseConfig",
+           "EstimatorConfig", "SensorsConfig"]

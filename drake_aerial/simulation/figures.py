@@ -383,6 +383,36 @@ def _fig_rotor_thrusts(log: dict):
     return fig
 
 
+def _fig_estimation(log: dict):
+    """Flown on the sensors: the base position and attitude estimation errors per axis
+    (the truth less the estimate; the attitude in the filter's base-frame error) against
+    the filter's 3-sigma bounds, and its NEES (9 when consistent)."""
+    t = np.asarray(log["t"], float)
+    std = np.asarray(log["estimation_std"], float)
+    fig, (ax_p, ax_R, ax_n) = _time_subplots(3, "State estimate vs truth (3-sigma bounds)")
+    for ax, key, columns, scale, unit in (
+            (ax_p, "estimation_position_error", slice(0, 3), 1000.0, "mm"),
+            (ax_R, "estimation_attitude_error", slice(6, 9), 180.0 / np.pi, "deg")):
+        error = scale * np.asarray(log[key], float)
+        bound = 3.0 * scale * std[:, columns]
+        for i, axis in enumerate("xyz"):
+            line, = ax.plot(t, error[:, i], lw=0.8, label=f"{axis} error")
+            ax.plot(t, bound[:, i], REF, color=line.get_color(), lw=0.6,
+                    label=f"+-3 sigma {axis}")
+            ax.plot(t, -bound[:, i], REF, color=line.get_color(), lw=0.6)
+        ax.set_ylabel(f"{'position' if ax is ax_p else 'attitude'} ({unit})")
+        legend_outside(ax)
+    nees = np.asarray(log["estimation_nees"], float)
+    ax_n.plot(t, nees, color="tab:purple", lw=0.8, label="NEES (p, v, theta)")
+    ax_n.axhline(9.0, color="k", ls=REF, label="9 (its dimension)")
+    if nees.size and np.all(np.isfinite(nees)) and np.all(nees > 0):
+        ax_n.set_yscale("log")
+    ax_n.set_ylabel("NEES")
+    legend_outside(ax_n)
+    fig.tight_layout(rect=NOTE_RECT)
+    return fig
+
+
 def _save_atomic(fig, path: pathlib.Path) -> None:
     """Save ``fig`` to ``path`` via a temporary file so readers never see a partial PNG."""
     plt = _pyplot()
@@ -396,7 +426,9 @@ def _save_atomic(fig, path: pathlib.Path) -> None:
 def write_figures(log: dict, out_dir: pathlib.Path, *, snapshot_window=(5.0, 6.0),
                   delta: float = DEFAULT_DELTA, jumps=()) -> list[pathlib.Path]:
     """Write Figs. 4-9 as PNGs into ``out_dir`` (created if needed), and with a rotor
-    platform its thrusts (fig10_rotor_thrusts.png); return their paths.
+    platform its thrusts (fig10_rotor_thrusts.png), with a force task fig11_force_task.png
+    and flown on the sensors the estimate against the truth (fig12_estimation.png);
+    return their paths.
     ``delta`` (controller.delta) and ``jumps`` (SimulationResult.jumps) are marked in
     Fig. 8."""
     out_dir = pathlib.Path(out_dir)
@@ -413,6 +445,8 @@ def write_figures(log: dict, out_dir: pathlib.Path, *, snapshot_window=(5.0, 6.0
         builders.append(("fig10_rotor_thrusts.png", _fig_rotor_thrusts))
     if "normal_force" in log:  # a force task
         builders.append(("fig11_force_task.png", _fig_force_task))
+    if "estimation_nees" in log:  # flown on the sensors
+        builders.append(("fig12_estimation.png", _fig_estimation))
     plt = _pyplot()
     paths = []
     for name, build in builders:

@@ -20,6 +20,8 @@ from drake_aerial.model.plant import StateLayout, make_plant
 from drake_aerial.simulation.force_outputs import (
     force_metrics, force_series, force_summary_rows)
 from drake_aerial.simulation.run import SimulationResult
+from drake_aerial.simulation.sensing_outputs import (
+    ESTIMATION_WINDOW_KEYS, estimation_metrics, estimation_series)
 
 
 def _aligned(logs: dict) -> tuple[np.ndarray, dict]:
@@ -89,6 +91,8 @@ def time_series(result: SimulationResult) -> dict:
     })
     if getattr(closed_loop, "force_loop", None) is not None:  # a force task
         series.update(force_series(closed_loop.scenario.force_task, logs, series))
+    if "state_estimate" in logs:  # flown on the sensors
+        series.update(estimation_series(logs, x, n))
     return series
 
 
@@ -191,10 +195,14 @@ def metrics(result: SimulationResult, series: dict) -> dict:
         values["rotors"] = rotor_report(platform, series, window)
     if scenario.force_task is not None and "normal_force" in series:
         values["force_task"] = force_metrics(scenario.force_task, series)
+    sensed = "estimation_nees" in series
+    if sensed:  # flown on the sensors
+        values.update(estimation_metrics(series, window))
     loaded = result.closed_loop.resolved.model.loaded
     if loaded is not None:
         values["joint_limits"] = joint_limit_report(t, series["r"], loaded.joint_limits)
-    unavailable = {} if window.any() else {key: _empty_window(result) for key in WINDOW_KEYS}
+    keys = WINDOW_KEYS + (ESTIMATION_WINDOW_KEYS if sensed else ())
+    unavailable = {} if window.any() else {key: _empty_window(result) for key in keys}
     if "unavailable" in values["condition_28"]:
         unavailable["condition_28"] = values["condition_28"].pop("unavailable")
     values = finite_or_null(values, unavailable)
@@ -326,6 +334,11 @@ def summary_table(values: dict) -> str:
     if "force_task" in values:
         for row in force_summary_rows(values["force_task"]):
             rows.insert(-1, row)
+    if "nees_mean" in values:  # flown on the sensors
+        rows.insert(-1, ("estimation error RMS (window)", (
+            shown("estimation_position_error_rms_m", lambda v: f"{1000.0 * v:.3g} mm") + ", "
+            + shown("estimation_attitude_error_rms_rad", _degrees) + "; mean NEES "
+            + shown("nees_mean", lambda v: f"{v:.3g} (9 if consistent)"))))
     width = max(len(name) for name, _ in rows)
     return "\n".join(f"  {name:<{width}}  {value}" for name, value in rows)
 
