@@ -67,19 +67,19 @@ def _check(scenario, model) -> None:
     sensors.validate()
     estimator = sensors.estimator
     imu, pose = estimator.imu_model(sensors.imu), estimator.pose_model(sensors.pose_sensor)
-    assumed = [("gyro_noise_density", imu.gyro_noise_density),
-               ("gyro_bias_random_walk", imu.gyro_bias_random_walk),
-               ("accel_noise_density", imu.accel_noise_density),
-               ("accel_bias_random_walk", imu.accel_bias_random_walk)]
+    where = ("sensors.estimator.assumed_noise" if estimator.assumed_noise is not None
+             else None)
+    assumed = [(f"{where or 'sensors.imu'}.{key}", getattr(imu, key)) for key in (
+        "gyro_noise_density", "gyro_bias_random_walk", "accel_noise_density",
+        "accel_bias_random_walk")]
     if pose is not None:
-        assumed += [("position_noise_m", pose.position_noise_m),
-                    ("attitude_noise_rad", pose.attitude_noise_rad)]
-    for key, value in assumed:
+        assumed += [(f"{where or 'sensors.pose_sensor'}.{key}", getattr(pose, key))
+                    for key in ("position_noise_m", "attitude_noise_rad")]
+    for name, value in assumed:
         if not value > 0:
-            raise BadInputError(f"the estimator's noise model has {key}={value!r}: a filter "
-                                "of a noiseless model is singular; give "
-                                "sensors.estimator.assumed_noise (positive) for sensors of "
-                                "no noise")
+            raise BadInputError(f"{name}={value!r}: the estimator's noise model needs it "
+                                "positive (a filter of a noiseless model is singular); give "
+                                "sensors.estimator.assumed_noise for sensors of no noise")
     if not scenario.controller.control_period > 0:
         raise BadInputError(f"sensors needs controller.control_period > 0 (got "
                             f"{scenario.controller.control_period!r}): the joint encoders "

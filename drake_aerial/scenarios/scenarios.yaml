@@ -410,16 +410,16 @@ hexarotor_arm:
 # walks), motion capture at 120 Hz one period late (8.3 ms: latencies are whole periods,
 # and a system of about 10 ms at 120 Hz delivers each sample one period on), 1 mm and
 # 0.2 deg, 14-bit joint encoders at the control rate, and the state estimator. Retuned
-# for sensing: the joints' alpha-beta filter at 300 Hz (lag 1.1 ms) instead of 30 Hz
-# (10 ms): the paper's joint channel, stiff against the arm's small inertia, loses the
-# start's transient with the 10 ms one (measured: docs/results.md, "Flying on the
-# sensors").
+# for sensing: the joints' alpha-beta filter at 1000 Hz, at the encoders' 1024 Hz the
+# reading and its backward difference (rate lag 0.49 ms), instead of 30 Hz (10 ms): the
+# paper's joint channel, stiff against the arm's small inertia, takes no more than about
+# a millisecond of rate lag (measured: docs/results.md, "Flying on the sensors").
 _realistic_sensors: &realistic_sensors
   imu: {}
   pose_sensor: {rate_hz: 120.0, latency_periods: 1, position_noise_m: 0.001,
                 attitude_noise_rad: 0.0034906585039886592}
   joint_encoders: {bits: 14}
-  estimator: {joint_filter_bandwidth_hz: 300.0}
+  estimator: {joint_filter_bandwidth_hz: 1000.0}
 
 # The paper's example (everything on, the paper's gains) flown on the realistic sensors
 # and the state estimator in place of the true state: every law and observer reads the
