@@ -80,8 +80,10 @@ def test_on_ideal_sensors_the_loop_tracks_as_on_the_truth():
     for key in ESTIMATION_KEYS:
         assert math.isfinite(values["sensed"][key]), key
         assert key not in values["truth"]
-    # Exact poses at 120 Hz: the position estimate within the discretization's micrometres
-    # and the sample-and-hold of the plant's state into the 10 ms logs (far below 1 mm).
+    # Exact poses at 120 Hz: the position estimate an order of magnitude finer than the
+    # realistic motion capture's 1 mm (measured 24 um on seed 0: more than the smooth
+    # motion's 0.29 um of test_state_estimator, for the disturbance's steps, which the
+    # IMU's line through two samples cannot follow).
     assert values["sensed"]["estimation_position_error_rms_m"] < 1e-4
 
 
@@ -123,3 +125,13 @@ def test_a_bad_sensors_block_is_one_line_exit_2(tmp_path, capsys, text, message)
     out = tmp_path / "out"
     assert_bad_input(capsys, main, ["simulate", "--out", str(out), "--scenario_text", text],
                      message, out)
+
+
+def test_a_run_the_shape_law_stops_on_its_estimate_is_diverged():
+    """With the joints' filter at the estimator's default 30 Hz (10.6 ms of rate lag) the
+    paper's start is lost: the shape law stops the run on the estimate it reads, and the
+    run is diverged although the truth may not have left the bounds yet."""
+    result = simulate(load_scenario(scenario_name="paper", scenario_text=(
+        "{duration: 2.0, sensors: {imu: {}, pose_sensor: {}, joint_encoders: {}, "
+        "estimator: {joint_filter_bandwidth_hz: 30.0}}}")))
+    assert result.sim_time < 2.0 and result.diverged

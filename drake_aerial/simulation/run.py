@@ -84,7 +84,13 @@ def simulate(scenario: Scenario, *, closed_loop: ClosedLoopBase | None = None,
         if reporter is not None:
             reporter.close()
     wall = wallclock.perf_counter() - start
-    return collect_result(closed_loop, simulator, wall_time=wall, diverged=monitor.diverged)
+    # The shape law stops a run whose state it reads left the bounds: on the sensors that
+    # is the estimate, and a run it stopped short is diverged even while the truth is not
+    # yet out of them.
+    stopped = (isinstance(monitor, DivergenceCheck)
+               and simulator.get_context().get_time() < duration)
+    return collect_result(closed_loop, simulator, wall_time=wall,
+                          diverged=monitor.diverged or stopped)
 
 
 def advance(simulator: Simulator, duration: float) -> None:
