@@ -135,3 +135,12 @@ def test_a_run_the_shape_law_stops_on_its_estimate_is_diverged():
         "{duration: 2.0, sensors: {imu: {}, pose_sensor: {}, joint_encoders: {}, "
         "estimator: {joint_filter_bandwidth_hz: 30.0}}}")))
     assert result.sim_time < 2.0 and result.diverged
+
+
+def test_the_quadrotor_baseline_flies_on_the_same_sensors():
+    """`compare` on a sensed scenario: the baseline's controller reads the estimate too."""
+    from drake_aerial.quadrotor.diagram import build_quadrotor_diagram
+    built = build_quadrotor_diagram(load_scenario(scenario_name="paper_sensed"))
+    connections = set(graph(built)["connections"])
+    assert "state_estimator:estimated_state -> geometric_controller:plant_state" in connections
+    assert "plant:state -> geometric_controller:plant_state" not in connections

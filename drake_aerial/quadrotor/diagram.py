@@ -1,6 +1,7 @@
 """build_quadrotor_diagram(scenario): the quadrotor baseline as its own named Diagram,
 under the scenario's conditions (the same plant, initial state, model error, actuators,
-lag compensator and disturbance draw as ``build_diagram`` gives the paper platform).
+lag compensator, disturbance draw and sensors as ``build_diagram`` gives the paper
+platform: with ``sensors`` its controller reads the same estimator's estimate).
 
     flat_output_trajectory (logged EE reference)
     quadrotor_reference -> geometric_controller -> [lag_compensator] -> actuators
@@ -21,6 +22,7 @@ from drake_aerial.loop.builder import LoopBuilder
 from drake_aerial.loop.plant import add_plant, hover_trim
 from drake_aerial.loop.reference import FLAT_OUTPUT
 from drake_aerial.loop.registry import ACTUATION, build_loop
+from drake_aerial.loop.sensing import SENSING
 from drake_aerial.loop.step import Step, always
 from drake_aerial.quadrotor.config import QuadrotorConfig
 from drake_aerial.quadrotor.reference import AXIS_TOLERANCE, check_planar_arm, joint_signs
@@ -114,7 +116,7 @@ def build_quadrotor_diagram(scenario: Scenario,
     check_planar_arm(resolved.parameters, axis_tolerance(resolved))
     loop = LoopBuilder(DiagramBuilder(), resolved)
     loggers = build_loop(loop, (Step("plant", always, _add_plant), FLAT_OUTPUT,
-                                _controller(quadrotor), BASE_FRAME, *ACTUATION))
+                                _controller(quadrotor), SENSING, BASE_FRAME, *ACTUATION))
     diagram = loop.builder.Build()
     diagram.set_name(DIAGRAM_NAME)
     parts = loop.parts
