@@ -144,3 +144,15 @@ def test_the_quadrotor_baseline_flies_on_the_same_sensors():
     connections = set(graph(built)["connections"])
     assert "state_estimator:estimated_state -> geometric_controller:plant_state" in connections
     assert "plant:state -> geometric_controller:plant_state" not in connections
+
+
+def test_on_a_model_file_with_a_base_frame_off_the_com_the_estimate_is_shifted_to_c():
+    """hexarotor_arm's controllers read the state of C: the estimate (of B) goes through
+    controller_base_frame, as the true state did, and the IMU reads the file's base
+    body."""
+    built = build("hexarotor_arm", "{sensors: {imu: {}, pose_sensor: {}, "
+                  "joint_encoders: {}, estimator: {joint_filter_bandwidth_hz: 1000.0}}}")
+    connections = set(graph(built)["connections"])
+    assert {"state_estimator:estimated_state -> controller_base_frame:plant_state",
+            "controller_base_frame:state -> controller:plant_state"} <= connections
+    assert "plant:state -> controller_base_frame:plant_state" not in connections
