@@ -5,6 +5,7 @@ figure exist; a bad ``sensors:`` block is one line, exit 2."""
 
 import json
 import math
+import os
 
 import numpy as np
 import pytest
@@ -156,3 +157,30 @@ def test_on_a_model_file_with_a_base_frame_off_the_com_the_estimate_is_shifted_t
     assert {"state_estimator:estimated_state -> controller_base_frame:plant_state",
             "controller_base_frame:state -> controller:plant_state"} <= connections
     assert "plant:state -> controller_base_frame:plant_state" not in connections
+
+
+SLOW = os.environ.get("DRAKE_AERIAL_SLOW_TESTS") == "1"
+
+
+def _seed_metrics(name: str, seed: int) -> dict:
+    result = simulate(load_scenario(scenario_name=name,
+                                    scenario_text="{random_seed: %d}" % seed))
+    return metrics(result, time_series(result))
+
+
+@pytest.mark.skipif(not SLOW, reason="20 runs of 10 s: set DRAKE_AERIAL_SLOW_TESTS=1")
+@pytest.mark.parametrize("seed", range(10))
+def test_paper_sensed_tracks_within_one_and_a_half_times_paper(seed):
+    """Acceptance c: no divergence, and the EE position RMS within 1.5 times `paper`'s on
+    the same seed (the same disturbance and model error)."""
+    sensed, truth = _seed_metrics("paper_sensed", seed), _seed_metrics("paper", seed)
+    assert not sensed["diverged"]
+    assert sensed["ee_position_error_rms_m"] <= 1.5 * truth["ee_position_error_rms_m"]
+
+
+@pytest.mark.skipif(not SLOW, reason="5 runs of 11 s: set DRAKE_AERIAL_SLOW_TESTS=1")
+@pytest.mark.parametrize("seed", range(5))
+def test_wall_push_sensed_keeps_contact(seed):
+    """Acceptance d: the contact kept through the press, no divergence."""
+    values = _seed_metrics("wall_push_sensed", seed)
+    assert not values["diverged"] and not values["force_task"]["contact_lost"]
