@@ -31,7 +31,7 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.plant import ContactModel, CoulombFriction
 from pydrake.multibody.tree import SpatialInertia, UnitInertia, WeldJoint
 
-from drake_aerial.validation import BadInputError, Choice, check_positive
+from drake_aerial.validation import BadInputError, Choice, check_count, check_positive
 
 #: The tool's body and weld joint in the plant.
 TOOL_BODY = "tool"
@@ -168,6 +168,8 @@ class EnvironmentConfig:
         self.contact_model = ContactModelName.read("environment.contact_model",
                                                    self.contact_model)
         check_positive("environment.stiction_tolerance", self.stiction_tolerance)
+        for kind in ("walls", "pipes"):  # (bounds.LIST_BOUNDS)
+            check_count(EnvironmentConfig, kind, getattr(self, kind), f"environment.{kind}")
         for kind, items in (("walls", self.walls), ("pipes", self.pipes)):
             for i, item in enumerate(items):
                 name = f"environment.{kind}[{i}]"
