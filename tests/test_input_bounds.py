@@ -249,7 +249,8 @@ FIXED_OR_PER_MODEL = {
     "ForceTaskConfig.contact_position", "ForceTaskConfig.slide", "ForceTaskConfig.rpy",
     "WallConfig.position", "WallConfig.rpy", "WallConfig.size", "PipeConfig.position",
     "PipeConfig.rpy", "ToolConfig.offset", "UncertaintyConfig.factors",
-    "PlanLimits.max_joint_torque",
+    "PlanLimits.max_joint_torque", "ImuConfig.gyro_constant_bias",
+    "ImuConfig.accel_constant_bias",
 }
 
 
