@@ -1,6 +1,7 @@
 # Two entry points for a fresh machine (Debian, Python 3.11): `make run` and `make test`.
 # Both create .venv, install the package with its test extra and compile the numba kernels
-# (`drake-aerial compile`, a line per kernel) on first use: that is `make setup`.
+# of `make run` (`drake-aerial compile`, a line per kernel) on first use: that is `make
+# setup`. `make test` also compiles the others (`drake-aerial compile --all`).
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
@@ -11,8 +12,10 @@ OUT ?= out
 EXTRAS ?= test
 comma := ,
 INSTALLED := $(VENV)/.installed-$(subst $(comma),-,$(EXTRAS))
-# numba caches the compiled kernels beside their sources (`make clean` removes them).
+# numba caches the compiled kernels beside their sources (`make clean` removes them): those
+# `simulate --scenario_name paper` uses, and all of them.
 COMPILED := $(VENV)/.compiled-kernels
+COMPILED_ALL := $(VENV)/.compiled-all-kernels
 # What the compiled kernels read (drake_aerial/kernel_cache.py drops the cache when it changes).
 KERNELS := $(wildcard drake_aerial/*/*_kernel.py drake_aerial/*/*_kernels.py drake_aerial/*/layouts.py \
                      drake_aerial/math/layout.py drake_aerial/planning/trajectories.py)
@@ -31,6 +34,10 @@ $(COMPILED): $(INSTALLED) $(KERNELS)
 	$(BIN)/drake-aerial compile
 	touch $@
 
+$(COMPILED_ALL): $(COMPILED)
+	$(BIN)/drake-aerial compile --all
+	touch $@
+
 setup: $(INSTALLED) $(COMPILED)
 
 run: setup
@@ -45,7 +52,7 @@ compare: setup
 diagrams: setup
 	$(BIN)/drake-aerial diagram --out diagrams
 
-test: setup
+test: setup $(COMPILED_ALL)
 	MPLBACKEND=Agg $(BIN)/python -m pytest -q
 
 clean:

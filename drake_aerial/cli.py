@@ -323,11 +323,12 @@ def run_sweep(args) -> int:
     from drake_aerial.experiments import sweep as engine
     from drake_aerial.experiments.sweep_summary import (
         summarize, summary_lines, sweep_table, write_summary)
-    samples = _sweep_samples(args, _load(args))  # bad input fails here, before any work
+    scenario = _load(args)
+    samples = _sweep_samples(args, scenario)  # bad input fails here, before any work
     where = _where(args)
     if where.dask_local is not None or where.capped(len(samples)).workers > 1:
         from drake_aerial.warmup import ensure_compiled
-        ensure_compiled()  # here once, rather than by every local worker at the same time
+        ensure_compiled(scenario)  # here once, not by every local worker at the same time
     with locked_folder(args.out, "sweep") as lock:
         start = time.perf_counter()
         try:
@@ -369,14 +370,15 @@ def _sweep_status(args, records) -> int:
 
 
 def run_compile(args) -> int:
-    from drake_aerial.warmup import compile_all, module_table
-    print("compiling (or loading from numba's cache) every kernel the commands use",
-          flush=True)
-    times = compile_all()
+    from drake_aerial.warmup import ALL_PATHS, PAPER_PATHS, compile_paths, module_table
+    what = ("every kernel the commands use" if args.all else
+            "the kernels of `simulate --scenario_name paper` (--all: every kernel)")
+    print(f"compiling (or loading from numba's cache) {what}", flush=True)
+    times = compile_paths(ALL_PATHS if args.all else PAPER_PATHS)
     if times.functions:
         print(module_table(times))
     else:
-        print("every kernel was already compiled (numba's cache is warm)")
+        print("they were already compiled (numba's cache is warm)")
     return EXIT_OK
 
 
@@ -516,12 +518,16 @@ def _parser() -> argparse.ArgumentParser:
     sweep.add_argument("--keep_failed", action="store_true",
                        help="with --resume: keep the failed samples' records rather than "
                             "run them again")
-    _command(
+    compile_kernels = _command(
         commands, "compile", "compile the numba kernels ahead (make setup does it)",
-        "Compiles every numba kernel the commands use, with a line per kernel while it "
-        "compiles,\nand caches them beside their sources; a command run later starts at "
-        "once. Without\nit the first command compiles them itself (it says so).",
+        "Compiles the numba kernels that `simulate --scenario_name paper` uses (with "
+        "--all: every\nkernel the commands use), with a line per kernel while it compiles "
+        "and its CPU time,\nand caches them beside their sources; a command run later "
+        "starts at once. A kernel\nleft out compiles on its first use (the command says "
+        "so, a line per kernel).",
         run_compile, ("ok", "refused", "internal", "interrupted"), scenario=False)
+    compile_kernels.add_argument("--all", action="store_true",
+                                 help="every kernel of every command (make test does it)")
     return parser
 
 

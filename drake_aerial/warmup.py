@@ -1,18 +1,22 @@
-"""Compiling the numba kernels ahead (`drake-aerial compile`, `make setup`), and the line a
-command prints when it has to compile them itself.
+"""Compiling the numba kernels ahead (`drake-aerial compile`, `make setup`), and the lines a
+command prints when it has to compile some itself.
 
 The kernels (``*_kernel.py``, ``*_kernels.py``) are compiled by numba on their first call
 and cached next to their sources (``__pycache__/*.nbi``, ``*.nbc``); later processes load
-them in well under a second. `compile_all` makes those first calls: it runs each code path
-a command can take (the shipped scenarios' closed loops for a few control ticks, a Drake
+them in well under a second. `compile_paths` makes those first calls: it runs code paths
+of the commands (a shipped scenario's closed loop for a few control ticks, a Drake
 trajectory, plans, the quadrotor baseline) on tiny durations, so that exactly the
-signatures the commands use are compiled and cached. While numba compiles, a line per
-outermost kernel function says so, and the end lists the compile time per kernel module
-(each function's own time: that of the kernels it compiles on the way is theirs).
+signatures the commands use are compiled and cached. `drake-aerial compile` runs the
+path of `simulate --scenario_name paper` (what `make run` reaches), `--all` every path
+(`make test`); whatever else a command reaches compiles on its first call. While numba
+compiles, a line per outermost kernel function says so, with its CPU time (that of the
+kernels it compiles on the way included), and the end lists the CPU time per kernel
+module (each function's own time: that of the kernels it compiles on the way is theirs).
 """
 
 from __future__ import annotations
 
+import copy
 import sys
 import time
 from collections import defaultdict
@@ -20,13 +24,8 @@ from contextlib import contextmanager
 
 from numba.core import event
 
-#: The cold compile of every kernel: `drake-aerial compile` on a cleared cache took 82 s of
-#: CPU (numba compiles on one core: the wall time on a free core; more on a busy machine).
-#: The line printed before a command compiles them quotes it, rounded up.
-COLD_COMPILE_S = 90
-
-#: The code paths `compile_all` runs: (what, scenario name, scenario_text).
-_SCENARIOS = (
+#: The code paths `drake-aerial compile --all` runs: (what, scenario name, scenario_text).
+ALL_PATHS = (
     ("simulate", "paper", ""),               # sampled controllers, actuator chain
     ("simulate", "paper_nominal", ""),       # continuous controllers
     ("simulate", "paper_compensated", ""),   # momentum observers
@@ -39,14 +38,17 @@ _SCENARIOS = (
     ("optimize", "waypoints", ""),           # plan --optimize's constraints (quaternions)
     ("compare", "paper", ""),                # the quadrotor baseline's reference (jets)
 )
+#: What `drake-aerial compile` runs: the path of `make run` (simulate paper).
+PAPER_PATHS = ALL_PATHS[:1]
 _SHORT = "duration: 0.01, metrics_window_start: 0.0"
 
 
 class CompileTimes:
-    """A numba compile-event listener: per kernel module, the seconds spent compiling its
-    own functions (a function's time less that of the kernels it compiles on the way).
-    ``on_first(dispatcher)`` is called once, when the first compile starts; with
-    ``verbose``, each outermost compile prints a line to ``stream``."""
+    """A numba compile-event listener: per kernel module, the CPU seconds spent compiling
+    its own functions (a function's time less that of the kernels it compiles on the
+    way). ``on_first(dispatcher)`` is called once, when the first compile starts; with
+    ``verbose``, each outermost compile prints a line to ``stream``. CPU time (numba
+    compiles on one core), so that a busy machine does not inflate it."""
 
     def __init__(self, *, verbose: bool = False, stream=None, on_first=None):
         self._listener = _Listener(self)
@@ -55,6 +57,11 @@ class CompileTimes:
         self._stack: list[list] = []  # [name, start, nested seconds]
         self._verbose, self._stream, self._on_first = verbose, stream or sys.stderr, on_first
 
+    @property
+    def seconds(self) -> float:
+        """The CPU seconds of every compile so far."""
+        return sum(self.module_seconds.values())
+
     def start(self, dispatcher):
         if self.functions == 0 and self._on_first is not None:
             self._on_first(dispatcher)
@@ -62,11 +69,11 @@ class CompileTimes:
         name = f"{dispatcher.py_func.__module__}.{dispatcher.py_func.__name__}"
         if self._verbose and not self._stack:
             print(f"compiling {name} ...", end="", file=self._stream, flush=True)
-        self._stack.append([name, time.perf_counter(), 0.0])
+        self._stack.append([name, time.process_time(), 0.0])
 
     def end(self, dispatcher):
         name, started, nested = self._stack.pop()
-        total = time.perf_counter() - started
+        total = time.process_time() - started
         module = name.rsplit(".", 1)[0]
         if module.split(".")[0] == "numba":  # what numba compiles for itself on the way
             module = "numba's own (array methods, builtins)"
@@ -94,27 +101,34 @@ class _Listener(event.Listener):
 
 
 def module_table(times: CompileTimes) -> str:
-    """The compile seconds per module, the longest first, and their total."""
+    """The compile CPU seconds per module, the longest first, and their total."""
     rows = sorted(times.module_seconds.items(), key=lambda item: -item[1])
     width = max(len(name) for name, _ in rows)
     lines = [f"  {name:<{width}}  {seconds:6.1f} s" for name, seconds in rows]
     lines.append(f"  {'total (' + str(times.functions) + ' functions)':<{width}}  "
-                 f"{sum(times.module_seconds.values()):6.1f} s")
-    return "\n".join(["compile time per module:"] + lines)
-
-
-def _notice(command: str, stream) -> None:
-    print(f"drake-aerial {command}: compiling the numba kernels once (about "
-          f"{COLD_COMPILE_S} s on a free core; cached for later runs; `drake-aerial "
-          "compile` does it ahead) ...", file=stream or sys.stderr, flush=True)
+                 f"{times.seconds:6.1f} s")
+    return "\n".join(["compile time per module (CPU):"] + lines)
 
 
 @contextmanager
 def compile_notice(command: str, stream=None):
-    """Prints one line to ``stream`` (stderr) when ``command`` starts compiling kernels,
-    i.e. when their cache is cold (a fresh clone without `make setup`)."""
-    with CompileTimes(on_first=lambda dispatcher: _notice(command, stream)).listening():
-        yield
+    """While ``command`` runs: when it compiles kernels (their cache is cold: a fresh clone,
+    or a kernel `drake-aerial compile` left to its first use), a first line says so, a line
+    per outermost kernel function follows on ``stream`` (stderr) with its CPU time, and a
+    last one gives the total. Silent when every kernel comes from the cache."""
+    stream = stream or sys.stderr
+
+    def first(dispatcher):
+        print(f"drake-aerial {command}: numba compiles the kernels this run needs, once "
+              "(cached for later runs; `drake-aerial compile --all` compiles every kernel "
+              "ahead):", file=stream, flush=True)
+
+    times = CompileTimes(verbose=True, stream=stream, on_first=first)
+    with times.listening():
+        yield times
+    if times.functions:
+        print(f"drake-aerial {command}: compiled {times.functions} functions in "
+              f"{times.seconds:.1f} s of CPU", file=stream, flush=True)
 
 
 KERNEL_MODULES = (
@@ -149,11 +163,22 @@ def cache_is_cold() -> bool:
     return False
 
 
-def ensure_compiled() -> None:
-    """Compiles the kernels in this process when the cache is cold: before a command starts
-    worker processes that would each compile them (inside `compile_notice`, it says so)."""
-    if cache_is_cold():
-        compile_all(verbose=False)
+def ensure_compiled(scenario=None) -> None:
+    """When the cache is cold, compiles in this process the kernels ``scenario`` reaches
+    (a few control ticks of it; every kernel without one): before a command starts worker
+    processes that would each compile them (inside `compile_notice`, it says so)."""
+    if not cache_is_cold():
+        return
+    if scenario is None:
+        compile_paths(ALL_PATHS, verbose=False)
+        return
+    from drake_aerial.simulation.run import simulate
+    short = copy.deepcopy(scenario)
+    short.duration = min(short.duration, 0.01)
+    try:
+        simulate(short)
+    except Exception:  # noqa: BLE001 - the workers then compile what they need themselves
+        pass
 
 
 def _run(what: str, name: str, text: str) -> None:
@@ -174,12 +199,18 @@ def _run(what: str, name: str, text: str) -> None:
         scenario_plan(scenario)
 
 
-def compile_all(stream=None, *, verbose: bool = True) -> CompileTimes:
-    """Compiles (or loads from the cache) every kernel the commands use, with a line per
-    kernel on ``stream`` (stdout); returns the compile times per module (none when
-    everything was cached)."""
+def compile_paths(paths=PAPER_PATHS, stream=None, *, verbose: bool = True) -> CompileTimes:
+    """Compiles (or loads from the cache) the kernels of ``paths`` (PAPER_PATHS, ALL_PATHS),
+    with a line per outermost kernel on ``stream`` (stdout); returns the compile times per
+    module (none when everything was cached)."""
     times = CompileTimes(verbose=verbose, stream=stream or sys.stdout)
     with times.listening():
-        for what, name, text in _SCENARIOS:
+        for what, name, text in paths:
             _run(what, name, text)
     return times
+
+
+def compile_all(stream=None, *, verbose: bool = True) -> CompileTimes:
+    """Compiles (or loads from the cache) every kernel the commands use (`compile_paths`
+    of ALL_PATHS)."""
+    return compile_paths(ALL_PATHS, stream, verbose=verbose)
