@@ -143,21 +143,20 @@ def _run_optimize(args, scenario) -> int:
 
 
 def run_simulate(args) -> int:
+    from drake_aerial.experiments.figure_workers import figure_workers
     from drake_aerial.simulation.diagram import build_diagram
-    from drake_aerial.simulation.figures import write_figures
-    from drake_aerial.simulation.graphs import diagram_dot
     from drake_aerial.simulation.outputs import (
         metrics, summary_table, time_series, write_outputs)
     from drake_aerial.simulation.run import simulate
     from drake_aerial.simulation.divergence import DESCRIPTION as DIVERGED
-    from drake_aerial.visualization.scene import write_replay
     scenario = _load(args)
     owned = {"metrics.json", "log.npz", "figures"}
     # Refused or created before any work; inside --out they join the set.
     targets = check_output_targets(args.out, owned, {"--graphviz": args.graphviz,
                                                      "--meshcat_html": args.meshcat_html})
     graphviz, replay = targets.get("--graphviz"), targets.get("--meshcat_html")
-    with publish(args.out, owned=owned, command="simulate") as staging:
+    with publish(args.out, owned=owned, command="simulate") as staging, \
+            figure_workers(scenario.duration) as drawing:
         meshcat = _meshcat(args)
         closed_loop = build_diagram(scenario, meshcat=meshcat)
         if meshcat is not None:
@@ -166,16 +165,20 @@ def run_simulate(args) -> int:
         if meshcat is not None:
             closed_loop.visualization.finish_recording(result.sim_time)
         series = time_series(result)
+        # Drawn by the workers while the metrics and the log are computed and written.
+        drawn = drawing.draw(series, staging.folder / "figures",
+                             delta=scenario.controller.delta, jumps=result.jumps)
         values = metrics(result, series)
         paths = write_outputs(series, values, staging.folder)
-        figures = write_figures(series, staging.folder / "figures",
-                                delta=scenario.controller.delta, jumps=result.jumps)
         # Each in the set if inside --out, else replaced on its own.
         if graphviz is not None:
+            from drake_aerial.simulation.graphs import diagram_dot
             with atomic_path(staging.place(graphviz)) as tmp:
                 Path(tmp).write_text(diagram_dot(closed_loop.diagram))
         if replay is not None:
+            from drake_aerial.visualization.scene import write_replay
             write_replay(closed_loop.visualization, staging.place(replay))
+        figures = drawn()
     print(f"simulated scenario {args.scenario_name!r} for {values['sim_time_s']:g} s")
     for note in closed_loop.resolved.notes():
         print(f"  {note}")
@@ -621,5 +624,19 @@ def main(argv=None) -> int:
             signal.signal(signum, handler)
 
 
+def command() -> None:
+    """The `drake-aerial` script: `main` on the command line, then the end of the process
+    without the interpreter's own teardown, which frees numba's and Drake's objects one by
+    one (0.2-0.4 s for nothing): the exit handlers run (multiprocessing's end the workers),
+    the streams are flushed, and the process exits with main's status."""
+    code = main()
+    import atexit
+    import os
+    atexit._run_exitfuncs()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    command()

@@ -393,38 +393,61 @@ def _save_atomic(fig, path: pathlib.Path) -> None:
         plt.close(fig)
 
 
+def figure_names(log: dict) -> list[str]:
+    """The files `write_figures` writes for ``log``, in its order: Figs. 4-9, and the
+    rotor thrusts (a rotor platform), the force task (a force task)."""
+    names = ["fig4_snapshots.png", "fig5_rf_tracking.png", "fig6_joints.png",
+             "fig7_ee_position.png", "fig8_ee_attitude_error.png", "fig9_base_force.png"]
+    if "rotor_thrusts" in log:  # a rotor platform
+        names.append("fig10_rotor_thrusts.png")
+    if "normal_force" in log:  # a force task
+        names.append("fig11_force_task.png")
+    return names
+
+
+def write_figure(log: dict, out_dir: pathlib.Path, name: str, *, snapshot_window=(5.0, 6.0),
+                 delta: float = DEFAULT_DELTA, jumps=()) -> pathlib.Path:
+    """Write the figure ``name`` (one of `figure_names`) into ``out_dir`` (which exists),
+    as `write_figures` does; return its path."""
+    builders = {
+        "fig4_snapshots.png": lambda lg: _fig_snapshots(lg, snapshot_window),
+        "fig5_rf_tracking.png": _fig_rf_tracking,
+        "fig6_joints.png": _fig_joints,
+        "fig7_ee_position.png": _fig_ee_position,
+        "fig8_ee_attitude_error.png": lambda lg: _fig_ee_attitude_error(lg, delta, jumps),
+        "fig9_base_force.png": _fig_base_force,
+        "fig10_rotor_thrusts.png": _fig_rotor_thrusts,
+        "fig11_force_task.png": _fig_force_task,
+    }
+    plt = _pyplot()
+    open_before = set(plt.get_fignums())
+    try:
+        fig = builders[name](log)
+    except BaseException:
+        # A builder that fails half-way would otherwise leak its figure in pyplot.
+        for num in set(plt.get_fignums()) - open_before:
+            plt.close(num)
+        raise
+    path = pathlib.Path(out_dir) / name
+    _save_atomic(fig, path)
+    return path
+
+
 def write_figures(log: dict, out_dir: pathlib.Path, *, snapshot_window=(5.0, 6.0),
                   delta: float = DEFAULT_DELTA, jumps=()) -> list[pathlib.Path]:
     """Write Figs. 4-9 as PNGs into ``out_dir`` (created if needed), and with a rotor
-    platform its thrusts (fig10_rotor_thrusts.png); return their paths.
+    platform its thrusts (fig10_rotor_thrusts.png), with a force task its forces
+    (fig11_force_task.png); return their paths.
     ``delta`` (controller.delta) and ``jumps`` (SimulationResult.jumps) are marked in
     Fig. 8."""
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    builders = [
-        ("fig4_snapshots.png", lambda lg: _fig_snapshots(lg, snapshot_window)),
-        ("fig5_rf_tracking.png", _fig_rf_tracking),
-        ("fig6_joints.png", _fig_joints),
-        ("fig7_ee_position.png", _fig_ee_position),
-        ("fig8_ee_attitude_error.png", lambda lg: _fig_ee_attitude_error(lg, delta, jumps)),
-        ("fig9_base_force.png", _fig_base_force),
-    ]
-    if "rotor_thrusts" in log:  # a rotor platform
-        builders.append(("fig10_rotor_thrusts.png", _fig_rotor_thrusts))
-    if "normal_force" in log:  # a force task
-        builders.append(("fig11_force_task.png", _fig_force_task))
-    plt = _pyplot()
-    paths = []
-    for name, build in builders:
-        open_before = set(plt.get_fignums())
-        try:
-            fig = build(log)
-        except BaseException:
-            # A builder that fails half-way would otherwise leak its figure in pyplot.
-            for num in set(plt.get_fignums()) - open_before:
-                plt.close(num)
-            raise
-        path = out_dir / name
-        _save_atomic(fig, path)
-        paths.append(path)
-    return paths
+    return [write_figure(log, out_dir, name, snapshot_window=snapshot_window, delta=delta,
+                         jumps=jumps) for name in figure_names(log)]
+
+
+def warm() -> None:
+    """Imports what drawing the figures needs (pyplot, the 3-D axes of Fig. 4): a worker
+    process that will draw them does it while the simulation runs."""
+    _pyplot()
+    import mpl_toolkits.mplot3d  # noqa: F401 - Fig. 4's axes

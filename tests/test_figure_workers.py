@@ -1,0 +1,73 @@
+"""`simulate` draws a long run's figures in worker processes: the same set of files as when
+its own process draws them, the figures byte for byte, metrics.json and log.npz with the
+same contents; a figure that fails in a worker fails the command with its error."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from drake_aerial.cli import main
+from drake_aerial.experiments import executors, figure_workers
+from drake_aerial.simulation import figures
+
+TIMING = ("wall_time_s", "realtime_factor")
+
+
+def _files(root) -> list[str]:
+    return sorted(p.relative_to(root).as_posix() for p in root.rglob("*") if p.is_file())
+
+
+def _simulate(out, monkeypatch, *, min_duration: float) -> list[int]:
+    """`drake-aerial simulate` of 2 s of paper into ``out``; returns the number of
+    processes each FigureWorkers drew with (1: this one)."""
+    used = []
+
+    class Spy(figure_workers.FigureWorkers):
+        def __init__(self, workers):
+            used.append(workers)
+            super().__init__(workers)
+
+    monkeypatch.setattr(figure_workers, "FigureWorkers", Spy)
+    monkeypatch.setattr(figure_workers, "MIN_DURATION", min_duration)
+    assert main(["simulate", "--scenario_name", "paper", "--scenario_text",
+                 "{duration: 2.0}", "--out", str(out)]) == 0
+    return used
+
+
+def test_simulate_writes_the_same_files_whether_workers_or_its_own_process_draw(
+        tmp_path, monkeypatch):
+    if executors.local_cores() < figure_workers.WORKERS:
+        pytest.skip("one core: the figures are always drawn in the command's process")
+    workers, alone = tmp_path / "workers", tmp_path / "alone"
+    assert _simulate(workers, monkeypatch, min_duration=1.0) == [figure_workers.WORKERS]
+    assert _simulate(alone, monkeypatch, min_duration=math.inf) == [1]
+    names = ["figures/" + name for name in figures.figure_names({})]
+    assert _files(workers) == _files(alone) == sorted(names + ["log.npz", "metrics.json"])
+    for name in names:
+        assert (workers / name).read_bytes() == (alone / name).read_bytes(), name
+    values = [json.loads((root / "metrics.json").read_text()) for root in (workers, alone)]
+    for value in values:
+        for key in TIMING:
+            value.pop(key)
+    assert values[0] == values[1]
+    with np.load(workers / "log.npz") as first, np.load(alone / "log.npz") as second:
+        assert first.files == second.files
+        for key in first.files:
+            assert first[key].dtype == second[key].dtype, key
+            assert np.array_equal(first[key], second[key], equal_nan=True), key
+
+
+def test_a_figure_that_fails_in_a_worker_raises_its_error_in_the_command(tmp_path):
+    if executors.local_cores() < figure_workers.WORKERS:
+        pytest.skip("one core: the figures are always drawn in the command's process")
+    with figure_workers.figure_workers(10.0) as drawing:
+        drawn = drawing.draw({"t": np.zeros(3)}, tmp_path / "figures", delta=0.1, jumps=())
+        with pytest.raises(KeyError):
+            drawn()
+
+
+def test_a_short_run_draws_in_the_command_s_own_process(tmp_path):
+    with figure_workers.figure_workers(figure_workers.MIN_DURATION / 2) as drawing:
+        assert drawing._pool is None
