@@ -17,6 +17,7 @@ module (each function's own time: that of the kernels it compiles on the way is 
 from __future__ import annotations
 
 import copy
+import os
 import sys
 import time
 from collections import defaultdict
@@ -41,6 +42,25 @@ ALL_PATHS = (
 #: What `drake-aerial compile` runs: the path of `make run` (simulate paper).
 PAPER_PATHS = ALL_PATHS[:1]
 _SHORT = "duration: 0.01, metrics_window_start: 0.0"
+#: numba's optimization level (NUMBA_OPT) for what the commands compile, unless NUMBA_OPT is
+#: set: at 2 the paper run's kernels compile in about a quarter less CPU time than at
+#: numba's default 3, and compute the same bits (every shipped scenario, its plan and
+#: compare checked) in the same time within 3 % (a run's time within its noise).
+OPT_LEVEL = 2
+
+
+@contextmanager
+def opt_level():
+    """Compiles in the block at OPT_LEVEL, unless NUMBA_OPT is set (numba reads its
+    environment again before each compile)."""
+    if "NUMBA_OPT" in os.environ:
+        yield
+        return
+    os.environ["NUMBA_OPT"] = str(OPT_LEVEL)
+    try:
+        yield
+    finally:
+        os.environ.pop("NUMBA_OPT", None)
 
 
 class CompileTimes:
@@ -124,7 +144,7 @@ def compile_notice(command: str, stream=None):
               "ahead):", file=stream, flush=True)
 
     times = CompileTimes(verbose=True, stream=stream, on_first=first)
-    with times.listening():
+    with opt_level(), times.listening():
         yield times
     if times.functions:
         print(f"drake-aerial {command}: compiled {times.functions} functions in "
@@ -204,7 +224,7 @@ def compile_paths(paths=PAPER_PATHS, stream=None, *, verbose: bool = True) -> Co
     with a line per outermost kernel on ``stream`` (stdout); returns the compile times per
     module (none when everything was cached)."""
     times = CompileTimes(verbose=verbose, stream=stream or sys.stdout)
-    with times.listening():
+    with opt_level(), times.listening():
         for what, name, text in paths:
             _run(what, name, text)
     return times

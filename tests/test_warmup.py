@@ -48,6 +48,20 @@ def test_a_command_that_compiles_says_so_a_line_per_kernel_and_one_that_does_not
     assert quiet.getvalue() == ""
 
 
+def test_a_command_compiles_at_its_optimization_level_unless_numba_opt_is_set(monkeypatch):
+    from numba.core import config
+    monkeypatch.delenv("NUMBA_OPT", raising=False)
+    with warmup.compile_notice("simulate", io.StringIO()):
+        _fresh_kernels()[1](1.0)
+        assert config.OPT == warmup.OPT_LEVEL
+    _fresh_kernels()[1](1.0)
+    assert config.OPT == 3 and "NUMBA_OPT" not in os.environ  # numba's own default again
+    monkeypatch.setenv("NUMBA_OPT", "1")
+    with warmup.compile_notice("simulate", io.StringIO()):
+        _fresh_kernels()[1](1.0)
+        assert config.OPT == 1
+
+
 def test_compile_times_print_a_line_per_outermost_kernel_and_split_nested_time():
     inner, outer = _fresh_kernels()
     stream = io.StringIO()
