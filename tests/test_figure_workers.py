@@ -1,6 +1,7 @@
-"""`simulate` draws a long run's figures in worker processes: the same set of files as when
-its own process draws them, the figures byte for byte, metrics.json and log.npz with the
-same contents; a figure that fails in a worker fails the command with its error."""
+"""`simulate` draws a long run's figures in a worker process and a fork of it: the same set
+of files as when its own process draws them, the figures byte for byte, metrics.json and
+log.npz with the same contents; a figure that fails in either fails the command with its
+error."""
 
 import json
 import math
@@ -10,7 +11,10 @@ import pytest
 
 from drake_aerial.cli import main
 from drake_aerial.experiments import executors, figure_workers
+from drake_aerial.scenario import load_scenario
 from drake_aerial.simulation import figures
+from drake_aerial.simulation.outputs import time_series
+from drake_aerial.simulation.run import simulate
 
 TIMING = ("wall_time_s", "realtime_factor")
 
@@ -21,13 +25,13 @@ def _files(root) -> list[str]:
 
 def _simulate(out, monkeypatch, *, min_duration: float) -> list[int]:
     """`drake-aerial simulate` of 2 s of paper into ``out``; returns the number of
-    processes each FigureWorkers drew with (1: this one)."""
+    processes each FigureWorkers drew in (1: this one)."""
     used = []
 
     class Spy(figure_workers.FigureWorkers):
-        def __init__(self, workers):
-            used.append(workers)
-            super().__init__(workers)
+        def __init__(self, processes):
+            used.append(processes)
+            super().__init__(processes)
 
     monkeypatch.setattr(figure_workers, "FigureWorkers", Spy)
     monkeypatch.setattr(figure_workers, "MIN_DURATION", min_duration)
@@ -38,10 +42,10 @@ def _simulate(out, monkeypatch, *, min_duration: float) -> list[int]:
 
 def test_simulate_writes_the_same_files_whether_workers_or_its_own_process_draw(
         tmp_path, monkeypatch):
-    if executors.local_cores() < figure_workers.WORKERS:
+    if executors.local_cores() < figure_workers.PROCESSES:
         pytest.skip("one core: the figures are always drawn in the command's process")
     workers, alone = tmp_path / "workers", tmp_path / "alone"
-    assert _simulate(workers, monkeypatch, min_duration=1.0) == [figure_workers.WORKERS]
+    assert _simulate(workers, monkeypatch, min_duration=1.0) == [figure_workers.PROCESSES]
     assert _simulate(alone, monkeypatch, min_duration=math.inf) == [1]
     names = ["figures/" + name for name in figures.figure_names({})]
     assert _files(workers) == _files(alone) == sorted(names + ["log.npz", "metrics.json"])
@@ -59,13 +63,18 @@ def test_simulate_writes_the_same_files_whether_workers_or_its_own_process_draw(
             assert np.array_equal(first[key], second[key], equal_nan=True), key
 
 
-def test_a_figure_that_fails_in_a_worker_raises_its_error_in_the_command(tmp_path):
-    if executors.local_cores() < figure_workers.WORKERS:
+def test_a_figure_that_fails_in_the_worker_or_its_fork_raises_its_error_in_the_command(
+        tmp_path):
+    if executors.local_cores() < figure_workers.PROCESSES:
         pytest.skip("one core: the figures are always drawn in the command's process")
-    with figure_workers.figure_workers(10.0) as drawing:
-        drawn = drawing.draw({"t": np.zeros(3)}, tmp_path / "figures", delta=0.1, jumps=())
-        with pytest.raises(KeyError):
-            drawn()
+    result = simulate(load_scenario(scenario_name="paper", scenario_text="{duration: 0.3}"))
+    log = time_series(result)
+    for missing, drawn_by in (("p_WE", "the worker"), ("joint_positions", "its fork")):
+        broken = {key: value for key, value in log.items() if key != missing}
+        with figure_workers.figure_workers(10.0) as drawing:
+            drawn = drawing.draw(broken, tmp_path / missing, delta=0.1, jumps=())
+            with pytest.raises(KeyError, match=missing):
+                drawn()  # fig7 (p_WE) is the worker's, fig4 (joint positions) the fork's
 
 
 def test_a_short_run_draws_in_the_command_s_own_process(tmp_path):

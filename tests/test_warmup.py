@@ -144,3 +144,22 @@ def test_compile_compiles_the_paper_run_and_no_more(tmp_path):
                               str(tmp_path / "out"))
     assert compiled == []
     assert "compil" not in done.stderr
+
+
+def test_a_cold_cache_before_a_sweep_compiles_that_scenario_s_kernels(monkeypatch):
+    """ensure_compiled(scenario) runs a few ticks of the sweep's own scenario (not every
+    code path) when the cache is cold, and nothing when it is warm."""
+    from drake_aerial.scenario import load_scenario
+    from drake_aerial.simulation import run
+    ran = []
+    monkeypatch.setattr(run, "simulate", lambda scenario: ran.append(scenario))
+    monkeypatch.setattr(warmup, "compile_paths", lambda *a, **k: ran.append("every path"))
+    scenario = load_scenario(scenario_name="wall_push")
+    monkeypatch.setattr(warmup, "cache_is_cold", lambda: False)
+    warmup.ensure_compiled(scenario)
+    assert ran == []
+    monkeypatch.setattr(warmup, "cache_is_cold", lambda: True)
+    warmup.ensure_compiled(scenario)
+    (short,) = ran
+    assert short.duration == 0.01 and short.force_task == scenario.force_task
+    assert scenario.duration == 11.0  # the sweep's own scenario is left as it is

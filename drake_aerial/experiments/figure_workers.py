@@ -1,59 +1,138 @@
-"""The figures of `simulate` drawn by two worker processes beside the command: started with
-the run, each imports matplotlib while the simulation goes on; handed the time series when
-it ends, they draw the figures in parallel, the longest first, while the command writes
-the metrics and the logs. The files are those of `simulation.figures.write_figures`,
-byte for byte.
+"""The figures of `simulate` drawn beside the command: a worker process started with the run
+imports matplotlib while the simulation goes on; handed the time series when it ends, it
+draws half of the figures and a fork of itself the other half, in parallel, while the
+command writes the metrics and the logs. The files are those of
+`simulation.figures.write_figures`, byte for byte.
+
+The worker is spawned (a fresh interpreter: the command's own process runs Drake and numba
+threads, which a fork would not carry); its helper is forked from it, a process that holds
+numpy and matplotlib and nothing else, so that the second drawing process costs no second
+interpreter and import.
 """
 
 from __future__ import annotations
 
 import contextlib
+import ctypes
+import os
 import pathlib
+import pickle
+import signal
+import traceback
 
 from drake_aerial.experiments.executors import local_cores
 from drake_aerial.experiments.worker_pool import WorkerPool
 from drake_aerial.simulation import figures
 
 #: A run shorter than this (s, simulated) draws its figures in the command's own process:
-#: the workers' start (an interpreter and matplotlib each, about 0.5 s of CPU) would take
-#: longer than such a run, and the figures would wait for it.
+#: the worker's start (an interpreter and matplotlib, about 0.5 s of CPU) would take longer
+#: than such a run, and the figures would wait for it.
 MIN_DURATION = 2.0
-#: Two workers: the figures' drawing is the longest part of the command after the run.
-WORKERS = 2
-#: The order the workers take the figures in, the longest to draw first (on `paper`), so
-#: that the last one to finish is short.
+#: The drawing processes: the worker and its fork.
+PROCESSES = 2
+#: The figures, the longest to draw first (on `paper`): dealt alternately to the two
+#: processes, so that their shares are about even.
 _LONGEST_FIRST = ("fig7_ee_position.png", "fig4_snapshots.png", "fig8_ee_attitude_error.png",
                   "fig11_force_task.png", "fig10_rotor_thrusts.png", "fig9_base_force.png",
                   "fig5_rf_tracking.png", "fig6_joints.png")
+_PR_SET_PDEATHSIG = 1
+
+
+class FigureError(RuntimeError):
+    """A figure failed in the worker's helper (the message holds its traceback)."""
+
+
+def draw_in_two(log: dict, out_dir: pathlib.Path, names: list[str], *, delta: float,
+                jumps) -> list[pathlib.Path]:
+    """Writes the figures ``names`` of ``log`` into ``out_dir`` (which exists): every other
+    one, the longest first, in this process, the others in a fork of it; returns their
+    paths in the order of ``names``. Where fork is missing, all in this process."""
+    order = sorted(names, key=_LONGEST_FIRST.index)
+    mine, theirs = order[0::2], order[1::2]
+    kwargs = {"delta": delta, "jumps": jumps}
+    if not theirs or not hasattr(os, "fork"):
+        mine, theirs = order, []
+    helper, read = (_fork_helper(log, out_dir, theirs, kwargs) if theirs else (None, None))
+    try:
+        paths = {name: figures.write_figure(log, out_dir, name, **kwargs) for name in mine}
+    finally:
+        failure = _join_helper(helper, read)
+    if failure is not None:
+        raise failure
+    paths.update({name: pathlib.Path(out_dir) / name for name in theirs})
+    return [paths[name] for name in names]
+
+
+def _fork_helper(log, out_dir, names, kwargs) -> tuple[int, int]:
+    """Forks the helper that writes ``names``; returns its pid and the pipe it reports on
+    (nothing: done; else the pickled error)."""
+    read, write = os.pipe()
+    pid = os.fork()
+    if pid != 0:
+        os.close(write)
+        return pid, read
+    # The helper: it ends with this worker (as the worker ends with the command).
+    status = 0
+    try:
+        os.close(read)
+        with contextlib.suppress(OSError, AttributeError):
+            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0,
+                                                     0)
+        for name in names:
+            figures.write_figure(log, out_dir, name, **kwargs)
+    except BaseException as e:  # noqa: BLE001 - reported to the worker
+        status = 1
+        try:
+            message = pickle.dumps(e)
+        except Exception:  # noqa: BLE001 - an error that does not pickle
+            message = pickle.dumps(FigureError(traceback.format_exc()))
+        with contextlib.suppress(OSError):
+            os.write(write, message)
+    finally:
+        os._exit(status)  # no cleanup of the worker's state: it is not the helper's
+
+
+def _join_helper(pid, read) -> BaseException | None:
+    """Waits for the helper; returns its error, if it failed."""
+    if pid is None:
+        return None
+    chunks = []
+    with os.fdopen(read, "rb") as pipe:
+        while chunk := pipe.read(65536):
+            chunks.append(chunk)
+    _, status = os.waitpid(pid, 0)
+    if chunks:
+        return pickle.loads(b"".join(chunks))
+    if status != 0:
+        return FigureError(f"the process drawing half of the figures (pid {pid}) ended "
+                           f"with status {status}")
+    return None
 
 
 class FigureWorkers:
-    """Draws a run's figures: in ``workers`` worker processes started now (at least 2), or
-    in this process (fewer)."""
+    """Draws a run's figures: in a worker process started now and a fork of it
+    (``processes`` 2), or in this process (1)."""
 
-    def __init__(self, workers: int):
-        self._pool = WorkerPool(workers) if workers > 1 else None
+    def __init__(self, processes: int):
+        self._pool = WorkerPool(1) if processes > 1 else None
         if self._pool is not None:
-            for _ in range(workers):  # each starts one: the pool has no idle worker yet
-                self._pool.submit(figures.warm)
+            self._pool.submit(figures.warm)
 
     def draw(self, log: dict, out_dir: pathlib.Path, *, delta: float, jumps):
         """Starts drawing the figures of ``log`` into ``out_dir`` (created); returns a
         function that waits for them and returns their paths, in `write_figures`' order
-        (the first error of a figure is raised there)."""
+        (a figure's error is raised there)."""
         out_dir = pathlib.Path(out_dir)
         if self._pool is None:
             paths = figures.write_figures(log, out_dir, delta=delta, jumps=jumps)
             return lambda: paths
         out_dir.mkdir(parents=True, exist_ok=True)
-        names = figures.figure_names(log)
-        drawn = {name: self._pool.submit(figures.write_figure, log, out_dir, name,
-                                         delta=delta, jumps=jumps)
-                 for name in sorted(names, key=_LONGEST_FIRST.index)}
-        return lambda: [drawn[name].result() for name in names]
+        drawn = self._pool.submit(draw_in_two, log, out_dir, figures.figure_names(log),
+                                  delta=delta, jumps=jumps)
+        return drawn.result
 
     def close(self, *, finished: bool) -> None:
-        """Ends the workers: let them exit once idle (``finished``), else now."""
+        """Ends the worker: let it exit once idle (``finished``), else now."""
         if self._pool is None:
             return
         if not finished:
@@ -63,11 +142,12 @@ class FigureWorkers:
 
 @contextlib.contextmanager
 def figure_workers(duration: float):
-    """`FigureWorkers` for a run of ``duration`` simulated seconds: two worker processes
-    when the run is long enough for them to start meanwhile and this process may use two
-    cores, else this process alone. The workers end with the block."""
-    workers = WORKERS if duration >= MIN_DURATION and local_cores() >= WORKERS else 1
-    drawing = FigureWorkers(workers)
+    """`FigureWorkers` for a run of ``duration`` simulated seconds: a worker and its fork
+    when the run is long enough for the worker to start meanwhile and this process may use
+    two cores, else this process alone. The worker ends with the block."""
+    processes = (PROCESSES if duration >= MIN_DURATION and local_cores() >= PROCESSES
+                 else 1)
+    drawing = FigureWorkers(processes)
     finished = False
     try:
         yield drawing
