@@ -80,3 +80,23 @@ def test_a_figure_that_fails_in_the_worker_or_its_fork_raises_its_error_in_the_c
 def test_a_short_run_draws_in_the_command_s_own_process(tmp_path):
     with figure_workers.figure_workers(figure_workers.MIN_DURATION / 2) as drawing:
         assert drawing._pool is None
+
+
+def test_a_figure_is_the_bytes_of_a_plain_savefig(tmp_path, monkeypatch):
+    """write_figure's savefig without tight_layout's placeholder engine (one layout pass
+    less) writes the PNG a plain savefig writes."""
+    result = simulate(load_scenario(scenario_name="paper", scenario_text="{duration: 0.3}"))
+    log = time_series(result)
+    (tmp_path / "plain").mkdir()
+    figures.write_figures(log, tmp_path / "written")
+    plt = figures._pyplot()
+
+    def plain(fig, path):
+        fig.savefig(tmp_path / "plain" / path.name, format="png", dpi=figures.DPI)
+        plt.close(fig)
+
+    monkeypatch.setattr(figures, "_save_atomic", plain)
+    for name in figures.figure_names(log):
+        figures.write_figure(log, tmp_path, name)
+        assert ((tmp_path / "written" / name).read_bytes()
+                == (tmp_path / "plain" / name).read_bytes()), name

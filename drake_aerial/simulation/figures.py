@@ -386,6 +386,9 @@ def _fig_rotor_thrusts(log: dict):
 def _save_atomic(fig, path: pathlib.Path) -> None:
     """Save ``fig`` to ``path`` via a temporary file so readers never see a partial PNG."""
     plt = _pyplot()
+    # tight_layout leaves a placeholder layout engine, for which savefig would lay the
+    # figure out once more (a draw without rendering) with nothing left to adjust.
+    fig.set_layout_engine(None)
     try:
         with atomic_path(path) as tmp:
             fig.savefig(tmp, format="png", dpi=DPI)
