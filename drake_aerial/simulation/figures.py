@@ -450,7 +450,24 @@ def write_figures(log: dict, out_dir: pathlib.Path, *, snapshot_window=(5.0, 6.0
 
 
 def warm() -> None:
-    """Imports what drawing the figures needs (pyplot, the 3-D axes of Fig. 4): a worker
-    process that will draw them does it while the simulation runs."""
-    _pyplot()
+    """Readies this process to draw the figures: imports pyplot and the 3-D axes of Fig. 4
+    and draws a small throwaway figure of the same kinds of artists (a log axis, mathtext,
+    a legend, a 3-D axes, tight_layout, a PNG), which loads the fonts, builds the mathtext
+    parser and takes every other first-use cost. A worker process that will draw the
+    figures does it while the simulation runs; the figures' files are the same either way."""
+    import io
+
     import mpl_toolkits.mplot3d  # noqa: F401 - Fig. 4's axes
+    fig, _ = _time_subplots(1, "warm-up")
+    ax = fig.axes[0]
+    ax.plot([0.0, 1.0], [1e-2, 1.0], REF, label=r"$x_E^d$, $F_{0,z_1^\perp}$")
+    ax.set_yscale("log")
+    ax.set_ylabel(r"$|\xi_e|$ (rad)")
+    legend_outside(ax)
+    ax3d = fig.add_subplot(2, 2, 4, projection="3d")
+    ax3d.plot([0.0, 1.0], [0.0, 1.0], [0.0, 1.0], color=BASE_AXIS_COLORS[0])
+    _label_3d(ax3d)
+    fig.tight_layout(rect=NOTE_RECT)
+    fig.set_layout_engine(None)
+    fig.savefig(io.BytesIO(), format="png", dpi=DPI)
+    _pyplot().close(fig)
