@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from pydrake.common.yaml import yaml_dump_typed
 from pydrake.math import RollPitchYaw
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
@@ -26,7 +27,7 @@ from drake_aerial.model.joint_stops import JointStopConfig
 from drake_aerial.model.file_platform import platform_from_file
 from drake_aerial.model.model_file import ModelFile
 from drake_aerial.model.parameters import AerialManipulatorParameters
-from drake_aerial.model.rotors import PlatformConfig
+from drake_aerial.model.rotors import FlatPlatformError, PlatformConfig
 from drake_aerial.model.spec import (
     CustomModel, ModelSpec, ResolvedModel, ShippedModel, resolve_model)
 from drake_aerial.model.uncertainty import UncertaintyConfig, inertial_factors
@@ -35,14 +36,20 @@ from drake_aerial.planning.drake_trajectories import (
 from drake_aerial.planning.limits import INFINITE_OK as PLAN_INFINITE_OK, PlanLimits
 from drake_aerial.planning.trajectories import (
     JointReference, ScrewTrajectory, WaypointTrajectory)
+from drake_aerial.sensing.config import SensorsConfig
 from drake_aerial.systems.config import ActuatorConfig, DisturbanceConfig
 from drake_aerial import bounds, yaml_input
+from drake_aerial.loop.registry import check_features
 from drake_aerial.scenario_files import load_named, named_entries
 from drake_aerial.validation import (  # noqa: F401 - MAX_SEED: public here too
-    MAX_SEED, BadInputError, check_fields, check_positive, one_line)
+    MAX_SEED, BadInputError, check_fields, check_positive, drake_condition, drake_failure,
+    one_line)
 
 SCENARIOS_FILE = Path(__file__).resolve().parent / "scenarios" / "scenarios.yaml"
 DEFAULT_SCENARIO_NAME = "paper"
+#: The sections a default scenario has that may be null (off): YAML dumps omit a null
+#: field, which a load would read as the default, so ``scenario_yaml`` writes them.
+OPTIONAL_SECTIONS_ON_BY_DEFAULT = ("disturbance", "uncertainty")
 #: More disturbance samples than this (duration / sample_interval) is surely a typo.
 MAX_DISTURBANCE_SAMPLES = bounds.MAX_DISTURBANCE_SAMPLES
 
@@ -84,7 +91,9 @@ class Scenario:
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     # Estimation and compensation beyond the paper's law (its Remark 8): momentum
     # observers of the external force on the COM and on the shape system, fed forward
-    # into (39) and (27). Everything off (the default): the paper's law, the same diagram.
+    # into (39) and (27) as force_observer and torque_observer say (neither, the
+    # default: the paper's law, the same diagram); their settings serve a force task
+    # whose force_source is the observer too.
     compensation: CompensationConfig = field(default_factory=CompensationConfig)
     # Actuator lag and delay between the controller and the plant.
     actuators: ActuatorConfig = field(default_factory=ActuatorConfig)
@@ -93,11 +102,12 @@ class Scenario:
     # allocation and the motors in place of the actuators' lag on the base channels
     # (docs/user_guide.md, "A rotor platform"). None (the default): the ideal wrench.
     platform: typing.Optional[PlatformConfig] = None
-    # Random forces and torques on the plant.
-    disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
+    # Random forces and torques on the plant (the paper's, by default); null: none.
+    disturbance: typing.Optional[DisturbanceConfig] = field(
+        default_factory=DisturbanceConfig)
     # Spring-damper stops at the model file's joint limits (drake_aerial/model/
-    # joint_stops.py): off by default, when the limits are only reported.
-    joint_stops: JointStopConfig = field(default_factory=JointStopConfig)
+    # joint_stops.py). Null (the default): none, the limits are only reported.
+    joint_stops: typing.Optional[JointStopConfig] = None
     # A force task on a surface (drake_aerial/control/force_task.py): the phases approach,
     # press, slide, retreat (their pose reference replaces `trajectory` unless
     # pose_from_phases is false) and the normal force loop (systems/force_loop.py)
@@ -107,8 +117,17 @@ class Scenario:
     # A world to touch: walls, pipes and a tool on the end effector with a wrist force
     # sensor (drake_aerial/model/environment.py). Empty by default: nothing added.
     environment: EnvironmentConfig = field(default_factory=EnvironmentConfig)
-    # Errors of the controller's model (masses and inertias).
-    uncertainty: UncertaintyConfig = field(default_factory=UncertaintyConfig)
+    # The controller flies on what it can measure: an IMU on the base, motion capture of
+    # the base pose and joint encoders (each its rate, noise and latency), fused by a
+    # state estimator whose estimate every law and observer reads in place of the true
+    # state (drake_aerial/loop/sensing.py; docs/user_guide.md, "Sensors"). Its imu,
+    # joint_encoders and estimator are needed, pose_sensor null is dead reckoning. Null
+    # (the default): the laws read the plant's true state, the same diagram.
+    sensors: typing.Optional[SensorsConfig] = None
+    # Errors of the controller's model (masses and inertias; the paper's 20 %, by
+    # default); null: the controller's model is exact.
+    uncertainty: typing.Optional[UncertaintyConfig] = field(
+        default_factory=UncertaintyConfig)
     # Start of the window over which RMS and max errors are reported (s); the window
     # ends at `duration`.
     metrics_window_start: float = 3.0
@@ -161,14 +180,41 @@ class Scenario:
         return self
 
     def _validated(self) -> tuple:
-        """validate(), returning (the resolved model, the platform with its rotors read
-        from the model file's rotor links if it names them, the scenario with its
-        robot's own defaults filled in (itself when it takes none), their notes)."""
+        """validate(), returning what ``_resolved`` does. A failed internal condition of
+        Drake (pydrake raises it as SystemExit, no exit of the caller's) on the way is a
+        BadInputError: validation only reads the input, so the input caused it."""
+        try:
+            return self._resolved()
+        except SystemExit as error:
+            failure = drake_failure(error)
+            if failure is None:
+                raise
+            raise BadInputError(f"Drake refused the scenario: {drake_condition(failure)}"
+                                ) from None
+
+    def _resolved(self) -> tuple:
+        """The checks of validate(), returning (the resolved model, the platform with its
+        rotors read from the model file's rotor links if it names them, the scenario with
+        its robot's own defaults filled in (itself when it takes none), their notes)."""
         check_fields(self, infinite_ok=INFINITE_OK | PLAN_INFINITE_OK)
+        self._read_former_spellings()
         _check_simulator_config(self.simulator_config)
         model = resolve_model(self.model_spec())
         filled, notes = _with_robot_defaults(self, model)
         return model, filled._checked_against(model), filled, notes
+
+    def _read_former_spellings(self) -> None:
+        """The former spellings of off, in place, as the one: a section that is off is
+        null (``enabled: false``), so is a part set by one number
+        (``controller.lag_compensation_lead``: 0), and a lag or a delay that is none is
+        0 (``lag_enabled``, ``delay_enabled: false``) (docs/user_guide.md, "Saying
+        off")."""
+        for name in OPTIONAL_SECTIONS_ON_BY_DEFAULT + ("joint_stops",):
+            section = getattr(self, name)
+            if section is not None and not section.enabled:
+                setattr(self, name, None)
+        self.actuators.read_former_spellings()
+        self.controller.read_former_spellings()
 
     def _checked_against(self, model: ResolvedModel):
         """The checks of validate() that need the model; returns the platform."""
@@ -185,44 +231,25 @@ class Scenario:
         if len(self.joint_references) not in (n - 1, 1):
             raise BadInputError(f"joint_references has {len(self.joint_references)} entries; "
                                 f"{model.description} needs n - 1 = {n - 1} (or one for all)")
-        if self.force_task is not None:
-            self.force_task.validate()
-            if not self.controller.control_period > 0:
-                raise BadInputError("force_task needs controller.control_period > 0 (the "
-                                    "force loop samples the force at the control tick)")
-            if self.force_task.desired_force > 0 and self.environment.tool is None:
-                raise BadInputError("force_task.desired_force > 0 needs environment.tool (the "
-                                    "wrist sensor that reads the contact force)")
-            if self.force_task.force_source == "observer":
-                self._validate_observer_force_source()
+        # Each feature's own checks against the rest (drake_aerial.loop: its module).
+        check_features(self, model)
         flat_output(self, n)  # the trajectory and the joint references, over the run
         if len(self.initial_joints) != n:
             raise BadInputError(f"initial_joints has {len(self.initial_joints)} entries; "
                                 f"{model.description} needs n = {n}")
         self.controller.validate(n)
-        self.compensation.validate(self.controller.control_period)
         self.actuators.validate()
         platform = self.platform
         if platform is not None:
             z1, z1_perp = model.parameters.z1, model.parameters.z1_perp
             platform = platform_from_file(platform, model.loaded, z1, z1_perp)
             platform.validate(z1, z1_perp)
-        if self.actuators.delay_enabled and self.controller.control_period <= 0:
-            raise BadInputError("actuators.delay_enabled needs controller.control_period > 0 "
-                                "(the delay is whole control periods)")
-        self.disturbance.validate(n)
-        self.joint_stops.validate()
-        if self.joint_stops.enabled and not any(
-                limit.finite for limit in model.joint_limits):
-            raise BadInputError("joint_stops.enabled needs joints with limits: a model_file "
-                                "whose chain has finite joint limits")
-        if self.disturbance.enabled and (self.duration / self.disturbance.sample_interval
-                                         > MAX_DISTURBANCE_SAMPLES):
-            raise BadInputError(f"duration={self.duration!r} over disturbance.sample_interval="
-                                f"{self.disturbance.sample_interval!r} needs more than "
-                                f"{MAX_DISTURBANCE_SAMPLES:.0e} disturbance samples")
-        self.uncertainty.validate(n)
-        self.environment.validate()
+        if self.actuators.has_delay and self.controller.control_period <= 0:
+            raise BadInputError(f"actuators.delay={self.actuators.delay!r} needs "
+                                "controller.control_period > 0 (the delay is whole control "
+                                "periods; 0: none)")
+        if self.uncertainty is not None:
+            self.uncertainty.validate(n)
         self.plan_limits.validate(n, None if platform is None else np.subtract(
             *platform.thrust_bounds()[::-1]))
         for name in ("initial_base_position", "initial_base_rpy",
@@ -230,21 +257,6 @@ class Scenario:
             if len(getattr(self, name)) != 3:
                 raise BadInputError(f"{name}={getattr(self, name)!r} must be a 3-vector")
         return platform
-
-    def _validate_observer_force_source(self) -> None:
-        """force_task.force_source = observer: the wrench_observer must be possible and
-        its estimate must be able to hold the desired force."""
-        task, compensation = self.force_task, self.compensation
-        period = self.controller.control_period
-        if not compensation.time_constant >= 4 * period:
-            raise BadInputError(f"force_task.force_source=observer: compensation."
-                                f"time_constant={compensation.time_constant!r} must be >= 4 "
-                                f"control periods ({4 * period!r} s)")
-        if not compensation.force_limit > task.desired_force:
-            raise BadInputError(f"force_task.force_source=observer: compensation.force_limit="
-                                f"{compensation.force_limit!r} must exceed force_task."
-                                f"desired_force={task.desired_force!r} (the estimate is "
-                                "clamped there)")
 
     def _check_sizes(self) -> None:
         """The bounds of drake_aerial.bounds on what the scenario's sizes cost."""
@@ -272,7 +284,7 @@ class Scenario:
                 f"s to {duration / rate:.3g} s of wall-clock time, more than "
                 f"{bounds.MAX_PACED_WALL_TIME:g} s (0: as fast as possible)")
         actuators = self.actuators
-        if actuators.delay_enabled and period > 0 and (
+        if actuators.has_delay and period > 0 and (
                 actuators.delay / period > bounds.MAX_DELAY_STEPS):
             raise BadInputError(
                 f"actuators.delay={actuators.delay!r} is {actuators.delay / period:.3g} control "
@@ -398,12 +410,16 @@ def _with_robot_defaults(scenario: Scenario, model: ResolvedModel) -> tuple:
             name = path.split(".")[1]
             setattr(reference, name, copy.deepcopy(getattr(scenario.controller, name)))
     loaded = model.loaded
-    defaults = robot_defaults(
-        model.parameters, joint_limits=model.joint_limits,
-        p_BC=np.array(loaded.p_BC, float), reference_config=reference,
-        trajectory=scenario.trajectory, joint_references=scenario.joint_references,
-        R_WB=scenario.initial_rotation(), p_WB=scenario.initial_base_position,
-        initial_joints=scenario.initial_joints, given=given)
+    try:
+        defaults = robot_defaults(
+            model.parameters, joint_limits=model.joint_limits,
+            p_BC=np.array(loaded.p_BC, float), reference_config=reference,
+            trajectory=scenario.trajectory, joint_references=scenario.joint_references,
+            R_WB=scenario.initial_rotation(), p_WB=scenario.initial_base_position,
+            initial_joints=scenario.initial_joints, given=given)
+    except BadInputError as error:  # e.g. a model far from the paper's: gains past bounds
+        raise BadInputError(f"no gains given: the robot's own defaults (the paper's scaled "
+                            f"to this model, its screw and start): {error}") from None
     filled = copy.deepcopy(scenario)
     filled._given = None  # its fields are all given now
     for name in ("controller", "trajectory", "joint_references", "initial_base_position",
@@ -470,7 +486,23 @@ def load_scenario(*, filename: str | Path | None = None, scenario_name: str | No
                           else filename, scenario_name or DEFAULT_SCENARIO_NAME,
                           scenario_text, given_out=given)
     scenario._given = frozenset(given)  # given_fields: what the YAML gave
-    return scenario.validate()
+    try:
+        return scenario.validate()
+    except FlatPlatformError as flat:  # `plan` says what the scenario asks of it
+        flat.scenario = scenario
+        raise
+
+
+def scenario_yaml(scenario: Scenario, child_name: str | None = None) -> str:
+    """Drake's YAML of ``scenario`` (under ``child_name``), which loads back as it: a
+    section a default scenario has but this one does not (OPTIONAL_SECTIONS_ON_BY_DEFAULT)
+    is written ``null``, where Drake's dump leaves a null field out and a load of that
+    would take the default."""
+    text = yaml_dump_typed(scenario, child_name=child_name)
+    indent = "" if child_name is None else "  "
+    nulls = "".join(f"{indent}{name}: null\n" for name in OPTIONAL_SECTIONS_ON_BY_DEFAULT
+                    if getattr(scenario, name) is None)
+    return text + nulls
 
 
 def scenario_names(filename: str | Path | None = None) -> list[str]:
@@ -482,4 +514,4 @@ def scenario_names(filename: str | Path | None = None) -> list[str]:
 
 
 __all__ = ["Scenario", "ResolvedScenario", "resolve", "with_robot_defaults", "load_scenario", "load_named",
-           "scenario_names", "SCENARIOS_FILE", "ShippedModel", "CustomModel", "ModelFile"]
+           "scenario_names", "scenario_yaml", "SCENARIOS_FILE", "ShippedModel", "CustomModel", "ModelFile"]

@@ -29,7 +29,9 @@ TWO_PI = 2.0 * math.pi
 
 
 def _limited_paper(tmp_path, lower, upper, extra=""):
-    """`paper_urdf` with joint 1 limited to [lower, upper]."""
+    """`paper_urdf` with joint 1 limited to [lower, upper]. A gain given (the
+    ControllerConfig default; a plan does not read it) keeps the scenario's own screw and
+    start, the paper's, not the robot's defaults."""
     text = URDF.replace('<joint name="joint1" type="continuous">',
                         '<joint name="joint1" type="revolute">')
     assert text.count(JOINT1_AXIS) == 1

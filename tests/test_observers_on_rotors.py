@@ -187,7 +187,7 @@ def test_a_constant_external_wrench_is_estimated_after_settling():
     text = ("{duration: 0.3, disturbance: {sample_interval: 100.0}, %s, %s}"
             % (EXACT, HOVER))
     scenario = _compensated_rotors(text)
-    n = resolve(scenario).parameters.n
+    n = resolve(scenario).n
     wrench = disturbance_samples(scenario.disturbance, n, scenario.random_seed,
                                  scenario.duration)[0]
     result = simulate(scenario)

@@ -33,8 +33,8 @@ PROCESSES = 2
 #: The figures, the longest to draw first (on `paper`): dealt alternately to the two
 #: processes, so that their shares are about even.
 _LONGEST_FIRST = ("fig7_ee_position.png", "fig4_snapshots.png", "fig8_ee_attitude_error.png",
-                  "fig11_force_task.png", "fig10_rotor_thrusts.png", "fig9_base_force.png",
-                  "fig5_rf_tracking.png", "fig6_joints.png")
+                  "fig12_estimation.png", "fig11_force_task.png", "fig10_rotor_thrusts.png",
+                  "fig9_base_force.png", "fig5_rf_tracking.png", "fig6_joints.png")
 _PR_SET_PDEATHSIG = 1
 
 

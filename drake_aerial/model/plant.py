@@ -19,6 +19,7 @@ from drake_aerial.math.so3 import rotation_from_quaternion
 from drake_aerial.model import sdf
 from drake_aerial.model.environment import EnvironmentConfig, add_environment
 from drake_aerial.model.layouts import positions_layout, state_layout, velocities_layout
+from drake_aerial.model.native_stderr import held_back
 from drake_aerial.model.parameters import SHIPPED_MODELS, AerialManipulatorParameters
 from drake_aerial.model.rotor_visuals import add_rotor_visuals
 from drake_aerial.model.rotors import PlatformConfig
@@ -95,27 +96,37 @@ def make_plant(parameters: AerialManipulatorParameters, *, url: str | None = Non
 def add_plant_with_scene_graph(builder, parameters: AerialManipulatorParameters, *,
                                url: str | None = None, model_file: ModelSource | None = None,
                                environment: EnvironmentConfig | None = None,
-                               platform: PlatformConfig | None = None):
+                               platform: PlatformConfig | None = None,
+                               contact: bool = False, additions=()):
     """The aerial manipulator as a finalized, continuous plant registered with a SceneGraph
     (``AddMultibodyPlant``: systems named ``plant`` and ``scene_graph``), so that its
     visual geometry can be drawn (Meshcat). With ``model_file`` (a model file's
     ``LoadedModel``, whose parameters are ``parameters``) the plant is parsed from that
-    file itself. ``environment`` adds walls, pipes and a tool (``model.environment``;
-    nothing when it is empty). ``platform`` draws its rotors on the base body
-    (``model.rotor_visuals``: illustration only). Returns (plant, scene_graph)."""
+    file itself, with its collision geometry when there is ``contact`` (or an
+    ``environment`` to touch). ``environment`` adds walls, pipes and a tool
+    (``model.environment``; nothing when it is empty). ``platform`` draws its rotors on
+    the base body (``model.rotor_visuals``: illustration only). Each of ``additions``,
+    ``addition(plant, names)``, runs after those, before the plant is finalized (the
+    closed loop's features add their world and visuals so). Returns (plant,
+    scene_graph)."""
     plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(time_step=0.0), builder)
     if model_file is None:
         add_aerial_manipulator(plant, parameters, url=url)
         names = ModelNames.generated(parameters.n)
     else:
-        model_file.add_to(plant, contact=environment is not None and environment.enabled)
+        model_file.add_to(plant, contact=contact or (environment is not None
+                                                     and environment.enabled))
         plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -parameters.gravity])
         names = model_file.names
     if environment is not None:
         add_environment(plant, environment, names.end_effector_frame)
     if platform is not None:
         add_rotor_visuals(plant, platform, names.base_body)
-    plant.Finalize()
+    for addition in additions:
+        addition(plant, names)
+    what = "the model" if model_file is None else f"model file {Path(model_file.path).name}"
+    with held_back(what):  # (a mesh's reader may print)
+        plant.Finalize()
     check_layout(plant, parameters.n, names)
     return plant, scene_graph
 

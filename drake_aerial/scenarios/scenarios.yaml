@@ -5,7 +5,8 @@
 # with placeholder gains, NOT the paper example's gains below. A scenario that runs the
 # paper's gains merges them (`controller: {<<: *paper_gains, ...}`) and overrides what
 # it changes; `waypoints`, `paper_nominal`, `hybrid_demo` and `steep_waypoints` run the
-# defaults.
+# defaults. A part a scenario leaves out of the defaults is null (`disturbance: null`),
+# a lag or a delay that is none is 0 (docs/user_guide.md, "Saying off").
 
 # The gains of the paper's example (docs/results.md, "The paper's example"; chosen by
 # measurement, docs/design.md §13), for the two-joint arm (a three-joint one overrides
@@ -64,9 +65,9 @@ waypoints:
 # reference (tests/test_accuracy.py; 1e-5 leaves 2.3e-8 m of integration error at 10 s).
 paper_nominal:
   controller: {ki: [0.0, 0.0, 0.0], control_period: 0.0}
-  actuators: {lag_enabled: false, delay_enabled: false}
-  disturbance: {enabled: false}
-  uncertainty: {enabled: false}
+  actuators: {lag_time_constant: 0.0, delay: 0.0}
+  disturbance: null
+  uncertainty: null
   simulator_config: {integration_scheme: runge_kutta3, use_error_control: true,
                      max_step_size: 0.01, accuracy: 3.0e-6}
 
@@ -83,9 +84,9 @@ hybrid_demo:
   initial_base_rpy: [0.0, 3.0, 0.0]
   initial_base_angular_velocity: [0.0, 14.0, 0.0]
   initial_joints: [-0.2, 0.2]
-  actuators: {lag_enabled: false, delay_enabled: false}
-  disturbance: {enabled: false}
-  uncertainty: {enabled: false}
+  actuators: {lag_time_constant: 0.0, delay: 0.0}
+  disturbance: null
+  uncertainty: null
   duration: 5.0
   metrics_window_start: 4.0
   # The witness isolates the jump to the accuracy of an error-controlled integrator
@@ -135,9 +136,9 @@ steep_waypoints:
   duration: 9.0
   metrics_window_start: 7.0
   controller: {ki: [0.0, 0.0, 0.0], control_period: 0.0}
-  actuators: {lag_enabled: false, delay_enabled: false}
-  disturbance: {enabled: false}
-  uncertainty: {enabled: false}
+  actuators: {lag_time_constant: 0.0, delay: 0.0}
+  disturbance: null
+  uncertainty: null
   simulator_config: {integration_scheme: runge_kutta3, use_error_control: true,
                      max_step_size: 0.01, accuracy: 3.0e-6}
 
@@ -236,7 +237,7 @@ inspector:
 # (paper_compensated, faster) stand in for the slow integrals, which would otherwise wind
 # up against the force loop. The normal force loop (systems/force_loop.py) offsets the
 # position reference along the normal; metrics over the press at the full force.
-wall_push:
+wall_push: &wall_push
   controller:
     <<: *paper_gains
     ki: [0.0, 0.0, 0.0]
@@ -394,12 +395,49 @@ wall_push_rotors:
 # continuous joints, damped joints, .dae collision meshes), its rotors read from its
 # rotor links. It gives no gains, no trajectory and no start: the run flies the robot's
 # own defaults (gains scaled from the paper's, a screw sized to the arm, the start on the
-# reference), with the paper's actuators and disturbance.
+# reference), with the paper's actuators and disturbance, the wrist's random torque
+# scaled to its gain (5 mN m: the paper's 0.1 N m is 1.4 rad against its 0.072 N m/rad).
+# Its rotors tilted 65 deg (the xacro's argument; its default 55 deg is short of the
+# 55.1 deg lateral-to-normal ratio the screw asks at 7.23 s: 78 cm RMS, rotors at their
+# bounds 40 % of the window). Seed 0: 0.65 cm, 1.0 deg RMS.
 hexarotor_arm:
   model: !ModelFile
     file: package://drake_aerial/hexarotor_arm/urdf/hexarotor_arm.urdf.xacro
     base_body: base_link
     end_effector_frame: tool0
+    xacro_args: {rotor_tilt_deg: '65'}
+  disturbance: {amplitude: [2.0, 2.0, 2.0, 0.2, 0.2, 0.2, 0.1, 0.1, 0.005]}
   platform:
     rotor_links: [rotor_0, rotor_1, rotor_2, rotor_3, rotor_4, rotor_5]
     rotor_defaults: {thrust_min: 0.0, thrust_max: 20.0, time_constant: 0.01}
+
+# The sensors of a research lab's aerial manipulator (docs/user_guide.md, "Sensors"): a
+# consumer MEMS IMU at 1 kHz (0.014 deg/s/sqrt(Hz), 175 micro-g/sqrt(Hz), their bias
+# walks), motion capture at 120 Hz one period late (8.3 ms: latencies are whole periods,
+# and a system of about 10 ms at 120 Hz delivers each sample one period on), 1 mm and
+# 0.2 deg, 14-bit joint encoders at the control rate, and the state estimator. Retuned
+# for sensing: the joints' alpha-beta filter at 1000 Hz, at the encoders' 1024 Hz the
+# reading and its backward difference (rate lag 0.49 ms), instead of 30 Hz (10 ms): the
+# paper's joint channel, stiff against the arm's small inertia, takes no more than about
+# a millisecond of rate lag (measured: docs/results.md, "Flying on the sensors").
+_realistic_sensors: &realistic_sensors
+  imu: {}
+  pose_sensor: {rate_hz: 120.0, latency_periods: 1, position_noise_m: 0.001,
+                attitude_noise_rad: 0.0034906585039886592}
+  joint_encoders: {bits: 14}
+  estimator: {joint_filter_bandwidth_hz: 1000.0}
+
+# The paper's example (everything on, the paper's gains) flown on the realistic sensors
+# and the state estimator in place of the true state: every law and observer reads the
+# estimate, the metrics the truth.
+paper_sensed:
+  controller:
+    <<: *paper_gains
+  sensors: *realistic_sensors
+
+# wall_push on the realistic sensors: the force loop reads the wrist sensor as before,
+# the laws and the momentum observers the estimate.
+wall_push_sensed:
+  <<: *wall_push
+  sensors: *realistic_sensors
+
