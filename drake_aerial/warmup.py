@@ -68,7 +68,8 @@ class CompileTimes:
     its own functions (a function's time less that of the kernels it compiles on the
     way). ``on_first(dispatcher)`` is called once, when the first compile starts; with
     ``verbose``, each outermost compile prints a line to ``stream``. CPU time (numba
-    compiles on one core), so that a busy machine does not inflate it."""
+    compiles on one core), so that the time spent waiting for a busy machine's cores does
+    not count."""
 
     def __init__(self, *, verbose: bool = False, stream=None, on_first=None):
         self._listener = _Listener(self)
