@@ -151,21 +151,20 @@ def _run_optimize(args, scenario) -> int:
 
 
 def run_simulate(args) -> int:
+    from drake_aerial.experiments.figure_workers import figure_workers
     from drake_aerial.simulation.diagram import build_diagram
-    from drake_aerial.simulation.figures import write_figures
-    from drake_aerial.simulation.graphs import diagram_dot
     from drake_aerial.simulation.outputs import (
         metrics, overflowed, summary_table, time_series, write_outputs)
     from drake_aerial.simulation.run import simulate
     from drake_aerial.simulation.divergence import DESCRIPTION as DIVERGED
-    from drake_aerial.visualization.scene import write_replay
     scenario = _load(args)
     owned = {"metrics.json", "log.npz", "figures"}
     # Refused or created before any work; inside --out they join the set.
     targets = check_output_targets(args.out, owned, {"--graphviz": args.graphviz,
                                                      "--meshcat_html": args.meshcat_html})
     graphviz, replay = targets.get("--graphviz"), targets.get("--meshcat_html")
-    with publish(args.out, owned=owned, command="simulate") as staging:
+    with publish(args.out, owned=owned, command="simulate") as staging, \
+            figure_workers(scenario.duration) as drawing:
         meshcat = _meshcat(args)
         closed_loop = build_diagram(scenario, meshcat=meshcat)
         if meshcat is not None:
@@ -174,16 +173,20 @@ def run_simulate(args) -> int:
         if meshcat is not None:
             closed_loop.visualization.finish_recording(result.sim_time)
         series = time_series(result)
+        # Drawn by the workers while the metrics and the log are computed and written.
+        drawn = drawing.draw(series, staging.folder / "figures",
+                             delta=scenario.controller.delta, jumps=result.jumps)
         values = metrics(result, series)
         paths = write_outputs(series, values, staging.folder)
-        figures = write_figures(series, staging.folder / "figures",
-                                delta=scenario.controller.delta, jumps=result.jumps)
         # Each in the set if inside --out, else replaced on its own.
         if graphviz is not None:
+            from drake_aerial.simulation.graphs import diagram_dot
             with atomic_path(staging.place(graphviz)) as tmp:
                 Path(tmp).write_text(diagram_dot(closed_loop.diagram))
         if replay is not None:
+            from drake_aerial.visualization.scene import write_replay
             write_replay(closed_loop.visualization, staging.place(replay))
+        figures = drawn()
     print(f"simulated scenario {args.scenario_name!r} for {values['sim_time_s']:g} s")
     for note in closed_loop.resolved.notes():
         print(f"  {note}")
@@ -335,11 +338,12 @@ def run_sweep(args) -> int:
     from drake_aerial.experiments import sweep as engine
     from drake_aerial.experiments.sweep_summary import (
         summarize, summary_lines, sweep_table, write_summary)
-    samples = _sweep_samples(args, _load(args))  # bad input fails here, before any work
+    scenario = _load(args)
+    samples = _sweep_samples(args, scenario)  # bad input fails here, before any work
     where = _where(args)
     if where.dask_local is not None or where.capped(len(samples)).workers > 1:
         from drake_aerial.warmup import ensure_compiled
-        ensure_compiled()  # here once, rather than by every local worker at the same time
+        ensure_compiled(scenario)  # here once, not by every local worker at the same time
     with locked_folder(args.out, "sweep") as lock:
         start = time.perf_counter()
         try:
@@ -381,14 +385,15 @@ def _sweep_status(args, records) -> int:
 
 
 def run_compile(args) -> int:
-    from drake_aerial.warmup import compile_all, module_table
-    print("compiling (or loading from numba's cache) every kernel the commands use",
-          flush=True)
-    times = compile_all()
+    from drake_aerial.warmup import ALL_PATHS, PAPER_PATHS, compile_paths, module_table
+    what = ("every kernel the commands use" if args.all else
+            "the kernels of `simulate --scenario_name paper` (--all: every kernel)")
+    print(f"compiling (or loading from numba's cache) {what}", flush=True)
+    times = compile_paths(ALL_PATHS if args.all else PAPER_PATHS)
     if times.functions:
         print(module_table(times))
     else:
-        print("every kernel was already compiled (numba's cache is warm)")
+        print("they were already compiled (numba's cache is warm)")
     return EXIT_OK
 
 
@@ -528,12 +533,16 @@ def _parser() -> argparse.ArgumentParser:
     sweep.add_argument("--keep_failed", action="store_true",
                        help="with --resume: keep the failed samples' records rather than "
                             "run them again")
-    _command(
+    compile_kernels = _command(
         commands, "compile", "compile the numba kernels ahead (make setup does it)",
-        "Compiles every numba kernel the commands use, with a line per kernel while it "
-        "compiles,\nand caches them beside their sources; a command run later starts at "
-        "once. Without\nit the first command compiles them itself (it says so).",
+        "Compiles the numba kernels that `simulate --scenario_name paper` uses (with "
+        "--all: every\nkernel the commands use), with a line per kernel while it compiles "
+        "and its CPU time,\nand caches them beside their sources; a command run later "
+        "starts at once. A kernel\nleft out compiles on its first use (the command says "
+        "so, a line per kernel).",
         run_compile, ("ok", "refused", "internal", "interrupted"), scenario=False)
+    compile_kernels.add_argument("--all", action="store_true",
+                                 help="every kernel of every command (make test does it)")
     return parser
 
 
@@ -644,5 +653,19 @@ def main(argv=None) -> int:
             signal.signal(signum, handler)
 
 
+def command() -> None:
+    """The `drake-aerial` script: `main` on the command line, then the end of the process
+    without the interpreter's own teardown, which frees numba's and Drake's objects one by
+    one (0.2-0.4 s for nothing): the exit handlers run (multiprocessing's end the workers),
+    the streams are flushed, and the process exits with main's status."""
+    code = main()
+    import atexit
+    import os
+    atexit._run_exitfuncs()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    command()

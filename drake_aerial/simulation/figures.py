@@ -416,11 +416,58 @@ def _fig_estimation(log: dict):
 def _save_atomic(fig, path: pathlib.Path) -> None:
     """Save ``fig`` to ``path`` via a temporary file so readers never see a partial PNG."""
     plt = _pyplot()
+    # tight_layout leaves a placeholder layout engine, for which savefig would lay the
+    # figure out once more (a draw without rendering) with nothing left to adjust.
+    fig.set_layout_engine(None)
     try:
         with atomic_path(path) as tmp:
             fig.savefig(tmp, format="png", dpi=DPI)
     finally:
         plt.close(fig)
+
+
+def figure_names(log: dict) -> list[str]:
+    """The files `write_figures` writes for ``log``, in its order: Figs. 4-9, and the
+    rotor thrusts (a rotor platform), the force task (a force task), the estimate against
+    the truth (flown on the sensors)."""
+    names = ["fig4_snapshots.png", "fig5_rf_tracking.png", "fig6_joints.png",
+             "fig7_ee_position.png", "fig8_ee_attitude_error.png", "fig9_base_force.png"]
+    if "rotor_thrusts" in log:  # a rotor platform
+        names.append("fig10_rotor_thrusts.png")
+    if "normal_force" in log:  # a force task
+        names.append("fig11_force_task.png")
+    if "estimation_nees" in log:  # flown on the sensors
+        names.append("fig12_estimation.png")
+    return names
+
+
+def write_figure(log: dict, out_dir: pathlib.Path, name: str, *, snapshot_window=(5.0, 6.0),
+                 delta: float = DEFAULT_DELTA, jumps=()) -> pathlib.Path:
+    """Write the figure ``name`` (one of `figure_names`) into ``out_dir`` (which exists),
+    as `write_figures` does; return its path."""
+    builders = {
+        "fig4_snapshots.png": lambda lg: _fig_snapshots(lg, snapshot_window),
+        "fig5_rf_tracking.png": _fig_rf_tracking,
+        "fig6_joints.png": _fig_joints,
+        "fig7_ee_position.png": _fig_ee_position,
+        "fig8_ee_attitude_error.png": lambda lg: _fig_ee_attitude_error(lg, delta, jumps),
+        "fig9_base_force.png": _fig_base_force,
+        "fig10_rotor_thrusts.png": _fig_rotor_thrusts,
+        "fig11_force_task.png": _fig_force_task,
+        "fig12_estimation.png": _fig_estimation,
+    }
+    plt = _pyplot()
+    open_before = set(plt.get_fignums())
+    try:
+        fig = builders[name](log)
+    except BaseException:
+        # A builder that fails half-way would otherwise leak its figure in pyplot.
+        for num in set(plt.get_fignums()) - open_before:
+            plt.close(num)
+        raise
+    path = pathlib.Path(out_dir) / name
+    _save_atomic(fig, path)
+    return path
 
 
 def write_figures(log: dict, out_dir: pathlib.Path, *, snapshot_window=(5.0, 6.0),
@@ -433,32 +480,29 @@ def write_figures(log: dict, out_dir: pathlib.Path, *, snapshot_window=(5.0, 6.0
     Fig. 8."""
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    builders = [
-        ("fig4_snapshots.png", lambda lg: _fig_snapshots(lg, snapshot_window)),
-        ("fig5_rf_tracking.png", _fig_rf_tracking),
-        ("fig6_joints.png", _fig_joints),
-        ("fig7_ee_position.png", _fig_ee_position),
-        ("fig8_ee_attitude_error.png", lambda lg: _fig_ee_attitude_error(lg, delta, jumps)),
-        ("fig9_base_force.png", _fig_base_force),
-    ]
-    if "rotor_thrusts" in log:  # a rotor platform
-        builders.append(("fig10_rotor_thrusts.png", _fig_rotor_thrusts))
-    if "normal_force" in log:  # a force task
-        builders.append(("fig11_force_task.png", _fig_force_task))
-    if "estimation_nees" in log:  # flown on the sensors
-        builders.append(("fig12_estimation.png", _fig_estimation))
-    plt = _pyplot()
-    paths = []
-    for name, build in builders:
-        open_before = set(plt.get_fignums())
-        try:
-            fig = build(log)
-        except BaseException:
-            # A builder that fails half-way would otherwise leak its figure in pyplot.
-            for num in set(plt.get_fignums()) - open_before:
-                plt.close(num)
-            raise
-        path = out_dir / name
-        _save_atomic(fig, path)
-        paths.append(path)
-    return paths
+    return [write_figure(log, out_dir, name, snapshot_window=snapshot_window, delta=delta,
+                         jumps=jumps) for name in figure_names(log)]
+
+
+def warm() -> None:
+    """Readies this process to draw the figures: imports pyplot and the 3-D axes of Fig. 4
+    and draws a small throwaway figure of the same kinds of artists (a log axis, mathtext,
+    a legend, a 3-D axes, tight_layout, a PNG), which loads the fonts, builds the mathtext
+    parser and takes every other first-use cost. A worker process that will draw the
+    figures does it while the simulation runs; the figures' files are the same either way."""
+    import io
+
+    import mpl_toolkits.mplot3d  # noqa: F401 - Fig. 4's axes
+    fig, _ = _time_subplots(1, "warm-up")
+    ax = fig.axes[0]
+    ax.plot([0.0, 1.0], [1e-2, 1.0], REF, label=r"$x_E^d$, $F_{0,z_1^\perp}$")
+    ax.set_yscale("log")
+    ax.set_ylabel(r"$|\xi_e|$ (rad)")
+    legend_outside(ax)
+    ax3d = fig.add_subplot(2, 2, 4, projection="3d")
+    ax3d.plot([0.0, 1.0], [0.0, 1.0], [0.0, 1.0], color=BASE_AXIS_COLORS[0])
+    _label_3d(ax3d)
+    fig.tight_layout(rect=NOTE_RECT)
+    fig.set_layout_engine(None)
+    fig.savefig(io.BytesIO(), format="png", dpi=DPI)
+    _pyplot().close(fig)

@@ -1,0 +1,102 @@
+"""`simulate` draws a long run's figures in a worker process and a fork of it: the same set
+of files as when its own process draws them, the figures byte for byte, metrics.json and
+log.npz with the same contents; a figure that fails in either fails the command with its
+error."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from drake_aerial.cli import main
+from drake_aerial.experiments import executors, figure_workers
+from drake_aerial.scenario import load_scenario
+from drake_aerial.simulation import figures
+from drake_aerial.simulation.outputs import time_series
+from drake_aerial.simulation.run import simulate
+
+TIMING = ("wall_time_s", "realtime_factor")
+
+
+def _files(root) -> list[str]:
+    return sorted(p.relative_to(root).as_posix() for p in root.rglob("*") if p.is_file())
+
+
+def _simulate(out, monkeypatch, *, min_duration: float) -> list[int]:
+    """`drake-aerial simulate` of 2 s of paper into ``out``; returns the number of
+    processes each FigureWorkers drew in (1: this one)."""
+    used = []
+
+    class Spy(figure_workers.FigureWorkers):
+        def __init__(self, processes):
+            used.append(processes)
+            super().__init__(processes)
+
+    monkeypatch.setattr(figure_workers, "FigureWorkers", Spy)
+    monkeypatch.setattr(figure_workers, "MIN_DURATION", min_duration)
+    assert main(["simulate", "--scenario_name", "paper", "--scenario_text",
+                 "{duration: 2.0}", "--out", str(out)]) == 0
+    return used
+
+
+def test_simulate_writes_the_same_files_whether_workers_or_its_own_process_draw(
+        tmp_path, monkeypatch):
+    if executors.local_cores() < figure_workers.PROCESSES:
+        pytest.skip("one core: the figures are always drawn in the command's process")
+    workers, alone = tmp_path / "workers", tmp_path / "alone"
+    assert _simulate(workers, monkeypatch, min_duration=1.0) == [figure_workers.PROCESSES]
+    assert _simulate(alone, monkeypatch, min_duration=math.inf) == [1]
+    names = ["figures/" + name for name in figures.figure_names({})]
+    assert _files(workers) == _files(alone) == sorted(names + ["log.npz", "metrics.json"])
+    for name in names:
+        assert (workers / name).read_bytes() == (alone / name).read_bytes(), name
+    values = [json.loads((root / "metrics.json").read_text()) for root in (workers, alone)]
+    for value in values:
+        for key in TIMING:
+            value.pop(key)
+    assert values[0] == values[1]
+    with np.load(workers / "log.npz") as first, np.load(alone / "log.npz") as second:
+        assert first.files == second.files
+        for key in first.files:
+            assert first[key].dtype == second[key].dtype, key
+            assert np.array_equal(first[key], second[key], equal_nan=True), key
+
+
+def test_a_figure_that_fails_in_the_worker_or_its_fork_raises_its_error_in_the_command(
+        tmp_path):
+    if executors.local_cores() < figure_workers.PROCESSES:
+        pytest.skip("one core: the figures are always drawn in the command's process")
+    result = simulate(load_scenario(scenario_name="paper", scenario_text="{duration: 0.3}"))
+    log = time_series(result)
+    for missing, drawn_by in (("p_WE", "the worker"), ("joint_positions", "its fork")):
+        broken = {key: value for key, value in log.items() if key != missing}
+        with figure_workers.figure_workers(10.0) as drawing:
+            drawn = drawing.draw(broken, tmp_path / missing, delta=0.1, jumps=())
+            with pytest.raises(KeyError, match=missing):
+                drawn()  # fig7 (p_WE) is the worker's, fig4 (joint positions) the fork's
+
+
+def test_a_short_run_draws_in_the_command_s_own_process(tmp_path):
+    with figure_workers.figure_workers(figure_workers.MIN_DURATION / 2) as drawing:
+        assert drawing._pool is None
+
+
+def test_a_figure_is_the_bytes_of_a_plain_savefig(tmp_path, monkeypatch):
+    """write_figure's savefig without tight_layout's placeholder engine (one layout pass
+    less) writes the PNG a plain savefig writes."""
+    result = simulate(load_scenario(scenario_name="paper", scenario_text="{duration: 0.3}"))
+    log = time_series(result)
+    (tmp_path / "plain").mkdir()
+    figures.write_figures(log, tmp_path / "written")
+    plt = figures._pyplot()
+
+    def plain(fig, path):
+        fig.savefig(tmp_path / "plain" / path.name, format="png", dpi=figures.DPI)
+        plt.close(fig)
+
+    monkeypatch.setattr(figures, "_save_atomic", plain)
+    for name in figures.figure_names(log):
+        figures.write_figure(log, tmp_path, name)
+        assert ((tmp_path / "written" / name).read_bytes()
+                == (tmp_path / "plain" / name).read_bytes()), name
