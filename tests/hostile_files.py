@@ -99,3 +99,10 @@ def refused(capfd, argv: list, folder: Path, *, status: int = 2,
     assert _listing(folder) == before
     assert elapsed < TIME_LIMIT_S, f"{elapsed:.1f} s"
     return lines[0]
+
+
+def refused_urdf(tmp_path: Path, capfd, text: str, message: str) -> str:
+    """``text`` as arm.urdf of a simulate command, refused with ``message`` (refused)."""
+    write(tmp_path, {"arm.urdf": text})
+    return refused(capfd, simulate_argv(scenario_file(tmp_path, "arm.urdf"), tmp_path / "out"),
+                   tmp_path, message=message)

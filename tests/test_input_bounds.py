@@ -14,7 +14,7 @@ import typing
 import pytest
 
 from hostile_files import (
-    SDF, URDF, refused, scenario_file, sdf_including, simulate_argv, write)
+    SDF, URDF, refused, refused_urdf, scenario_file, sdf_including, simulate_argv, write)
 from drake_aerial import bounds
 from drake_aerial.experiments.sampling import Sweep
 from drake_aerial.model.environment import EnvironmentConfig, PipeConfig, WallConfig
@@ -159,10 +159,7 @@ MODEL_COUNTS = {
 
 @pytest.mark.parametrize("case", sorted(MODEL_COUNTS))
 def test_a_model_files_counts_beyond_their_bounds(tmp_path, capfd, case):
-    text, message = MODEL_COUNTS[case]
-    write(tmp_path, {"arm.urdf": text})
-    refused(capfd, simulate_argv(scenario_file(tmp_path, "arm.urdf"), tmp_path / "out"),
-            tmp_path, message=message)
+    refused_urdf(tmp_path, capfd, *MODEL_COUNTS[case])
 
 
 def test_a_chain_at_the_bound_is_taken():

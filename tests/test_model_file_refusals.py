@@ -11,7 +11,7 @@ import math
 import pytest
 
 from hostile_files import (
-    JOINT2, SDF, URDF, URDF_LIMIT, refused, replaced, scenario_file, sdf_including,
+    JOINT2, SDF, URDF, URDF_LIMIT, refused, refused_urdf, replaced, scenario_file, sdf_including,
     simulate_argv, write)
 from drake_aerial import bounds
 from drake_aerial.cli import main
@@ -85,10 +85,7 @@ NUMBERS = {
 
 @pytest.mark.parametrize("case", sorted(NUMBERS))
 def test_a_number_beyond_the_bound_is_refused_with_its_element(tmp_path, capfd, case):
-    text, message = NUMBERS[case]
-    write(tmp_path, {"arm.urdf": text})
-    refused(capfd, simulate_argv(scenario_file(tmp_path, "arm.urdf"), tmp_path / "out"),
-            tmp_path, message=message)
+    refused_urdf(tmp_path, capfd, *NUMBERS[case])
 
 
 def test_sdformat_numbers_and_an_includes_are_held_too(tmp_path, capfd):
