@@ -230,7 +230,7 @@ def test_the_lumped_model_is_the_files_composite(tmp_path, seed):
 #: to 15 significant digits (5e-16 relative of lengths below 0.5 m), and z1_perp, made
 #: perpendicular to the 4-decimal z1, only chooses the base attitude, whose joints the
 #: row gives with it. 1e-12 leaves a factor 100 and is 1000 times tighter than the 1e-9
-#: the issue asks for (measured: up to 1.1e-15 m and 2.3e-15 in R's entries).
+#: the documented bound (measured: up to 1.1e-15 m and 2.3e-15 in R's entries).
 PLAN_TOLERANCE = 1e-12
 #: The robot's own screw is refused for seed 2 (no attitude axis keeps Lemma 1's tilt
 #: margin with its tool frame; `default_trajectory` names the cause), so it is left out.
