@@ -19,12 +19,12 @@ import argparse
 import copy
 import dataclasses
 import json
-import statistics
 import time
 from pathlib import Path
 
 import numpy as np
 
+from cpu_timing import interleaved_tick_costs
 from drake_aerial.model.rotors import PlatformConfig
 from drake_aerial.model.spec import CustomModel
 from drake_aerial.scenario import load_scenario, resolve
@@ -73,23 +73,10 @@ def main(argv=None) -> int:
     for scenario in scenarios(0.05).values():  # warm-up: numba kernels, Drake's parsing
         tick_cost(scenario)
     runs = scenarios(args.duration)
-    costs = {kind: {name: [] for name in NAMES} for kind in ("wall", "cpu")}
-    for round_ in range(args.rounds):
-        for name in (NAMES if round_ % 2 == 0 else NAMES[::-1]):
-            wall, cpu = tick_cost(runs[name])
-            costs["wall"][name].append(wall)
-            costs["cpu"][name].append(cpu)
-    medians = {kind: {name: statistics.median(v) for name, v in by_name.items()}
-               for kind, by_name in costs.items()}
-    ratios = {kind: m["file"] / m["by_hand"] for kind, m in medians.items()}
-    for kind in ("cpu", "wall"):
-        for name in NAMES:
-            print(f"{kind:<4} {name:<8} median {1e6 * medians[kind][name]:8.1f} us per tick "
-                  f"({', '.join(f'{1e6 * v:.1f}' for v in costs[kind][name])})")
-        print(f"{kind:<4} ratio file / by hand: {ratios[kind]:.3f}")
+    report = interleaved_tick_costs(NAMES, args.rounds, lambda name: tick_cost(runs[name]),
+                                    "file", "by_hand")
     Path(args.out).write_text(json.dumps({
-        "rounds": args.rounds, "duration_s": args.duration, "per_tick_s": costs,
-        "median_per_tick_s": medians, "ratio": ratios}, indent=2) + "\n")
+        "rounds": args.rounds, "duration_s": args.duration, **report}, indent=2) + "\n")
     return 0
 
 

@@ -16,10 +16,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
 import time
 from pathlib import Path
 
+from cpu_timing import interleaved_tick_costs
 from drake_aerial.scenario import load_scenario
 from drake_aerial.simulation.diagram import build_diagram
 from drake_aerial.simulation.run import make_simulator
@@ -50,23 +50,11 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     for name in NAMES:  # warm-up: numba kernels, Drake's parsing
         tick_cost(name, 0.05)
-    costs = {kind: {name: [] for name in NAMES} for kind in ("wall", "cpu")}
-    for round_ in range(args.rounds):
-        for name in (NAMES if round_ % 2 == 0 else NAMES[::-1]):
-            wall, cpu = tick_cost(name, args.duration)
-            costs["wall"][name].append(wall)
-            costs["cpu"][name].append(cpu)
-    medians = {kind: {name: statistics.median(v) for name, v in by_name.items()}
-               for kind, by_name in costs.items()}
-    ratios = {kind: m["paper_urdf"] / m["paper"] for kind, m in medians.items()}
-    for kind in ("cpu", "wall"):
-        for name in NAMES:
-            print(f"{kind:<4} {name:<11} median {1e6 * medians[kind][name]:8.1f} us per "
-                  f"tick ({', '.join(f'{1e6 * v:.1f}' for v in costs[kind][name])})")
-        print(f"{kind:<4} ratio paper_urdf / paper: {ratios[kind]:.3f}")
+    report = interleaved_tick_costs(NAMES, args.rounds,
+                                    lambda name: tick_cost(name, args.duration),
+                                    "paper_urdf", "paper")
     Path(args.out).write_text(json.dumps({
-        "rounds": args.rounds, "duration_s": args.duration, "per_tick_s": costs,
-        "median_per_tick_s": medians, "ratio": ratios}, indent=2) + "\n")
+        "rounds": args.rounds, "duration_s": args.duration, **report}, indent=2) + "\n")
     return 0
 
 

@@ -53,3 +53,27 @@ def interleaved_summary(cases: dict, runs: int, duration: float, base: str) -> d
               f"total {row['total_cpu_median_s']:.2f} s: "
               f"{row[f'total_ratio_to_{base}']:.2f} x {base}")
     return summary
+
+
+def interleaved_tick_costs(names, rounds: int, measure, numerator: str,
+                           denominator: str) -> dict:
+    """Per-tick costs of named cases: ``measure(name)`` -> (wall, cpu) seconds per control
+    tick, called ``rounds`` times per case, the order reversed every other round (so that
+    the shared machine's load falls on all alike). Prints each case's median and runs and
+    the ratio ``numerator / denominator``; returns per_tick_s, median_per_tick_s, ratio."""
+    costs = {kind: {name: [] for name in names} for kind in ("wall", "cpu")}
+    for round_ in range(rounds):
+        for name in (names if round_ % 2 == 0 else names[::-1]):
+            wall, cpu = measure(name)
+            costs["wall"][name].append(wall)
+            costs["cpu"][name].append(cpu)
+    medians = {kind: {name: statistics.median(v) for name, v in by_name.items()}
+               for kind, by_name in costs.items()}
+    ratios = {kind: m[numerator] / m[denominator] for kind, m in medians.items()}
+    width = max(len(name) for name in names)
+    for kind in ("cpu", "wall"):
+        for name in names:
+            print(f"{kind:<4} {name:<{width}} median {1e6 * medians[kind][name]:8.1f} us per "
+                  f"tick ({', '.join(f'{1e6 * v:.1f}' for v in costs[kind][name])})")
+        print(f"{kind:<4} ratio {numerator} / {denominator}: {ratios[kind]:.3f}")
+    return {"per_tick_s": costs, "median_per_tick_s": medians, "ratio": ratios}
