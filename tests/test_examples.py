@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import drake_aerial
@@ -142,3 +143,35 @@ def test_near_miss_offsets_writes_its_table_and_figure(tmp_path):
     assert "--parts hold --hold_axes x --hold_offset 5 --hold_time_constants 0.05`" in table
     assert (out / "near_miss_offsets.png").stat().st_size > 1e4
     assert (out / "paper_arm_z3cm.urdf").is_file() and (out / "paper_arm_x5cm.urdf").is_file()
+
+
+def test_wrench_envelope_reports_the_window_outside_a_platform_s_envelope():
+    out = _run_script("wrench_envelope.py", "--scenario_name", "paper", "--duration", "1.0",
+                      "--thrust_scales", "1", "1000")
+    rows = [line for line in out.splitlines() if line.startswith("| 0 |")]
+    assert len(rows) == 2, out
+    for row in rows:
+        fractions = [float(cell.strip(" %")) for cell in row.split("|")[3:7]]
+        assert all(0.0 <= f <= 100.0 for f in fractions), row
+
+
+def test_wrench_envelope_tells_made_wrenches_from_impossible_ones():
+    """Wrenches made by admissible thrusts (B f, f within the bounds) are inside; one whose
+    force along z1_perp exceeds what every rotor at thrust_max makes along it is not."""
+    sys.path.insert(0, str(EXAMPLES))
+    try:
+        import wrench_envelope
+    finally:
+        sys.path.remove(str(EXAMPLES))
+    from drake_aerial.model.rotors import allocation_matrix
+    from drake_aerial.scenario import load_scenario, resolve
+    run = resolve(load_scenario(scenario_name="paper_rotors"))
+    B = allocation_matrix(run.platform, run.parameters.z1, run.parameters.z1_perp)
+    f_min, f_max = (np.asarray(b, float) for b in run.platform.thrust_bounds())
+    rng = np.random.default_rng(0)
+    made = (B @ rng.uniform(f_min, f_max, size=(20, f_min.size)).T).T
+    assert wrench_envelope.envelope_rows(made, B, f_min, f_max, [1.0])[0]["as_asked"] == 0.0
+    most_upward = float(np.sum(np.maximum(B[1], 0.0) * f_max))
+    beyond = np.array([[0.0, 1.01 * most_upward, 0.0, 0.0, 0.0]])
+    rows = wrench_envelope.envelope_rows(beyond, B, f_min, f_max, [1.0, 2.0])
+    assert rows[0]["as_asked"] == 1.0 and rows[1]["as_asked"] == 0.0
