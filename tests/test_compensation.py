@@ -297,3 +297,43 @@ def test_the_locked_law_takes_the_estimate_as_weight():
     np.testing.assert_allclose(force(True, estimate.pack(
         f_hat_W=f_hat, tau_hat=np.zeros(shape_velocity_layout(n).size))),
                                heavier, rtol=1e-12, atol=1e-12)
+
+
+def test_the_torque_observer_alone_leaves_the_force_estimate_out_of_both_laws():
+    """`force_observer: false` with the torque observer on: the observer still estimates
+    f_hat (it is logged), but neither law cancels it. Both laws, given the estimate with
+    its f_hat, compute what they compute with f_hat zeroed; with the force observer named
+    too, the locked law's F_d moves with f_hat."""
+    scenario = _short("paper_compensated", ", compensation: {force_observer: false}")
+    closed_loop = build_diagram(scenario)
+    n = closed_loop.parameters.n
+    estimate = estimate_layout(n)
+    tau_hat = np.array([0.1, -0.2, 0.05, 0.03, -0.01])
+    with_force = estimate.pack(f_hat_W=np.array([0.5, -0.3, 1.0]), tau_hat=tau_hat)
+    without_force = estimate.pack(f_hat_W=np.zeros(3), tau_hat=tau_hat)
+    root = closed_loop.diagram.CreateDefaultContext()
+    outputs = {}
+    for law, port in ((closed_loop.controller.locked, "F_d_derivatives"),
+                      (closed_loop.controller.shape, "u")):
+        context = law.GetMyContextFromRoot(root)
+        inputs = {p.get_name(): p.Eval(context) for p in
+                  (law.get_input_port(i) for i in range(law.num_input_ports()))}
+        for value in (with_force, without_force):
+            copy = law.CreateDefaultContext()
+            copy.SetStateAndParametersFrom(context)
+            for name, fixed in inputs.items():
+                law.GetInputPort(name).FixValue(copy, value if name == "wrench_estimate"
+                                                else fixed)
+            outputs.setdefault(port, []).append(law.GetOutputPort(port).Eval(copy).copy())
+    for port, (a, b) in outputs.items():
+        np.testing.assert_array_equal(a, b, err_msg=port)
+    named = build_diagram(_short("paper_compensated"))
+    locked = named.controller.locked
+    context = locked.GetMyContextFromRoot(named.diagram.CreateDefaultContext())
+    forces = []
+    for value in (with_force, without_force):
+        locked.GetInputPort("wrench_estimate").FixValue(context, value)
+        forces.append(locked.GetOutputPort("F_d_derivatives").Eval(context).copy())
+    assert not np.array_equal(*forces)
+    logs = _logs(scenario)
+    assert np.any(logs["wrench_estimate"][:, 1:4] != 0.0)

@@ -30,8 +30,10 @@ class LoopOptions:
     actuators: object
     #: The channels the lag compensator acts on (a boolean mask; None: every one).
     lead_channels: typing.Optional[np.ndarray] = None
-    #: The laws cancel the wrench observer's estimate (compensation).
+    #: The laws read the wrench observer's estimate (compensation) ...
     compensated: bool = False
+    #: ... and cancel its force f_hat (compensation.force_observer).
+    force_feedforward: bool = False
     #: The locked law holds its integral on the allocation's status (a rotor platform).
     anti_windup: bool = False
     #: (loop) -> the system from the actuators' output to the plant's inputs; None: the

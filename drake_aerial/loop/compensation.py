@@ -16,6 +16,7 @@ from drake_aerial.systems.wrench_observer import WrenchObserver
 
 def _configure(loop, config) -> None:
     loop.options.compensated = config.enabled
+    loop.options.force_feedforward = config.force_observer
 
 
 def _add(loop, config) -> None:

@@ -16,7 +16,8 @@ def _add(loop, scenario) -> None:
     controller = loop.add("controller", loop.make_controller(
         controller_parameters=loop.resolved.controller_parameters,
         config=scenario.controller, initial_phi=loop.parts["initial_phi"],
-        compensated=options.compensated, anti_windup=options.anti_windup))
+        compensated=options.compensated, anti_windup=options.anti_windup,
+        force_feedforward=options.force_feedforward))
     loop.subscribe_inputs(controller, rename={"plant_state": "controller_state"})
     loop.publish("command", controller.GetOutputPort("u"))
     loop.publish("actuator_command", controller.GetOutputPort("u"))

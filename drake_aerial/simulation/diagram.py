@@ -65,15 +65,17 @@ class CascadeController(Diagram):
     """
 
     def __init__(self, *, controller_parameters, config, initial_phi, compensated=False,
-                 anti_windup=False):
+                 anti_windup=False, force_feedforward=True):
         super().__init__()
         builder = DiagramBuilder()
         self.locked = builder.AddNamedSystem("locked_controller", LockedController(
             controller_parameters=controller_parameters, config=config,
-            compensated=compensated, anti_windup=anti_windup))
+            compensated=compensated, anti_windup=anti_windup,
+            force_feedforward=force_feedforward))
         self.shape = builder.AddNamedSystem("shape_controller", ShapeController(
             controller_parameters=controller_parameters, config=config,
-            initial_phi=initial_phi, compensated=compensated, within_bounds=within_bounds))
+            initial_phi=initial_phi, compensated=compensated, within_bounds=within_bounds,
+            force_feedforward=force_feedforward))
         # With compensation both laws read the WrenchObserver's estimate (an input port
         # that exists only then).
         names = ("plant_state", "y2_derivatives") + (("wrench_estimate",) if compensated

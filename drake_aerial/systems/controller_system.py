@@ -15,10 +15,13 @@ from drake_aerial.planning.layouts import y2_layout
 
 class ControllerSystem(LeafSystem):
     """What both controllers share: their own (perturbed) model and the feedback ports
-    ``plant_state`` and ``y2_derivatives``."""
+    ``plant_state`` and ``y2_derivatives``. ``compensated``: the port
+    ``wrench_estimate`` exists; ``force_feedforward`` (with it): the laws cancel its f_hat
+    (compensation.force_observer; tau_hat is zero unless the torque observer runs)."""
 
     def __init__(self, *, controller_parameters: AerialManipulatorParameters,
-                 config: ControllerConfig, compensated: bool = False):
+                 config: ControllerConfig, compensated: bool = False,
+                 force_feedforward: bool = True):
         super().__init__()
         self._parameters = controller_parameters.validate()
         n = controller_parameters.n
@@ -32,14 +35,15 @@ class ControllerSystem(LeafSystem):
         self._estimate = estimate_layout(n)
         self._wrench = (self.DeclareVectorInputPort("wrench_estimate", self._estimate.size)
                         if compensated else None)
+        self._force_feedforward = bool(compensated and force_feedforward)
 
     def _compensated_gravity(self, context, constants, weight: slice,
                              gravity: slice | None = None, m: float = 0.0) -> np.ndarray:
         """``constants`` with the model's weight m g (at ``weight``) and, when given, the
         gravity vector g (at ``gravity``) moved by the estimated external force on the
         COM: the laws then ask R0,d F0 = F_d - m g - f_hat. Unchanged without
-        compensation."""
-        if self._wrench is None:
+        compensation or without the force observer."""
+        if not self._force_feedforward:
             return constants
         f_hat = self._estimate.block(self._wrench.Eval(context), "f_hat_W")
         constants = constants.copy()

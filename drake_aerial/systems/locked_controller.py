@@ -41,7 +41,7 @@ class LockedController(ControllerSystem):
     """
 
     def __new__(cls, *, controller_parameters=None, config=None, compensated=False,
-                anti_windup=False):
+                anti_windup=False, force_feedforward=True):
         # With a continuous integral the system has time derivatives; only then does it
         # override DoCalcTimeDerivatives, which the simulator would otherwise call (in
         # Python) at every derivative evaluation.
@@ -51,9 +51,9 @@ class LockedController(ControllerSystem):
 
     def __init__(self, *, controller_parameters: AerialManipulatorParameters,
                  config: ControllerConfig, compensated: bool = False,
-                 anti_windup: bool = False):
+                 anti_windup: bool = False, force_feedforward: bool = True):
         super().__init__(controller_parameters=controller_parameters, config=config,
-                         compensated=compensated)
+                         compensated=compensated, force_feedforward=force_feedforward)
         # Read by the integral's update only: F_d does not depend on it (no feedthrough).
         self._allocation_status = (
             self.DeclareVectorInputPort("allocation_status", STATUS_LAYOUT.size)

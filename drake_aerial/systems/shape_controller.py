@@ -86,9 +86,10 @@ class ShapeController(ControllerSystem):
 
     def __init__(self, *, controller_parameters: AerialManipulatorParameters,
                  config: ControllerConfig, initial_phi: float = 0.0,
-                 compensated: bool = False, within_bounds=None):
+                 compensated: bool = False, within_bounds=None,
+                 force_feedforward: bool = True):
         super().__init__(controller_parameters=controller_parameters, config=config,
-                         compensated=compensated)
+                         compensated=compensated, force_feedforward=force_feedforward)
         n = self._n
         self._within_bounds = within_bounds
         self._gains = ShapeGains.of(self._config, n)
