@@ -245,6 +245,8 @@ def run_compare(args) -> int:
     window = scenario.metrics_window_start
     print(f"compared both platforms on scenario {args.scenario_name!r} "
           f"({scenario.duration:g} s; errors over [{window:g}, {scenario.duration:g}] s)")
+    for note in results["quadrotor"].get("notes", ()):
+        print(f"  {note}")
     print(compare_table(values))
     print(f"wrote {_wrote(staging, written)}")
     diverged = [name for name, series in results.items() if series["diverged"]]

@@ -1,6 +1,7 @@
 """The shipped xacro example, as its authors would publish a robot, through the commands
-with its own defaults: simulate, plan and sweep exit 0 and do not diverge; compare names
-why the quadrotor baseline cannot fly it (its arm is not planar)."""
+with its own defaults: simulate, plan, sweep and compare exit 0 and do not diverge
+(compare's baseline holds the wrist, which rolls out of the arm's plane, starts both
+platforms level and flies the ideal wrench)."""
 
 import json
 
@@ -53,11 +54,26 @@ def test_the_commands_exit_0(command, tmp_path, capsys):
         assert np.isfinite(metrics["ee_position_error_rms_m"])
 
 
-def test_compare_says_why_the_baseline_cannot_fly_it(tmp_path, capsys):
-    code = main(["compare", "--scenario_name", "hexarotor_arm", "--out", str(tmp_path / "c"),
+def test_compare_flies_both_platforms_and_says_what_the_baseline_changes(tmp_path, capsys):
+    """compare on the robot's own defaults exits 0 with neither platform diverged; one
+    line says the baseline holds the wrist (it rolls about the arm, base x, not about
+    joint 1's axis, base y) at its reference's 0 rad, one that both start level (the
+    robot's own start tilts joint 1's axis 7.7 deg), one that the baseline flies the
+    ideal wrench, not the hexarotor's tilted rotors."""
+    out = tmp_path / "c"
+    code = main(["compare", "--scenario_name", "hexarotor_arm", "--out", str(out),
                  "--scenario_text", SHORT])
-    err = capsys.readouterr().err.strip().splitlines()
-    # Its wrist rolls about the arm (base x), not about joint 1's axis (base y).
-    assert code == 2 and len(err) == 1 and "quadrotor baseline needs a planar arm" in err[0]
-    assert "joint 3's axis is (1, 0, 0)" in err[0]
-    assert not (tmp_path / "c").exists()
+    printed = capsys.readouterr()
+    assert code == 0, printed.err
+    document = json.loads((out / "compare.json").read_text())
+    for values in document["platforms"].values():
+        assert values["diverged"] is False and values["sim_time_s"] == 1.0
+        assert np.isfinite(values["ee_position_error_rms_m"])
+    lines = printed.out.splitlines()
+    (held,) = [line for line in lines if "baseline holds" in line]
+    assert "joint 3 (wrist_roll) at 0 rad (axis (1, 0, 0))" in held
+    assert "joint 1's axis (0, 1, 0)" in held
+    (level,) = [line for line in lines if "start level" in line]
+    assert "7.66 deg from horizontal" in level
+    (wrench,) = [line for line in lines if "ideal wrench" in line]
+    assert "6 rotors" in wrench

@@ -221,12 +221,15 @@ def test_compare_command_writes_table_json_figures_and_refuses_bad_input(tmp_pat
     for name in ("compare_ee_position_error.png", "compare_ee_attitude_error.png",
                  "compare_base_attitude.png"):
         assert (out / name).read_bytes()[:4] == b"\x89PNG"
+    # A start given with joint 1's axis tilted (a roll): the thrust cannot hold it.
     bad = subprocess.run(
         [sys.executable, "-m", "drake_aerial.cli", "compare", "--out", str(tmp_path / "b"),
-         "--scenario_name", "three_joint"], capture_output=True, text=True, timeout=120)
+         "--scenario_text", "{initial_base_rpy: [0.1, 0.0, 0.0]}"], capture_output=True,
+        text=True, timeout=120)
     assert bad.returncode == 2
     lines = bad.stderr.strip().splitlines()
-    assert len(lines) == 1 and "every joint about joint 1's axis" in lines[0]
+    assert len(lines) == 1 and "the quadrotor baseline starts level" in lines[0]
+    assert "5.73 deg from horizontal" in lines[0] and "initial_base_rpy" in lines[0]
     assert not (tmp_path / "b").exists()
 
 

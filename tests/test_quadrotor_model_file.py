@@ -7,6 +7,7 @@ equal to the closed form on the generated geometry; compare on such a file; the
 refusals, one line each."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -197,17 +198,64 @@ def test_compare_flies_the_baseline_on_a_planar_model_file(tmp_path, capsys):
     assert "quadrotor (Lee et al.)" in (out / "compare.md").read_text()
 
 
-def test_compare_names_a_tilted_start_and_what_to_give(tmp_path, capsys):
+def test_compare_levels_the_robots_own_start_for_both(tmp_path, capsys):
     """The robot's own start (on the paper platform's reference) tilts joint 1's axis a
-    little: the baseline cannot hold that weight along it; one line says so, with the
-    tilt and the fields to give; nothing is written."""
+    little: compare starts both platforms from its level start (the roll set to 0, the
+    end effector kept where it was, by Drake's kinematics of the file's plant), says so
+    in one line, and both fly to the end."""
+    from drake_aerial.experiments.compare import compared_scenario
+    from drake_aerial.scenario import load_scenario, resolve
     scenarios = _scenario(tmp_path / "robot", 1, start=False)
+    scenario = load_scenario(filename=scenarios, scenario_name="s")
+    leveled, note = compared_scenario(scenario)
+    own = resolve(scenario).scenario
+    assert leveled.initial_base_rpy == [0.0, *own.initial_base_rpy[1:]]
+    assert leveled.initial_joints == own.initial_joints
+    assert leveled.controller == own.controller and leveled.trajectory == own.trajectory
+    assert "\n" not in note and "start level" in note and "deg from horizontal" in note
+    loaded = resolve(scenario).model.loaded
+    plant = file_plant(loaded)
+    context = plant.CreateDefaultContext()
+    ee = plant.GetFrameByName(loaded.names.end_effector_frame)
+    positions = []
+    for start in (own, leveled):
+        R = resolve(start).initial_rotation
+        q = file_state(loaded, StateLayout.make_q(
+            R, np.asarray(start.initial_base_position) + R @ np.asarray(loaded.p_BC),
+            start.initial_joints), np.zeros(6 + loaded.parameters.n))[0]
+        plant.SetPositions(context, q)
+        positions.append(ee.CalcPoseInWorld(context).translation())
+    assert_close(positions[1], positions[0], "the end effector at the level start")
+    # The base's y axis horizontal (to round-off), so joint 1's axis is within its
+    # angle from the base's y (4-decimal angles: a few 1e-6 rad) of horizontal.
+    R = resolve(leveled).initial_rotation
+    z1 = loaded.parameters.z1
+    assert abs(R[2, 1]) <= 1e-15
+    assert abs(R[2] @ z1) <= np.linalg.norm(z1 - np.sign(z1[1]) * np.eye(3)[1]) + 1e-15
+    out = tmp_path / "out"
+    code = main(["compare", "--scenario_file", scenarios, "--scenario_name", "s",
+                 "--out", str(out)])
+    printed = capsys.readouterr()
+    assert code == 0, printed.err
+    assert [line.strip() for line in printed.out.splitlines()
+            if "start level" in line] == [note]
+    for values in json.loads((out / "compare.json").read_text())["platforms"].values():
+        assert values["diverged"] is False and values["sim_time_s"] == 1.0
+
+
+def test_compare_refuses_a_tilted_start_given(tmp_path, capsys):
+    """A start the scenario gives is flown as given: tilted, the baseline refuses it in
+    one line with the tilt and the field; nothing is written."""
+    scenarios = _scenario(tmp_path / "robot", 1)
+    text = Path(scenarios).read_text().replace("initial_base_rpy: [0, 0, 0]",
+                                               "initial_base_rpy: [0.05, 0, 0]")
+    Path(scenarios).write_text(text)
     code = main(["compare", "--scenario_file", scenarios, "--scenario_name", "s",
                  "--out", str(tmp_path / "out")])
     (line,) = capsys.readouterr().err.strip().splitlines()
     assert code == 2
-    assert "starts level" in line and "deg from horizontal" in line
-    assert "the robot's own start" in line and "initial_base_rpy" in line
+    assert "starts level" in line and "2.86 deg from horizontal" in line
+    assert "initial_base_rpy must leave it horizontal" in line
     assert not (tmp_path / "out").exists()
 
 

@@ -6,6 +6,7 @@ the EE position and attitude errors and the base attitude of both, side by side.
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 from pathlib import Path
@@ -15,8 +16,9 @@ from pydrake.math import RollPitchYaw, RotationMatrix
 
 from drake_aerial.atomic import atomic_path
 from drake_aerial.experiments.compare_figures import FIGURES, PLATFORMS, write_compare_figures
-from drake_aerial.quadrotor.diagram import build_quadrotor_diagram
-from drake_aerial.scenario import Scenario
+from drake_aerial.quadrotor.diagram import axis_tolerance, build_quadrotor_diagram
+from drake_aerial.quadrotor.level_start import level_start
+from drake_aerial.scenario import Scenario, resolve
 from drake_aerial.simulation.diagram import build_diagram
 from drake_aerial.simulation.outputs import finite_or_null, metrics, time_series
 from drake_aerial.simulation.run import simulate
@@ -50,13 +52,54 @@ def error_metrics(series: dict) -> dict:
     return {key: series["metrics"][key] for key in COMPARED}
 
 
+#: The start's fields (a robot's own start fills them when the scenario gives none).
+START_FIELDS = ("initial_base_position", "initial_base_rpy", "initial_joints")
+
+
+def compared_scenario(scenario: Scenario) -> tuple[Scenario, str | None]:
+    """(the scenario both platforms fly, one line saying what changed or None). A
+    robot's own start (a model-file scenario giving no start: on the paper platform's
+    reference) whose joint 1's axis is off horizontal beyond the baseline's tolerance
+    becomes its level start (quadrotor.level_start: the roll turned out, the end
+    effector kept where it was), with the robot's own gains, screw and references as
+    they were; any other scenario is flown as it is (a tilted start given is refused by
+    the baseline)."""
+    resolved = resolve(scenario)
+    source, filled = resolved.source, resolved.scenario
+    if all(getattr(source, name) == getattr(filled, name) for name in START_FIELDS):
+        return scenario, None
+    p, R = resolved.parameters, resolved.initial_rotation
+    if abs(float(R[2] @ p.z1)) <= axis_tolerance(resolved) * abs(
+            float(R[2] @ np.asarray(p.z1_perp, float))):
+        return scenario, None
+    p_BC = resolved.p_BC if resolved.p_BC is not None else np.zeros(3)
+    level = level_start(p, rpy=filled.initial_base_rpy, position=filled.initial_base_position,
+                        joints=filled.initial_joints, p_BC=p_BC)
+    leveled = copy.deepcopy(filled)   # every default filled: nothing is derived again
+    leveled.initial_base_rpy, leveled.initial_base_position = level.rpy, level.position
+    note = (f"both platforms start level: the robot's own start (on the paper platform's "
+            f"reference) has joint 1's axis {math.degrees(level.tilt):.3g} deg from "
+            f"horizontal, which the quadrotor baseline's thrust cannot hold; its roll "
+            f"{filled.initial_base_rpy[0]:.4g} rad is set to 0, the end effector kept at "
+            f"its start position (base at ({', '.join(f'{x:.4g}' for x in level.position)})"
+            f" m), the joints, pitch and yaw as they were")
+    return leveled, note
+
+
 def compare(scenario: Scenario) -> dict:
-    """{platform: series} of both platforms on the scenario."""
+    """{platform: series} of both platforms on the scenario (``compared_scenario``: a
+    robot's own tilted start made level for both). The quadrotor's series also holds
+    "notes": one line per change the comparison makes (the level start, the ideal wrench
+    for a rotor platform, the joints the baseline holds)."""
     if not isinstance(scenario, Scenario):
         raise TypeError(f"compare needs a Scenario, got {type(scenario).__name__}")
+    scenario, level_note = compared_scenario(scenario)
     quadrotor = build_quadrotor_diagram(scenario)   # bad input fails before any run
-    return {"paper": run_platform(build_diagram(scenario)),
-            "quadrotor": run_platform(quadrotor)}
+    results = {"paper": run_platform(build_diagram(scenario)),
+               "quadrotor": run_platform(quadrotor)}
+    results["quadrotor"]["notes"] = [note for note in (level_note,) if note is not None] + [
+        *quadrotor.notes]
+    return results
 
 
 def compare_table(values: dict) -> str:

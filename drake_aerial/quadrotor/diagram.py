@@ -10,6 +10,7 @@ platform: with ``sensors`` its controller reads the same estimator's estimate).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -25,7 +26,8 @@ from drake_aerial.loop.registry import ACTUATION, build_loop
 from drake_aerial.loop.sensing import SENSING
 from drake_aerial.loop.step import Step, always
 from drake_aerial.quadrotor.config import QuadrotorConfig
-from drake_aerial.quadrotor.reference import AXIS_TOLERANCE, check_planar_arm, joint_signs
+from drake_aerial.quadrotor.reference import (
+    AXIS_TOLERANCE, check_planar_arm, held_arm, held_note, joint_signs)
 from drake_aerial.quadrotor.systems import GeometricController, QuadrotorReferenceSource
 from drake_aerial.scenario import Scenario, resolve
 from drake_aerial.simulation.diagram import ClosedLoopBase
@@ -41,6 +43,11 @@ class QuadrotorClosedLoop(ClosedLoopBase):
     Its controller does not stop a diverged run (make_simulator monitors it), and it has
     no shape law (no shape diagnostics, no hybrid jumps)."""
     reference: QuadrotorReferenceSource
+    #: The joints out of the arm's plane the baseline holds (quadrotor.held_joints).
+    held: tuple = ()
+    #: One line per change the baseline makes to the scenario's robot (the ideal wrench
+    #: for a rotor platform's rotors, the joints held).
+    notes: tuple = ()
 
 
 def axis_tolerance(resolved) -> float:
@@ -88,12 +95,13 @@ def _controller(quadrotor: QuadrotorConfig):
         command (logged) and actuator_command."""
         resolved = loop.resolved
         parameters = resolved.controller_parameters
+        arm = loop.parts["held_arm"]
         reference = loop.add("quadrotor_reference", QuadrotorReferenceSource(
             parameters=parameters, pose_trajectory=resolved.pose_trajectory,
             joint_references=resolved.joint_references,
             iterations=quadrotor.reference_iterations,
-            initial_theta=float(np.sum(joint_signs(resolved.parameters)
-                                       * scenario.initial_joints)),
+            initial_theta=float(np.sum(joint_signs(arm.parameters) * np.asarray(
+                scenario.initial_joints, float)[list(arm.flown)])),
             axis_tolerance=axis_tolerance(resolved)))
         controller = loop.add("geometric_controller", GeometricController(
             controller_parameters=parameters, config=scenario.controller,
@@ -106,15 +114,38 @@ def _controller(quadrotor: QuadrotorConfig):
     return Step("quadrotor_controller", always, add)
 
 
+def on_its_own_actuators(resolved):
+    """The resolved scenario the baseline flies: a rotor platform's rotors (tilted to make
+    the paper platform's 2-D force) replaced by the ideal wrench, a quadrotor-type base's
+    thrust along its z and full torque, behind the scenario's actuator lag and delay
+    (docs/user_guide.md, "compare"); any other as it is."""
+    if resolved.platform is None:
+        return resolved
+    return dataclasses.replace(resolved, platform=None)
+
+
+def ideal_wrench_note(resolved) -> str | None:
+    """One line saying that the baseline flies the ideal wrench, for a rotor platform."""
+    if resolved.platform is None:
+        return None
+    return ("the quadrotor baseline flies the ideal wrench (one thrust along its z, full "
+            "torque) behind the scenario's actuator lag and delay, not the platform's "
+            f"{len(resolved.platform.rotors)} rotors, tilted to make the paper platform's "
+            "2-D force: through them its attitude law lacks the roll and pitch torque")
+
+
 def build_quadrotor_diagram(scenario: Scenario,
                             quadrotor: QuadrotorConfig | None = None) -> QuadrotorClosedLoop:
     if not isinstance(scenario, Scenario):
         raise TypeError(f"build_quadrotor_diagram needs a Scenario, got "
                         f"{type(scenario).__name__}")
-    resolved = resolve(scenario)  # frozen: what this diagram is built from
+    given = resolve(scenario)
+    resolved = on_its_own_actuators(given)  # frozen: what this diagram is built from
     quadrotor = (quadrotor or QuadrotorConfig()).validate()
-    check_planar_arm(resolved.parameters, axis_tolerance(resolved))
+    arm = held_arm(resolved.parameters, resolved.joint_references, axis_tolerance(resolved))
+    check_planar_arm(arm.parameters, axis_tolerance(resolved))
     loop = LoopBuilder(DiagramBuilder(), resolved)
+    loop.parts["held_arm"] = arm
     loggers = build_loop(loop, (Step("plant", always, _add_plant), FLAT_OUTPUT,
                                 _controller(quadrotor), SENSING, BASE_FRAME, *ACTUATION))
     diagram = loop.builder.Build()
@@ -124,4 +155,6 @@ def build_quadrotor_diagram(scenario: Scenario,
         diagram=diagram, resolved=resolved, plant=parts["plant"],
         reference=parts["quadrotor_reference"], controller=parts["geometric_controller"],
         actuation=Actuation.of(loop), loggers=loggers, initial_state=parts["initial_state"],
-        trim=parts["trim"])
+        trim=parts["trim"], held=arm.held, notes=tuple(note for note in (
+            ideal_wrench_note(given), held_note(arm, resolved.names.joints))
+            if note is not None))

@@ -34,6 +34,7 @@ from drake_aerial.math.jet import (
     Jet, atan2, cross, dot, hat, rotation_about_axis, sin_cos, sqrt, vee)
 from drake_aerial.model.parameters import AerialManipulatorParameters
 from drake_aerial.planning.flatness import arm_geometry
+from drake_aerial.quadrotor.held_joints import HeldArm, hold_out_of_plane
 from drake_aerial.validation import BadInputError
 
 #: Tolerance (rad) on "every joint turns about the same axis u, perpendicular to the
@@ -77,6 +78,32 @@ def check_planar_arm(parameters: AerialManipulatorParameters,
                             f"perpendicular to the base's x and z (thrust) axes (within "
                             f"{tolerance:g})")
     return u
+
+
+def held_arm(parameters: AerialManipulatorParameters, joint_references,
+             tolerance: float = AXIS_TOLERANCE) -> HeldArm:
+    """The planar arm the baseline flies (quadrotor.held_joints): every joint out of
+    joint 1's plane held at its reference's value at t = 0 (``joint_references``: joints
+    2..n's)."""
+    return hold_out_of_plane(parameters, [0.0] + [
+        float(np.asarray(j.jet(0.0, 0).value)) for j in joint_references], tolerance)
+
+
+def held_note(arm: HeldArm, joint_names=()) -> str | None:
+    """One line naming the joints ``arm`` holds, their angles and axes; None if none."""
+    if not arm.held:
+        return None
+    names = list(joint_names)
+
+    def named(joint) -> str:
+        name = f" ({names[joint.index]})" if joint.index < len(names) else ""
+        return (f"joint {joint.index + 1}{name} at {joint.angle:.6g} rad (axis "
+                f"{_fmt(joint.axis)})")
+    held = ", ".join(named(joint) for joint in arm.held)
+    return (f"the quadrotor baseline holds {held}, at its reference at t = 0: out of the "
+            f"arm's plane (joint 1's axis {_fmt(arm.parameters.axes()[0])}), it is locked "
+            f"in the baseline's reference and kept in the plant, held there by the "
+            f"baseline's joint law")
 
 
 def joint_signs(parameters: AerialManipulatorParameters) -> np.ndarray:
@@ -184,13 +211,17 @@ class QuadrotorReference:
     def __init__(self, *, parameters: AerialManipulatorParameters, pose_trajectory,
                  joint_references, iterations: int = 2, initial_theta: float | None = None,
                  axis_tolerance: float = AXIS_TOLERANCE):
-        """``initial_theta`` (s1 r1 + ... + sn rn at the start) picks theta's branch at the first
-        evaluation, as the paper platform's references start nearest the actual
-        configuration; theta then follows itself continuously. ``axis_tolerance``:
-        check_planar_arm's."""
-        self.arm = ArmGeometry(parameters, axis_tolerance)
+        """``initial_theta`` (the sum of s_i r_i over the flown joints at the start) picks
+        theta's branch at the first evaluation, as the paper platform's references start
+        nearest the actual configuration; theta then follows itself continuously.
+        ``axis_tolerance``: check_planar_arm's. A joint out of the arm's plane is held at
+        its reference's value at t = 0 (quadrotor.held_joints; ``held``): the geometry is
+        the planar arm left, and r holds every joint, the held ones constant."""
+        joint_references = list(joint_references)
+        self.held = held_arm(parameters, joint_references, axis_tolerance)
+        self.arm = ArmGeometry(self.held.parameters, axis_tolerance)
         self._pose = pose_trajectory
-        self._joints = list(joint_references)
+        self._joints = [joint_references[k - 1] for k in self.held.flown[1:]]
         self._g = np.array([0.0, 0.0, -parameters.gravity])
         self.iterations = int(iterations)
         self.order = 2 + 2 * (self.iterations + 1)
@@ -228,6 +259,8 @@ class QuadrotorReference:
         b3_wanted = _normalized(p_c.differentiate().differentiate() - self._g).value
         residual = float(np.arccos(np.clip(b3_wanted @ b3.value, -1.0, 1.0)))
         self._theta = float(np.sum(self.arm.signs * r.value))
+        if self.held.held:
+            r = Jet(self.held.all_joints(r.c))
         W = R_B.T @ R_B.differentiate()     # hat(Omega), order 1
         omega = vee(W)
         return QuadrotorReferenceSample(
