@@ -257,13 +257,14 @@ def run_compare(args) -> int:
 
 
 def _write_quadrotor_graph(scenario, out_dir: Path, *, svg: bool) -> list:
-    """The quadrotor baseline's graph, for models it supports (a planar arm)."""
+    """The quadrotor baseline's graph as compare builds it, for models it supports."""
     from drake_aerial.validation import BadInputError
+    from drake_aerial.experiments.compare import compared_scenario
     from drake_aerial.quadrotor.diagram import build_quadrotor_diagram
     from drake_aerial.simulation.graphs import quadrotor_graphs, write_graphs
     try:
-        quadrotor = build_quadrotor_diagram(scenario)   # checks the arm is planar
-    except BadInputError:  # e.g. three_joint's non-parallel axes, or a tilted start
+        quadrotor = build_quadrotor_diagram(compared_scenario(scenario)[0])
+    except BadInputError:  # e.g. a tilted start given, or z1 not the base's y
         return []
     return write_graphs(quadrotor_graphs(quadrotor), out_dir, svg=svg)
 

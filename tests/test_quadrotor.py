@@ -263,3 +263,22 @@ def test_the_thrust_force_is_the_locked_laws():
         F = controller.thrust_force(p - p_d[0], p_dot - p_d[1], integral, p_d[2])
         # The same operations but the jet's saturation (series products): round-off.
         np.testing.assert_allclose(F, F_d.value - m * g_W, rtol=1e-14, atol=1e-12)
+
+
+def test_the_baseline_flies_the_ideal_wrench_on_a_rotor_platform():
+    """A rotor platform's rotors are tilted to make the paper platform's 2-D force; the
+    baseline (one thrust along its z, full torque) flies the ideal wrench behind the
+    scenario's actuators instead, and says so in one line: its diagram has no rotor
+    systems where the paper platform's has them, and its plant is the same robot."""
+    scenario = load_scenario(scenario_name="paper_rotors")
+    quadrotor, paper = build_quadrotor_diagram(scenario), build_diagram(scenario)
+
+    def names(closed_loop):
+        return {system.get_name() for system in closed_loop.diagram.GetSystems()}
+    assert "rotor_allocation" in names(paper)
+    assert not {"rotor_allocation", "motors"} & names(quadrotor)
+    assert quadrotor.resolved.platform is None and paper.resolved.platform is not None
+    assert quadrotor.plant.num_positions() == paper.plant.num_positions()
+    (note,) = quadrotor.notes
+    assert "ideal wrench" in note and "6 rotors" in note and "\n" not in note
+    assert build_quadrotor_diagram(load_scenario(scenario_name="paper")).notes == ()

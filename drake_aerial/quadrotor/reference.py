@@ -100,9 +100,10 @@ def held_note(arm: HeldArm, joint_names=()) -> str | None:
         return (f"joint {joint.index + 1}{name} at {joint.angle:.6g} rad (axis "
                 f"{_fmt(joint.axis)})")
     held = ", ".join(named(joint) for joint in arm.held)
-    return (f"the quadrotor baseline holds {held}, at its reference at t = 0: out of the "
-            f"arm's plane (joint 1's axis {_fmt(arm.parameters.axes()[0])}), it is locked "
-            f"in the baseline's reference and kept in the plant, held there by the "
+    each, it = ("each ", "each is") if len(arm.held) > 1 else ("", "it is")
+    return (f"the quadrotor baseline holds {held}, {each}at its reference at t = 0: out of "
+            f"the arm's plane (joint 1's axis {_fmt(arm.parameters.axes()[0])}), {it} "
+            f"locked in the baseline's reference and kept in the plant, held there by the "
             f"baseline's joint law")
 
 
