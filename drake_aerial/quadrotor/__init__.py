@@ -2,5 +2,6 @@
 thrust along body z, full torque) under Lee, Leok & McClamroch's geometric SE(3)
 controller, the arm's joints tracking the end-effector pose the base allows.
 
-``reference`` and ``geometric`` are pure math; ``systems`` and ``diagram`` the Drake
+``reference``, ``held_joints`` (the joints out of the arm's plane it holds),
+``level_start`` and ``geometric`` are pure math; ``systems`` and ``diagram`` the Drake
 wrappers (docs/design.md §9)."""

@@ -17,6 +17,10 @@ heading only, and the arm one angle. The reference is therefore
   a and c the end effector's and the COM's offsets from the base origin (base frame),
   the arm's forward kinematics of eq. (13) (planning.flatness.arm_geometry).
 
+A joint out of that plane is held at its reference's value at t = 0 (``held_arm``,
+quadrotor.held_joints): the arm above is then the planar one left with it locked, and r
+holds every joint, the held ones constant.
+
 b3 depends on p_c_ddot, which depends on R_B: the fixed point is found on jets by
 ``iterations`` substitutions, each costing two derivative orders (so the pose is taken
 to order 2 + 2 (iterations + 1); the waypoint family is C^4 only, so its reference
