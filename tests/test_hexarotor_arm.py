@@ -66,9 +66,13 @@ def test_compare_flies_both_platforms_and_says_what_the_baseline_changes(tmp_pat
     printed = capsys.readouterr()
     assert code == 0, printed.err
     document = json.loads((out / "compare.json").read_text())
+    # Flown, not merely undiverged: each end effector within the screw's radius of its
+    # reference over [0.5, 1] s (through the tilted rotors the baseline's was 0.6 m off
+    # by 0.2 s, and 178 m RMS over the run, with the divergence monitor silent).
+    radius = resolve(load_scenario(scenario_name="hexarotor_arm")).scenario.trajectory.radius
     for values in document["platforms"].values():
         assert values["diverged"] is False and values["sim_time_s"] == 1.0
-        assert np.isfinite(values["ee_position_error_rms_m"])
+        assert values["ee_position_error_max_m"] < radius
     lines = printed.out.splitlines()
     (held,) = [line for line in lines if "baseline holds" in line]
     assert "joint 3 (wrist_roll) at 0 rad (axis (1, 0, 0))" in held
