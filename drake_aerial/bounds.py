@@ -54,6 +54,9 @@ MAX_SWEEP_SAMPLES = 5_000
 #: values are at most MAX_SWEEP_SAMPLES per gain; the product of the grids is never
 #: built (sample i takes entry i mod G).
 MAX_SWEEP_GAINS = 64
+#: Sensor factors a sweep sets (sweep.sensors; a scenario's sensors have about 40
+#: numeric fields). A factor's values are at most MAX_SWEEP_SAMPLES.
+MAX_SWEEP_SENSOR_FACTORS = 64
 
 # ----- counts of a scenario and of a model file (checked before any work) ---------------
 #: Joints of the arm (n): of a custom_model, or of a model file's chain. The controller's
@@ -111,6 +114,8 @@ LIST_BOUNDS = {
     "Sweep.gains": "MAX_SWEEP_GAINS",
     # A grid of more values than samples is never run through (--samples, --seeds).
     "GainSampling.values": "MAX_SWEEP_SAMPLES",
+    "Sweep.sensors": "MAX_SWEEP_SENSOR_FACTORS",
+    "SensorSampling.values": "MAX_SWEEP_SAMPLES",
     "PlatformConfig.rotors": "MAX_ROTORS",
     "PlatformConfig.rotor_links": "MAX_ROTORS",
     "PlatformConfig.rotor_spins": "MAX_ROTORS",

@@ -364,6 +364,9 @@ def run_sweep(args) -> int:
     if len(records) <= 20:
         print(sweep_table(records))
     print("\n".join(summary_lines(summary)))
+    from drake_aerial.experiments.sensing_summary import factor_table
+    for line in factor_table(records):  # a sweep over sensor factors
+        print(line)
     print(f"wrote {_wrote(staging, paths[:2])}, {len(paths) - 2} figures, and the "
           f"records in {args.out / engine.RECORDS}")
     return _sweep_status(args, records)

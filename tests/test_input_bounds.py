@@ -99,6 +99,11 @@ def test_waypoints_knots_and_rotors_beyond_their_bounds(tmp_path, capfd, text, b
                                  * (bounds.MAX_SWEEP_GAINS + 1)), "MAX_SWEEP_GAINS"),
     ("{gains: [{name: kp, values: [%s]}]}" % ", ".join(["1"] * (bounds.MAX_SWEEP_SAMPLES + 1)),
      "MAX_SWEEP_SAMPLES"),
+    ("{sensors: [%s]}" % ", ".join(["{name: imu.rate_hz, values: [500.0]}"]
+                                   * (bounds.MAX_SWEEP_SENSOR_FACTORS + 1)),
+     "MAX_SWEEP_SENSOR_FACTORS"),
+    ("{sensors: [{name: imu.rate_hz, values: [%s]}]}"
+     % ", ".join(["1"] * (bounds.MAX_SWEEP_SAMPLES + 1)), "MAX_SWEEP_SAMPLES"),
 ])
 def test_a_sweeps_gains_and_grid_beyond_their_bounds(tmp_path, capfd, sweep, bound):
     refused(capfd, ["sweep", "--samples", "2", "--sweep_text", sweep, "--out",
@@ -110,8 +115,8 @@ def test_a_grid_of_many_points_is_never_built():
     from drake_aerial.experiments.sampling import GainSampling, _grid_point
     names = ["kp", "kv", "ki", "k_xi", "k_omega", "k_r", "k_rdot", "ki_r", "delta", "kp"]
     sweep = Sweep(gains=[GainSampling(name=name, values=list(range(20))) for name in names])
-    point = _grid_point(sweep, 20**10 - 1)  # the last point: every gain's last value
-    assert point == {name: 19 for name in names}
+    point, sensors = _grid_point(sweep, 20**10 - 1)  # the last: every gain's last value
+    assert point == {name: 19 for name in names} and sensors == []
 
 
 # ----- a model file's counts ------------------------------------------------------------

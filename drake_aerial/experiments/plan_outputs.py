@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from drake_aerial.atomic import atomic_path
+from drake_aerial.experiments.sensing_margins import margin_lines
 from drake_aerial.model.rotors import FlatPlatformError
 from drake_aerial.planning.flat_platform import flat_platform_plan_line
 from drake_aerial.planning.branches import reference_branches
@@ -84,6 +85,7 @@ def scenario_plan(scenario: Scenario, *, time_step: float | None = None, traject
         **plan_arguments(resolved, time_step))
     plan.limits = scenario_limits(resolved)
     plan.notes = resolved.notes()
+    plan.sensing = margin_lines(resolved)
     return plan
 
 
@@ -119,7 +121,7 @@ def summary_lines(plan: Plan) -> list[str]:
             unit = "N" if name.startswith("F0") else "N m"
             lines.append(f"  peak |{name}| {abs(plan.column(name)[i]):10.4g} {unit:<3}"
                          f" at t = {t[i]:.3f} s")
-    return lines
+    return lines + list(plan.sensing)
 
 
 def limit_lines(plan: Plan) -> list[str]:

@@ -23,6 +23,8 @@ from pathlib import Path
 import numpy as np
 from pydrake.math import RollPitchYaw
 
+from drake_aerial.experiments.sensor_factors import (
+    DESIGNS, SensorSampling, axes, check_sampling, set_value)
 from drake_aerial.model.model_file import ModelFile, resolve_path
 from drake_aerial.model.uncertainty import inertial_factors
 from drake_aerial.model.spec import resolve_model
@@ -72,6 +74,13 @@ class Sweep:
     # axis) uniformly in [-a, a] (m), its stiffness scaled uniformly in [1 - s, 1 + s].
     wall_offset: float = 0.0
     wall_stiffness: float = 0.0
+    # Sensor-quality factors (named fields of the scenario's sensors: block) on grids,
+    # combined with the gains' grids: sample i takes entry i mod G of the product of the
+    # gains' grids and the sensors' (the sensors' varying fastest).
+    sensors: list[SensorSampling] = field(default_factory=list)
+    # How the sensor factors combine: "product" (every combination) or "one_at_a_time"
+    # (each factor's values in turn, the others at the scenario's own values).
+    sensor_design: str = "product"
 
     def validate(self) -> "Sweep":
         check_fields(self, "sweep.")
@@ -91,6 +100,11 @@ class Sweep:
             if not gain.values and not gain.low <= gain.high:
                 raise BadInputError(f"sweep.gains[{i}] ({gain.name}): low={gain.low!r} "
                                     f"must be <= high={gain.high!r}")
+        if self.sensor_design not in DESIGNS:
+            raise BadInputError(f"sweep.sensor_design={self.sensor_design!r} is not one of "
+                                f"{', '.join(DESIGNS)}")
+        for i, sampling in enumerate(self.sensors):
+            check_sampling(sampling, f"sweep.sensors[{i}]")
         return self
 
 
@@ -206,16 +220,31 @@ def seed_samples(scenario: Scenario, seeds: list[int]) -> list[Sample]:
     return samples
 
 
-def _grid_point(sweep: Sweep, index: int) -> dict:
-    """Entry ``index`` mod G of the product of the gains' grids (itertools.product's
-    order: the last gain's values vary fastest), found without building the G points (a
-    grid of a few gains of many values each is more points than memory holds)."""
-    gridded = [g for g in sweep.gains if g.values]
-    entries, rest = [], index % math.prod(len(g.values) for g in gridded)
-    for gain in reversed(gridded):
-        rest, i = divmod(rest, len(gain.values))
-        entries.append(gain.values[i])
-    return dict(zip((g.name for g in gridded), reversed(entries)))
+def _grid_axes(sweep: Sweep) -> list[list[tuple]]:
+    """The grid's axes in order, each a list of points, a point a tuple of entries
+    ("gain", name, value) or ("sensor", factor index, value): the gains' grids, then the
+    sensors' (sensor_factors.axes)."""
+    gains = [[(("gain", g.name, v),) for v in g.values] for g in sweep.gains if g.values]
+    sensors = [[tuple(("sensor", i, v) for i, v in point) for point in axis]
+               for axis in axes(sweep.sensors, sweep.sensor_design)]
+    return gains + sensors
+
+
+def _grid_point(sweep: Sweep, index: int) -> tuple[dict, list[tuple]]:
+    """Entry ``index`` mod G of the product of the grid's axes (itertools.product's
+    order: the last axis varies fastest), found without building the G points (a grid of
+    a few gains of many values each is more points than memory holds): the gains
+    {name: value} and the sensor entries [(factor index, value)]."""
+    grid = _grid_axes(sweep)
+    if not grid:
+        return {}, []
+    entries, rest = [], index % math.prod(len(axis) for axis in grid)
+    for axis in reversed(grid):
+        rest, i = divmod(rest, len(axis))
+        entries.extend(axis[i])
+    entries.reverse()
+    gains = {name: value for kind, name, value in entries if kind == "gain"}
+    return gains, [(i, value) for kind, i, value in entries if kind == "sensor"]
 
 
 def _set_gain(scenario: Scenario, name: str, value: float) -> None:
@@ -228,7 +257,6 @@ def draw_samples(scenario: Scenario, sweep: Sweep, count: int) -> list[Sample]:
     """``--samples N``: samples 0..count-1 of ``sweep`` about ``scenario``."""
     scenario = with_robot_defaults(scenario)  # (a robot's own, as fields)
     sweep.validate()
-    grid = any(g.values for g in sweep.gains)
     samples, inputs = [], inputs_digest(scenario)
     for index in range(count):
         def rng(stream):
@@ -252,7 +280,7 @@ def draw_samples(scenario: Scenario, sweep: Sweep, count: int) -> list[Sample]:
         run.initial_base_rpy = list(np.add(run.initial_base_rpy,
                                            offsets["base_rpy_offset_rad"]))
         run.initial_joints = list(np.add(run.initial_joints, offsets["joint_offsets_rad"]))
-        gains = _grid_point(sweep, index) if grid else {}
+        gains, sensor_entries = _grid_point(sweep, index)
         draws = rng(_GAIN_STREAM)
         for gain in sweep.gains:
             if not gain.values:
@@ -263,10 +291,29 @@ def draw_samples(scenario: Scenario, sweep: Sweep, count: int) -> list[Sample]:
                       "inertia_factors": factors,
                       **{key: [float(v) for v in value] for key, value in offsets.items()},
                       "gains": gains}
+        if sweep.sensors:
+            parameters.update(_set_sensors(run, sweep, sensor_entries))
         if (sweep.wall_offset > 0 or sweep.wall_stiffness > 0) and run.environment.walls:
             parameters.update(_perturb_walls(run, sweep, rng(_WALL_STREAM)))
         samples.append(_sample(index, f"sample_{index:04d}", run, parameters, inputs))
     return samples
+
+
+def _set_sensors(run: Scenario, sweep: Sweep, entries: list[tuple]) -> dict:
+    """Writes the sensor factors' values of one grid point into ``run``'s sensors (in
+    place); returns what was set: ``sensors`` {name: value set} and, for each factor of
+    the point, ``sensor_entries`` {name: its grid entry (a scale factor with scale)}."""
+    if run.sensors is None or not run.sensors.enabled:
+        raise BadInputError(f"sweep.sensors[0].name={sweep.sensors[0].name!r}: the "
+                            "scenario has no sensors (a scenario with sensors: e.g. "
+                            "paper_sensed)")
+    values, grid_entries = {}, {}
+    for i, entry in entries:
+        sampling = sweep.sensors[i]
+        values[sampling.name] = set_value(run.sensors, sampling, entry,
+                                          f"sweep.sensors[{i}]")
+        grid_entries[sampling.name] = entry
+    return {"sensors": values, "sensor_entries": grid_entries}
 
 
 def _perturb_walls(run: Scenario, sweep: Sweep, draws) -> dict:
@@ -306,8 +353,9 @@ def factor_columns(samples_parameters: list[dict]) -> dict:
     for key, what in (("wall_offsets_m", "offset (m)"),
                       ("wall_stiffness_factors", "stiffness factor")):
         columns.update({f"wall {i} {what}": column(key, i) for i in range(width(key))})
-    for name in sorted({g for p in samples_parameters for g in p.get("gains") or {}}):
-        columns[f"gain {name}"] = [(p.get("gains") or {}).get(name, math.nan)
-                                   for p in samples_parameters]
+    for key, what in (("gains", "gain"), ("sensors", "sensors.")):
+        for name in sorted({g for p in samples_parameters for g in p.get(key) or {}}):
+            columns[f"{what}{'' if what.endswith('.') else ' '}{name}"] = [
+                (p.get(key) or {}).get(name, math.nan) for p in samples_parameters]
     return {label: values for label, values in columns.items()
             if len({v for v in values if not math.isnan(v)}) > 1}

@@ -81,7 +81,12 @@ def summarize(records: list[dict], *, out_dir: Path, where: str, wall_time_s: fl
                         key=lambda r: r["metrics"][key], reverse=True)[:WORST]
         worst[key] = [{"name": r["name"], key: r["metrics"][key],
                        "command": rerun_command(out_dir, r["name"])} for r in ranked]
+    from drake_aerial.experiments.sensing_summary import edges, factor_rows
+    sensor_factors = {"rows": [{k: v for k, v in row.items() if k not in ("entries", "set")}
+                               for row in factor_rows(records)],
+                      "edges": edges(records)} if factor_rows(records) else {}
     return {
+        **({"sensor_factors": sensor_factors} if sensor_factors else {}),
         "samples": len(records), "ok": len(by_status["ok"]),
         "diverged": len(by_status["diverged"]), "failed": len(by_status["failed"]),
         "diverged_samples": [{"name": name, "command": rerun_command(out_dir, name)}
@@ -278,6 +283,10 @@ def write_summary(records: list[dict], summary: dict, folder: Path, out_dir: Pat
              "position_rms_vs_factors.png": _fig_factors(records, *PRINTED[0]),
              "attitude_rms_vs_factors.png": _fig_factors(records, *PRINTED[1]),
              "error_envelopes.png": _fig_envelopes(_series(out_dir, records))}
+    from drake_aerial.experiments.sensing_summary import figure as sensor_figure
+    sensors = sensor_figure(records)
+    if sensors is not None:
+        drawn["error_vs_sensor_factors.png"] = sensors
     for name, fig in drawn.items():
         with atomic_path(figures / name) as tmp:
             fig.savefig(tmp, dpi=DPI, format="png")

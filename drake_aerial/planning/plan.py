@@ -49,6 +49,9 @@ class Plan:
     #: One line per change made to the user's model (a model file's lumped bodies, its
     #: base frame, ...), printed before the plan's summary.
     notes: list = field(default_factory=list)
+    #: What the sensors cost the law's channels (experiments.sensing_margins), printed
+    #: after the plan's summary; empty without sensors.
+    sensing: list = field(default_factory=list)
 
     def column(self, name: str) -> np.ndarray:
         return self.data[:, self.columns.index(name)]

@@ -30,3 +30,34 @@ gains:
 walls_perturbed:
   wall_offset: 0.02
   wall_stiffness: 0.5
+
+# Sensor quality, one factor at a time about the scenario's sensors (a scenario with
+# sensors: paper_sensed), on the scenario's own seed and model error: each factor pushed
+# from its realistic value until the loop loses its stability, or to the end of the
+# physically meaningful range (docs/results.md, "Sensor quality"); sample_0000 is the
+# scenario itself. 36 samples.
+sensing:
+  disturbance_seeds: false
+  inertia_factors: false
+  sensor_design: one_at_a_time
+  sensors:
+    - {name: pose_sensor.latency_periods, values: [1, 8, 15, 30]}
+    - {name: pose_sensor.rate_hz, values: [30.0, 10.0, 5.0, 2.0, 1.0]}
+    - {name: pose_sensor.position_noise_m, scale: true, values: [10.0, 100.0]}
+    - {name: pose_sensor.attitude_noise_rad, scale: true, values: [10.0, 100.0]}
+    - {name: imu.rate_hz, values: [500.0, 250.0, 125.0]}
+    - {name: imu.gyro_noise_density, scale: true, values: [100.0, 1000.0, 3000.0]}
+    - {name: imu.accel_noise_density, scale: true, values: [100.0, 1000.0, 3000.0]}
+    - {name: joint_encoders.bits, values: [10, 8, 6, 5, 4]}
+    - {name: estimator.joint_filter_bandwidth_hz,
+       values: [500.0, 300.0, 250.0, 200.0, 150.0, 100.0, 70.0, 50.0, 30.0]}
+
+# The IMU's rate below the motion capture's 120 Hz: the motion capture at 20 Hz (each
+# pose sample falls between two IMU samples) and the IMU from its 1 kHz down past the
+# rate `plan` says the attitude gains need (docs/results.md, "Sensor quality"). 7 samples.
+sensing_imu_rate:
+  disturbance_seeds: false
+  inertia_factors: false
+  sensors:
+    - {name: pose_sensor.rate_hz, values: [20.0]}
+    - {name: imu.rate_hz, values: [1000.0, 208.0, 104.0, 78.0, 52.0, 39.0, 26.0]}
