@@ -365,8 +365,10 @@ def run_sweep(args) -> int:
         print(sweep_table(records))
     print("\n".join(summary_lines(summary)))
     from drake_aerial.experiments.sensing_summary import factor_table
-    for line in factor_table(records):  # a sweep over sensor factors
-        print(line)
+    from drake_aerial.experiments.sweep_summary import named_series
+    if any((r["parameters"] or {}).get("sensor_entries") for r in records):
+        for line in factor_table(records, named_series(args.out, records)):
+            print(line)
     print(f"wrote {_wrote(staging, paths[:2])}, {len(paths) - 2} figures, and the "
           f"records in {args.out / engine.RECORDS}")
     return _sweep_status(args, records)

@@ -12,7 +12,7 @@ from drake_aerial.experiments.sensing_margins import actuation, channel_margins
 from drake_aerial.scenario import load_scenario, resolve
 from drake_aerial.sensing.joint_filter import JointFilter, alpha_beta_gains
 from drake_aerial.sensing.margins import (
-    Actuation, Channel, delay_margin, gyroscope_response, joint_filter_response)
+    Actuation, Channel, delay_margin, greatest_stable, joint_filter_response, scaled)
 
 #: The paper's attitude channel and joint 2's (docs/design.md §20's inertias).
 ATTITUDE = Channel(inertia=0.0302, stiffness=20.0, damping=3.0)
@@ -92,6 +92,16 @@ def test_the_margin_predicts_the_delay_at_which_the_sampled_loop_loses_stability
     assert _sampled_loop_radius(channel, PAPER_ACTUATION, math.ceil(edge)) > 1.0
 
 
+@pytest.mark.parametrize("channel", [ATTITUDE, JOINT_2])
+def test_the_greatest_gain_factor_is_the_sampled_loops_edge(channel):
+    """Both gains times c: the greatest c the margin keeps stable (6.57 and 2.43 here) is
+    where the exact sampled loop's spectral radius crosses 1, to 2 %."""
+    edge = greatest_stable(lambda c: delay_margin(scaled(channel, c), PAPER_ACTUATION).stable,
+                           1e-3, 1e3)
+    assert _sampled_loop_radius(scaled(channel, 0.98 * edge), PAPER_ACTUATION, 0) < 1.0
+    assert _sampled_loop_radius(scaled(channel, 1.02 * edge), PAPER_ACTUATION, 0) > 1.0
+
+
 @pytest.mark.parametrize("bandwidth_hz, w", [(30.0, 50.0), (300.0, 130.0), (1000.0, 700.0)])
 def test_the_joint_filter_response_is_the_filters_steady_sinusoid(bandwidth_hz, w):
     """JointFilter's own steps on samples of sin(w t): the angle read at the next tick
@@ -128,6 +138,7 @@ def test_plan_reports_the_paper_sensed_limits():
     for margin in margins:
         assert 0.0 < margin.sensed.delay_margin < margin.truth.delay_margin
         assert margin.least_rate_hz < margin.rate_hz
+        assert 1.0 < margin.gain_factor < margin.gain_factor_truth
 
 
 def _attitude_band(series, t_from: float, frequency_hz: float) -> tuple[float, float]:

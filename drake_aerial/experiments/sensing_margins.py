@@ -13,12 +13,14 @@ from drake_aerial.control.gain_scaling import ChannelInertias, shape_mass_matrix
 from drake_aerial.model.plant import StateLayout
 from drake_aerial.sensing.joint_filter import alpha_beta_gains
 from drake_aerial.sensing.margins import (
-    Actuation, Channel, delay_margin, gyroscope_response, joint_filter_response,
-    least_stable)
+    Actuation, Channel, delay_margin, greatest_stable, gyroscope_response,
+    joint_filter_response, least_stable, scaled)
 from drake_aerial.systems.actuators import delay_steps
 
 #: The highest rate (Hz) searched for the edge of a sensor's rate.
 HIGHEST_RATE = 1.0e5
+#: The range of the factor on a channel's gains searched for its edge.
+GAIN_FACTORS = (1.0e-3, 1.0e3)
 
 
 @dataclass(frozen=True)
@@ -31,6 +33,17 @@ class ChannelMargin:
     rate_name: str       # the sensor rate that sets the channel's lag
     rate_hz: float       # its value in the scenario
     least_rate_hz: float  # the least at which the channel keeps a margin (nan: none)
+    gain_factor: float        # the greatest factor on both gains keeping a margin
+    gain_factor_truth: float  # ... on the true state
+
+
+def _gain_factor(channel: Channel, act: Actuation, sensing=None) -> float:
+    """The greatest factor on the channel's two gains that keeps a positive margin."""
+    def stable(factor):
+        if sensing is None:
+            return delay_margin(scaled(channel, factor), act).stable
+        return delay_margin(scaled(channel, factor), act, sensing).stable
+    return greatest_stable(stable, *GAIN_FACTORS)
 
 
 def actuation(scenario) -> Actuation:
@@ -64,13 +77,16 @@ def channel_margins(resolved) -> list[ChannelMargin]:
     margins = []
     attitude = Channel(inertias.attitude_scalar, config.k_xi, config.k_omega)
     imu_rate = sensors.imu.rate_hz
+    gyroscope = gyroscope_response(1.0 / imu_rate)
     margins.append(ChannelMargin(
         name="attitude", gains=f"k_xi {config.k_xi:.3g}, k_omega {config.k_omega:.3g}",
         channel=attitude, truth=delay_margin(attitude, act),
-        sensed=delay_margin(attitude, act, gyroscope_response(1.0 / imu_rate)),
+        sensed=delay_margin(attitude, act, gyroscope),
         rate_name="sensors.imu.rate_hz", rate_hz=imu_rate,
         least_rate_hz=least_stable(lambda f: delay_margin(
-            attitude, act, gyroscope_response(1.0 / f)).stable, 1.0, HIGHEST_RATE)))
+            attitude, act, gyroscope_response(1.0 / f)).stable, 1.0, HIGHEST_RATE),
+        gain_factor=_gain_factor(attitude, act, gyroscope),
+        gain_factor_truth=_gain_factor(attitude, act)))
     bandwidth = sensors.estimator.joint_filter_bandwidth_hz
 
     def filtered(f):
@@ -85,7 +101,9 @@ def channel_margins(resolved) -> list[ChannelMargin]:
             sensed=delay_margin(channel, act, filtered(bandwidth)),
             rate_name="sensors.estimator.joint_filter_bandwidth_hz", rate_hz=bandwidth,
             least_rate_hz=least_stable(lambda f, c=channel: delay_margin(
-                c, act, filtered(f)).stable, 0.1, HIGHEST_RATE)))
+                c, act, filtered(f)).stable, 0.1, HIGHEST_RATE),
+            gain_factor=_gain_factor(channel, act, filtered(bandwidth)),
+            gain_factor_truth=_gain_factor(channel, act)))
     return margins
 
 
@@ -102,8 +120,9 @@ def _edge(margin: ChannelMargin) -> str:
 
 def margin_lines(resolved) -> list[str]:
     """plan's lines: the channel the sensors limit most (the least delay margin on the
-    estimate) and the attitude channel, each with its margins and the sensor rate its
-    linearised loop needs; none without sensors."""
+    estimate) and the attitude channel, each with its margins, the greatest factor on
+    its gains that keeps one (on the estimate and on the true state) and the sensor rate
+    its linearised loop needs; none without sensors."""
     scenario = resolved.scenario
     if scenario.sensors is None or not scenario.sensors.enabled \
             or scenario.controller.control_period <= 0:
@@ -118,7 +137,8 @@ def margin_lines(resolved) -> list[str]:
             f"  {what} ({margin.gains} on "
             f"{margin.channel.inertia:.3g} kg m^2): delay margin "
             f"{_ms(margin.sensed.delay_margin)} on the estimate "
-            f"({_ms(margin.truth.delay_margin)} on the true state); {_edge(margin)}")
+            f"({_ms(margin.truth.delay_margin)} on the true state), gains up to "
+            f"x{margin.gain_factor:.3g} (x{margin.gain_factor_truth:.3g}); {_edge(margin)}")
     return lines
 
 

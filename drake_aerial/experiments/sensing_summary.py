@@ -1,7 +1,13 @@
 """The summary of a sweep over sensor factors (Sweep.sensors): one row per sample with
 the factor it sets and its value, and a figure of the tracking error against each
 factor with the edge of stability (the first value of the factor's list at which the
-loop diverged) marked."""
+loop diverged) marked.
+
+A row also gives the EE attitude error's largest spectral line over the metrics window
+and the error's RMS within 30 % of it (from the sample's series): a loop that has lost
+a channel's stability oscillates at that channel's frequency (which ``plan`` prints the
+margins of), bounded by the nonlinearities, before it diverges. The series' log period
+bounds what is seen (lines up to half its rate)."""
 
 from __future__ import annotations
 
@@ -20,9 +26,31 @@ def _number(value) -> str:
     return f"{value:g}"
 
 
-def factor_rows(records: list[dict]) -> list[dict]:
-    """Per sample that sets sensor factors: the factor(s) ("a=v, b=w" for a product
-    point), the value(s), the metrics and whether it diverged (and when)."""
+#: The band about the largest line in which the oscillation's RMS is taken (x its Hz).
+BAND = (0.7, 1.3)
+
+
+def spectral_line(series: dict, window) -> tuple:
+    """(Hz, rad): the largest line of the EE attitude error's spectrum over the window
+    [start, end] (its mean removed) and the error's RMS in BAND about it; (None, None)
+    for fewer than 8 samples."""
+    t = np.asarray(series["t"], dtype=float)
+    error = np.asarray(series["ee_attitude_error"], dtype=float)
+    inside = (t >= window[0]) & (t <= window[1])
+    if inside.sum() < 8:
+        return None, None
+    x = error[inside] - error[inside].mean()
+    f = np.fft.rfftfreq(x.size, float(np.median(np.diff(t[inside]))))
+    power = np.abs(np.fft.rfft(x)) ** 2
+    line = float(f[1 + int(np.argmax(power[1:]))])
+    band = (f >= BAND[0] * line) & (f <= BAND[1] * line)
+    return line, math.sqrt(2.0 * float(power[band].sum())) / x.size
+
+
+def factor_rows(records: list[dict], series: dict | None = None) -> list[dict]:
+    """Per sample that sets sensor factors: the factor(s) ("a, b" for a product point),
+    the value(s), the metrics, whether it diverged (and when) and, with its series
+    ({name: series}), the attitude error's largest line (spectral_line)."""
     rows = []
     for record in records:
         entries = _entries(record)
@@ -41,6 +69,10 @@ def factor_rows(records: list[dict]) -> list[dict]:
             "nees_mean": values.get("nees_mean"),
             "stopped_at_s": values.get("sim_time_s") if record["status"] == "diverged"
             else None})
+        mine = (series or {}).get(record["name"])
+        line = (spectral_line(mine, values["metrics_window_s"])
+                if mine is not None and values.get("metrics_window_s") else (None, None))
+        rows[-1].update(line_hz=line[0], line_rms_rad=line[1])
     return rows
 
 
@@ -48,14 +80,15 @@ def _cell(value, spec: str, scale: float = 1.0) -> str:
     return "n/a" if value is None else f"{value * scale:{spec}}"
 
 
-def factor_table(records: list[dict]) -> list[str]:
+def factor_table(records: list[dict], series: dict | None = None) -> list[str]:
     """The rows as a Markdown table (none without sensor factors)."""
-    rows = factor_rows(records)
+    rows = factor_rows(records, series)
     if not rows:
         return []
     lines = ["| factor | value | EE RMS (cm) | EE attitude RMS (deg) | estimation position "
-             "RMS (mm) | estimation attitude RMS (deg) | nees_mean | diverged |",
-             "|---|---|---|---|---|---|---|---|"]
+             "RMS (mm) | estimation attitude RMS (deg) | nees_mean | attitude line (Hz) | "
+             "its RMS (deg) | diverged |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for row in rows:
         diverged = ("no" if row["status"] == "ok" else "failed" if row["status"] == "failed"
                     else f"at {row['stopped_at_s']:.2f} s")
@@ -65,7 +98,8 @@ def factor_table(records: list[dict]) -> list[str]:
             f"{_cell(row['attitude_rms_rad'], '.3f', math.degrees(1.0))} | "
             f"{_cell(row['estimation_position_rms_m'], '.3f', 1e3)} | "
             f"{_cell(row['estimation_attitude_rms_rad'], '.4f', math.degrees(1.0))} | "
-            f"{_cell(row['nees_mean'], '.2f')} | {diverged} |")
+            f"{_cell(row['nees_mean'], '.2f')} | {_cell(row['line_hz'], '.1f')} | "
+            f"{_cell(row['line_rms_rad'], '.3f', math.degrees(1.0))} | {diverged} |")
     return lines
 
 
@@ -114,7 +148,8 @@ def figure(records: list[dict]):
     from matplotlib.ticker import NullFormatter
     cols = min(3, len(groups))
     count_rows = math.ceil(len(groups) / cols)
-    fig, axes = plt.subplots(count_rows, cols, figsize=(4.2 * cols, 3.0 * count_rows),
+    fig, axes = plt.subplots(count_rows, cols, figsize=(max(4.2 * cols, 7.0),
+                                                         3.0 * count_rows + 0.6),
                              squeeze=False)
     found = edges(records)
     for ax, (label, (factor, mine)) in zip(axes.flat, groups.items()):
@@ -148,11 +183,10 @@ def figure(records: list[dict]):
         right.tick_params(labelsize=7)
     for ax in list(axes.flat)[len(groups):]:
         ax.set_visible(False)
-    fig.suptitle("tracking error against each sensor factor, the others the scenario's: "
+    fig.suptitle("tracking error against each sensor factor, the others the scenario's:\n"
                  "EE position RMS (o, left), EE attitude RMS (s, right); x: diverged, "
                  "dotted: the edge", fontsize=9)
-    fig.subplots_adjust(left=0.07, right=0.93, bottom=0.08, top=0.92, wspace=0.45,
-                        hspace=0.5)
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 1.0 - 0.5 / (3.0 * count_rows + 0.6)))
     return fig
 
 

@@ -70,6 +70,16 @@ def rerun_command(out_dir: Path, name: str) -> str:
                        "--scenario_name", name, "--out", str(rerun_out)])
 
 
+def named_series(out_dir: Path, records: list[dict]) -> dict:
+    """{sample name: its series} of the records whose series can be read (_series)."""
+    found = {}
+    for record in records:
+        loaded = _series(Path(out_dir), [record])
+        if loaded:
+            found[record["name"]] = loaded[0]
+    return found
+
+
 def summarize(records: list[dict], *, out_dir: Path, where: str, wall_time_s: float) -> dict:
     """The summary.json content."""
     by_status = {status: [r["name"] for r in records if r["status"] == status]
@@ -82,9 +92,11 @@ def summarize(records: list[dict], *, out_dir: Path, where: str, wall_time_s: fl
         worst[key] = [{"name": r["name"], key: r["metrics"][key],
                        "command": rerun_command(out_dir, r["name"])} for r in ranked]
     from drake_aerial.experiments.sensing_summary import edges, factor_rows
+    rows = factor_rows(records, named_series(out_dir, records)) \
+        if factor_rows(records) else []
     sensor_factors = {"rows": [{k: v for k, v in row.items() if k not in ("entries", "set")}
-                               for row in factor_rows(records)],
-                      "edges": edges(records)} if factor_rows(records) else {}
+                               for row in rows],
+                      "edges": edges(records)} if rows else {}
     return {
         **({"sensor_factors": sensor_factors} if sensor_factors else {}),
         "samples": len(records), "ok": len(by_status["ok"]),

@@ -18,7 +18,10 @@ the true state). At the crossover w_c (|L| = 1) the phase margin is
 PM = pi + arg L(i w_c); a further pure delay d adds -w d to the phase, so the channel
 stays stable while d < PM / w_c: the delay margin (the least over the crossovers; <= 0:
 unstable as it is). Frequencies are taken below the control rate's Nyquist frequency
-pi / h, where the hold's continuous response stands for the sampled loop.
+pi / h, where the hold's continuous response stands for the sampled loop; a loop whose
+gain is still 1 beyond half that frequency is taken as unstable (margin -inf: the
+emulation no longer holds there, and gains that high lose the sampled loop; checked
+against the exact discretisation in tests/test_sensing_margins.py).
 
 The sensors' responses:
 
@@ -135,6 +138,9 @@ def delay_margin(channel: Channel, actuation: Actuation, sensing=true_state) -> 
                                                           math.log10(top / low)) + 1)
     excess = np.log(np.abs(open_loop(w, channel, actuation, sensing)))
     crossings = np.flatnonzero(np.sign(excess[:-1]) != np.sign(excess[1:]))
+    if excess[-1] >= 0.0 or (crossings.size and w[crossings[-1] + 1] > 0.5 * top):
+        # A crossover beyond half the Nyquist frequency: past the hold's emulation.
+        return Margin(crossover=top, phase_margin=-math.inf, delay_margin=-math.inf)
     if crossings.size == 0:
         return Margin(crossover=math.nan, phase_margin=math.inf, delay_margin=math.inf)
     worst = None
@@ -168,5 +174,25 @@ def least_stable(stable, low: float, high: float, *, steps: int = 40) -> float:
     return high
 
 
+def greatest_stable(stable, low: float, high: float, *, steps: int = 40) -> float:
+    """The greatest x in [low, high] with ``stable(x)``, by bisection in log x, for a
+    ``stable`` that holds below some edge: nan when it fails at ``low``, ``high`` when it
+    holds there."""
+    if not stable(low):
+        return math.nan
+    if stable(high):
+        return high
+    for _ in range(steps):
+        mid = math.sqrt(low * high)
+        low, high = (mid, high) if stable(mid) else (low, mid)
+    return low
+
+
+def scaled(channel: Channel, factor: float) -> Channel:
+    """The channel with both its gains times ``factor``."""
+    return Channel(channel.inertia, channel.stiffness * factor, channel.damping * factor)
+
+
 __all__ = ["Channel", "Actuation", "Margin", "true_state", "joint_filter_response",
-           "gyroscope_response", "open_loop", "delay_margin", "least_stable"]
+           "gyroscope_response", "open_loop", "delay_margin", "least_stable",
+           "greatest_stable", "scaled"]
