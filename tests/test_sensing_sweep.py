@@ -143,3 +143,63 @@ def test_a_tiny_sensing_sweep_runs_and_reports_its_factors(tmp_path, capsys):
     for record in records:
         assert np.isfinite(record["metrics"]["nees_mean"])
     assert (out / "figures" / "error_vs_sensor_factors.png").stat().st_size > 0
+
+
+def test_a_sensing_samples_file_reruns_it(tmp_path):
+    """A sample's YAML file, run by `simulate`, gives its record's metrics."""
+    out = tmp_path / "out"
+    assert main(["sweep", "--out", str(out), "--samples", "2", "--workers", "1",
+                 "--scenario_name", "paper_sensed",
+                 "--scenario_text", "{duration: 0.5, metrics_window_start: 0.25}",
+                 "--sweep_name", "sensing", "--sweep_text",
+                 "{sensors: [{name: estimator.joint_filter_bandwidth_hz, "
+                 "values: [1000.0, 200.0]}]}"]) == 0
+    record = [json.loads(line) for line in
+              (out / "records.jsonl").read_text().splitlines()
+              if json.loads(line)["name"] == "sample_0001"][0]
+    assert record["parameters"]["sensors"] == {"estimator.joint_filter_bandwidth_hz": 200.0}
+    rerun = tmp_path / "rerun"
+    assert main(["simulate", "--scenario_file", str(out / "samples" / "sample_0001.yaml"),
+                 "--scenario_name", "sample_0001", "--out", str(rerun)]) == 0
+    metrics = json.loads((rerun / "metrics.json").read_text())
+    for key in ("ee_position_error_rms_m", "ee_attitude_error_rms_rad", "nees_mean"):
+        assert metrics[key] == record["metrics"][key], key
+
+
+def test_plan_names_the_gains_the_sensors_limit_only_with_sensors(tmp_path, capsys):
+    assert main(["plan", "--scenario_name", "paper_sensed", "--out",
+                 str(tmp_path / "sensed")]) == 0
+    lines = [line for line in capsys.readouterr().out.splitlines() if "sensors" in line]
+    assert len(lines) == 2
+    assert lines[0].startswith("  sensors limit the joint 2 gains most (k_r 2, k_rdot 0.08")
+    assert "joint_filter_bandwidth_hz >= " in lines[0]
+    assert lines[1].startswith("  sensors: the attitude gains (k_xi 20, k_omega 3")
+    assert "sensors.imu.rate_hz >= " in lines[1]
+    assert main(["plan", "--scenario_name", "paper", "--out", str(tmp_path / "truth")]) == 0
+    assert "sensors" not in capsys.readouterr().out
+
+
+def test_the_spectral_line_of_a_sinusoid_is_its_frequency_and_rms():
+    """A 21 Hz sinusoid of amplitude 0.1 rad on a slow drift, 1 kHz over whole periods:
+    the line is 21 Hz (to the 1/T = 0.1 Hz resolution) and its RMS 0.1 / sqrt(2)."""
+    from drake_aerial.experiments.sensing_summary import spectral_line
+    t = np.arange(0.0, 13.0, 1e-3)
+    error = 0.1 * np.sin(2 * np.pi * 21.0 * t) + 0.01 * t
+    line, rms = spectral_line({"t": t, "ee_attitude_error": error}, [3.0, 13.0 - 1e-3])
+    assert abs(line - 21.0) <= 0.1
+    assert rms == pytest.approx(0.1 / math.sqrt(2.0), rel=0.02)
+
+
+def test_the_edge_is_the_first_diverged_value_in_the_sweeps_order():
+    from drake_aerial.experiments.sensing_summary import edges, factor_table
+
+    def record(name, value, status):
+        return {"name": name, "status": status, "metrics": None if status != "ok" else {
+            "ee_position_error_rms_m": 0.02, "ee_attitude_error_rms_rad": 0.02},
+            "parameters": {"sensor_entries": {"joint_encoders.bits": value},
+                           "sensors": {"joint_encoders.bits": value}}}
+    records = [record("a", 10, "ok"), record("b", 6, "ok"), record("c", 5, "diverged"),
+               record("d", 4, "diverged")]
+    assert edges(records) == {"joint_encoders.bits": 5}
+    table = factor_table(records)
+    assert len(table) == 2 + 4 and table[4].startswith("| joint_encoders.bits | 5 | n/a")

@@ -46,15 +46,21 @@ def _gain_factor(channel: Channel, act: Actuation, sensing=None) -> float:
     return greatest_stable(stable, *GAIN_FACTORS)
 
 
-def actuation(scenario) -> Actuation:
-    """The scenario's actuation between the law's command and the torque."""
+def actuation(scenario, platform=None, *, base: bool = False) -> Actuation:
+    """The scenario's actuation between the law's command and a joint's torque (or, with
+    ``base``, the base's): its delay on every channel, its lag and the lag compensator;
+    on a rotor platform (loop.rotors) the base's torque goes through the motors instead
+    (the slowest rotor's time constant, no compensator), the joints' as without one."""
     config, actuators = scenario.controller, scenario.actuators
     h = config.control_period
+    lag = actuators.lag_time_constant if actuators.has_lag else 0.0
+    lead = config.lag_compensation_lead
+    if platform is not None and base:
+        lag, lead = float(max(platform.time_constants())), None
     return Actuation(
         control_period=h,
         delay_steps=delay_steps(actuators.delay, h) if actuators.has_delay else 0,
-        lag_time_constant=actuators.lag_time_constant if actuators.has_lag else 0.0,
-        lead=config.lag_compensation_lead, pole=config.lag_compensation_pole)
+        lag_time_constant=lag, lead=lead, pole=config.lag_compensation_pole)
 
 
 def channel_inertias(resolved) -> ChannelInertias:
@@ -72,7 +78,8 @@ def channel_margins(resolved) -> list[ChannelMargin]:
     joint channel, on the estimate of the scenario's sensors (which must be on)."""
     scenario = resolved.scenario
     sensors, config = scenario.sensors, scenario.controller
-    act, h = actuation(scenario), config.control_period
+    act, h = actuation(scenario, resolved.platform), config.control_period
+    base_act = actuation(scenario, resolved.platform, base=True)
     inertias = channel_inertias(resolved)
     margins = []
     attitude = Channel(inertias.attitude_scalar, config.k_xi, config.k_omega)
@@ -80,13 +87,13 @@ def channel_margins(resolved) -> list[ChannelMargin]:
     gyroscope = gyroscope_response(1.0 / imu_rate)
     margins.append(ChannelMargin(
         name="attitude", gains=f"k_xi {config.k_xi:.3g}, k_omega {config.k_omega:.3g}",
-        channel=attitude, truth=delay_margin(attitude, act),
-        sensed=delay_margin(attitude, act, gyroscope),
+        channel=attitude, truth=delay_margin(attitude, base_act),
+        sensed=delay_margin(attitude, base_act, gyroscope),
         rate_name="sensors.imu.rate_hz", rate_hz=imu_rate,
         least_rate_hz=least_stable(lambda f: delay_margin(
-            attitude, act, gyroscope_response(1.0 / f)).stable, 1.0, HIGHEST_RATE),
-        gain_factor=_gain_factor(attitude, act, gyroscope),
-        gain_factor_truth=_gain_factor(attitude, act)))
+            attitude, base_act, gyroscope_response(1.0 / f)).stable, 1.0, HIGHEST_RATE),
+        gain_factor=_gain_factor(attitude, base_act, gyroscope),
+        gain_factor_truth=_gain_factor(attitude, base_act)))
     bandwidth = sensors.estimator.joint_filter_bandwidth_hz
 
     def filtered(f):

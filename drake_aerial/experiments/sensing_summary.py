@@ -91,6 +91,7 @@ def factor_table(records: list[dict], series: dict | None = None) -> list[str]:
              "|---|---|---|---|---|---|---|---|---|---|"]
     for row in rows:
         diverged = ("no" if row["status"] == "ok" else "failed" if row["status"] == "failed"
+                    else "yes" if row["stopped_at_s"] is None
                     else f"at {row['stopped_at_s']:.2f} s")
         lines.append(
             f"| {row['factor']} | {row['value']} | "
