@@ -48,14 +48,16 @@ def spectral_line(series: dict, window) -> tuple:
 
 
 def factor_rows(records: list[dict], series: dict | None = None) -> list[dict]:
-    """Per sample that sets sensor factors: the factor(s) ("a, b" for a product point),
-    the value(s), the metrics, whether it diverged (and when) and, with its series
-    ({name: series}), the attitude error's largest line (spectral_line)."""
+    """Per sample that sets sensor factors: the factor(s) ("a, b" for a product point,
+    the gains the sample sets first), the value(s), the metrics, whether it diverged
+    (and when) and, with its series ({name: series}), the attitude error's largest line
+    (spectral_line)."""
     rows = []
     for record in records:
-        entries = _entries(record)
-        if not entries:
+        if not _entries(record):
             continue
+        gains = (record.get("parameters") or {}).get("gains") or {}
+        entries = {**gains, **_entries(record)}
         values = record.get("metrics") or {}
         rows.append({
             "name": record["name"], "factor": ", ".join(entries),
@@ -135,7 +137,8 @@ def edges(records: list[dict]) -> dict:
 
 def _scaled(rows: list[dict], factor: str) -> bool:
     """Whether the factor's entries are scale factors (the values set differ)."""
-    return any(r["set"].get(factor) != r["entries"][factor] for r in rows)
+    return any(r["set"].get(factor, r["entries"][factor]) != r["entries"][factor]
+               for r in rows)
 
 
 def figure(records: list[dict]):
