@@ -141,6 +141,21 @@ def test_plan_reports_the_paper_sensed_limits():
         assert 1.0 < margin.gain_factor < margin.gain_factor_truth
 
 
+def test_a_channel_without_a_margin_on_the_true_state_is_named_not_judged():
+    """three_joint's light joint 3 (k_r 1, k_rdot 0.04): its linearised channel has no
+    margin on the true state (the flown three_joint is shipped), so plan names it and
+    judges the others."""
+    from drake_aerial.experiments.sensing_margins import margin_lines
+    resolved = resolve(load_scenario(scenario_name="three_joint", scenario_text=(
+        "{sensors: {imu: {}, pose_sensor: {}, joint_encoders: {}, "
+        "estimator: {joint_filter_bandwidth_hz: 1000.0}}}")))
+    margins = {m.name: m for m in channel_margins(resolved)}
+    assert not margins["joint 3"].truth.stable
+    lines = margin_lines(resolved)
+    assert len(lines) == 3 and "joint 3" not in lines[0] + lines[1]
+    assert lines[2].startswith("  sensors: joint 3 without a margin on the true state")
+
+
 def _attitude_band(series, t_from: float, frequency_hz: float) -> tuple[float, float]:
     """The EE attitude error's RMS in [0.7, 1.3] x frequency_hz (rad) after t_from, and
     the frequency of its largest spectral line (Hz)."""

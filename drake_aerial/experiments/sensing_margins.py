@@ -127,15 +127,18 @@ def _edge(margin: ChannelMargin) -> str:
 
 def margin_lines(resolved) -> list[str]:
     """plan's lines: the channel the sensors limit most (the least delay margin on the
-    estimate) and the attitude channel, each with its margins, the greatest factor on
-    its gains that keeps one (on the estimate and on the true state) and the sensor rate
-    its linearised loop needs; none without sensors."""
+    estimate, of those with a margin on the true state) and the attitude channel, each
+    with its margins, the greatest factor on its gains that keeps one (on the estimate
+    and on the true state) and the sensor rate its linearised loop needs; and a line
+    naming the channels without a margin on the true state (where the linearised model
+    does not describe the flown loop); none without sensors."""
     scenario = resolved.scenario
     if scenario.sensors is None or not scenario.sensors.enabled \
             or scenario.controller.control_period <= 0:
         return []
     margins = channel_margins(resolved)
-    tightest = min(margins, key=lambda m: m.sensed.delay_margin)
+    judged = [m for m in margins if m.truth.stable] or margins[:1]
+    tightest = min(judged, key=lambda m: m.sensed.delay_margin)
     lines = []
     for margin in dict.fromkeys([tightest, margins[0]]):
         what = (f"sensors limit the {margin.name} gains most" if margin is tightest
@@ -146,6 +149,11 @@ def margin_lines(resolved) -> list[str]:
             f"{_ms(margin.sensed.delay_margin)} on the estimate "
             f"({_ms(margin.truth.delay_margin)} on the true state), gains up to "
             f"x{margin.gain_factor:.3g} (x{margin.gain_factor_truth:.3g}); {_edge(margin)}")
+    unjudged = [m.name for m in margins if not m.truth.stable]
+    if unjudged:
+        lines.append(f"  sensors: {', '.join(unjudged)} without a margin on the true state "
+                     "too (its linearised channel alone is unstable there, which the "
+                     "per-channel model cannot tell from the flown loop): not judged")
     return lines
 
 
