@@ -367,6 +367,11 @@ def run_sweep(args) -> int:
     if len(records) <= 20:
         print(sweep_table(records))
     print("\n".join(summary_lines(summary)))
+    from drake_aerial.experiments.sensing_summary import factor_table
+    from drake_aerial.experiments.sweep_summary import named_series
+    if any((r["parameters"] or {}).get("sensor_entries") for r in records):
+        for line in factor_table(records, named_series(args.out, records)):
+            print(line)
     print(f"wrote {_wrote(staging, paths[:2])}, {len(paths) - 2} figures, and the "
           f"records in {args.out / engine.RECORDS}")
     return _sweep_status(args, records)

@@ -70,6 +70,16 @@ def rerun_command(out_dir: Path, name: str) -> str:
                        "--scenario_name", name, "--out", str(rerun_out)])
 
 
+def named_series(out_dir: Path, records: list[dict]) -> dict:
+    """{sample name: its series} of the records whose series can be read (_series)."""
+    found = {}
+    for record in records:
+        loaded = _series(Path(out_dir), [record])
+        if loaded:
+            found[record["name"]] = loaded[0]
+    return found
+
+
 def summarize(records: list[dict], *, out_dir: Path, where: str, wall_time_s: float) -> dict:
     """The summary.json content."""
     by_status = {status: [r["name"] for r in records if r["status"] == status]
@@ -81,7 +91,14 @@ def summarize(records: list[dict], *, out_dir: Path, where: str, wall_time_s: fl
                         key=lambda r: r["metrics"][key], reverse=True)[:WORST]
         worst[key] = [{"name": r["name"], key: r["metrics"][key],
                        "command": rerun_command(out_dir, r["name"])} for r in ranked]
+    from drake_aerial.experiments.sensing_summary import edges, factor_rows
+    rows = factor_rows(records, named_series(out_dir, records)) \
+        if factor_rows(records) else []
+    sensor_factors = {"rows": [{k: v for k, v in row.items() if k not in ("entries", "set")}
+                               for row in rows],
+                      "edges": edges(records)} if rows else {}
     return {
+        **({"sensor_factors": sensor_factors} if sensor_factors else {}),
         "samples": len(records), "ok": len(by_status["ok"]),
         "diverged": len(by_status["diverged"]), "failed": len(by_status["failed"]),
         "diverged_samples": [{"name": name, "command": rerun_command(out_dir, name)}
@@ -278,6 +295,10 @@ def write_summary(records: list[dict], summary: dict, folder: Path, out_dir: Pat
              "position_rms_vs_factors.png": _fig_factors(records, *PRINTED[0]),
              "attitude_rms_vs_factors.png": _fig_factors(records, *PRINTED[1]),
              "error_envelopes.png": _fig_envelopes(_series(out_dir, records))}
+    from drake_aerial.experiments.sensing_summary import figure as sensor_figure
+    sensors = sensor_figure(records)
+    if sensors is not None:
+        drawn["error_vs_sensor_factors.png"] = sensors
     for name, fig in drawn.items():
         with atomic_path(figures / name) as tmp:
             fig.savefig(tmp, dpi=DPI, format="png")
