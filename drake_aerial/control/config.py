@@ -6,11 +6,25 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from drake_aerial.validation import BadInputError, check_fields
+from drake_aerial.validation import BadInputError, Choice, check_fields
 
 #: Settings where +inf means no limit (the paper's law), as dotted scenario paths.
 INFINITE_OK = frozenset({"controller.acceleration_limit", "controller.desired_rate_limit",
                          "controller.desired_acceleration_limit"})
+
+
+class Implementation(Choice):
+    """How the cascade is built in the diagram (ControllerConfig.implementation)."""
+    #: One Drake system per block: the trajectory source, the flatness inverse, the
+    #: locked and the shape law (the paper's Fig. 3 as drawn).
+    BLOCKS = "blocks"
+    #: One system, ``controller``, whose periodic update runs the whole tick on the same
+    #: kernels (systems.fused_controller): the same numbers, fewer Python callbacks.
+    FUSED = "fused"
+
+
+#: The implementations' YAML spellings.
+IMPLEMENTATIONS = tuple(choice.value for choice in Implementation)
 
 
 @dataclass
@@ -66,9 +80,15 @@ class ControllerConfig:
     # Control period (s): the controllers are sampled and held at this rate (1024 Hz, a
     # binary-exact period). 0 runs them continuously (only without the actuator delay).
     control_period: float = 1.0 / 1024.0
+    # How the cascade is built (an Implementation): "blocks", one Drake system per block
+    # of Fig. 3, or "fused", one system running the same tick (bit-identical results,
+    # fewer Python callbacks; docs/design.md, "The fused controller").
+    implementation: str = Implementation.BLOCKS
 
     def validate(self, n: int) -> "ControllerConfig":
         check_fields(self, "controller.", infinite_ok=INFINITE_OK)
+        self.implementation = Implementation.read("controller.implementation",
+                                                  self.implementation)
         if not self.control_period >= 0:
             raise BadInputError(f"controller.control_period={self.control_period!r} must be "
                                 ">= 0 (0: continuous)")

@@ -56,7 +56,8 @@ class LoopBuilder:
     - ``options`` (LoopOptions), settled by the features' ``configure``.
     """
 
-    def __init__(self, builder, resolved, *, meshcat=None, make_controller=None):
+    def __init__(self, builder, resolved, *, meshcat=None, make_controller=None,
+                 within_bounds=None):
         self.builder = builder
         self.resolved = resolved
         self.scenario = resolved.scenario
@@ -65,6 +66,10 @@ class LoopBuilder:
         #: The paper's cascade controller's class (the runner's: simulation.diagram's
         #: CascadeController, whose shape law stops a diverged run).
         self.make_controller = make_controller
+        #: (x, p_d) -> whether the state is inside the bounds of a run that goes on: the
+        #: fused controller's divergence check (the runner's simulation.divergence's
+        #: within_bounds, which the cascade's shape law checks too); None: no check.
+        self.within_bounds = within_bounds
         self.options = LoopOptions(actuators=resolved.scenario.actuators)
         self.parts: dict[str, object] = {}
         self.plant_additions: list[typing.Callable] = []

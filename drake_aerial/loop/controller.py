@@ -4,7 +4,10 @@ controller_state."""
 
 from __future__ import annotations
 
+from drake_aerial.control.config import Implementation
 from drake_aerial.loop.step import Step, always
+from drake_aerial.systems.fused_controller import FusedController
+from drake_aerial.validation import BadInputError
 
 
 def _add(loop, scenario) -> None:
@@ -13,10 +16,13 @@ def _add(loop, scenario) -> None:
     and actuator_command (what the actuators take: u until the lag compensator replaces
     it), and logs the shape law's diagnostics."""
     options = loop.options
-    controller = loop.add("controller", loop.make_controller(
-        controller_parameters=loop.resolved.controller_parameters,
-        config=scenario.controller, initial_phi=loop.parts["initial_phi"],
-        compensated=options.compensated, anti_windup=options.anti_windup))
+    if scenario.controller.implementation == Implementation.FUSED:
+        controller = _add_fused(loop, scenario)
+    else:
+        controller = loop.add("controller", loop.make_controller(
+            controller_parameters=loop.resolved.controller_parameters,
+            config=scenario.controller, initial_phi=loop.parts["initial_phi"],
+            compensated=options.compensated, anti_windup=options.anti_windup))
     loop.subscribe_inputs(controller, rename={"plant_state": "controller_state"})
     loop.publish("command", controller.GetOutputPort("u"))
     loop.publish("actuator_command", controller.GetOutputPort("u"))
@@ -24,4 +30,40 @@ def _add(loop, scenario) -> None:
     loop.log("shape_diagnostics", controller.GetOutputPort("shape_diagnostics"))
 
 
-CONTROLLER = Step("controller", always, _add)
+def _add_fused(loop, scenario):
+    """The fused controller (systems.fused_controller) in place of the flatness inverse
+    and the cascade: it reads the trajectory source's compiled call and publishes
+    y2_derivatives itself."""
+    branches = loop.parts["reference_branches"]
+    controller = loop.add("controller", FusedController(
+        controller_parameters=loop.resolved.controller_parameters,
+        config=scenario.controller,
+        flat_output=loop.parts["flat_output_trajectory"].flat_output,
+        initial_r1a=branches.r1a, initial_phi=branches.phi,
+        rest_offsets=branches.rest_offsets, anti_windup=loop.options.anti_windup,
+        within_bounds=loop.within_bounds))
+    loop.publish("y2_derivatives", controller.GetOutputPort("y2_derivatives"))
+    return controller
+
+
+#: What the fused controller does not run, as (whether the scenario has it, its name).
+FUSED_REFUSED = (
+    (lambda s: not s.controller.control_period > 0,
+     "controller.control_period = 0 (the continuous laws)"),
+    (lambda s: s.compensation.enabled, "compensation (the wrench observer's estimate)"),
+    (lambda s: s.force_task is not None, "force_task (the force loop on y1,d)"),
+)
+
+
+def _check(scenario, model) -> None:
+    """controller.implementation = fused: BadInputError naming the first feature of the
+    scenario that the fused controller does not run."""
+    if scenario.controller.implementation != Implementation.FUSED:
+        return
+    for present, name in FUSED_REFUSED:
+        if present(scenario):
+            raise BadInputError(f"controller.implementation=fused does not run {name}: "
+                                "use controller.implementation=blocks")
+
+
+CONTROLLER = Step("controller", always, _add, check=_check)

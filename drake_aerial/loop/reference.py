@@ -3,6 +3,7 @@ flatness inverse (Proposition 1, Theorem 1: y1 -> y2, ``flatness_inverse``)."""
 
 from __future__ import annotations
 
+from drake_aerial.control.config import Implementation
 from drake_aerial.loop.step import Step, always
 from drake_aerial.planning.branches import reference_branches
 from drake_aerial.planning.trajectories import evaluate_flat_output
@@ -32,10 +33,15 @@ def _add_inverse(loop, scenario) -> None:
     branches = reference_branches(
         resolved.parameters, resolved.initial_rotation, scenario.initial_joints,
         resolved.joint_limits, lambda: evaluate_flat_output(pose_trajectory, references, 0.0))
+    loop.parts["initial_phi"] = branches.phi
+    if loop.scenario.controller.implementation == Implementation.FUSED:
+        # The fused controller runs the inverse itself (loop.controller) and publishes
+        # y2_derivatives.
+        loop.parts["reference_branches"] = branches
+        return
     inverse = loop.add("flatness_inverse", FlatnessInverse(
         parameters=resolved.controller_parameters, initial_r1a=branches.r1a,
         initial_phi=branches.phi, rest_offsets=branches.rest_offsets))
-    loop.parts["initial_phi"] = branches.phi
     loop.subscribe("y1_derivatives", inverse.GetInputPort("y1_derivatives"))
     loop.publish("y2_derivatives", inverse.GetOutputPort("y2_derivatives"))
 

@@ -158,9 +158,10 @@ class ClosedLoopBase:
 @dataclass
 class ClosedLoop(ClosedLoopBase):
     """The paper's closed loop: the built diagram and handles on its parts (``controller``
-    is the CascadeController)."""
+    is the CascadeController, or with ``controller.implementation: fused`` the
+    FusedController, which runs the flatness inverse too: ``inverse`` is then None)."""
     source: FlatOutputTrajectorySource
-    inverse: FlatnessInverse
+    inverse: typing.Optional[FlatnessInverse]
     scene_graph: object = None
     visualization: object = None  # drake_aerial.visualization.scene.Visualization or None
     force_loop: object = None     # the ForceLoop of a force task, or None
@@ -171,8 +172,20 @@ class ClosedLoop(ClosedLoopBase):
     stops_diverged_runs: typing.ClassVar[bool] = True  # the shape controller does
     has_shape_law: typing.ClassVar[bool] = True
 
+    @property
+    def shape_system(self):
+        """The system that holds the shape law's state (jumps, memory): the cascade's
+        shape controller, or the fused controller."""
+        return getattr(self.controller, "shape", self.controller)
+
+    def divergence_reference_port(self):
+        """The port of the reference y2,d that the shape law's divergence check reads."""
+        if self.inverse is None:  # fused: its own output
+            return self.controller.GetOutputPort("y2_derivatives")
+        return self.controller.shape.GetInputPort("y2_derivatives")
+
     def jumps(self, root_context) -> tuple:
-        shape = self.controller.shape
+        shape = self.shape_system
         return shape.jumps(shape.GetMyContextFromRoot(root_context))
 
 def scenario_difference(a: Scenario, b: Scenario) -> str | None:
@@ -219,7 +232,7 @@ def build_diagram(scenario: Scenario, *, meshcat=None, trajectory=None,
     resolved = resolve(scenario, trajectory=trajectory, joint_references=joint_references)
     # The registry's steps, in order: the paper's blocks and the features present.
     loop = LoopBuilder(DiagramBuilder(), resolved, meshcat=meshcat,
-                       make_controller=CascadeController)
+                       make_controller=CascadeController, within_bounds=within_bounds)
     loggers = build_loop(loop, CLOSED_LOOP)
     diagram = loop.builder.Build()
     diagram.set_name(DIAGRAM_NAME)
@@ -228,6 +241,6 @@ def build_diagram(scenario: Scenario, *, meshcat=None, trajectory=None,
         diagram=diagram, resolved=resolved, plant=parts["plant"],
         controller=parts["controller"], actuation=Actuation.of(loop), loggers=loggers,
         initial_state=parts["initial_state"], trim=parts["trim"],
-        source=parts["flat_output_trajectory"], inverse=parts["flatness_inverse"],
+        source=parts["flat_output_trajectory"], inverse=parts.get("flatness_inverse"),
         scene_graph=parts["scene_graph"], visualization=parts.get("visualization"),
         force_loop=parts.get("force_loop"), ports=parts.get("contact_ports", {}))

@@ -44,7 +44,7 @@ def make_simulator(closed_loop) -> tuple[Simulator, DivergenceMonitor | Divergen
     if closed_loop.stops_diverged_runs:
         return simulator, DivergenceCheck(
             context, state_port=state,
-            reference_port=closed_loop.controller.shape.GetInputPort("y2_derivatives"))
+            reference_port=closed_loop.divergence_reference_port())
     monitor = DivergenceMonitor(closed_loop.diagram, context, state_port=state,
                                 reference_port=closed_loop.loggers["p_WE_desired"]
                                 .get_input_port())

@@ -46,6 +46,7 @@ class FlatOutputTrajectorySource(Diagram):
         builder = DiagramBuilder()
         packed = builder.AddNamedSystem("flat_output", PackedFlatOutput(
             pose_trajectory=pose_trajectory, joint_references=self._joints))
+        self._flat_output = packed.flat_output
         layout = y1_layout(n_rest + 1)
         sizes = layout.block_sizes()[:3 if n_rest else 2]
         split = builder.AddNamedSystem("split", Demultiplexer(sizes))
@@ -59,6 +60,11 @@ class FlatOutputTrajectorySource(Diagram):
             builder.ExportOutput(none.get_output_port(), "r_rest_derivatives")
         builder.ExportOutput(packed.get_output_port(), "y1_derivatives")
         builder.BuildInto(self)
+
+    def flat_output(self, t: float) -> np.ndarray:
+        """``y1_derivatives`` at time t, without a context: the port's own compiled call
+        (the fused controller's reference)."""
+        return self._flat_output(t)
 
     def evaluate(self, t: float) -> FlatOutput:
         """y1,d at time t, without a context (the readable definition, on jets)."""
@@ -85,6 +91,11 @@ class PackedFlatOutput(LeafSystem):
 
     def _calc(self, context, output) -> None:
         output.SetFromVector(self._compiled(context.get_time()))
+
+    @property
+    def flat_output(self):
+        """t -> the port's value (the compiled call)."""
+        return self._compiled
 
 
 def compiled_flat_output(pose_trajectory, joints: list):

@@ -1,0 +1,118 @@
+"""The paper's cascade at one time, as the block diagram computes it: y1,d(t) ->
+Proposition 1 (y2,d) -> [Theorem 1's phi, on a branch tick] -> the locked law (39) and
+its integral -> the shape law (27). Pure calls of the blocks' own compiled kernels
+(planning.flatness_kernels, control.locked_kernel, control.shape_kernel), with the same
+arguments in the same order, so that the numbers are the blocks' to the bit; the fused
+controller (systems.fused_controller) is its Drake wrapper.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from drake_aerial.control import locked_kernel, shape_kernel
+from drake_aerial.control.layouts import MEMORY_Q_REFERENCE
+from drake_aerial.control.shape import ShapeGains
+from drake_aerial.dynamics.decomposition import DynamicsDecomposition
+from drake_aerial.math.so3 import TILT_MARGIN_MIN, check_tilt
+from drake_aerial.model.geometry_kernels import geometry_constants
+from drake_aerial.model.parameters import AerialManipulatorParameters
+from drake_aerial.model.plant import make_plant
+from drake_aerial.planning import flatness_kernels
+from drake_aerial.planning.flatness import FORCE_MARGIN_MIN, theorem1_singular
+from drake_aerial.planning.layouts import y1_layout, y2_layout
+
+
+class CascadeTick:
+    """The constants of the flatness inverse, the locked and the shape law of one
+    controller model, and the cascade's steps on them.
+
+    ``flat_output``: t -> the packed y1,d derivatives (the trajectory source's compiled
+    call, `trajectory_source.compiled_flat_output`); ``rest_offsets``: the branches of
+    r2..rn (`planning.branches`)."""
+
+    def __init__(self, *, controller_parameters: AerialManipulatorParameters, config,
+                 flat_output, rest_offsets=()):
+        p = controller_parameters.validate()
+        n = p.n
+        self.n = n
+        self.parameters = p
+        self.config = config
+        self.flat_output = flat_output
+        self.rest_offsets = np.zeros(n - 1)
+        if len(rest_offsets):
+            self.rest_offsets[:] = np.asarray(rest_offsets, dtype=float)
+        self.decomposition = DynamicsDecomposition(make_plant(p), n)
+        # The geometry of the model (the same constants every block builds).
+        self.geometry = geometry_constants(p, TILT_MARGIN_MIN)
+        self.y1_layout, self.y2_layout = y1_layout(n), y2_layout(n)
+        self.r1a_index = self.y2_layout.slice("r_f").start
+        # Theorem 1's (the flatness inverse's).
+        self.z1 = np.asarray(p.z1, float)
+        self.z1_perp = np.asarray(p.z1_perp, float)
+        self.gravity_force = np.array([0.0, 0.0, -p.total_mass * p.gravity])
+        # The locked law's.
+        self.locked_constants = locked_kernel.locked_constants(
+            config, p, self.decomposition.m, FORCE_MARGIN_MIN)
+        self.integrating_position = bool(np.any(np.asarray(config.ki) > 0))
+        # The shape law's.
+        gains = ShapeGains.of(config, n)
+        self.integrating_joints = bool(np.any(gains.k_i_r > 0))
+        self.shape_constants = shape_kernel.shape_constants(
+            config, p, gains, FORCE_MARGIN_MIN, TILT_MARGIN_MIN)
+
+    # ----- the reference -------------------------------------------------------------
+    def proposition1(self, t: float, r1a_branch: float):
+        """y1,d(t) and Proposition 1 on it: (y2 port, p_WB series, R1 series, tilt);
+        the flatness inverse's tilt check."""
+        y1, layout = self.flat_output(t), self.y1_layout
+        result = flatness_kernels.proposition1(
+            layout.block(y1, "R_WE", (3, 3)), layout.block(y1, "p_WE"),
+            layout.block(y1, "r_rest"), self.geometry, r1a_branch, self.rest_offsets)
+        if result[3] < TILT_MARGIN_MIN:
+            check_tilt(float(result[3]), self.parameters.z1, t)
+        return result
+
+    def branches(self, t: float, y2: np.ndarray, phi_branch: float) -> list:
+        """The flatness inverse's branch update: [r1a, phi] from Theorem 1 on y2."""
+        p = self.parameters
+        result = flatness_kernels.theorem1(
+            y2, p.n, p.total_mass, self.z1, self.z1_perp, self.gravity_force, phi_branch,
+            FORCE_MARGIN_MIN)
+        if result[-1] < FORCE_MARGIN_MIN:
+            raise theorem1_singular(float(result[-1]), t)
+        return [y2[self.r1a_index], result[1][0]]
+
+    # ----- the laws ------------------------------------------------------------------
+    def locked(self, t: float, x: np.ndarray, y2: np.ndarray, integral: np.ndarray):
+        """F_d with its two derivatives, flattened (9,): the locked law (39)."""
+        F_d, margin, _ = locked_kernel.locked_tick(
+            x, y2, integral, self.locked_constants, self.geometry)
+        if margin < FORCE_MARGIN_MIN:
+            raise theorem1_singular(float(margin), t)
+        return F_d.ravel()
+
+    def integral_step(self, x: np.ndarray, y2: np.ndarray, integral: np.ndarray):
+        """The locked law's integral one control period on."""
+        return locked_kernel.integral_step(
+            x, y2, integral, self.locked_constants, self.geometry,
+            self.config.control_period)[1]
+
+    def shape(self, t: float, x: np.ndarray, y2: np.ndarray, F_d: np.ndarray,
+              memory: np.ndarray, quaternion_reference=None, integrate: bool = False):
+        """(command, diagnostics, memory after) of the shape law (27) with the memory's
+        branch (or ``quaternion_reference``'s)."""
+        memory = memory.copy()
+        if quaternion_reference is not None:
+            memory[MEMORY_Q_REFERENCE: MEMORY_Q_REFERENCE + 4] = quaternion_reference
+        status, margin, command, diagnostics, memory = shape_kernel.shape_tick_on_model(
+            x, y2, F_d, *self.decomposition.mass_matrix_and_bias(x), memory,
+            integrate and self.integrating_joints, self.shape_constants, self.geometry)
+        if status != shape_kernel.OK:
+            if status == shape_kernel.THEOREM1_SINGULAR:
+                raise theorem1_singular(float(margin), t)
+            check_tilt(float(margin), self.parameters.z1, t)
+        return command, diagnostics, memory
+
+
+__all__ = ["CascadeTick"]
