@@ -426,6 +426,8 @@ def _with_robot_defaults(scenario: Scenario, model: ResolvedModel) -> tuple:
                  "initial_base_rpy", "initial_joints"):
         if getattr(defaults, name) is not None:
             setattr(filled, name, getattr(defaults, name))
+    # How the controller is built is the scenario's, given or set, never a default.
+    filled.controller.implementation = scenario.controller.implementation
     return filled, defaults.notes
 
 

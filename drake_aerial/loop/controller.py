@@ -55,15 +55,24 @@ FUSED_REFUSED = (
 )
 
 
+def fused_refusal(scenario) -> str | None:
+    """The first feature of ``scenario`` that the fused controller does not run (its
+    name as FUSED_REFUSED says it), or None when the fused controller runs it."""
+    for present, name in FUSED_REFUSED:
+        if present(scenario):
+            return name
+    return None
+
+
 def _check(scenario, model) -> None:
     """controller.implementation = fused: BadInputError naming the first feature of the
     scenario that the fused controller does not run."""
     if scenario.controller.implementation != Implementation.FUSED:
         return
-    for present, name in FUSED_REFUSED:
-        if present(scenario):
-            raise BadInputError(f"controller.implementation=fused does not run {name}: "
-                                "use controller.implementation=blocks")
+    refused = fused_refusal(scenario)
+    if refused is not None:
+        raise BadInputError(f"controller.implementation=fused does not run {refused}: "
+                            "use controller.implementation=blocks")
 
 
 CONTROLLER = Step("controller", always, _add, check=_check)

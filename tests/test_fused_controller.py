@@ -1,0 +1,138 @@
+"""controller.implementation: fused runs the same tick as the block diagram: every log
+array and every metric (but the wall clock's) is the blocks' to the bit, on every
+shipped scenario it runs; what it does not run is refused in one line naming it."""
+
+import math
+import os
+
+import numpy as np
+import pytest
+
+from drake_aerial.loop.controller import FUSED_REFUSED, fused_refusal
+from drake_aerial.scenario import load_scenario, scenario_names
+from drake_aerial.simulation.outputs import metrics, time_series
+from drake_aerial.simulation.run import simulate
+from drake_aerial.systems.fused_controller import FusedController
+from drake_aerial.validation import BadInputError
+
+SLOW = os.environ.get("DRAKE_AERIAL_SLOW_TESTS") == "1"
+
+#: The metrics of the wall clock: they differ between any two runs.
+WALL_CLOCK = ("wall_time_s", "realtime_factor")
+
+#: Shipped scenarios the fused controller runs (the others are refused: below).
+FUSED = [name for name in scenario_names()
+         if fused_refusal(load_scenario(scenario_name=name)) is None]
+
+#: Short runs by default (hybrid_demo whole: its jump is at 25 ms, its window at 4 s).
+SHORT = 1.0
+
+
+def _run(name: str, implementation: str, duration=None, text: str = "{}"):
+    scenario = load_scenario(scenario_name=name, scenario_text=text)
+    if duration is not None:
+        scenario.duration = min(duration, scenario.duration)
+    scenario.controller.implementation = implementation
+    result = simulate(scenario)
+    series = time_series(result)
+    return result, series, metrics(result, series)
+
+
+def _same_metrics(a, b, path=""):
+    """Exactly equal (a NaN equal to a NaN), but the wall clock's."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        assert sorted(a) == sorted(b), path
+        for key in a:
+            if key not in WALL_CLOCK:
+                _same_metrics(a[key], b[key], f"{path}.{key}")
+    elif isinstance(a, float) and isinstance(b, float) and math.isnan(a):
+        assert math.isnan(b), path
+    else:
+        assert a == b, (path, a, b)
+
+
+def _assert_bit_identical(name, duration=None, text="{}"):
+    blocks = _run(name, "blocks", duration, text)
+    fused = _run(name, "fused", duration, text)
+    assert isinstance(fused[0].closed_loop.controller, FusedController)
+    assert fused[0].closed_loop.inverse is None
+    assert sorted(blocks[0].logs) == sorted(fused[0].logs)
+    for key, (times, data) in blocks[0].logs.items():
+        assert np.array_equal(times, fused[0].logs[key][0]), key
+        assert np.array_equal(data, fused[0].logs[key][1]), key
+    assert sorted(blocks[1]) == sorted(fused[1])
+    for key, value in blocks[1].items():
+        assert np.array_equal(np.asarray(value), np.asarray(fused[1][key])), key
+    _same_metrics(blocks[2], fused[2])
+    assert blocks[0].jumps == fused[0].jumps
+    assert blocks[0].sim_time == fused[0].sim_time
+    return blocks, fused
+
+
+def test_the_fused_controller_runs_most_shipped_scenarios():
+    assert {"paper", "three_joint", "waypoints", "hybrid_demo", "paper_urdf",
+            "paper_rotors", "inspector", "hexarotor_arm", "paper_sensed"} <= set(FUSED)
+
+
+@pytest.mark.parametrize("name", FUSED)
+def test_fused_logs_and_metrics_are_the_blocks_bit_for_bit(name):
+    duration = None if name == "hybrid_demo" else SHORT
+    blocks, _ = _assert_bit_identical(name, duration)
+    if name == "hybrid_demo":  # the jump is taken, through the witness, in both
+        assert len(blocks[0].jumps) == 1
+
+
+@pytest.mark.skipif(not SLOW, reason="whole shipped runs: set DRAKE_AERIAL_SLOW_TESTS=1")
+@pytest.mark.parametrize("name", FUSED)
+def test_fused_logs_and_metrics_are_the_blocks_bit_for_bit_on_whole_runs(name):
+    _assert_bit_identical(name)
+
+
+def test_a_control_period_that_does_not_divide_the_branch_period():
+    """1/1000 s: the branch update keeps its own event at 1/128 s, and the numbers are
+    still the blocks'."""
+    _assert_bit_identical("paper", 0.5, "{controller: {control_period: 0.001}}")
+
+
+def test_a_diverging_run_stops_at_the_same_tick():
+    """A divergence check on a run that leaves the bounds (a far start)."""
+    blocks, fused = _assert_bit_identical(
+        "paper", 3.0, "{controller: {acceleration_limit: .inf, kp: [900, 900, 900], "
+        "kv: [1.0, 1.0, 1.0]}, initial_base_position: [3.0, 2.0, 1.0]}")
+    assert blocks[0].diverged and fused[0].diverged
+    assert fused[0].sim_time < 3.0  # stopped by the tick's check
+
+
+@pytest.mark.parametrize("name", sorted(set(scenario_names()) - set(FUSED)))
+def test_a_scenario_the_fused_controller_does_not_run_is_refused_in_one_line(name):
+    refused = fused_refusal(load_scenario(scenario_name=name))
+    assert refused in [feature for _, feature in FUSED_REFUSED]
+    with pytest.raises(BadInputError) as error:
+        load_scenario(scenario_name=name,
+                      scenario_text="{controller: {implementation: fused}}")
+    message = str(error.value)
+    assert "\n" not in message and refused in message, message
+
+
+def test_every_refused_feature_is_refused_by_name():
+    texts = {
+        "controller.control_period = 0": "{controller: {control_period: 0.0, ki: [0, 0, 0],"
+        " ki_r: [0, 0]}, actuators: {delay: 0.0}}",
+        "compensation": "{controller: {ki: [0, 0, 0], ki_r: [0, 0]}, "
+        "compensation: {force_observer: true, time_constant: 0.05}}",
+    }
+    for feature, text in texts.items():
+        scenario = load_scenario(scenario_name="paper", scenario_text=text)
+        assert fused_refusal(scenario).startswith(feature)
+    assert fused_refusal(load_scenario(scenario_name="wall_push")).startswith("compensation")
+    no_observer = load_scenario(scenario_name="wall_push", scenario_text=(
+        "{compensation: {force_observer: false, torque_observer: false}}"))
+    assert fused_refusal(no_observer).startswith("force_task")
+    assert fused_refusal(load_scenario(scenario_name="paper")) is None
+
+
+def test_an_unknown_implementation_is_one_line_naming_the_choices():
+    with pytest.raises(BadInputError, match=r"^controller\.implementation='fast' must be "
+                                            r"one of blocks, fused$"):
+        load_scenario(scenario_name="paper",
+                      scenario_text="{controller: {implementation: fast}}")
