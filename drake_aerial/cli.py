@@ -158,6 +158,9 @@ def run_simulate(args) -> int:
     from drake_aerial.simulation.run import simulate
     from drake_aerial.simulation.divergence import DESCRIPTION as DIVERGED
     scenario = _load(args)
+    if args.implementation is not None:  # over the scenario's controller.implementation
+        scenario.controller.implementation = args.implementation
+        scenario = scenario.validate()  # (the fused controller's refusals)
     owned = {"metrics.json", "log.npz", "figures"}
     # Refused or created before any work; inside --out they join the set.
     targets = check_output_targets(args.out, owned, {"--graphviz": args.graphviz,
@@ -331,6 +334,23 @@ def _where(args):
                  dask_local=args.dask_local, dask_scheduler=args.dask_scheduler)
 
 
+def _sweep_scenario(args):
+    """The scenario to sweep. Its samples say controller.implementation: blocks: the
+    sweep builds each sample's controller itself (fused wherever the fused controller
+    runs it, the same records; --blocks: the blocks), so that the samples, their digests
+    and the records are the same either way. Says so when the fused controller does not
+    run the scenario."""
+    from drake_aerial.control.config import Implementation
+    from drake_aerial.loop.controller import fused_refusal
+    scenario = _load(args)
+    scenario.controller.implementation = Implementation.BLOCKS
+    refused = fused_refusal(scenario)
+    if refused is not None and not args.blocks:
+        print(f"drake-aerial sweep: the samples run on the block diagram (the fused "
+              f"controller does not run {refused})", file=sys.stderr)
+    return scenario
+
+
 def run_sweep(args) -> int:
     import time
 
@@ -338,7 +358,7 @@ def run_sweep(args) -> int:
     from drake_aerial.experiments import sweep as engine
     from drake_aerial.experiments.sweep_summary import (
         summarize, summary_lines, sweep_table, write_summary)
-    scenario = _load(args)
+    scenario = _sweep_scenario(args)
     samples = _sweep_samples(args, scenario)  # bad input fails here, before any work
     where = _where(args)
     if where.dask_local is not None or where.capped(len(samples)).workers > 1:
@@ -347,8 +367,9 @@ def run_sweep(args) -> int:
     with locked_folder(args.out, "sweep") as lock:
         start = time.perf_counter()
         try:
-            records = engine.run_samples(lock, samples, where, resume=args.resume,
-                                         keep_failed=args.keep_failed)
+            records = engine.run_samples(
+                lock, samples, where, resume=args.resume, keep_failed=args.keep_failed,
+                implementation="blocks" if args.blocks else None)
         except BaseException:
             if _received:  # keep the one-line contract: the kept records, then the cause
                 print(f"drake-aerial sweep: {engine.recorded(lock.out_dir)} of "
@@ -475,6 +496,10 @@ def _parser() -> argparse.ArgumentParser:
         "manipulator,\nin Drake) and writes its metrics (metrics.json), its logs (log.npz) "
         "and the paper's\nfigures; prints the end-effector tracking errors.",
         run_simulate, ("ok", "failed", *_COMMON_FAILURES, "diverged", "interrupted"))
+    simulate.add_argument("--implementation", choices=("blocks", "fused"), default=None,
+                          help="build the controller as one system per block (blocks) or "
+                               "as one fused system (the same numbers, faster); default: "
+                               "the scenario's controller.implementation")
     simulate.add_argument("--graphviz", type=Path, default=None, metavar="FILE",
                           help="also write the diagram's Graphviz DOT to this file")
     simulate.add_argument("--meshcat", action="store_true",
@@ -527,6 +552,9 @@ def _parser() -> argparse.ArgumentParser:
                            help=argparse.SUPPRESS if "-" in flag[2:] else
                            "run on the running dask cluster at ADDRESS (refused if it "
                            "does not answer within 5 s)")
+    sweep.add_argument("--blocks", action="store_true",
+                       help="run every sample on the block diagram (by default the fused "
+                            "controller runs every sample it can: the same records)")
     sweep.add_argument("--resume", action="store_true",
                        help="keep the samples recorded in --out's records.jsonl and run "
                             "the others (the failed ones again)")

@@ -136,3 +136,28 @@ def test_an_unknown_implementation_is_one_line_naming_the_choices():
                                             r"one of blocks, fused$"):
         load_scenario(scenario_name="paper",
                       scenario_text="{controller: {implementation: fast}}")
+
+
+def test_simulate_takes_the_option_and_writes_the_same_log_and_metrics(tmp_path, capsys):
+    import json
+
+    from drake_aerial.cli import main
+    text = "{duration: 0.3, metrics_window_start: 0.1}"
+    outs = {}
+    for name, flags in (("blocks", ()), ("fused", ("--implementation", "fused"))):
+        outs[name] = tmp_path / name
+        assert main(["simulate", "--scenario_name", "three_joint", "--scenario_text", text,
+                     "--out", str(outs[name]), *flags]) == 0
+    logs = [np.load(outs[name] / "log.npz") for name in ("blocks", "fused")]
+    assert sorted(logs[0].files) == sorted(logs[1].files)
+    for key in logs[0].files:
+        assert np.array_equal(logs[0][key], logs[1][key]), key
+    values = [json.loads((outs[name] / "metrics.json").read_text())
+              for name in ("blocks", "fused")]
+    _same_metrics(values[0], values[1])
+    capsys.readouterr()
+    assert main(["simulate", "--scenario_name", "paper_compensated", "--implementation",
+                 "fused", "--out", str(tmp_path / "refused")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "does not run compensation" in err[0], err
+    assert not (tmp_path / "refused" / "metrics.json").exists()

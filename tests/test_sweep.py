@@ -102,6 +102,53 @@ def test_serial_processes_and_dask_give_identical_records_and_a_sample_file_reru
         "rms_histograms.png"]
 
 
+def test_the_fused_controller_and_the_blocks_give_identical_records_and_series(
+        tmp_path, capsys):
+    """By default the sweep runs its samples on the fused controller; --blocks on the
+    block diagram: the same records (but the timings) and the same series, bit for bit,
+    and the same sample files (so --resume takes one for the other)."""
+    records, series = {}, {}
+    for name, flags in (("fused", ()), ("blocks", ("--blocks",))):
+        out = tmp_path / name
+        assert main(["sweep", "--out", str(out), "--samples", "3", "--workers", "1",
+                     "--scenario_text", "{duration: 0.5, metrics_window_start: 0.2}",
+                     *flags]) == 0
+        records[name] = _by_index(_records(out))
+        series[name] = {path.name: dict(np.load(path)) for path in (out / "series").iterdir()}
+        assert "block diagram" not in capsys.readouterr().err
+    assert sorted(records["fused"]) == [0, 1, 2]
+    assert records["fused"] == records["blocks"]
+    assert sorted(series["fused"]) == sorted(series["blocks"])
+    for name, arrays in series["fused"].items():
+        for key, values in arrays.items():
+            assert np.array_equal(values, series["blocks"][name][key]), (name, key)
+    for sample in (tmp_path / "fused" / "samples").iterdir():
+        assert sample.read_text() == (tmp_path / "blocks" / "samples" / sample.name).read_text()
+
+
+def test_a_sample_runs_on_the_fused_controller_unless_it_cannot_or_blocks_are_forced():
+    paper = load_scenario()
+    assert sweep.sample_implementation(paper) == "fused"
+    assert sweep.sample_implementation(paper, "blocks") == "blocks"
+    assert sweep.sample_implementation(load_scenario(scenario_name="wall_push")) == "blocks"
+    (sample,) = draw_samples(paper, load_sweep(), 1)
+    assert "implementation: blocks" in sample.scenario_yaml  # what the sample file says
+    assert sweep._load_sample(sample.name, sample.scenario_yaml).controller.implementation \
+        == "fused"  # what the worker runs
+    assert sweep._load_sample(sample.name, sample.scenario_yaml, "blocks").controller \
+        .implementation == "blocks"
+
+
+def test_a_sweep_the_fused_controller_cannot_run_says_so_in_one_line(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["sweep", "--out", str(out), "--seeds", "0", "--workers", "1",
+                 "--scenario_name", "paper_compensated", "--scenario_text", SHORT]) == 0
+    lines = [line for line in capsys.readouterr().err.splitlines() if "block diagram" in line]
+    assert lines == ["drake-aerial sweep: the samples run on the block diagram (the fused "
+                     "controller does not run compensation (the wrench observer's "
+                     "estimate))"]
+
+
 def test_a_killed_sweep_resumes_with_every_sample_once_as_if_never_killed(tmp_path):
     samples = 8  # 0.2 s each: the kill comes after 2 records, well before the 8th
     reference = tmp_path / "reference"

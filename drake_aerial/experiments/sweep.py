@@ -57,12 +57,26 @@ class UnfinishedSweepError(BadInputError):
     """--out holds a sweep in progress and --resume was not given."""
 
 
-def _load_sample(name: str, scenario_yaml: str):
+def _load_sample(name: str, scenario_yaml: str, implementation=None):
     from pydrake.common.yaml import yaml_load_typed
 
     from drake_aerial.scenario import Scenario
-    return yaml_load_typed(schema=Scenario, data=scenario_yaml, child_name=name,
-                           defaults=Scenario()).validate()
+    scenario = yaml_load_typed(schema=Scenario, data=scenario_yaml, child_name=name,
+                               defaults=Scenario())
+    scenario.controller.implementation = sample_implementation(scenario, implementation)
+    return scenario.validate()
+
+
+def sample_implementation(scenario, implementation=None) -> str:
+    """How a sample's controller is built: ``implementation`` when given (``--blocks``:
+    blocks), else the fused controller wherever it runs the sample (the same numbers,
+    bit for bit: tests/test_fused_controller.py), the blocks where it does not
+    (`loop.controller.fused_refusal`)."""
+    from drake_aerial.control.config import Implementation
+    from drake_aerial.loop.controller import fused_refusal
+    if implementation is not None:
+        return Implementation.read("implementation", implementation)
+    return Implementation.BLOCKS if fused_refusal(scenario) else Implementation.FUSED
 
 
 def _simulate(scenario) -> tuple[dict, dict]:
@@ -88,12 +102,13 @@ def _interrupted(error: BaseException) -> bool:
     return False
 
 
-def run_sample(name: str, scenario_yaml: str) -> dict:
-    """A worker's job: builds and runs one sample. Never raises for the sample's own
-    failure: the outcome says "failed" and carries the error."""
+def run_sample(name: str, scenario_yaml: str, implementation=None) -> dict:
+    """A worker's job: builds and runs one sample (its controller built as
+    `sample_implementation` says). Never raises for the sample's own failure: the
+    outcome says "failed" and carries the error."""
     start = time.perf_counter()
     try:
-        values, series = _simulate(_load_sample(name, scenario_yaml))
+        values, series = _simulate(_load_sample(name, scenario_yaml, implementation))
     except (Exception, SystemExit) as e:  # noqa: BLE001 - any failure of a sample is recorded
         failure = drake_failure(e)  # (SystemExit, or mid-run a RuntimeError of its text)
         if _interrupted(e) and failure is None:  # (a SystemExit not of Drake's: an exit)
@@ -274,13 +289,15 @@ def _lost_worker(error: BaseException) -> dict:
             "wall_time_s": None}
 
 
-def _outcomes(executor, slots: int, samples: list[Sample]):
+def _outcomes(executor, slots: int, samples: list[Sample], implementation=None):
     """Yields (sample, outcome) as samples finish, keeping ``slots`` of them in flight."""
     waiting = iter(samples)
     running = {}
+    forced = () if implementation is None else (implementation,)
     while True:
         while len(running) < slots and (sample := next(waiting, None)) is not None:
-            running[executor.submit(run_sample, sample.name, sample.scenario_yaml)] = sample
+            running[executor.submit(run_sample, sample.name, sample.scenario_yaml,
+                                    *forced)] = sample
         if not running:
             return
         done, _ = concurrent.futures.wait(running, timeout=PROGRESS_PERIOD,
@@ -366,10 +383,11 @@ def _previous_records(lock: LockedFolder, samples: list[Sample], resume: bool,
 
 def run_samples(lock: LockedFolder, samples: list[Sample], where: Where, *,
                 resume: bool = False, keep_failed: bool = False,
-                stream=None) -> list[dict]:
+                stream=None, implementation=None) -> list[dict]:
     """Runs the samples not yet recorded (all of them unless ``resume``; resuming, the
     failed ones again unless ``keep_failed``) into the locked output folder; returns the
-    records of ``samples``, in their order. Everything that can be refused (the records,
+    records of ``samples``, in their order. Each sample's controller is built as
+    `sample_implementation` says (``implementation``: that one for every sample). Everything that can be refused (the records,
     the executor: dask installed, its scheduler reachable) is checked before anything in
     the folder changes."""
     stream = sys.stderr if stream is None else stream
@@ -389,7 +407,8 @@ def run_samples(lock: LockedFolder, samples: list[Sample], where: Where, *,
         series_fd = os.open(lock.out_dir / SERIES,
                             os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW)
         stack.callback(os.close, series_fd)
-        for sample, outcome in (_outcomes(executor, slots, todo) if todo else ()):
+        for sample, outcome in (_outcomes(executor, slots, todo, implementation)
+                                if todo else ()):
             record = _record(sample, outcome)
             try:
                 if outcome["series"] is not None:
