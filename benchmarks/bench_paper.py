@@ -3,7 +3,9 @@
     .venv/bin/python benchmarks/bench_paper.py [--runs 5] [--duration 10] [--out FILE]
 
 In one process, in interleaved rounds (so that the shared machine's load falls on all
-alike): `paper` as shipped (everything on); its floor, the identical diagram with every
+alike): `paper` as shipped (everything on, the block diagram); `paper` on the fused
+controller (controller.implementation: fused; its command must be the blocks' bit for
+bit, on the same step count); its floor, the identical diagram with every
 Python system replaced by Drake's C++ sources (the paper run's command replayed through
 a zero-order hold at the control period) on the same integrator and the same step
 sequence (fixed-step RK3 cut at the same events: the step counts are printed and must
@@ -110,7 +112,9 @@ def _instrumented_paper_run(scenario):
     return result, timers
 
 
-def _paper_run(scenario):
+def _paper_run(scenario, implementation="blocks"):
+    scenario = copy.deepcopy(scenario)
+    scenario.controller.implementation = implementation
     closed_loop = build_diagram(scenario)
     cpu = time.process_time()
     result = simulate(scenario, closed_loop=closed_loop)
@@ -278,22 +282,32 @@ def main():
     _paper_run(load_scenario(scenario_text="{duration: 0.2}"))  # warm-up
     reference = _paper_run(scenario)
     _floor_run(scenario, reference["result"])  # warm-up
-    paper_runs, floor_runs, instrumented_runs = [], [], []
+    _paper_run(load_scenario(scenario_text="{duration: 0.2}"), "fused")  # warm-up
+    paper_runs, fused_runs, floor_runs, instrumented_runs = [], [], [], []
     for _ in range(args.runs):  # interleaved
         paper_runs.append(_paper_run(scenario))
+        fused_runs.append(_paper_run(scenario, "fused"))
         floor_runs.append(_floor_run(scenario, reference["result"]))
         instrumented_runs.append(_instrumented_paper_run(scenario))
-    results = {"paper": _summary(paper_runs), "floor": _summary(floor_runs),
+    for run in fused_runs:  # the same run: the same command, the same step sequence
+        assert np.array_equal(run["result"].logs["command"][1],
+                              reference["result"].logs["command"][1])
+        assert run["steps"] == reference["steps"]
+    results = {"paper": _summary(paper_runs), "fused": _summary(fused_runs),
+               "floor": _summary(floor_runs),
                "instrumented": _summary([run for run, _ in instrumented_runs])}
     for clock in ("wall", "cpu"):
-        results[f"ratio_{clock}_paper_over_floor"] = (
-            results["paper"][f"{clock}_median_s"] / results["floor"][f"{clock}_median_s"])
+        for name in ("paper", "fused"):
+            results[f"ratio_{clock}_{name}_over_floor"] = (
+                results[name][f"{clock}_median_s"] / results["floor"][f"{clock}_median_s"])
     period = scenario.controller.control_period
     ticks = round(args.duration / period)
     names = (*BLOCKS, "monitor")
     block_seconds = {name: statistics.median(timers.seconds[name]
                                              for _, timers in instrumented_runs)
                      for name in names}
+    results["fused_controller_cpu_us_per_tick"] = (
+        results["fused"]["cpu_median_s"] - results["floor"]["cpu_median_s"]) / ticks * 1e6
     results["budget_cpu_us_per_tick"] = budget(
         results["instrumented"]["cpu_median_s"], results["floor"]["cpu_median_s"],
         block_seconds, ticks)
@@ -318,14 +332,17 @@ def _print(results):
     print(f"integrator {integrator['scheme']}, error control {integrator['error_control']}, "
           f"max step {integrator['max_step_size']:.6g} s; control rate "
           f"{results['control_rate_hz']:.0f} Hz")
-    for name in ("paper", "floor", "instrumented"):
+    for name in ("paper", "fused", "floor", "instrumented"):
         r = results[name]
         print(f"{name:12s} wall median {r['wall_median_s']:.3f} s (min {r['wall_min_s']:.3f}, "
               f"max {r['wall_max_s']:.3f}), CPU median {r['cpu_median_s']:.3f} s, "
               f"realtime x{r['realtime_factor']:.2f}, steps {r['steps']}, "
               f"derivative evaluations {r['derivative_evaluations']}")
-    print(f"ratio paper / floor: wall {results['ratio_wall_paper_over_floor']:.2f}, "
-          f"CPU {results['ratio_cpu_paper_over_floor']:.2f}")
+    for name in ("paper", "fused"):
+        print(f"ratio {name} / floor: wall {results[f'ratio_wall_{name}_over_floor']:.2f}, "
+              f"CPU {results[f'ratio_cpu_{name}_over_floor']:.2f}")
+    print(f"fused controller over the floor: {results['fused_controller_cpu_us_per_tick']:.1f}"
+          " CPU us per control tick")
     print("budget, CPU us per control tick (adds up to the instrumented run's CPU time):")
     for name, us in results["budget_cpu_us_per_tick"].items():
         calls = results["python_callbacks_per_tick"].get(name)
