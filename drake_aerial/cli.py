@@ -362,8 +362,13 @@ def run_sweep(args) -> int:
     samples = _sweep_samples(args, scenario)  # bad input fails here, before any work
     where = _where(args)
     if where.dask_local is not None or where.capped(len(samples)).workers > 1:
+        import copy
+
         from drake_aerial.warmup import ensure_compiled
-        ensure_compiled(scenario)  # here once, not by every local worker at the same time
+        run_as = copy.deepcopy(scenario)  # as the samples run: fused, or the blocks
+        run_as.controller.implementation = engine.sample_implementation(
+            scenario, "blocks" if args.blocks else None)
+        ensure_compiled(run_as)  # here once, not by every local worker at the same time
     with locked_folder(args.out, "sweep") as lock:
         start = time.perf_counter()
         try:

@@ -28,6 +28,7 @@ from numba.core import event
 #: The code paths `drake-aerial compile --all` runs: (what, scenario name, scenario_text).
 ALL_PATHS = (
     ("simulate", "paper", ""),               # sampled controllers, actuator chain
+    ("simulate", "paper", "{controller: {implementation: fused}}"),  # sweeps' default
     ("simulate", "paper_nominal", ""),       # continuous controllers
     ("simulate", "paper_compensated", ""),   # momentum observers
     ("simulate", "three_joint", ""),
@@ -39,8 +40,9 @@ ALL_PATHS = (
     ("optimize", "waypoints", ""),           # plan --optimize's constraints (quaternions)
     ("compare", "paper", ""),                # the quadrotor baseline's reference (jets)
 )
-#: What `drake-aerial compile` runs: the path of `make run` (simulate paper).
-PAPER_PATHS = ALL_PATHS[:1]
+#: What `drake-aerial compile` runs: the path of `make run` (simulate paper), on the block
+#: diagram and on the fused controller (what a sweep of paper runs).
+PAPER_PATHS = ALL_PATHS[:2]
 _SHORT = "duration: 0.01, metrics_window_start: 0.0"
 #: numba's optimization level (NUMBA_OPT) for what the commands compile, unless NUMBA_OPT is
 #: set: at 2 the paper run's kernels compile in about a quarter less CPU time than at
@@ -159,7 +161,7 @@ KERNEL_MODULES = (
     "drake_aerial.planning.trajectory_kernels",
     "drake_aerial.planning.drake_trajectory_kernels",
     "drake_aerial.control.compensation_kernel", "drake_aerial.control.locked_kernel",
-    "drake_aerial.control.shape_kernel")
+    "drake_aerial.control.shape_kernel", "drake_aerial.control.cascade_kernel")
 
 
 def kernels(module) -> list:

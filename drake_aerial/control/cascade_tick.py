@@ -10,8 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from drake_aerial.control import locked_kernel, shape_kernel
-from drake_aerial.control.layouts import MEMORY_Q_REFERENCE
+from drake_aerial.control import cascade_kernel, locked_kernel, shape_kernel
 from drake_aerial.control.shape import ShapeGains
 from drake_aerial.dynamics.decomposition import DynamicsDecomposition
 from drake_aerial.math.so3 import TILT_MARGIN_MIN, check_tilt
@@ -47,6 +46,10 @@ class CascadeTick:
         self.geometry = geometry_constants(p, TILT_MARGIN_MIN)
         self.y1_layout, self.y2_layout = y1_layout(n), y2_layout(n)
         self.r1a_index = self.y2_layout.slice("r_f").start
+        # The views layout.block takes of y1 (its slices, in its shapes).
+        self._y1_blocks = [(self.y1_layout.slice(name), self.y1_layout.block(
+            np.zeros(self.y1_layout.size), name, shape).shape)
+            for name, shape in (("R_WE", (3, 3)), ("p_WE", None), ("r_rest", None))]
         # Theorem 1's (the flatness inverse's).
         self.z1 = np.asarray(p.z1, float)
         self.z1_perp = np.asarray(p.z1_perp, float)
@@ -65,10 +68,11 @@ class CascadeTick:
     def proposition1(self, t: float, r1a_branch: float):
         """y1,d(t) and Proposition 1 on it: (y2 port, p_WB series, R1 series, tilt);
         the flatness inverse's tilt check."""
-        y1, layout = self.flat_output(t), self.y1_layout
+        y1 = self.flat_output(t)
+        (R, R_shape), (p, p_shape), (r, r_shape) = self._y1_blocks
         result = flatness_kernels.proposition1(
-            layout.block(y1, "R_WE", (3, 3)), layout.block(y1, "p_WE"),
-            layout.block(y1, "r_rest"), self.geometry, r1a_branch, self.rest_offsets)
+            y1[R].reshape(R_shape), y1[p].reshape(p_shape), y1[r].reshape(r_shape),
+            self.geometry, r1a_branch, self.rest_offsets)
         if result[3] < TILT_MARGIN_MIN:
             check_tilt(float(result[3]), self.parameters.z1, t)
         return result
@@ -84,35 +88,40 @@ class CascadeTick:
         return [y2[self.r1a_index], result[1][0]]
 
     # ----- the laws ------------------------------------------------------------------
+    def laws(self, t: float, x: np.ndarray, y2: np.ndarray, integral: np.ndarray,
+             memory: np.ndarray, *, integrate: bool = False, hold_integral: bool = False):
+        """(the locked law's integral one period on, command, diagnostics, the shape
+        law's memory after): the locked law (39) and the shape law (27) with the
+        memory's branch as one compiled call (`cascade_kernel.laws_tick`); with
+        ``integrate`` both integrals move on one control period, as at a tick (the locked
+        law's not with ``hold_integral``: anti-windup). The blocks' checks: a singular
+        locked or shape law raises."""
+        status, margin, next_integral, command, diagnostics, memory = \
+            cascade_kernel.laws_tick(
+                x, y2, integral, memory, *self.decomposition.mass_matrix_and_bias(x),
+                integrate and self.integrating_position and not hold_integral,
+                integrate and self.integrating_joints, self.config.control_period,
+                FORCE_MARGIN_MIN, self.locked_constants, self.shape_constants,
+                self.geometry)
+        if status != shape_kernel.OK:
+            if status in (cascade_kernel.LOCKED_SINGULAR, shape_kernel.THEOREM1_SINGULAR):
+                raise theorem1_singular(float(margin), t)
+            check_tilt(float(margin), self.parameters.z1, t)
+        return next_integral, command, diagnostics, memory
+
     def locked(self, t: float, x: np.ndarray, y2: np.ndarray, integral: np.ndarray):
-        """F_d with its two derivatives, flattened (9,): the locked law (39)."""
+        """F_d with its two derivatives, flattened (9,): the locked law (39) alone."""
         F_d, margin, _ = locked_kernel.locked_tick(
-            x, y2, integral, self.locked_constants, self.geometry)
+            x, y2, integral.copy(), self.locked_constants, self.geometry)
         if margin < FORCE_MARGIN_MIN:
             raise theorem1_singular(float(margin), t)
         return F_d.ravel()
 
     def integral_step(self, x: np.ndarray, y2: np.ndarray, integral: np.ndarray):
-        """The locked law's integral one control period on."""
+        """The locked law's integral one control period on, alone."""
         return locked_kernel.integral_step(
-            x, y2, integral, self.locked_constants, self.geometry,
+            x, y2, integral.copy(), self.locked_constants, self.geometry,
             self.config.control_period)[1]
-
-    def shape(self, t: float, x: np.ndarray, y2: np.ndarray, F_d: np.ndarray,
-              memory: np.ndarray, quaternion_reference=None, integrate: bool = False):
-        """(command, diagnostics, memory after) of the shape law (27) with the memory's
-        branch (or ``quaternion_reference``'s)."""
-        memory = memory.copy()
-        if quaternion_reference is not None:
-            memory[MEMORY_Q_REFERENCE: MEMORY_Q_REFERENCE + 4] = quaternion_reference
-        status, margin, command, diagnostics, memory = shape_kernel.shape_tick_on_model(
-            x, y2, F_d, *self.decomposition.mass_matrix_and_bias(x), memory,
-            integrate and self.integrating_joints, self.shape_constants, self.geometry)
-        if status != shape_kernel.OK:
-            if status == shape_kernel.THEOREM1_SINGULAR:
-                raise theorem1_singular(float(margin), t)
-            check_tilt(float(margin), self.parameters.z1, t)
-        return command, diagnostics, memory
 
 
 __all__ = ["CascadeTick"]

@@ -13,14 +13,19 @@ from pydrake.systems.framework import (
 from drake_aerial.control import hybrid
 from drake_aerial.control.cascade_tick import CascadeTick
 from drake_aerial.control.layouts import (
-    DIAGNOSTICS_OMEGA_E_NORM, DIAGNOSTICS_XI_E, shape_diagnostics_layout,
-    shape_memory_layout)
+    DIAGNOSTICS_OMEGA_E_NORM, DIAGNOSTICS_XI_E, MEMORY_Q_REFERENCE,
+    shape_diagnostics_layout, shape_memory_layout)
 from drake_aerial.math.allocation import EXACT, STATUS_LAYOUT
 from drake_aerial.model.layouts import command_layout
 from drake_aerial.model.plant import StateLayout
 from drake_aerial.systems.flatness_inverse import BRANCH_UPDATE_PERIOD
 from drake_aerial.systems.shape_controller import (
     GUARD_WINDOW_MIN, GUARD_WINDOW_TICKS, ShapeEvaluation)
+
+
+#: Where the memory group holds the inverse's branches (r1a, phi), the locked law's
+#: integral and the shape law's memory (control.layouts.shape_memory_layout).
+R1A, PHI, BRANCHES, INTEGRAL, SHAPE_MEMORY = 0, 1, slice(0, 2), slice(2, 5), slice(5, None)
 
 
 class FusedController(LeafSystem):
@@ -68,15 +73,15 @@ class FusedController(LeafSystem):
         self._allocation_status = (
             self.DeclareVectorInputPort("allocation_status", STATUS_LAYOUT.size)
             if anti_windup else None)
-        # The union of the blocks' states: the inverse's branches, the locked law's
-        # integral, the shape law's held command, diagnostics, memory and jumps.
-        self._branches = self.DeclareDiscreteState(np.array([initial_r1a, initial_phi]))
-        self._integral = self.DeclareDiscreteState(3)
+        # The union of the blocks' states: the held command and diagnostics (the ports),
+        # and in one group (one read and one write per tick) the inverse's branches of
+        # r1a and phi, the locked law's integral and the shape law's memory; the jumps.
         self._command = self.DeclareDiscreteState(command_layout(n).size)
         self._diagnostics = self.DeclareDiscreteState(shape_diagnostics_layout(n).size)
-        self._memory = self.DeclareDiscreteState(shape_memory_layout(n).pack(
-            q_reference=[1.0, 0.0, 0.0, 0.0], phi_branch=initial_phi,
-            joint_integral=np.zeros(n)))
+        self._memory = self.DeclareDiscreteState(np.concatenate([
+            [initial_r1a, initial_phi], np.zeros(3), shape_memory_layout(n).pack(
+                q_reference=[1.0, 0.0, 0.0, 0.0], phi_branch=initial_phi,
+                joint_integral=np.zeros(n))]))
         self._jumps = self.DeclareAbstractState(AbstractValue.Make(""))
         self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
         # The branch update folds into the tick when its period is a whole number of
@@ -103,36 +108,43 @@ class FusedController(LeafSystem):
             self._guard, UnrestrictedUpdateEvent(self._jump))
 
     # ----- the cascade at a context ----------------------------------------------------
+    def _memory_of(self, context) -> np.ndarray:
+        """A writeable copy of the memory group: [r1a, phi, integral (3), shape memory]."""
+        return context.get_discrete_state().value(self._memory).copy()
+
     def _y2(self, context) -> np.ndarray:
-        return self._cascade.proposition1(
-            context.get_time(), context.get_discrete_state().value(self._branches)[0])[0]
+        return self._cascade.proposition1(context.get_time(),
+                                          self._memory_of(context)[R1A])[0]
 
     def _evaluate_force(self, context):
-        """(y2, F_d) at the context."""
+        """F_d at the context (the port; not read in the closed loop)."""
+        memory = self._memory_of(context)
         t = context.get_time()
-        y2 = self._y2(context)
-        F_d = self._cascade.locked(t, self._state.Eval(context), y2,
-                                   context.get_discrete_state().value(self._integral).copy())
-        return y2, F_d
+        y2 = self._cascade.proposition1(t, memory[R1A])[0]
+        return y2, self._cascade.locked(t, self._state.Eval(context), y2, memory[INTEGRAL])
 
     def Evaluate(self, context, quaternion_reference=None) -> ShapeEvaluation:
-        """The shape law at the context, as ShapeController.Evaluate."""
-        y2, F_d = self._evaluate_force(context)
-        return self._shape(context, self._state.Eval(context), y2, F_d,
-                           quaternion_reference)
+        """The shape law at the context, as ShapeController.Evaluate (no integration)."""
+        memory = self._memory_of(context)
+        t = context.get_time()
+        y2 = self._cascade.proposition1(t, memory[R1A])[0]
+        shape_memory = memory[SHAPE_MEMORY].copy()
+        if quaternion_reference is not None:
+            shape_memory[MEMORY_Q_REFERENCE: MEMORY_Q_REFERENCE + 4] = quaternion_reference
+        _, command, diagnostics, shape_memory = self._cascade.laws(
+            t, self._state.Eval(context), y2, memory[INTEGRAL], shape_memory)
+        return ShapeEvaluation(command=command, diagnostics=diagnostics,
+                               memory=shape_memory)
 
-    def _shape(self, context, x, y2, F_d, quaternion_reference=None, integrate=False):
-        command, diagnostics, memory = self._cascade.shape(
-            context.get_time(), x, y2, F_d,
-            context.get_discrete_state().value(self._memory), quaternion_reference,
-            integrate)
-        return ShapeEvaluation(command=command, diagnostics=diagnostics, memory=memory)
-
-    def _store(self, state, evaluation: ShapeEvaluation) -> None:
+    def _store(self, context, state, evaluation: ShapeEvaluation) -> None:
+        """The shape law's evaluation in ``state`` (the rest of the memory as the other
+        events at this time leave it)."""
+        memory = state.get_discrete_state().value(self._memory).copy()
+        memory[SHAPE_MEMORY] = evaluation.memory
         discrete = state.get_mutable_discrete_state()
         discrete.set_value(self._command, evaluation.command)
         discrete.set_value(self._diagnostics, evaluation.diagnostics)
-        discrete.set_value(self._memory, evaluation.memory)
+        discrete.set_value(self._memory, memory)
 
     def _saturated(self, context) -> bool:
         return (self._allocation_status is not None and STATUS_LAYOUT.block(
@@ -140,34 +152,46 @@ class FusedController(LeafSystem):
 
     # ----- events ------------------------------------------------------------------------
     def _initialize(self, context, state):
-        self._store(state, self.Evaluate(context, np.array([1.0, 0.0, 0.0, 0.0])))
+        self._store(context, state, self.Evaluate(context, np.array([1.0, 0.0, 0.0, 0.0])))
 
     def _tick(self, context, state):
+        """What the blocks' updates compute at a tick, from the same context: the
+        branches (every BRANCH_UPDATE_PERIOD), the integral, the divergence check, the
+        shape law."""
         cascade = self._cascade
         t = context.get_time()
-        discrete = context.get_discrete_state()
-        branches = discrete.value(self._branches)
-        y2 = cascade.proposition1(t, branches[0])[0]
-        mutable = state.get_mutable_discrete_state()
+        memory = self._memory_of(context)
+        y2 = cascade.proposition1(t, memory[R1A])[0]
+        # The group as the other events at this time left it (the branch update, when it
+        # has its own event; else it starts as the context's).
+        next_memory = (memory.copy() if self._branch_every is not None
+                       else state.get_discrete_state().value(self._memory).copy())
         if self._branch_every is not None and round(
                 t / self._config.control_period) % self._branch_every == 0:
-            mutable.set_value(self._branches, cascade.branches(t, y2, branches[1]))
+            next_memory[BRANCHES] = cascade.branches(t, y2, memory[PHI])
         x = self._state.Eval(context)
-        integral = discrete.value(self._integral).copy()
-        if cascade.integrating_position and not self._saturated(context):
-            mutable.set_value(self._integral, cascade.integral_step(x, y2, integral.copy()))
+        integrate_position = not self._saturated(context)
+        discrete = state.get_mutable_discrete_state()
         if self._within_bounds is not None and not self._within_bounds(x, y2[:3]):
+            if integrate_position and cascade.integrating_position:
+                next_memory[INTEGRAL] = cascade.integral_step(x, y2, memory[INTEGRAL])
+            discrete.set_value(self._memory, next_memory)
             return EventStatus.ReachedTermination(self, "diverged")
-        F_d = cascade.locked(t, x, y2, integral)
-        self._store(state, self._shape(context, x, y2, F_d, integrate=True))
+        next_memory[INTEGRAL], command, diagnostics, next_memory[SHAPE_MEMORY] = \
+            cascade.laws(t, x, y2, memory[INTEGRAL], memory[SHAPE_MEMORY],
+                         integrate=True, hold_integral=not integrate_position)
+        discrete.set_value(self._command, command)
+        discrete.set_value(self._diagnostics, diagnostics)
+        discrete.set_value(self._memory, next_memory)
         return None
 
     def _update_branches(self, context, state):
         t = context.get_time()
-        branches = context.get_discrete_state().value(self._branches)
-        y2 = self._cascade.proposition1(t, branches[0])[0]
-        state.get_mutable_discrete_state().set_value(
-            self._branches, self._cascade.branches(t, y2, branches[1]))
+        memory = self._memory_of(context)
+        y2 = self._cascade.proposition1(t, memory[R1A])[0]
+        next_memory = state.get_discrete_state().value(self._memory).copy()
+        next_memory[BRANCHES] = self._cascade.branches(t, y2, memory[PHI])
+        state.get_mutable_discrete_state().set_value(self._memory, next_memory)
 
     def _near_jump_set(self, context) -> bool:
         diagnostics = context.get_discrete_state().value(self._diagnostics)
@@ -183,7 +207,7 @@ class FusedController(LeafSystem):
     def _jump(self, context, event, state):
         before = self.Evaluate(context)
         after = self.Evaluate(context, hybrid.jump(before.q_e))
-        self._store(state, after)
+        self._store(context, state, after)
         jumps = context.get_abstract_state(self._jumps).get_value()
         norm = math.sqrt(float(before.xi_e @ before.xi_e))
         state.get_mutable_abstract_state(self._jumps).set_value(
@@ -194,7 +218,8 @@ class FusedController(LeafSystem):
 
     # ----- read-outs ---------------------------------------------------------------------
     def memory_state_index(self):
-        """The discrete-state group of the shape law's memory."""
+        """The discrete-state group of the memory: [r1a, phi] (the inverse's branches),
+        the locked law's integral (3) and the shape law's memory from SHAPE_MEMORY on."""
         return self._memory
 
     def jumps(self, context) -> tuple:

@@ -1,0 +1,43 @@
+"""The cascade's laws at one tick compiled (numba) as one call: the locked law's integral
+(39) one period on, the locked law's F_d with its derivatives and the shape law (27), by
+the very kernels the blocks call one by one (control.locked_kernel,
+control.shape_kernel), on the same arguments in the same order (the fused controller:
+systems.fused_controller; control.cascade_tick)."""
+
+import numpy as np
+from numba import njit
+
+from drake_aerial.control.locked_kernel import integral_step, locked_tick
+from drake_aerial.control.shape_kernel import shape_tick_on_model
+
+_OPTIONS = {"cache": True, "nogil": True}
+
+#: Status of `laws_tick` when F_d - m g is too close to R0 z1 (the locked law's margin);
+#: the shape law's own statuses (control.shape_kernel: OK, THEOREM1_SINGULAR,
+#: LEMMA1_SINGULAR) otherwise.
+LOCKED_SINGULAR = -1
+
+
+@njit(**_OPTIONS)
+def laws_tick(x, y2, integral, memory, M_drake, bias, integrate_position, integrate_joints,
+              period, margin_min, locked_constants, shape_constants, geometry):
+    """At the plant state x with the flatness inverse's y2 (its port's layout): the
+    locked law's integral one ``period`` on (when ``integrate_position``: integral_step),
+    F_d from the integral before it (locked_tick) and the shape law on F_d with the
+    plant's mass matrix and bias term (shape_tick_on_model, its joint integral moving
+    when ``integrate_joints``). Returns (status, margin, the next integral, command,
+    diagnostics, the next memory); when the locked law's margin is below ``margin_min``
+    (status LOCKED_SINGULAR), the shape law is not evaluated and the last three are the
+    shape law's zeros and ``memory``."""
+    next_integral = integral.copy()
+    if integrate_position:
+        next_integral = integral_step(x, y2, integral.copy(), locked_constants, geometry,
+                                      period)[1]
+    F_d, margin, _ = locked_tick(x, y2, integral.copy(), locked_constants, geometry)
+    if margin < margin_min:
+        return (LOCKED_SINGULAR, margin, next_integral, np.zeros(0), np.zeros(0),
+                memory.copy())
+    status, margin, command, diagnostics, next_memory = shape_tick_on_model(
+        x, y2, F_d.ravel(), M_drake, bias, memory.copy(), integrate_joints,
+        shape_constants, geometry)
+    return status, margin, next_integral, command, diagnostics, next_memory
