@@ -9,7 +9,8 @@ bit, on the same step count); its floor, the identical diagram with every
 Python system replaced by Drake's C++ sources (the paper run's command replayed through
 a zero-order hold at the control period) on the same integrator and the same step
 sequence (fixed-step RK3 cut at the same events: the step counts are printed and must
-match); and `paper` with each Python block's callbacks timed (exclusive of the blocks
+match), and the floor on the plant registered with its SceneGraph as the closed loop's
+(the shipped diagram without its Python systems); and `paper` with each Python block's callbacks timed (exclusive of the blocks
 they call through ports). Each run's wall time and CPU time (of this process: what the
 machine's other load does not inflate) are kept; medians are printed. The per-tick
 budget, in CPU time: trajectory source, flatness inverse, locked law, shape law, the
@@ -39,7 +40,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from drake_aerial.model.parameters import (
     AerialManipulatorParameters, LinkParameters, paper_parameters)
-from drake_aerial.model.plant import make_plant
+from drake_aerial.model.plant import add_plant_with_scene_graph, make_plant
 from drake_aerial.planning.trajectories import JointReference
 from drake_aerial.scenario import load_scenario, resolve
 from drake_aerial.simulation import run as run_module
@@ -125,16 +126,23 @@ def _paper_run(scenario, implementation="blocks"):
             "sim": result.sim_time, "result": result}
 
 
-def _floor_run(scenario, paper_result):
+def _floor_run(scenario, paper_result, scene_graph=False):
     """The paper diagram with every Python system replaced by C++ sources, on the paper's
-    integrator settings (and so, with fixed steps, on its step sequence)."""
+    integrator settings (and so, with fixed steps, on its step sequence). With
+    ``scene_graph`` the plant is registered with its SceneGraph as the closed loop's is
+    (the shipped diagram without its Python systems)."""
     resolved = resolve(scenario)
     parameters = resolved.parameters
     n = parameters.n
     t, command_samples = paper_result.logs["command"]
     q0, v0 = initial_plant_state(resolved)
     builder = DiagramBuilder()
-    plant = builder.AddNamedSystem("plant", make_plant(parameters, url=resolved.model.url))
+    if scene_graph:
+        plant, _ = add_plant_with_scene_graph(builder, parameters, url=resolved.model.url,
+                                              model_file=resolved.model.loaded)
+    else:
+        plant = builder.AddNamedSystem("plant", make_plant(parameters,
+                                                           url=resolved.model.url))
     command = builder.AddNamedSystem("command", TrajectorySource(
         PiecewisePolynomial.FirstOrderHold(t, command_samples.T)))
     period = scenario.controller.control_period
@@ -284,10 +292,12 @@ def main():
     _floor_run(scenario, reference["result"])  # warm-up
     _paper_run(load_scenario(scenario_text="{duration: 0.2}"), "fused")  # warm-up
     paper_runs, fused_runs, floor_runs, instrumented_runs = [], [], [], []
+    scene_graph_runs = []
     for _ in range(args.runs):  # interleaved
         paper_runs.append(_paper_run(scenario))
         fused_runs.append(_paper_run(scenario, "fused"))
         floor_runs.append(_floor_run(scenario, reference["result"]))
+        scene_graph_runs.append(_floor_run(scenario, reference["result"], scene_graph=True))
         instrumented_runs.append(_instrumented_paper_run(scenario))
     for run in fused_runs:  # the same run: the same command, the same step sequence
         assert np.array_equal(run["result"].logs["command"][1],
@@ -295,9 +305,10 @@ def main():
         assert run["steps"] == reference["steps"]
     results = {"paper": _summary(paper_runs), "fused": _summary(fused_runs),
                "floor": _summary(floor_runs),
+               "floor_with_scene_graph": _summary(scene_graph_runs),
                "instrumented": _summary([run for run, _ in instrumented_runs])}
     for clock in ("wall", "cpu"):
-        for name in ("paper", "fused"):
+        for name in ("paper", "fused", "floor_with_scene_graph"):
             results[f"ratio_{clock}_{name}_over_floor"] = (
                 results[name][f"{clock}_median_s"] / results["floor"][f"{clock}_median_s"])
     period = scenario.controller.control_period
@@ -332,13 +343,13 @@ def _print(results):
     print(f"integrator {integrator['scheme']}, error control {integrator['error_control']}, "
           f"max step {integrator['max_step_size']:.6g} s; control rate "
           f"{results['control_rate_hz']:.0f} Hz")
-    for name in ("paper", "fused", "floor", "instrumented"):
+    for name in ("paper", "fused", "floor", "floor_with_scene_graph", "instrumented"):
         r = results[name]
-        print(f"{name:12s} wall median {r['wall_median_s']:.3f} s (min {r['wall_min_s']:.3f}, "
+        print(f"{name:22s} wall median {r['wall_median_s']:.3f} s (min {r['wall_min_s']:.3f}, "
               f"max {r['wall_max_s']:.3f}), CPU median {r['cpu_median_s']:.3f} s, "
               f"realtime x{r['realtime_factor']:.2f}, steps {r['steps']}, "
               f"derivative evaluations {r['derivative_evaluations']}")
-    for name in ("paper", "fused"):
+    for name in ("paper", "fused", "floor_with_scene_graph"):
         print(f"ratio {name} / floor: wall {results[f'ratio_wall_{name}_over_floor']:.2f}, "
               f"CPU {results[f'ratio_cpu_{name}_over_floor']:.2f}")
     print(f"fused controller over the floor: {results['fused_controller_cpu_us_per_tick']:.1f}"
