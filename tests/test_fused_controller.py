@@ -161,3 +161,52 @@ def test_simulate_takes_the_option_and_writes_the_same_log_and_metrics(tmp_path,
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "does not run compensation" in err[0], err
     assert not (tmp_path / "refused" / "metrics.json").exists()
+
+
+def _cascade_at(time: float):
+    """The fused controller's cascade and its inputs (x, y2, integral, memory) at a tick
+    of a paper run."""
+    from drake_aerial.simulation.run import make_simulator
+    from drake_aerial.simulation.diagram import build_diagram
+    from drake_aerial.systems.fused_controller import INTEGRAL, R1A, SHAPE_MEMORY
+    scenario = load_scenario(scenario_name="paper")
+    scenario.controller.implementation = "fused"
+    closed_loop = build_diagram(scenario)
+    simulator, _ = make_simulator(closed_loop)
+    simulator.Initialize()
+    simulator.AdvanceTo(time)
+    controller = closed_loop.controller
+    context = controller.GetMyContextFromRoot(simulator.get_context())
+    memory = context.get_discrete_state().value(controller.memory_state_index()).copy()
+    cascade = controller._cascade
+    x = controller.get_input_port(0).Eval(context)
+    y2 = cascade.proposition1(context.get_time(), memory[R1A])[0]
+    return cascade, x, y2, memory[INTEGRAL].copy(), memory[SHAPE_MEMORY].copy()
+
+
+def test_the_laws_in_one_call_are_the_blocks_kernels_called_one_by_one():
+    from drake_aerial.control import cascade_kernel, locked_kernel, shape_kernel
+    from drake_aerial.planning.flatness import FORCE_MARGIN_MIN
+    cascade, x, y2, integral, memory = _cascade_at(4.0)  # inside the integral zone
+    M, bias = cascade.decomposition.mass_matrix_and_bias(x)
+    args = (cascade.locked_constants, cascade.shape_constants, cascade.geometry)
+    status, margin, next_integral, command, diagnostics, next_memory = \
+        cascade_kernel.laws_tick(x, y2, integral, memory, M, bias, True, True,
+                                 cascade.config.control_period, FORCE_MARGIN_MIN, *args)
+    rate, stepped = locked_kernel.integral_step(x, y2, integral.copy(), args[0], args[2],
+                                                cascade.config.control_period)
+    F_d, _, _ = locked_kernel.locked_tick(x, y2, integral.copy(), args[0], args[2])
+    expected = shape_kernel.shape_tick_on_model(x, y2, F_d.ravel(), M, bias, memory.copy(),
+                                                True, args[1], args[2])
+    assert status == expected[0] == shape_kernel.OK and margin == expected[1]
+    assert np.any(rate != 0.0) and np.array_equal(next_integral, stepped)
+    for got, want in zip((command, diagnostics, next_memory), expected[2:]):
+        assert np.array_equal(got, want)
+    # Held: the integral as it was.
+    held = cascade_kernel.laws_tick(x, y2, integral, memory, M, bias, False, True,
+                                    cascade.config.control_period, FORCE_MARGIN_MIN, *args)
+    assert np.array_equal(held[2], integral) and np.array_equal(held[3], command)
+    # A locked law below its margin: the shape law is not evaluated.
+    singular = cascade_kernel.laws_tick(x, y2, integral, memory, M, bias, True, True,
+                                        cascade.config.control_period, np.inf, *args)
+    assert singular[0] == cascade_kernel.LOCKED_SINGULAR and singular[3].size == 0
