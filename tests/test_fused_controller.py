@@ -88,10 +88,13 @@ def test_fused_logs_and_metrics_are_the_blocks_bit_for_bit_on_whole_runs(name):
     _assert_bit_identical(name)
 
 
-def test_a_control_period_that_does_not_divide_the_branch_period():
-    """1/1000 s: the branch update keeps its own event at 1/128 s, and the numbers are
-    still the blocks'."""
-    _assert_bit_identical("paper", 0.5, "{controller: {control_period: 0.001}}")
+@pytest.mark.parametrize("period, folded", [(0.001, False), (1.0 / 512.0, True)])
+def test_other_control_periods(period, folded):
+    """1/1000 s: the branch update keeps its own event at 1/128 s; 1/512 s: it is folded
+    into every 4th tick. The numbers are the blocks' either way."""
+    blocks, fused = _assert_bit_identical(
+        "paper", 0.5, f"{{controller: {{control_period: {period!r}}}}}")
+    assert (fused[0].closed_loop.controller._branch_every is not None) == folded
 
 
 def test_a_diverging_run_stops_at_the_same_tick():

@@ -84,11 +84,13 @@ class FusedController(LeafSystem):
                 joint_integral=np.zeros(n))]))
         self._jumps = self.DeclareAbstractState(AbstractValue.Make(""))
         self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
-        # The branch update folds into the tick when its period is a whole number of
-        # control periods (1024 Hz: every 8th tick); otherwise it keeps its own event.
-        ratio = BRANCH_UPDATE_PERIOD / period
-        self._branch_every = (round(ratio) if ratio == round(ratio)
-                              and round(ratio) * period == BRANCH_UPDATE_PERIOD else None)
+        # The branch update folds into the tick when the control period is a power of two
+        # no longer than the branch period (1024 Hz: every 8th tick): then Drake's event
+        # times k * period and j * BRANCH_UPDATE_PERIOD are exact and meet at every
+        # (period / BRANCH_UPDATE_PERIOD)-th tick. Otherwise it keeps its own event.
+        self._branch_every = (round(BRANCH_UPDATE_PERIOD / period)
+                              if math.frexp(period)[0] == 0.5
+                              and period <= BRANCH_UPDATE_PERIOD else None)
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._tick)
         if self._branch_every is None:
             self.DeclarePeriodicUnrestrictedUpdateEvent(
