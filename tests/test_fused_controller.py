@@ -66,7 +66,21 @@ def _assert_bit_identical(name, duration=None, text="{}"):
     _same_metrics(blocks[2], fused[2])
     assert blocks[0].jumps == fused[0].jumps
     assert blocks[0].sim_time == fused[0].sim_time
+    # The ports the rest of the diagram (and a user) reads, at the end of the run.
+    for name in ("u", "shape_diagnostics", "F_d_derivatives", "y2_derivatives"):
+        assert np.array_equal(*[_port_at_end(run[0], name) for run in (blocks, fused)]), name
     return blocks, fused
+
+
+def _port_at_end(result, name):
+    """The controller's output port ``name`` (the flatness inverse's y2_derivatives for the
+    blocks) in the run's final context."""
+    closed_loop = result.closed_loop
+    system = closed_loop.controller
+    if name == "y2_derivatives" and closed_loop.inverse is not None:
+        system = closed_loop.inverse
+    context = system.GetMyContextFromRoot(result.simulator.get_context())
+    return system.GetOutputPort(name).Eval(context)
 
 
 def test_the_fused_controller_runs_most_shipped_scenarios():
