@@ -21,6 +21,7 @@ from drake_aerial.model.plant import StateLayout
 from drake_aerial.systems.flatness_inverse import BRANCH_UPDATE_PERIOD
 from drake_aerial.systems.shape_controller import (
     GUARD_WINDOW_MIN, GUARD_WINDOW_TICKS, ShapeEvaluation)
+from drake_aerial.validation import BadInputError
 
 
 #: Where the memory group holds the inverse's branches (r1a, phi), the locked law's
@@ -64,7 +65,8 @@ class FusedController(LeafSystem):
         self._config = config.validate(n)
         period = self._config.control_period
         if not period > 0:
-            raise ValueError("the fused controller needs a control period > 0")
+            raise BadInputError(f"controller.control_period={period!r}: the fused "
+                                "controller needs a control period > 0")
         self._cascade = CascadeTick(controller_parameters=controller_parameters,
                                     config=self._config, flat_output=flat_output,
                                     rest_offsets=rest_offsets)
@@ -87,7 +89,7 @@ class FusedController(LeafSystem):
         # The branch update folds into the tick when the control period is a power of two
         # no longer than the branch period (1024 Hz: every 8th tick): then Drake's event
         # times k * period and j * BRANCH_UPDATE_PERIOD are exact and meet at every
-        # (period / BRANCH_UPDATE_PERIOD)-th tick. Otherwise it keeps its own event.
+        # (BRANCH_UPDATE_PERIOD / period)-th tick. Otherwise it keeps its own event.
         self._branch_every = (round(BRANCH_UPDATE_PERIOD / period)
                               if math.frexp(period)[0] == 0.5
                               and period <= BRANCH_UPDATE_PERIOD else None)
