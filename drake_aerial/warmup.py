@@ -161,7 +161,8 @@ KERNEL_MODULES = (
     "drake_aerial.planning.trajectory_kernels",
     "drake_aerial.planning.drake_trajectory_kernels",
     "drake_aerial.control.compensation_kernel", "drake_aerial.control.locked_kernel",
-    "drake_aerial.control.shape_kernel", "drake_aerial.control.cascade_kernel")
+    "drake_aerial.control.shape_kernel", "drake_aerial.control.cascade_kernel",
+    "drake_aerial.simulation.divergence_kernel")
 
 
 def kernels(module) -> list:

@@ -18,6 +18,8 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import EventStatus
 
+from drake_aerial.simulation.divergence_kernel import state_within_bounds
+
 #: The largest distance (m, per world axis) between the base origin and the reference
 #: position (the COM reference p_d of the paper's law; the end-effector reference of the
 #: quadrotor baseline: both within an arm's length of the base when tracking).
@@ -25,9 +27,6 @@ DIVERGENCE_POSITION_BOUND = 1e3
 #: The largest magnitude of every other state entry: velocities (m/s, rad/s) and joint
 #: angles (rad); the base quaternion's entries are at most 1.
 DIVERGENCE_STATE_BOUND = 1e3
-#: Where the base origin p_WB sits in x = (q, v): q = (quaternion wxyz, p_WB, r), as
-#: model.plant.StateLayout lays it out.
-_POSITION = slice(4, 7)
 
 DESCRIPTION = (f"a state entry went non-finite, the base went more than "
                f"{DIVERGENCE_POSITION_BOUND:g} m from its reference, or a velocity or joint "
@@ -36,16 +35,11 @@ DESCRIPTION = (f"a state entry went non-finite, the base went more than "
 
 def within_bounds(x: np.ndarray, p_reference: np.ndarray) -> bool:
     """Whether the plant state ``x`` is not diverged from the reference position
-    ``p_reference`` (3). Both bounds are equal, so the usual case is settled by the largest
-    |entry| of x with the position made relative (a NaN fails it, and the exact test that
-    follows; no square is taken, which would overflow, and warn, on a huge entry)."""
-    e = x.copy()
-    e[_POSITION] -= p_reference
-    magnitude = np.abs(e)
-    if magnitude.max() <= DIVERGENCE_STATE_BOUND:
-        return True
-    return bool(np.all(magnitude[_POSITION] <= DIVERGENCE_POSITION_BOUND)
-                and np.all(np.delete(magnitude, _POSITION) <= DIVERGENCE_STATE_BOUND))
+    ``p_reference`` (3): every entry within its bound, as one compiled call (a NaN fails
+    it; no square is taken, which would overflow, and warn, on a huge entry)."""
+    return state_within_bounds(np.asarray(x, dtype=float),
+                               np.asarray(p_reference, dtype=float),
+                               DIVERGENCE_POSITION_BOUND, DIVERGENCE_STATE_BOUND)
 
 
 class DivergenceMonitor:
