@@ -102,6 +102,17 @@ def test_fused_logs_and_metrics_are_the_blocks_bit_for_bit_on_whole_runs(name):
     _assert_bit_identical(name)
 
 
+@pytest.mark.parametrize("name, text", [
+    ("paper_urdf", "{joint_stops: {enabled: true}}"),   # the stops on the plant
+    ("wall_push", "{force_task: null, compensation: {force_observer: false, "
+                  "torque_observer: false}}"),       # a world to touch, the wrist sensor
+    ("paper", "{disturbance: null, uncertainty: null, controller: {ki: [0, 0, 0], "
+              "ki_r: [0, 0], lag_compensation_lead: null}}"),  # no integral, no lead
+])
+def test_features_beside_the_shipped_scenarios(name, text):
+    _assert_bit_identical(name, SHORT, text)
+
+
 @pytest.mark.parametrize("period, folded", [(0.001, False), (1.0 / 512.0, True)])
 def test_other_control_periods(period, folded):
     """1/1000 s: the branch update keeps its own event at 1/128 s; 1/512 s: it is folded
