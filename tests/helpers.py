@@ -1,6 +1,7 @@
 """Shared test fixtures: models, random states and polynomial jets."""
 
 import dataclasses
+import enum
 import math
 
 import numpy as np
@@ -137,7 +138,8 @@ def random_config(rng, cls, n: int, **fixed):
       likewise, null where 0 would be drawn;
     - a default of inf (no cap): infinite one time in two, else uniform in its range
       (INFINITE_DEFAULT_RANGES, [1, 10] for a field not there);
-    - a bool: either.
+    - a bool: either;
+    - a choice (an enum member): any of its members.
 
     A list of 3 (per world axis) stays 3 long; a list of 1 (one value for every joint
     channel) becomes n long. Not validated (the caller's system validates it)."""
@@ -153,6 +155,9 @@ def random_config(rng, cls, n: int, **fixed):
 
 
 def _draw(rng, name, default, n):
+    if isinstance(default, enum.Enum):
+        members = list(type(default))
+        return members[int(rng.integers(len(members)))]
     if default is None:  # a null default (off): as a default of 0, null for 0
         drawn = _draw(rng, name, 0.0, n)
         return None if drawn == 0.0 else drawn
