@@ -5,15 +5,15 @@
 In one process, in interleaved rounds (so that the shared machine's load falls on all
 alike): `paper` as shipped (everything on, the block diagram); `paper` on the fused
 controller (controller.implementation: fused; its command must be the blocks' bit for
-bit, on the same step count); its floor, the identical diagram with every
-Python system replaced by Drake's C++ sources (the paper run's command replayed through
-a zero-order hold at the control period) on the same integrator and the same step
-sequence (fixed-step RK3 cut at the same events: the step counts are printed and must
-match), and the floor on the plant registered with its SceneGraph as the closed loop's
-(the shipped diagram without its Python systems); and `paper` with each Python block's callbacks timed (exclusive of the blocks
-they call through ports). Each run's wall time and CPU time (of this process: what the
-machine's other load does not inflate) are kept; medians are printed. The per-tick
-budget, in CPU time: trajectory source, flatness inverse, locked law, shape law, the
+bit, on the same step count); its floor, the identical diagram with every Python system
+replaced by Drake's C++ sources (the paper run's command replayed through a zero-order
+hold at the control period) on the same integrator and the same step sequence
+(fixed-step RK3 cut at the same events: the step counts are printed and must match),
+and the floor on the plant registered with its SceneGraph as the closed loop's (the
+shipped diagram without its Python systems); and `paper` with each Python block's
+callbacks timed (exclusive of the blocks they call through ports). Each run's wall
+time and CPU time (of this process: what the machine's other load does not inflate) are
+kept; medians are printed. The per-tick budget, in CPU time: trajectory source, flatness inverse, locked law, shape law, the
 witness guard, the step monitor (none in `paper`: its shape tick checks divergence), the
 integration (the floor) and the framework (what is left of the instrumented run: events,
 port evaluations across systems, state copies, loggers, and the timers themselves),

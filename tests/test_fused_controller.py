@@ -108,6 +108,8 @@ def test_fused_logs_and_metrics_are_the_blocks_bit_for_bit_on_whole_runs(name):
                   "torque_observer: false}}"),       # a world to touch, the wrist sensor
     ("paper", "{disturbance: null, uncertainty: null, controller: {ki: [0, 0, 0], "
               "ki_r: [0, 0], lag_compensation_lead: null}}"),  # no integral, no lead
+    ("paper", "{duration: 2.0, trajectory: !PoseKnots {times: [0, 2], positions: "
+              "[[1.3, 0, 0], [1.4, 0, 0.1]], rpy: [[0, 0, 0], [0, 0, 0.2]]}}"),  # Drake's
 ])
 def test_features_beside_the_shipped_scenarios(name, text):
     _assert_bit_identical(name, SHORT, text)

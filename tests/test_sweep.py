@@ -123,7 +123,8 @@ def test_the_fused_controller_and_the_blocks_give_identical_records_and_series(
         for key, values in arrays.items():
             assert np.array_equal(values, series["blocks"][name][key]), (name, key)
     for sample in (tmp_path / "fused" / "samples").iterdir():
-        assert sample.read_text() == (tmp_path / "blocks" / "samples" / sample.name).read_text()
+        other = tmp_path / "blocks" / "samples" / sample.name
+        assert sample.read_text() == other.read_text()
 
 
 def test_a_sample_runs_on_the_fused_controller_unless_it_cannot_or_blocks_are_forced():

@@ -387,9 +387,9 @@ def run_samples(lock: LockedFolder, samples: list[Sample], where: Where, *,
     """Runs the samples not yet recorded (all of them unless ``resume``; resuming, the
     failed ones again unless ``keep_failed``) into the locked output folder; returns the
     records of ``samples``, in their order. Each sample's controller is built as
-    `sample_implementation` says (``implementation``: that one for every sample). Everything that can be refused (the records,
-    the executor: dask installed, its scheduler reachable) is checked before anything in
-    the folder changes."""
+    `sample_implementation` says (``implementation``: that one for every sample).
+    Everything that can be refused (the records, the executor: dask installed, its
+    scheduler reachable) is checked before anything in the folder changes."""
     stream = sys.stderr if stream is None else stream
     check_where(where)
     records = _previous_records(lock, samples, resume, stream)
