@@ -160,32 +160,30 @@ def delay_margin(channel: Channel, actuation: Actuation, sensing=true_state) -> 
     return worst
 
 
-def least_stable(stable, low: float, high: float, *, steps: int = 40) -> float:
-    """The least x in [low, high] with ``stable(x)``, by bisection in log x, for a
-    ``stable`` that holds above some edge: nan when it fails at ``high``, ``low`` when it
-    holds there."""
-    if not stable(high):
+def _stable_edge(stable, inside: float, outside: float, steps: int) -> float:
+    """The x nearest ``outside`` with ``stable(x)`` between ``inside`` and ``outside``
+    (positive), by bisection in log x, for a ``stable`` that holds on the ``inside`` side
+    of one edge: nan when it fails at ``inside``, ``outside`` when it holds there."""
+    if not stable(inside):
         return math.nan
-    if stable(low):
-        return low
+    if stable(outside):
+        return outside
     for _ in range(steps):
-        mid = math.sqrt(low * high)
-        low, high = (low, mid) if stable(mid) else (mid, high)
-    return high
+        mid = math.sqrt(inside * outside)
+        inside, outside = (mid, outside) if stable(mid) else (inside, mid)
+    return inside
+
+
+def least_stable(stable, low: float, high: float, *, steps: int = 40) -> float:
+    """The least x in [low, high] with ``stable(x)``, for a ``stable`` that holds above
+    some edge: nan when it fails at ``high``, ``low`` when it holds there."""
+    return _stable_edge(stable, high, low, steps)
 
 
 def greatest_stable(stable, low: float, high: float, *, steps: int = 40) -> float:
-    """The greatest x in [low, high] with ``stable(x)``, by bisection in log x, for a
-    ``stable`` that holds below some edge: nan when it fails at ``low``, ``high`` when it
-    holds there."""
-    if not stable(low):
-        return math.nan
-    if stable(high):
-        return high
-    for _ in range(steps):
-        mid = math.sqrt(low * high)
-        low, high = (mid, high) if stable(mid) else (low, mid)
-    return low
+    """The greatest x in [low, high] with ``stable(x)``, for a ``stable`` that holds below
+    some edge: nan when it fails at ``low``, ``high`` when it holds there."""
+    return _stable_edge(stable, low, high, steps)
 
 
 def scaled(channel: Channel, factor: float) -> Channel:

@@ -20,7 +20,7 @@ from drake_aerial.model.layouts import command_layout
 from drake_aerial.model.plant import StateLayout
 from drake_aerial.systems.flatness_inverse import BRANCH_UPDATE_PERIOD
 from drake_aerial.systems.shape_controller import (
-    GUARD_WINDOW_MIN, GUARD_WINDOW_TICKS, ShapeEvaluation)
+    GUARD_WINDOW_MIN, GUARD_WINDOW_TICKS, ShapeEvaluation, record_jump, recorded_jumps)
 from drake_aerial.validation import BadInputError
 
 
@@ -212,10 +212,7 @@ class FusedController(LeafSystem):
         before = self.Evaluate(context)
         after = self.Evaluate(context, hybrid.jump(before.q_e))
         self._store(context, state, after)
-        jumps = context.get_abstract_state(self._jumps).get_value()
-        norm = math.sqrt(float(before.xi_e @ before.xi_e))
-        state.get_mutable_abstract_state(self._jumps).set_value(
-            f"{jumps}{context.get_time()!r},{norm!r};")
+        record_jump(context, state, self._jumps, before.xi_e)
 
     def DoGetWitnessFunctions(self, context):
         return [self._witness] if self._near_jump_set(context) else []
@@ -228,9 +225,7 @@ class FusedController(LeafSystem):
 
     def jumps(self, context) -> tuple:
         """((time, |xi_e| just before), ...) of the hybrid jumps so far."""
-        text = context.get_abstract_state(self._jumps).get_value()
-        return tuple(tuple(float(value) for value in jump.split(","))
-                     for jump in text.split(";") if jump)
+        return recorded_jumps(context, self._jumps)
 
 
 __all__ = ["FusedController"]

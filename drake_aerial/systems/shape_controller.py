@@ -225,10 +225,7 @@ class ShapeController(ControllerSystem):
         before = self.Evaluate(context)
         after = self.Evaluate(context, hybrid.jump(before.q_e))
         self._store(state, after)
-        jumps = context.get_abstract_state(self._jumps).get_value()
-        norm = math.sqrt(float(before.xi_e @ before.xi_e))
-        state.get_mutable_abstract_state(self._jumps).set_value(
-            f"{jumps}{context.get_time()!r},{norm!r};")
+        record_jump(context, state, self._jumps, before.xi_e)
 
     def DoGetWitnessFunctions(self, context):
         # Far from the jump set the guard cannot cross zero before the next tick: no
@@ -243,6 +240,20 @@ class ShapeController(ControllerSystem):
 
     def jumps(self, context) -> tuple:
         """((time, |xi_e| just before), ...) of the hybrid jumps so far."""
-        text = context.get_abstract_state(self._jumps).get_value()
-        return tuple(tuple(float(value) for value in jump.split(","))
-                     for jump in text.split(";") if jump)
+        return recorded_jumps(context, self._jumps)
+
+
+def record_jump(context, state, jumps, xi_e) -> None:
+    """Appends (the context's time, |xi_e| just before) to the abstract state ``jumps``
+    (a text: exact reprs, "time,norm;" per jump) in ``state``."""
+    text = context.get_abstract_state(jumps).get_value()
+    norm = math.sqrt(float(xi_e @ xi_e))
+    state.get_mutable_abstract_state(jumps).set_value(
+        f"{text}{context.get_time()!r},{norm!r};")
+
+
+def recorded_jumps(context, jumps) -> tuple:
+    """((time, |xi_e| just before), ...) of the abstract state ``jumps``."""
+    text = context.get_abstract_state(jumps).get_value()
+    return tuple(tuple(float(value) for value in jump.split(","))
+                 for jump in text.split(";") if jump)
