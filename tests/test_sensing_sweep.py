@@ -45,6 +45,8 @@ def test_the_shipped_sensing_sweep_sets_one_factor_per_sample_and_nothing_else()
             node = getattr(node, part)
         setattr(node, leaf, read_value(scenario.sensors, sampling.name))
         setback.uncertainty.factors = []  # paper_sensed draws them from its seed
+        # The sweep runs a sample on the fused controller where it can (test_sweep.py).
+        setback.controller.implementation = scenario.controller.implementation
         assert scenario_difference(scenario, setback) is None, sampling.name
 
 
