@@ -81,3 +81,7 @@ def test_compare_flies_both_platforms_and_says_what_the_baseline_changes(tmp_pat
     assert "7.66 deg from horizontal" in level
     (wrench,) = [line for line in lines if "ideal wrench" in line]
     assert "6 rotors" in wrench
+    # The same lines in compare.json and above compare.md's table.
+    assert sorted(document["notes"]) == sorted(line.strip() for line in (held, level, wrench))
+    table = (out / "compare.md").read_text()
+    assert all(f"- {note}\n" in table for note in document["notes"])

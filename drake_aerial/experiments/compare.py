@@ -128,20 +128,23 @@ COMPARE_FILES = frozenset({"compare.json", "compare.md"} | set(FIGURES))
 
 
 def write_compare(results: dict, scenario: Scenario, out_dir: Path) -> tuple[list, dict]:
-    """compare.json, compare.md (the table) and the figures, each written atomically;
-    returns their paths and the metrics {platform: error_metrics}."""
+    """compare.json, compare.md (the table, under the lines saying what the comparison
+    changed) and the figures, each written atomically; returns their paths and the
+    metrics {platform: error_metrics}. compare.json's "notes" are those lines."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     window = scenario.metrics_window_start
     values = {name: error_metrics(series) for name, series in results.items()}
+    notes = list(results.get("quadrotor", {}).get("notes", ()))
     document = {"metrics_window_s": [float(window), float(scenario.duration)],
-                "seed": int(scenario.random_seed), "platforms": values}
+                "seed": int(scenario.random_seed), "platforms": values, "notes": notes}
     json_path, table_path = out_dir / "compare.json", out_dir / "compare.md"
     with atomic_path(json_path) as tmp, open(tmp, "w") as f:
         json.dump(finite_or_null(document), f, indent=2, sort_keys=True, allow_nan=False)
         f.write("\n")
     with atomic_path(table_path) as tmp, open(tmp, "w") as f:
         f.write(f"EE errors over [{window:g}, {scenario.duration:g}] s, seed "
-                f"{scenario.random_seed}\n\n{compare_table(values)}\n")
+                f"{scenario.random_seed}\n\n" + "".join(f"- {note}\n" for note in notes)
+                + ("\n" if notes else "") + f"{compare_table(values)}\n")
     return [json_path, table_path] + write_compare_figures(results, out_dir), values
 
