@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from drake_aerial.experiments.sensing_margins import actuation, channel_margins
+from drake_aerial.experiments.sensing_margins import channel_margins
 from drake_aerial.scenario import load_scenario, resolve
 from drake_aerial.sensing.joint_filter import JointFilter, alpha_beta_gains
 from drake_aerial.sensing.margins import (

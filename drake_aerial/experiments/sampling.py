@@ -14,7 +14,6 @@ state, the gains), so that the YAML file reruns the sample exactly.
 import copy
 import dataclasses
 import hashlib
-import itertools
 import math
 import typing
 from dataclasses import dataclass, field

@@ -24,7 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drake_aerial.model.inertia import inertia_matrix, moments_and_products
+from drake_aerial.math.jet import rotation_about_axis
+from drake_aerial.model.inertia import moments_and_products
 from drake_aerial.model.parameters import AerialManipulatorParameters, LinkParameters
 
 
@@ -57,15 +58,6 @@ class HeldArm:
         return out
 
 
-def rotation_about(axis, angle: float) -> np.ndarray:
-    """Rot(axis, angle) (Rodrigues); the identity, exactly, at angle 0."""
-    if angle == 0.0:
-        return np.eye(3)
-    a = np.asarray(axis, float)
-    K = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
-    return np.cos(angle) * np.eye(3) + np.sin(angle) * K + (1.0 - np.cos(angle)) * np.outer(a, a)
-
-
 def _shift(mass: float, d: np.ndarray) -> np.ndarray:
     """Steiner's term m (|d|^2 I - d d^T)."""
     return mass * (float(d @ d) * np.eye(3) - np.outer(d, d))
@@ -95,7 +87,7 @@ def lock_joint(parameters: AerialManipulatorParameters, k: int,
         raise ValueError(f"joint {k + 1} cannot be locked (joints 2..{parameters.n})")
     links = parameters.links
     parent, child = links[k - 1], links[k]
-    R = rotation_about(child.joint_axis, float(angle))
+    R = rotation_about_axis(child.joint_axis, float(angle))  # the identity at 0, exactly
     o = parent.offset()
     c_parent, c_child = parent.com_position(), o + R @ child.com_position()
     mass = parent.mass + child.mass
@@ -144,5 +136,4 @@ def hold_out_of_plane(parameters: AerialManipulatorParameters, angles,
     return HeldArm(parameters=current, held=tuple(held), flown=tuple(flown))
 
 
-__all__ = ["HeldArm", "HeldJoint", "hold_out_of_plane", "in_plane", "lock_joint",
-           "rotation_about"]
+__all__ = ["HeldArm", "HeldJoint", "hold_out_of_plane", "in_plane", "lock_joint"]
