@@ -14,7 +14,7 @@ from drake_aerial.model.plant import StateLayout
 from drake_aerial.sensing.joint_filter import alpha_beta_gains
 from drake_aerial.sensing.margins import (
     Actuation, Channel, delay_margin, greatest_stable, gyroscope_response,
-    joint_filter_response, least_stable, scaled)
+    joint_filter_response, least_stable, scaled, true_state)
 from drake_aerial.systems.actuators import delay_steps
 
 #: The highest rate (Hz) searched for the edge of a sensor's rate.
@@ -37,13 +37,11 @@ class ChannelMargin:
     gain_factor_truth: float  # ... on the true state
 
 
-def _gain_factor(channel: Channel, act: Actuation, sensing=None) -> float:
+def _gain_factor(channel: Channel, act: Actuation, sensing=true_state) -> float:
     """The greatest factor on the channel's two gains that keeps a positive margin."""
-    def stable(factor):
-        if sensing is None:
-            return delay_margin(scaled(channel, factor), act).stable
-        return delay_margin(scaled(channel, factor), act, sensing).stable
-    return greatest_stable(stable, *GAIN_FACTORS)
+    return greatest_stable(
+        lambda factor: delay_margin(scaled(channel, factor), act, sensing).stable,
+        *GAIN_FACTORS)
 
 
 def actuation(scenario, platform=None, *, base: bool = False) -> Actuation:
