@@ -126,11 +126,12 @@ def _paper_run(scenario, implementation="blocks"):
             "sim": result.sim_time, "result": result}
 
 
-def _floor_run(scenario, paper_result, scene_graph=False):
+def _floor_run(scenario, paper_result, scene_graph=False, extra=None):
     """The paper diagram with every Python system replaced by C++ sources, on the paper's
     integrator settings (and so, with fixed steps, on its step sequence). With
     ``scene_graph`` the plant is registered with its SceneGraph as the closed loop's is
-    (the shipped diagram without its Python systems)."""
+    (the shipped diagram without its Python systems). ``extra(builder, plant)``, if
+    given, adds more C++ systems before the diagram is built."""
     resolved = resolve(scenario)
     parameters = resolved.parameters
     n = parameters.n
@@ -159,6 +160,8 @@ def _floor_run(scenario, paper_result, scene_graph=False):
             np.zeros(size))).get_output_port())
     for port in logged:
         LogVectorOutput(port, builder, scenario.log_period)
+    if extra is not None:
+        extra(builder, plant)
     diagram = builder.Build()
     simulator = Simulator(diagram)
     ApplySimulatorConfig(copy.copy(scenario.simulator_config), simulator)

@@ -23,6 +23,8 @@ __all__ = [
     "lemma1_rate_gradient_dot",
 ]
 
+_EYE3 = np.eye(3)
+_EYE3.flags.writeable = False
 #: Below this value of 1 + z^T R z, eq. (6) is treated as singular (R z = -z).
 TILT_MARGIN_MIN = 1e-9
 
@@ -42,8 +44,9 @@ def exp_so3(xi) -> np.ndarray:
         theta = math.sqrt(theta2)
         a = math.sin(theta) / theta
         b = (1.0 - math.cos(theta)) / theta2
-    K = hat(xi)
-    return np.eye(3) + a * K + b * (K @ K)
+    x, y, z = xi.tolist()
+    K = np.array(((0.0, -z, y), (z, 0.0, -x), (-y, x, 0.0)))    # hat(xi)
+    return _EYE3 + a * K + b * (K @ K)
 
 
 def quaternion_wxyz(R: np.ndarray) -> np.ndarray:
@@ -69,7 +72,7 @@ def quaternion_wxyz(R: np.ndarray) -> np.ndarray:
 
 def rotation_from_quaternion(wxyz) -> np.ndarray:
     """The rotation of the quaternion (w, x, y, z), normalised (it need not be a unit)."""
-    w, x, y, z = (float(value) for value in wxyz)
+    w, x, y, z = np.asarray(wxyz, dtype=float).tolist()
     s = 2.0 / (w * w + x * x + y * y + z * z)
     return np.array([
         [1.0 - s * (y * y + z * z), s * (x * y - w * z), s * (x * z + w * y)],

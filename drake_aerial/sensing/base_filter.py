@@ -25,6 +25,7 @@ _TIME, _NOMINAL = ENTRY.offset("time"), ENTRY.slice("nominal")
 _COVARIANCE, _INPUT = ENTRY.slice("covariance"), ENTRY.slice("input")
 _SAMPLE_TIME = IMU_SAMPLE.offset("sample_time")
 _NOMINAL_Q, _NOMINAL_BG = NOMINAL.slice("quaternion_WB"), NOMINAL.slice("gyro_bias")
+_CAPTURE_TIME, _VALID = POSE_MEASUREMENT.offset("capture_time"), POSE_MEASUREMENT.offset("valid")
 
 
 def buffer_entries(imu: ImuConfig, pose: PoseSensorConfig | None) -> int:
@@ -55,7 +56,11 @@ class BaseFilter:
         self.noise = eskf.ProcessNoise(*densities)
         self.gravity_W = np.array([0.0, 0.0, -float(gravity)])
         self.entries = buffer_entries(imu, pose)
-        self.layout = filter_layout(self.entries)
+        self.layout = layout = filter_layout(self.entries)
+        self._filled, self._last_capture = layout.offset("filled"), layout.offset(
+            "last_capture_time")
+        self._previous_sample, self._entries = (layout.slice("previous_sample"),
+                                                layout.slice("entries"))
 
     def initial_covariance(self) -> np.ndarray:
         c = self.config
@@ -80,7 +85,11 @@ class BaseFilter:
     # ----- reading the state ------------------------------------------------------------
     def current(self, state) -> np.ndarray:
         """The ENTRY of the current estimate."""
-        return self.layout.block(state, "entries")[-1]
+        return self._buffer(state)[-1]
+
+    def _buffer(self, state) -> np.ndarray:
+        """The entries of ``state`` (a view when it is an array)."""
+        return np.asarray(state)[self._entries].reshape(self.entries, ENTRY.size)
 
     def predict(self, state, sample, time: float) -> np.ndarray:
         """The NOMINAL estimate at ``time``, carried on from the current one along the held
@@ -108,27 +117,27 @@ class BaseFilter:
         (taken at the held ``sample``'s time) to ``time``, then any pose measurement newer
         than the last one read fused at its capture time (``pose``: a POSE_MEASUREMENT, or
         None). Returns (state, the new INNOVATION or None)."""
-        layout = self.layout
         state = np.array(state, dtype=float)
-        entries = layout.block(state, "entries")   # a view into state
+        entries = self._buffer(state)   # a view into state
         entry = entries[-1]
         if self._usable(entry, sample) and time > entry[_TIME]:
             entry[_INPUT] = eskf.input_model(sample, self._previous(state))
             nominal, covariance = self._propagate(entry, time - entry[_TIME])
             entries[:-1] = entries[1:].copy()
-            entries[-1] = ENTRY.pack(time=time, nominal=nominal, covariance=covariance,
-                                     input=np.zeros(INPUT_MODEL.size))
-            filled = min(float(layout.block(state, "filled")) + 1.0, self.entries)
-            state[layout.slice("filled")] = filled
-            state[layout.slice("previous_sample")] = sample
+            entry = entries[-1]                     # the new tick, written in place
+            entry[_TIME] = time
+            entry[_NOMINAL] = nominal
+            entry[_COVARIANCE] = covariance.reshape(-1)
+            entry[_INPUT] = 0.0
+            state[self._filled] = min(float(state[self._filled]) + 1.0, self.entries)
+            state[self._previous_sample] = sample
         innovation = None
         if pose is not None:
-            capture = float(POSE_MEASUREMENT.block(pose, "capture_time"))
+            capture = float(pose[_CAPTURE_TIME])
             # (One taken after the current estimate, before the IMU's first sample, waits.)
-            if float(layout.block(state, "last_capture_time")) < capture \
-                    <= self.current(state)[_TIME]:
-                state[layout.slice("last_capture_time")] = capture
-                if POSE_MEASUREMENT.block(pose, "valid") > 0.5:
+            if float(state[self._last_capture]) < capture <= entries[-1, _TIME]:
+                state[self._last_capture] = capture
+                if pose[_VALID] > 0.5:
                     innovation = self._fuse(state, pose, capture)
         return state, innovation
 
@@ -146,7 +155,7 @@ class BaseFilter:
         return True
 
     def _previous(self, state):
-        previous = self.layout.block(state, "previous_sample")
+        previous = state[self._previous_sample]
         return None if previous[_SAMPLE_TIME] == -math.inf else previous
 
     def _propagate(self, entry, dt: float, model=None):
@@ -160,8 +169,8 @@ class BaseFilter:
         propagated again. Returns its INNOVATION, or None when it is older than the
         buffer (counted in ``too_old``)."""
         layout = self.layout
-        entries = layout.block(state, "entries")
-        first = self.entries - int(layout.block(state, "filled"))
+        entries = self._buffer(state)
+        first = self.entries - int(state[self._filled])
         times = entries[first:, _TIME]
         j = first + int(np.searchsorted(times, capture, side="right")) - 1
         if j < first:

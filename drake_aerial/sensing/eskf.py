@@ -12,10 +12,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
-from drake_aerial.math.so3 import exp_so3, hat, log_so3, rotation_from_quaternion
+from drake_aerial.math.so3 import exp_so3, log_so3, rotation_from_quaternion
 from drake_aerial.sensing.layouts import ERROR, INPUT_MODEL, NOMINAL
 
 _P, _V, _Q = NOMINAL.slice("p_WB"), NOMINAL.slice("v_WB_W"), NOMINAL.slice("quaternion_WB")
@@ -25,6 +26,7 @@ _EBG, _EBA = ERROR.slice("gyro_bias"), ERROR.slice("accel_bias")
 _UW, _UF = INPUT_MODEL.slice("w_WB_B"), INPUT_MODEL.slice("specific_force_B")
 _UWR, _UFR = INPUT_MODEL.slice("w_rate"), INPUT_MODEL.slice("specific_force_rate")
 _EYE3 = np.eye(3)
+_EYE15 = np.eye(ERROR.size)
 #: The rows of the error state a pose measures: (dp, dtheta).
 _POSE_ROWS = np.r_[_EP, _ET]
 
@@ -42,12 +44,18 @@ class ProcessNoise:
     def covariance(self, dt: float) -> np.ndarray:
         """Q of one step of dt: each density squared times dt, on (dv, dtheta, db_g,
         db_a); none on dp (it enters through dv, to first order in dt)."""
+        return self._covariance(dt).copy()
+
+    @lru_cache(maxsize=64)  # (the filter's steps take a few lengths: the IMU period's)
+    def _covariance(self, dt: float) -> np.ndarray:
         diagonal = np.zeros(ERROR.size)
         diagonal[_EV] = self.accel_noise_density ** 2 * dt
         diagonal[_ET] = self.gyro_noise_density ** 2 * dt
         diagonal[_EBG] = self.gyro_bias_random_walk ** 2 * dt
         diagonal[_EBA] = self.accel_bias_random_walk ** 2 * dt
-        return np.diag(diagonal)
+        covariance = np.diag(diagonal)
+        covariance.flags.writeable = False
+        return covariance
 
 
 def input_model(sample, previous=None) -> np.ndarray:
@@ -103,8 +111,8 @@ def propagate(nominal, covariance, model, dt: float, gravity_W, noise: ProcessNo
     covariance by P' = F P F^T + Q with F the error dynamics' transition over the step
     (first order in dt, the linearisation at the midpoint)."""
     w_mid, f_mid, phi, _, R_mid, a = _midpoint(nominal, model, dt, gravity_W)
-    F = np.eye(ERROR.size)
-    Rf = R_mid @ hat(f_mid)
+    F = _EYE15.copy()
+    Rf = R_mid @ _hat(f_mid)
     F[_EP, _EV] = _EYE3 * dt
     F[_EP, _ET] = -0.5 * dt * dt * Rf
     F[_EP, _EBA] = -0.5 * dt * dt * R_mid
@@ -112,7 +120,7 @@ def propagate(nominal, covariance, model, dt: float, gravity_W, noise: ProcessNo
     F[_EV, _EBA] = -dt * R_mid
     F[_ET, _ET] = exp_so3(-phi)
     F[_ET, _EBG] = -_EYE3 * dt
-    covariance = F @ covariance @ F.T + noise.covariance(dt)
+    covariance = F @ covariance @ F.T + noise._covariance(dt)
     return _advanced(nominal, phi, a, dt), covariance
 
 
@@ -141,9 +149,15 @@ def correct_pose(nominal, covariance, p_m, R_m, position_std: float,
     out[_BG] += dx[_EBG]
     out[_BA] += dx[_EBA]
     G = np.eye(ERROR.size)
-    G[_ET, _ET] = _EYE3 - 0.5 * hat(dx[_ET])
+    G[_ET, _ET] = _EYE3 - 0.5 * _hat(dx[_ET])
     covariance = G @ covariance @ G.T
     return out, 0.5 * (covariance + covariance.T), y, float(y @ S_inverse_y)
+
+
+def _hat(w) -> np.ndarray:
+    """The skew matrix of the 3-vector w (``math.jet.hat`` on floats)."""
+    x, y, z = w.tolist()
+    return np.array(((0.0, -z, y), (z, 0.0, -x), (-y, x, 0.0)))
 
 
 def error_state(truth, estimate) -> np.ndarray:
@@ -162,8 +176,8 @@ def error_state(truth, estimate) -> np.ndarray:
 
 def quaternion_times_rotation(q, phi) -> np.ndarray:
     """The unit quaternion of R(q) exp(hat(phi)) (q wxyz), normalised, w >= 0."""
-    w, x, y, z = (float(v) for v in q)
-    px, py, pz = (float(v) for v in phi)
+    w, x, y, z = np.asarray(q, dtype=float).tolist()
+    px, py, pz = np.asarray(phi, dtype=float).tolist()
     angle = math.sqrt(px * px + py * py + pz * pz)
     half = 0.5 * angle
     # sin(angle / 2) / angle, accurate as angle -> 0.

@@ -45,9 +45,13 @@ class JointFilter:
 
     def __init__(self, *, n: int, bandwidth_hz: float, period: float):
         self.n, self.period = n, period
-        self.layout = joint_filter_layout(n)
+        self.layout = layout = joint_filter_layout(n)
         self._sample_layout = encoder_sample_layout(n)
         self.alpha, self.beta = alpha_beta_gains(bandwidth_hz, period)
+        self._r, self._rdot = layout.slice("r"), layout.slice("rdot")
+        self._time, self._started = layout.offset("sample_time"), layout.offset("started")
+        self._z = self._sample_layout.slice("r")
+        self._taken = self._sample_layout.offset("sample_time")
 
     def initial_state(self, r, rdot) -> np.ndarray:
         """The prior (the initial estimate, at t = 0) before any sample."""
@@ -57,33 +61,33 @@ class JointFilter:
         """The state after the sample z taken at ``sample_time`` (the first sample sets the
         angles and keeps the prior's rates)."""
         state = np.asarray(state, dtype=float)
-        layout = self.layout
-        r, rdot = layout.block(state, "r"), layout.block(state, "rdot")
-        if layout.block(state, "started") == 0.0:
-            return layout.pack(r=z, rdot=rdot, sample_time=sample_time, started=1.0)
-        T = sample_time - float(layout.block(state, "sample_time"))
+        r, rdot = state[self._r], state[self._rdot]
+        out = np.empty(self.layout.size)
+        out[self._time], out[self._started] = sample_time, 1.0
+        if state[self._started] == 0.0:
+            out[self._r], out[self._rdot] = z, rdot
+            return out
+        T = sample_time - float(state[self._time])
         innovation = np.asarray(z, dtype=float) - (r + T * rdot)
-        return layout.pack(r=r + T * rdot + self.alpha * innovation,
-                           rdot=rdot + (self.beta / T) * innovation,
-                           sample_time=sample_time, started=1.0)
+        out[self._r] = r + T * rdot + self.alpha * innovation
+        out[self._rdot] = rdot + (self.beta / T) * innovation
+        return out
 
     def read(self, state, encoder_sample) -> np.ndarray:
         """The state with the encoder_sample_layout(n) vector ``encoder_sample`` in it,
         unless it holds no sample (time -inf) or one already read."""
-        taken = float(self._sample_layout.block(encoder_sample, "sample_time"))
-        layout = self.layout
-        if taken == -math.inf or (layout.block(state, "started") > 0.0
-                                  and taken <= layout.block(state, "sample_time")):
+        taken = float(encoder_sample[self._taken])
+        if taken == -math.inf or (state[self._started] > 0.0
+                                  and taken <= state[self._time]):
             return np.array(state, dtype=float)
-        return self.step(state, self._sample_layout.block(encoder_sample, "r"), taken)
+        return self.step(state, encoder_sample[self._z], taken)
 
     def estimate(self, state, time: float) -> tuple[np.ndarray, np.ndarray]:
         """(r, rdot) at ``time``: the angles carried on from their sample's time at the
         estimated rates."""
-        layout = self.layout
-        rdot = layout.block(state, "rdot")
-        elapsed = time - float(layout.block(state, "sample_time"))
-        return layout.block(state, "r") + elapsed * rdot, rdot.copy()
+        rdot = state[self._rdot]
+        elapsed = time - float(state[self._time])
+        return state[self._r] + elapsed * rdot, rdot.copy()
 
 
 __all__ = ["alpha_beta_gains", "steady_lag", "JointFilter"]

@@ -16,6 +16,8 @@ from drake_aerial.sensing.noise import SampleDraws
 
 _GYRO_WALK, _ACCEL_WALK = IMU_WALKS.slice("gyro_bias_walk"), IMU_WALKS.slice("accel_bias_walk")
 _COUNT = IMU_WALKS.offset("count")
+_WALKS = slice(_GYRO_WALK.start, _ACCEL_WALK.stop)
+assert _GYRO_WALK.stop == _ACCEL_WALK.start   # (one slice reads both walks)
 
 
 class ImuModel:
@@ -34,6 +36,7 @@ class ImuModel:
         self._constant = np.concatenate([config.gyro_constant_bias,
                                          config.accel_constant_bias])
         self._range = np.repeat([config.gyro_range, config.accel_range], 3)
+        self._lowest = -self._range
 
     @staticmethod
     def initial_walks() -> np.ndarray:
@@ -46,10 +49,10 @@ class ImuModel:
         walks = np.asarray(walks, dtype=float)
         k = int(walks[_COUNT])
         draws = self._draws.row(k)
-        bias = np.concatenate([walks[_GYRO_WALK], walks[_ACCEL_WALK]])
+        bias = walks[_WALKS]      # the gyroscope's walk, then the accelerometer's
         truth = np.concatenate([w_WB_B, specific_force_B])
         reading = np.clip(truth + bias + self._constant + self._white * draws[:6],
-                          -self._range, self._range)
+                          self._lowest, self._range)
         sample = np.empty(IMU_SAMPLE.size)
         sample[:6] = reading
         sample[IMU_SAMPLE.offset("sample_time")] = time

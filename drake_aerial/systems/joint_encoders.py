@@ -41,14 +41,17 @@ class JointEncoders(LeafSystem):
         self._state = self.DeclareVectorInputPort("plant_state", self._layout.size)
         self._sample = self.DeclareDiscreteState(
             self._sample_layout.pack(r=np.zeros(n), sample_time=-math.inf))
+        self._r = self._layout.positions.slice("r")   # (q leads the state)
+        self._sample_r = self._sample_layout.slice("r")
+        self._sample_time = self._sample_layout.offset("sample_time")
         self.DeclareStateOutputPort("encoder_sample", self._sample)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._tick)
 
     def _tick(self, context, discrete_state):
-        r = self._layout.positions.block(self._layout.q(self._state.Eval(context)), "r")
-        discrete_state.get_mutable_vector(self._sample).SetFromVector(
-            self._sample_layout.pack(r=quantize(r, self.resolution),
-                                     sample_time=context.get_time()))
+        sample = np.empty(self._sample_layout.size)
+        sample[self._sample_r] = quantize(self._state.Eval(context)[self._r], self.resolution)
+        sample[self._sample_time] = context.get_time()
+        discrete_state.get_mutable_vector(self._sample).SetFromVector(sample)
 
 
 __all__ = ["JointEncoders"]

@@ -16,6 +16,9 @@ from drake_aerial.sensing.joint_filter import JointFilter
 from drake_aerial.sensing.layouts import (
     ENTRY, IMU_SAMPLE, INNOVATION, NOMINAL, POSE_MEASUREMENT, encoder_sample_layout)
 
+_QUATERNION, _POSITION = NOMINAL.slice("quaternion_WB"), NOMINAL.slice("p_WB")
+_VELOCITY = NOMINAL.slice("v_WB_W")
+
 
 class StateEstimator(LeafSystem):
     """The error-state Kalman filter of the base, ticking with the IMU, and alpha-beta
@@ -118,8 +121,7 @@ class StateEstimator(LeafSystem):
         w_WB_W = self.base.angular_velocity_W(nominal, sample)
         r, rdot = self.joints.estimate(self._joints_with_latest(context), time)
         output.SetFromVector(np.concatenate([      # q, then v (StateLayout)
-            NOMINAL.block(nominal, "quaternion_WB"), NOMINAL.block(nominal, "p_WB"), r,
-            w_WB_W, NOMINAL.block(nominal, "v_WB_W"), rdot]))
+            nominal[_QUATERNION], nominal[_POSITION], r, w_WB_W, nominal[_VELOCITY], rdot]))
 
     def _calc_covariance(self, context, output: BasicVector):
         entry = self.base.current(context.get_discrete_state(self._filter).get_value())
