@@ -31,6 +31,7 @@ ALL_PATHS = (
     ("simulate", "paper", "{controller: {implementation: fused}}"),  # sweeps' default
     ("simulate", "paper_nominal", ""),       # continuous controllers
     ("simulate", "paper_compensated", ""),   # momentum observers
+    ("simulate", "paper_sensed", ""),        # the sensors and the state estimator
     ("simulate", "three_joint", ""),
     ("simulate", "waypoints", ""),           # rest-to-rest waypoint interpolation
     ("simulate", "paper", "{trajectory: !PoseKnots {times: [0, 2], positions: "
@@ -162,7 +163,7 @@ KERNEL_MODULES = (
     "drake_aerial.planning.drake_trajectory_kernels",
     "drake_aerial.control.compensation_kernel", "drake_aerial.control.locked_kernel",
     "drake_aerial.control.shape_kernel", "drake_aerial.control.cascade_kernel",
-    "drake_aerial.simulation.divergence_kernel")
+    "drake_aerial.simulation.divergence_kernel", "drake_aerial.sensing.eskf_kernels")
 
 
 def kernels(module) -> list:

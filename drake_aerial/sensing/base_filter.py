@@ -5,7 +5,8 @@ propagated again. The result is the filter that had every measurement on time, r
 later (the same numbers, to round-off of the same operations).
 
 The state is one packed vector (``sensing.layouts.filter_layout``): the Drake system
-keeps it as its discrete state, a test can step it directly.
+keeps it as its discrete state, a test can step it directly. The propagations and
+corrections are ``eskf``'s, compiled (``eskf_kernels``).
 """
 
 from __future__ import annotations
@@ -15,16 +16,15 @@ import math
 import numpy as np
 
 from drake_aerial.math.so3 import rotation_from_quaternion
-from drake_aerial.sensing import eskf
+from drake_aerial.sensing import eskf, eskf_kernels
 from drake_aerial.sensing.config import EstimatorConfig, ImuConfig, PoseSensorConfig
 from drake_aerial.sensing.layouts import (
-    ENTRY, ERROR, IMU_SAMPLE, INNOVATION, INPUT_MODEL, NOMINAL, POSE_MEASUREMENT,
+    ENTRY, ERROR, IMU_SAMPLE, INNOVATION, INPUT_MODEL, POSE_MEASUREMENT,
     filter_layout)
 
 _TIME, _NOMINAL = ENTRY.offset("time"), ENTRY.slice("nominal")
 _COVARIANCE, _INPUT = ENTRY.slice("covariance"), ENTRY.slice("input")
 _SAMPLE_TIME = IMU_SAMPLE.offset("sample_time")
-_NOMINAL_Q, _NOMINAL_BG = NOMINAL.slice("quaternion_WB"), NOMINAL.slice("gyro_bias")
 _CAPTURE_TIME, _VALID = POSE_MEASUREMENT.offset("capture_time"), POSE_MEASUREMENT.offset("valid")
 
 
@@ -54,6 +54,9 @@ class BaseFilter:
                              f"pose noise, got {densities + tuple(stds)!r} (a filter of a "
                              "noiseless model is singular)")
         self.noise = eskf.ProcessNoise(*densities)
+        #: The pose measurement's noise covariance (``eskf.correct_pose``'s).
+        self._measured = None if pose is None else np.diag(np.r_[
+            np.full(3, pose.position_noise_m ** 2), np.full(3, pose.attitude_noise_rad ** 2)])
         self.gravity_W = np.array([0.0, 0.0, -float(gravity)])
         self.entries = buffer_entries(imu, pose)
         self.layout = layout = filter_layout(self.entries)
@@ -98,8 +101,9 @@ class BaseFilter:
         elapsed = time - entry[_TIME]
         if elapsed <= 0.0 or not self._usable(entry, sample):
             return entry[_NOMINAL].copy()
-        model = eskf.input_model(sample, self._previous(state))
-        return eskf.propagate_nominal(entry[_NOMINAL], model, elapsed, self.gravity_W)
+        model = eskf_kernels.input_model(sample, state[self._previous_sample])
+        return eskf_kernels.propagate_nominal(entry[_NOMINAL], model, elapsed,
+                                              self.gravity_W)
 
     @staticmethod
     def angular_velocity_W(nominal, sample) -> np.ndarray:
@@ -108,8 +112,7 @@ class BaseFilter:
         the first sample)."""
         if sample[_SAMPLE_TIME] == -math.inf:
             return np.zeros(3)
-        R_WB = rotation_from_quaternion(nominal[_NOMINAL_Q])
-        return R_WB @ (np.asarray(sample[:3], float) - nominal[_NOMINAL_BG])
+        return eskf_kernels.angular_velocity_W(nominal, sample[:3])
 
     # ----- the tick -----------------------------------------------------------------------
     def tick(self, state, sample, pose, time: float):
@@ -121,7 +124,7 @@ class BaseFilter:
         entries = self._buffer(state)   # a view into state
         entry = entries[-1]
         if self._usable(entry, sample) and time > entry[_TIME]:
-            entry[_INPUT] = eskf.input_model(sample, self._previous(state))
+            entry[_INPUT] = eskf_kernels.input_model(sample, state[self._previous_sample])
             nominal, covariance = self._propagate(entry, time - entry[_TIME])
             entries[:-1] = entries[1:].copy()
             entry = entries[-1]                     # the new tick, written in place
@@ -154,14 +157,14 @@ class BaseFilter:
                                "the estimator must tick together")
         return True
 
-    def _previous(self, state):
-        previous = state[self._previous_sample]
-        return None if previous[_SAMPLE_TIME] == -math.inf else previous
-
     def _propagate(self, entry, dt: float, model=None):
-        return eskf.propagate(entry[_NOMINAL], entry[_COVARIANCE].reshape(15, 15),
-                              entry[_INPUT] if model is None else model, dt,
-                              self.gravity_W, self.noise)
+        return self._step(entry[_NOMINAL], entry[_COVARIANCE].reshape(15, 15),
+                          entry[_INPUT] if model is None else model, dt)
+
+    def _step(self, nominal, covariance, model, dt: float):
+        """``eskf.propagate`` (compiled)."""
+        return eskf_kernels.propagate(nominal, covariance, model, dt, self.gravity_W,
+                                      self.noise.covariance(dt))
 
     def _fuse(self, state, pose, capture: float):
         """Fuses the measurement taken at ``capture`` into the buffer (in place): from the
@@ -182,14 +185,13 @@ class BaseFilter:
         if into > 0.0:
             nominal, covariance = self._propagate(entry, into)
         R_m = rotation_from_quaternion(POSE_MEASUREMENT.block(pose, "quaternion_WB"))
-        nominal, covariance, y, nis = eskf.correct_pose(
-            nominal, covariance, POSE_MEASUREMENT.block(pose, "p_WB"), R_m,
-            self.pose.position_noise_m, self.pose.attitude_noise_rad)
+        nominal, covariance, y, nis = eskf_kernels.correct_pose(
+            nominal, covariance, POSE_MEASUREMENT.block(pose, "p_WB"), R_m, self._measured)
         if into > 0.0:       # the corrected state at t_m, carried to the next tick
             rest = eskf.shift_model(entry[_INPUT], into)
             after = entries[j + 1]
-            after[_NOMINAL], covariance = eskf.propagate(
-                nominal, covariance, rest, after[_TIME] - capture, self.gravity_W, self.noise)
+            after[_NOMINAL], covariance = self._step(nominal, covariance, rest,
+                                                     after[_TIME] - capture)
             after[_COVARIANCE] = covariance.ravel()
             j += 1
         else:

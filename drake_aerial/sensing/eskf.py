@@ -1,7 +1,8 @@
 """The error-state Kalman filter of the base on SE(3) x velocity x IMU biases: the
 nominal state (p, v, R, b_g, b_a) propagated with the IMU's samples, its 15-dimensional
 error (dp, dv, dtheta, db_g, db_a) with R_true = R exp(hat(dtheta)), and the correction
-by a pose measurement. Pure numpy on the packed vectors of ``sensing.layouts``.
+by a pose measurement. Pure numpy on the packed vectors of ``sensing.layouts``: these are
+the definitions; ``eskf_kernels`` compiles the ones the filter's ticks run.
 
 The input over an interval is the line through the last two IMU samples (INPUT_MODEL),
 and the step is the midpoint rule on it: second order in the IMU period h (the global
@@ -41,13 +42,11 @@ class ProcessNoise:
     gyro_bias_random_walk: float
     accel_bias_random_walk: float
 
+    @lru_cache(maxsize=64)  # (the filter's steps take a few lengths: the IMU period's)
     def covariance(self, dt: float) -> np.ndarray:
         """Q of one step of dt: each density squared times dt, on (dv, dtheta, db_g,
-        db_a); none on dp (it enters through dv, to first order in dt)."""
-        return self._covariance(dt).copy()
-
-    @lru_cache(maxsize=64)  # (the filter's steps take a few lengths: the IMU period's)
-    def _covariance(self, dt: float) -> np.ndarray:
+        db_a); none on dp (it enters through dv, to first order in dt). Read-only (kept
+        per dt)."""
         diagonal = np.zeros(ERROR.size)
         diagonal[_EV] = self.accel_noise_density ** 2 * dt
         diagonal[_ET] = self.gyro_noise_density ** 2 * dt
@@ -120,7 +119,7 @@ def propagate(nominal, covariance, model, dt: float, gravity_W, noise: ProcessNo
     F[_EV, _EBA] = -dt * R_mid
     F[_ET, _ET] = exp_so3(-phi)
     F[_ET, _EBG] = -_EYE3 * dt
-    covariance = F @ covariance @ F.T + noise._covariance(dt)
+    covariance = F @ covariance @ F.T + noise.covariance(dt)
     return _advanced(nominal, phi, a, dt), covariance
 
 

@@ -1,0 +1,249 @@
+"""The error-state filter's propagation and pose correction, compiled (numba) on the packed
+vectors of ``sensing.layouts``.
+
+The readable definitions are in ``eskf.py``; these are the same operations in the same
+order: the matrix products and solves through the BLAS and LAPACK routines numpy calls
+(numba reaches them through SciPy's), everything else elementwise, with no reassociation
+(numba's default, no fast-math). tests/test_eskf_kernels.py checks each kernel against its
+definition.
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+from drake_aerial.sensing.layouts import ERROR, INPUT_MODEL, NOMINAL
+
+_OPTIONS = {"cache": True, "nogil": True}
+_P, _V, _Q = NOMINAL.offset("p_WB"), NOMINAL.offset("v_WB_W"), NOMINAL.offset("quaternion_WB")
+_BG, _BA = NOMINAL.offset("gyro_bias"), NOMINAL.offset("accel_bias")
+_EP, _EV, _ET = ERROR.offset("p_WB"), ERROR.offset("v_WB_W"), ERROR.offset("theta_B")
+_EBG, _EBA = ERROR.offset("gyro_bias"), ERROR.offset("accel_bias")
+_UW, _UF = INPUT_MODEL.offset("w_WB_B"), INPUT_MODEL.offset("specific_force_B")
+_UWR, _UFR = INPUT_MODEL.offset("w_rate"), INPUT_MODEL.offset("specific_force_rate")
+_ERROR_SIZE, _INPUT_SIZE = ERROR.size, INPUT_MODEL.size
+#: The rows of the error state a pose measures: (dp, dtheta) (``eskf._POSE_ROWS``).
+_POSE_ROWS = (_EP, _EP + 1, _EP + 2, _ET, _ET + 1, _ET + 2)
+
+
+@njit(**_OPTIONS)
+def hat(w):
+    out = np.zeros((3, 3))
+    out[0, 1], out[0, 2] = -w[2], w[1]
+    out[1, 0], out[1, 2] = w[2], -w[0]
+    out[2, 0], out[2, 1] = -w[1], w[0]
+    return out
+
+
+@njit(**_OPTIONS)
+def exp_so3(xi):
+    """``math.so3.exp_so3``."""
+    theta2 = np.dot(xi, xi)
+    if theta2 < 1e-8:
+        a = 1.0 - theta2 / 6.0 + theta2 * theta2 / 120.0
+        b = 0.5 - theta2 / 24.0 + theta2 * theta2 / 720.0
+    else:
+        theta = math.sqrt(theta2)
+        a = math.sin(theta) / theta
+        b = (1.0 - math.cos(theta)) / theta2
+    K = hat(xi)
+    KK = K @ K
+    out = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = ((1.0 if i == j else 0.0) + a * K[i, j]) + b * KK[i, j]
+    return out
+
+
+@njit(**_OPTIONS)
+def rotation_from_quaternion(q):
+    """``math.so3.rotation_from_quaternion``."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    s = 2.0 / (w * w + x * x + y * y + z * z)
+    out = np.empty((3, 3))
+    out[0, 0], out[0, 1], out[0, 2] = (1.0 - s * (y * y + z * z), s * (x * y - w * z),
+                                       s * (x * z + w * y))
+    out[1, 0], out[1, 1], out[1, 2] = (s * (x * y + w * z), 1.0 - s * (x * x + z * z),
+                                       s * (y * z - w * x))
+    out[2, 0], out[2, 1], out[2, 2] = (s * (x * z - w * y), s * (y * z + w * x),
+                                       1.0 - s * (x * x + y * y))
+    return out
+
+
+@njit(**_OPTIONS)
+def log_so3(R):
+    """``math.so3.log_so3``: Shepperd's quaternion, then its exponential coordinates."""
+    t = R[0, 0] + R[1, 1] + R[2, 2]
+    diagonal = (t, R[0, 0], R[1, 1], R[2, 2])
+    i = 0
+    for m in range(1, 4):
+        if diagonal[m] > diagonal[i]:
+            i = m
+    q = np.empty(4)
+    if i == 0:
+        w = 0.5 * math.sqrt(1.0 + t)
+        q[0] = w
+        q[1] = (R[2, 1] - R[1, 2]) / (4.0 * w)
+        q[2] = (R[0, 2] - R[2, 0]) / (4.0 * w)
+        q[3] = (R[1, 0] - R[0, 1]) / (4.0 * w)
+    else:
+        j, k = (i % 3) + 1, ((i + 1) % 3) + 1
+        a, b, c = i - 1, j - 1, k - 1
+        s = 0.5 * math.sqrt(max(1.0 + 2.0 * R[a, a] - t, 0.0))
+        q[i] = s
+        q[0] = (R[c, b] - R[b, c]) / (4.0 * s)
+        q[j] = (R[b, a] + R[a, b]) / (4.0 * s)
+        q[k] = (R[c, a] + R[a, c]) / (4.0 * s)
+    if q[0] < 0.0:
+        q = -q
+    v = q[1:].copy()
+    s = math.sqrt(np.dot(v, v))
+    if s < 1e-300:
+        return np.zeros(3)
+    return (2.0 * math.atan2(s, q[0]) / s) * v
+
+
+@njit(**_OPTIONS)
+def quaternion_times_rotation(q, phi):
+    """``eskf.quaternion_times_rotation``."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    px, py, pz = phi[0], phi[1], phi[2]
+    angle = math.sqrt(px * px + py * py + pz * pz)
+    half = 0.5 * angle
+    s = 0.5 - angle * angle / 48.0 if angle < 1e-4 else math.sin(half) / angle
+    c = math.cos(half)
+    bx, by, bz = s * px, s * py, s * pz
+    out = np.empty(4)
+    out[0] = w * c - x * bx - y * by - z * bz
+    out[1] = w * bx + x * c + y * bz - z * by
+    out[2] = w * by - x * bz + y * c + z * bx
+    out[3] = w * bz + x * by - y * bx + z * c
+    norm = math.sqrt(np.dot(out, out))
+    for m in range(4):
+        out[m] = out[m] / norm
+    return out if out[0] >= 0.0 else -out
+
+
+@njit(**_OPTIONS)
+def input_model(sample, previous):
+    """``eskf.input_model`` of the IMU samples ``sample`` and ``previous`` (none when its
+    time is -inf)."""
+    model = np.zeros(_INPUT_SIZE)
+    model[:6] = sample[:6]
+    if previous[6] != -np.inf:
+        elapsed = sample[6] - previous[6]
+        for i in range(6):
+            model[6 + i] = (sample[i] - previous[i]) / elapsed
+    return model
+
+
+@njit(**_OPTIONS)
+def angular_velocity_W(nominal, w_m):
+    """R_WB (w_m - b_g) of the NOMINAL estimate (``base_filter.BaseFilter.angular_velocity_W``)."""
+    d = np.empty(3)
+    for i in range(3):
+        d[i] = w_m[i] - nominal[_BG + i]
+    return rotation_from_quaternion(nominal[_Q:_Q + 4]) @ d
+
+
+@njit(**_OPTIONS)
+def _midpoint(nominal, model, dt, gravity_W):
+    """``eskf._midpoint`` less its unused rates: (f_mid, phi, R_mid, a)."""
+    half = 0.5 * dt
+    f_mid = np.empty(3)
+    phi = np.empty(3)
+    half_phi = np.empty(3)
+    for i in range(3):
+        w_mid = model[_UW + i] + half * model[_UWR + i] - nominal[_BG + i]
+        f_mid[i] = model[_UF + i] + half * model[_UFR + i] - nominal[_BA + i]
+        phi[i] = w_mid * dt
+        half_phi[i] = 0.5 * phi[i]
+    R = rotation_from_quaternion(nominal[_Q:_Q + 4])
+    R_mid = R @ exp_so3(half_phi)
+    a = R_mid @ f_mid
+    for i in range(3):
+        a[i] = a[i] + gravity_W[i]
+    return f_mid, phi, R_mid, a
+
+
+@njit(**_OPTIONS)
+def _advanced(nominal, phi, a, dt):
+    out = nominal.copy()
+    c = 0.5 * dt * dt
+    for i in range(3):
+        out[_P + i] = nominal[_P + i] + nominal[_V + i] * dt + c * a[i]
+        out[_V + i] = nominal[_V + i] + a[i] * dt
+    out[_Q:_Q + 4] = quaternion_times_rotation(nominal[_Q:_Q + 4], phi)
+    return out
+
+
+@njit(**_OPTIONS)
+def propagate_nominal(nominal, model, dt, gravity_W):
+    """``eskf.propagate_nominal``."""
+    _, phi, _, a = _midpoint(nominal, model, dt, gravity_W)
+    return _advanced(nominal, phi, a, dt)
+
+
+@njit(**_OPTIONS)
+def propagate(nominal, covariance, model, dt, gravity_W, process_noise):
+    """``eskf.propagate``, the step's process noise Q given (``process_noise``:
+    ``eskf.ProcessNoise.covariance(dt)``)."""
+    f_mid, phi, R_mid, a = _midpoint(nominal, model, dt, gravity_W)
+    F = np.eye(_ERROR_SIZE)
+    Rf = R_mid @ hat(f_mid)
+    c = -0.5 * dt * dt
+    E = exp_so3(-phi)
+    for i in range(3):
+        for j in range(3):
+            eye = 1.0 if i == j else 0.0
+            F[_EP + i, _EV + j] = eye * dt
+            F[_EP + i, _ET + j] = c * Rf[i, j]
+            F[_EP + i, _EBA + j] = c * R_mid[i, j]
+            F[_EV + i, _ET + j] = -dt * Rf[i, j]
+            F[_EV + i, _EBA + j] = -dt * R_mid[i, j]
+            F[_ET + i, _ET + j] = E[i, j]
+            F[_ET + i, _EBG + j] = -eye * dt
+    covariance = F @ covariance @ F.T + process_noise
+    return _advanced(nominal, phi, a, dt), covariance
+
+
+@njit(**_OPTIONS)
+def correct_pose(nominal, covariance, p_m, R_m, measured):
+    """``eskf.correct_pose``, the measurement's covariance given (``measured``: the 6 x 6
+    diagonal of position_std^2 and attitude_std^2)."""
+    R = rotation_from_quaternion(nominal[_Q:_Q + 4])
+    y = np.empty(6)
+    theta = log_so3(R.T @ R_m)
+    for i in range(3):
+        y[i] = p_m[i] - nominal[_P + i]
+        y[3 + i] = theta[i]
+    S = np.empty((6, 6))
+    rows = np.empty((6, _ERROR_SIZE))
+    for i in range(6):
+        for j in range(6):
+            S[i, j] = covariance[_POSE_ROWS[i], _POSE_ROWS[j]] + measured[i, j]
+        rows[i] = covariance[_POSE_ROWS[i]]
+    S_inverse_y = np.linalg.solve(S, y)
+    # (numpy's solve returns C order: its transpose, F order, takes the same BLAS paths)
+    K = np.ascontiguousarray(np.linalg.solve(S, rows)).T
+    dx = K @ y
+    I_KH = np.eye(_ERROR_SIZE)
+    for j in range(6):
+        for i in range(_ERROR_SIZE):
+            I_KH[i, _POSE_ROWS[j]] = I_KH[i, _POSE_ROWS[j]] - K[i, j]
+    covariance = I_KH @ covariance @ I_KH.T + K @ measured @ K.T
+    out = nominal.copy()
+    for i in range(3):
+        out[_P + i] = out[_P + i] + dx[_EP + i]
+        out[_V + i] = out[_V + i] + dx[_EV + i]
+        out[_BG + i] = out[_BG + i] + dx[_EBG + i]
+        out[_BA + i] = out[_BA + i] + dx[_EBA + i]
+    out[_Q:_Q + 4] = quaternion_times_rotation(nominal[_Q:_Q + 4], dx[_ET:_ET + 3].copy())
+    G = np.eye(_ERROR_SIZE)
+    W = hat(dx[_ET:_ET + 3].copy())
+    for i in range(3):
+        for j in range(3):
+            G[_ET + i, _ET + j] = (1.0 if i == j else 0.0) - 0.5 * W[i, j]
+    covariance = G @ covariance @ G.T
+    return out, 0.5 * (covariance + covariance.T), y, np.dot(y, S_inverse_y)
