@@ -15,7 +15,6 @@ import math
 
 import numpy as np
 
-from drake_aerial.math.so3 import rotation_from_quaternion
 from drake_aerial.sensing import eskf, eskf_kernels
 from drake_aerial.sensing.config import EstimatorConfig, ImuConfig, PoseSensorConfig
 from drake_aerial.sensing.layouts import (
@@ -23,7 +22,6 @@ from drake_aerial.sensing.layouts import (
     filter_layout)
 
 _TIME, _NOMINAL = ENTRY.offset("time"), ENTRY.slice("nominal")
-_COVARIANCE, _INPUT = ENTRY.slice("covariance"), ENTRY.slice("input")
 _SAMPLE_TIME = IMU_SAMPLE.offset("sample_time")
 _CAPTURE_TIME, _VALID = POSE_MEASUREMENT.offset("capture_time"), POSE_MEASUREMENT.offset("valid")
 
@@ -64,6 +62,13 @@ class BaseFilter:
             "last_capture_time")
         self._previous_sample, self._entries = (layout.slice("previous_sample"),
                                                 layout.slice("entries"))
+        #: The current estimate's time: the last entry's.
+        self._time = layout.offset("entries") + (self.entries - 1) * ENTRY.size + _TIME
+        #: (accelerometer, gyroscope, gyroscope walk, accelerometer walk) squared, in
+        #: ``eskf.ProcessNoise.covariance``'s order.
+        self._squared_densities = np.array([
+            self.noise.accel_noise_density ** 2, self.noise.gyro_noise_density ** 2,
+            self.noise.gyro_bias_random_walk ** 2, self.noise.accel_bias_random_walk ** 2])
 
     def initial_covariance(self) -> np.ndarray:
         c = self.config
@@ -99,7 +104,7 @@ class BaseFilter:
         IMU ``sample`` (no covariance: what the controllers read between ticks)."""
         entry = self.current(state)
         elapsed = time - entry[_TIME]
-        if elapsed <= 0.0 or not self._usable(entry, sample):
+        if elapsed <= 0.0 or not self._usable(entry[_TIME], sample):
             return entry[_NOMINAL].copy()
         model = eskf_kernels.input_model(sample, state[self._previous_sample])
         return eskf_kernels.propagate_nominal(entry[_NOMINAL], model, elapsed,
@@ -119,88 +124,41 @@ class BaseFilter:
         """The state after the IMU tick at ``time``: propagated from the current estimate
         (taken at the held ``sample``'s time) to ``time``, then any pose measurement newer
         than the last one read fused at its capture time (``pose``: a POSE_MEASUREMENT, or
-        None). Returns (state, the new INNOVATION or None)."""
+        None): from the last tick at or before it, propagated to it, corrected, and every
+        later tick propagated again (one older than the buffer is counted in
+        ``too_old``). Returns (state, the new INNOVATION or None)."""
         state = np.array(state, dtype=float)
-        entries = self._buffer(state)   # a view into state
-        entry = entries[-1]
-        if self._usable(entry, sample) and time > entry[_TIME]:
-            entry[_INPUT] = eskf_kernels.input_model(sample, state[self._previous_sample])
-            nominal, covariance = self._propagate(entry, time - entry[_TIME])
-            entries[:-1] = entries[1:].copy()
-            entry = entries[-1]                     # the new tick, written in place
-            entry[_TIME] = time
-            entry[_NOMINAL] = nominal
-            entry[_COVARIANCE] = covariance.reshape(-1)
-            entry[_INPUT] = 0.0
-            state[self._filled] = min(float(state[self._filled]) + 1.0, self.entries)
-            state[self._previous_sample] = sample
+        if self._usable(state[self._time], sample) and time > state[self._time]:
+            eskf_kernels.advance(state, self.entries, np.asarray(sample, dtype=float), time,
+                                 self.gravity_W, self._squared_densities)
         innovation = None
         if pose is not None:
             capture = float(pose[_CAPTURE_TIME])
             # (One taken after the current estimate, before the IMU's first sample, waits.)
-            if float(state[self._last_capture]) < capture <= entries[-1, _TIME]:
+            if float(state[self._last_capture]) < capture <= state[self._time]:
                 state[self._last_capture] = capture
                 if pose[_VALID] > 0.5:
-                    innovation = self._fuse(state, pose, capture)
+                    fused, y, nis = eskf_kernels.fuse(
+                        state, self.entries, np.asarray(pose, dtype=float), capture,
+                        self.gravity_W, self._squared_densities, self._measured)
+                    if fused:
+                        innovation = INNOVATION.pack(p_WB=y[:3], theta_B=y[3:], nis=nis,
+                                                     capture_time=capture)
         return state, innovation
 
-    def _usable(self, entry, sample) -> bool:
+    @staticmethod
+    def _usable(current_time, sample) -> bool:
         """Whether the held sample was taken at the current estimate's time (it is the one
         that starts the next interval); any other time means the IMU ticks at another
         rate or phase than the filter."""
         taken = float(sample[_SAMPLE_TIME])
         if taken == -math.inf:
             return False
-        if taken != entry[_TIME]:
+        if taken != current_time:
             raise RuntimeError(f"the IMU sample taken at t={taken!r} s does not start the "
-                               f"estimator's interval at t={entry[_TIME]!r} s: the IMU and "
-                               "the estimator must tick together")
+                               f"estimator's interval at t={float(current_time)!r} s: the "
+                               "IMU and the estimator must tick together")
         return True
-
-    def _propagate(self, entry, dt: float, model=None):
-        return self._step(entry[_NOMINAL], entry[_COVARIANCE].reshape(15, 15),
-                          entry[_INPUT] if model is None else model, dt)
-
-    def _step(self, nominal, covariance, model, dt: float):
-        """``eskf.propagate`` (compiled)."""
-        return eskf_kernels.propagate(nominal, covariance, model, dt, self.gravity_W,
-                                      self.noise.covariance(dt))
-
-    def _fuse(self, state, pose, capture: float):
-        """Fuses the measurement taken at ``capture`` into the buffer (in place): from the
-        last tick at or before it, propagated to it, corrected, and every later tick
-        propagated again. Returns its INNOVATION, or None when it is older than the
-        buffer (counted in ``too_old``)."""
-        layout = self.layout
-        entries = self._buffer(state)
-        first = self.entries - int(state[self._filled])
-        times = entries[first:, _TIME]
-        j = first + int(np.searchsorted(times, capture, side="right")) - 1
-        if j < first:
-            state[layout.slice("too_old")] += 1.0
-            return None
-        entry = entries[j]
-        into = capture - entry[_TIME]
-        nominal, covariance = entry[_NOMINAL], entry[_COVARIANCE].reshape(15, 15)
-        if into > 0.0:
-            nominal, covariance = self._propagate(entry, into)
-        R_m = rotation_from_quaternion(POSE_MEASUREMENT.block(pose, "quaternion_WB"))
-        nominal, covariance, y, nis = eskf_kernels.correct_pose(
-            nominal, covariance, POSE_MEASUREMENT.block(pose, "p_WB"), R_m, self._measured)
-        if into > 0.0:       # the corrected state at t_m, carried to the next tick
-            rest = eskf.shift_model(entry[_INPUT], into)
-            after = entries[j + 1]
-            after[_NOMINAL], covariance = self._step(nominal, covariance, rest,
-                                                     after[_TIME] - capture)
-            after[_COVARIANCE] = covariance.ravel()
-            j += 1
-        else:
-            entry[_NOMINAL], entry[_COVARIANCE] = nominal, covariance.ravel()
-        for i in range(j, self.entries - 1):
-            nominal, covariance = self._propagate(entries[i], entries[i + 1, _TIME]
-                                                  - entries[i, _TIME])
-            entries[i + 1, _NOMINAL], entries[i + 1, _COVARIANCE] = nominal, covariance.ravel()
-        return INNOVATION.pack(p_WB=y[:3], theta_B=y[3:], nis=nis, capture_time=capture)
 
 
 __all__ = ["buffer_entries", "BaseFilter"]

@@ -13,7 +13,8 @@ import math
 import numpy as np
 from numba import njit
 
-from drake_aerial.sensing.layouts import ERROR, INPUT_MODEL, NOMINAL
+from drake_aerial.sensing.layouts import (
+    ENTRY, ERROR, IMU_SAMPLE, INPUT_MODEL, NOMINAL, POSE_MEASUREMENT, filter_layout)
 
 _OPTIONS = {"cache": True, "nogil": True}
 _P, _V, _Q = NOMINAL.offset("p_WB"), NOMINAL.offset("v_WB_W"), NOMINAL.offset("quaternion_WB")
@@ -247,3 +248,106 @@ def correct_pose(nominal, covariance, p_m, R_m, measured):
             G[_ET + i, _ET + j] = (1.0 if i == j else 0.0) - 0.5 * W[i, j]
     covariance = G @ covariance @ G.T
     return out, 0.5 * (covariance + covariance.T), y, np.dot(y, S_inverse_y)
+
+
+# ----- the buffer of ticks (``base_filter.BaseFilter``) -----------------------------------
+_FILTER = filter_layout(1)   # (the blocks before the entries do not move with their number)
+_PREVIOUS, _LAST_CAPTURE = _FILTER.offset("previous_sample"), _FILTER.offset("last_capture_time")
+_TOO_OLD, _FILLED, _ENTRIES = _FILTER.offset("too_old"), _FILTER.offset("filled"), _FILTER.offset(
+    "entries")
+_TIME, _NOMINAL = ENTRY.offset("time"), ENTRY.offset("nominal")
+_COVARIANCE, _INPUT, _ENTRY_SIZE = ENTRY.offset("covariance"), ENTRY.offset("input"), ENTRY.size
+_NOMINAL_SIZE, _SAMPLE_SIZE = NOMINAL.size, IMU_SAMPLE.size
+_POSE_P, _POSE_Q = POSE_MEASUREMENT.offset("p_WB"), POSE_MEASUREMENT.offset("quaternion_WB")
+
+
+@njit(**_OPTIONS)
+def process_noise(squared_densities, dt):
+    """``eskf.ProcessNoise.covariance(dt)`` of the squared densities (accelerometer,
+    gyroscope, gyroscope walk, accelerometer walk)."""
+    Q = np.zeros((_ERROR_SIZE, _ERROR_SIZE))
+    for i in range(3):
+        Q[_EV + i, _EV + i] = squared_densities[0] * dt
+        Q[_ET + i, _ET + i] = squared_densities[1] * dt
+        Q[_EBG + i, _EBG + i] = squared_densities[2] * dt
+        Q[_EBA + i, _EBA + i] = squared_densities[3] * dt
+    return Q
+
+
+@njit(**_OPTIONS)
+def _entry_step(entry, model, dt, gravity_W, squared_densities):
+    """The nominal state and covariance of ``entry`` (an ENTRY) propagated by dt along
+    ``model``."""
+    return propagate(entry[_NOMINAL:_NOMINAL + _NOMINAL_SIZE],
+                     entry[_COVARIANCE:_COVARIANCE + _ERROR_SIZE * _ERROR_SIZE].reshape(
+                         (_ERROR_SIZE, _ERROR_SIZE)),
+                     model, dt, gravity_W, process_noise(squared_densities, dt))
+
+
+@njit(**_OPTIONS)
+def _store(entry, nominal, covariance):
+    entry[_NOMINAL:_NOMINAL + _NOMINAL_SIZE] = nominal
+    entry[_COVARIANCE:_COVARIANCE + _ERROR_SIZE * _ERROR_SIZE] = covariance.ravel()
+
+
+@njit(**_OPTIONS)
+def advance(state, count, sample, time, gravity_W, squared_densities):
+    """``BaseFilter.tick``'s propagation, in place on the filter ``state`` of ``count``
+    entries: the current entry's input line from the held ``sample`` and the one before,
+    the estimate carried to ``time``, the buffer shifted by one and the new tick last."""
+    entries = state[_ENTRIES:].reshape((count, _ENTRY_SIZE))
+    entry = entries[count - 1]
+    model = input_model(sample, state[_PREVIOUS:_PREVIOUS + _SAMPLE_SIZE])
+    entry[_INPUT:_INPUT + _INPUT_SIZE] = model
+    nominal, covariance = _entry_step(entry, model, time - entry[_TIME], gravity_W,
+                                      squared_densities)
+    for i in range(count - 1):
+        entries[i, :] = entries[i + 1, :]
+    entry = entries[count - 1]
+    entry[_TIME] = time
+    _store(entry, nominal, covariance)
+    entry[_INPUT:_INPUT + _INPUT_SIZE] = 0.0
+    state[_FILLED] = min(state[_FILLED] + 1.0, float(count))
+    state[_PREVIOUS:_PREVIOUS + _SAMPLE_SIZE] = sample
+
+
+@njit(**_OPTIONS)
+def fuse(state, count, pose, capture, gravity_W, squared_densities, measured):
+    """``BaseFilter.tick``'s fusion, in place: the pose measurement taken at ``capture`` fused from
+    the last tick at or before it (propagated to it, corrected) and every later tick
+    propagated again. Returns (whether it was within the buffer, its innovation y, NIS);
+    one older than the buffer is counted in too_old."""
+    entries = state[_ENTRIES:].reshape((count, _ENTRY_SIZE))
+    first = count - int(state[_FILLED])
+    j = first - 1
+    while j + 1 < count and entries[j + 1, _TIME] <= capture:
+        j += 1
+    if j < first:
+        state[_TOO_OLD] += 1.0
+        return False, np.zeros(6), 0.0
+    entry = entries[j]
+    into = capture - entry[_TIME]
+    nominal = entry[_NOMINAL:_NOMINAL + _NOMINAL_SIZE].copy()
+    covariance = entry[_COVARIANCE:_COVARIANCE + _ERROR_SIZE * _ERROR_SIZE].reshape(
+        (_ERROR_SIZE, _ERROR_SIZE)).copy()
+    line = entry[_INPUT:_INPUT + _INPUT_SIZE]
+    if into > 0.0:
+        nominal, covariance = _entry_step(entry, line, into, gravity_W, squared_densities)
+    R_m = rotation_from_quaternion(pose[_POSE_Q:_POSE_Q + 4])
+    nominal, covariance, y, nis = correct_pose(nominal, covariance, pose[_POSE_P:_POSE_P + 3],
+                                               R_m, measured)
+    if into > 0.0:       # the corrected state at t_m, carried to the next tick
+        rest = line.copy()
+        for i in range(6):
+            rest[i] = rest[i] + into * rest[6 + i]
+        dt = entries[j + 1, _TIME] - capture
+        nominal, covariance = propagate(nominal, covariance, rest, dt, gravity_W,
+                                        process_noise(squared_densities, dt))
+        j += 1
+    _store(entries[j], nominal, covariance)
+    for i in range(j, count - 1):
+        nominal, covariance = _entry_step(entries[i], entries[i, _INPUT:_INPUT + _INPUT_SIZE],
+                                          entries[i + 1, _TIME] - entries[i, _TIME],
+                                          gravity_W, squared_densities)
+        _store(entries[i + 1], nominal, covariance)
+    return True, y, nis
