@@ -21,6 +21,7 @@ import math
 
 import numpy as np
 
+from drake_aerial.sensing import sensor_kernels
 from drake_aerial.sensing.layouts import encoder_sample_layout, joint_filter_layout
 
 
@@ -48,10 +49,9 @@ class JointFilter:
         self.layout = layout = joint_filter_layout(n)
         self._sample_layout = encoder_sample_layout(n)
         self.alpha, self.beta = alpha_beta_gains(bandwidth_hz, period)
-        self._r, self._rdot = layout.slice("r"), layout.slice("rdot")
-        self._time, self._started = layout.offset("sample_time"), layout.offset("started")
-        self._z = self._sample_layout.slice("r")
-        self._taken = self._sample_layout.offset("sample_time")
+        # (The compiled filter reads the blocks at these offsets.)
+        assert [layout.offset(name) for name in layout.names] == [0, n, 2 * n, 2 * n + 1]
+        assert self._sample_layout.offset("sample_time") == n
 
     def initial_state(self, r, rdot) -> np.ndarray:
         """The prior (the initial estimate, at t = 0) before any sample."""
@@ -60,34 +60,22 @@ class JointFilter:
     def step(self, state, z, sample_time: float) -> np.ndarray:
         """The state after the sample z taken at ``sample_time`` (the first sample sets the
         angles and keeps the prior's rates)."""
-        state = np.asarray(state, dtype=float)
-        r, rdot = state[self._r], state[self._rdot]
-        out = np.empty(self.layout.size)
-        out[self._time], out[self._started] = sample_time, 1.0
-        if state[self._started] == 0.0:
-            out[self._r], out[self._rdot] = z, rdot
-            return out
-        T = sample_time - float(state[self._time])
-        innovation = np.asarray(z, dtype=float) - (r + T * rdot)
-        out[self._r] = r + T * rdot + self.alpha * innovation
-        out[self._rdot] = rdot + (self.beta / T) * innovation
-        return out
+        return sensor_kernels.joint_filter_step(
+            np.array(state, dtype=float), np.array(z, dtype=float), float(sample_time),
+            self.n, self.alpha, self.beta)
 
     def read(self, state, encoder_sample) -> np.ndarray:
         """The state with the encoder_sample_layout(n) vector ``encoder_sample`` in it,
         unless it holds no sample (time -inf) or one already read."""
-        taken = float(encoder_sample[self._taken])
-        if taken == -math.inf or (state[self._started] > 0.0
-                                  and taken <= state[self._time]):
-            return np.array(state, dtype=float)
-        return self.step(state, encoder_sample[self._z], taken)
+        return sensor_kernels.joint_filter_read(
+            np.array(state, dtype=float), np.array(encoder_sample, dtype=float), self.n,
+            self.alpha, self.beta)
 
     def estimate(self, state, time: float) -> tuple[np.ndarray, np.ndarray]:
         """(r, rdot) at ``time``: the angles carried on from their sample's time at the
         estimated rates."""
-        rdot = state[self._rdot]
-        elapsed = time - float(state[self._time])
-        return state[self._r] + elapsed * rdot, rdot.copy()
+        return sensor_kernels.joint_filter_estimate(np.array(state, dtype=float),
+                                                    float(time), self.n)
 
 
 __all__ = ["alpha_beta_gains", "steady_lag", "JointFilter"]

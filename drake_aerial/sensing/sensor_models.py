@@ -10,14 +10,13 @@ import math
 import numpy as np
 
 from drake_aerial.math.so3 import exp_so3, quaternion_wxyz
+from drake_aerial.sensing import sensor_kernels
 from drake_aerial.sensing.config import ImuConfig, PoseSensorConfig
-from drake_aerial.sensing.layouts import IMU_SAMPLE, IMU_WALKS, POSE_MEASUREMENT
+from drake_aerial.sensing.layouts import IMU_WALKS, POSE_MEASUREMENT
 from drake_aerial.sensing.noise import SampleDraws
 
 _GYRO_WALK, _ACCEL_WALK = IMU_WALKS.slice("gyro_bias_walk"), IMU_WALKS.slice("accel_bias_walk")
 _COUNT = IMU_WALKS.offset("count")
-_WALKS = slice(_GYRO_WALK.start, _ACCEL_WALK.stop)
-assert _GYRO_WALK.stop == _ACCEL_WALK.start   # (one slice reads both walks)
 
 
 class ImuModel:
@@ -45,21 +44,12 @@ class ImuModel:
 
     def sample(self, walks, w_WB_B, specific_force_B, time: float):
         """(the IMU_SAMPLE taken at ``time``, the walks after it): y_k = clip(truth + b_k +
-        constant + white noise), b_{k+1} = b_k + step."""
-        walks = np.asarray(walks, dtype=float)
-        k = int(walks[_COUNT])
-        draws = self._draws.row(k)
-        bias = walks[_WALKS]      # the gyroscope's walk, then the accelerometer's
-        truth = np.concatenate([w_WB_B, specific_force_B])
-        reading = np.clip(truth + bias + self._constant + self._white * draws[:6],
-                          self._lowest, self._range)
-        sample = np.empty(IMU_SAMPLE.size)
-        sample[:6] = reading
-        sample[IMU_SAMPLE.offset("sample_time")] = time
-        after = np.empty(IMU_WALKS.size)
-        after[:6] = bias + self._walk * draws[6:]
-        after[_COUNT] = k + 1
-        return sample, after
+        constant + white noise), b_{k+1} = b_k + step (``sensor_kernels.imu_reading``)."""
+        walks = np.array(walks, dtype=float)
+        return sensor_kernels.imu_reading(
+            walks, np.array(w_WB_B, dtype=float), np.array(specific_force_B, dtype=float),
+            float(time), self._draws.row(int(walks[_COUNT])), self._white, self._walk,
+            self._constant, self._lowest, self._range)
 
     def bias(self, walks) -> np.ndarray:
         """The IMU's total biases (gyroscope, accelerometer) of its next sample: the walks
