@@ -55,7 +55,7 @@ def random_covariance(rng):
 
 def random_model(rng):
     return INPUT_MODEL.pack(w_WB_B=rng.standard_normal(3),
-                            specific_force_B=GRAVITY * -1 + rng.standard_normal(3),
+                            specific_force_B=-GRAVITY + rng.standard_normal(3),
                             w_rate=10 * rng.standard_normal(3),
                             specific_force_rate=10 * rng.standard_normal(3))
 

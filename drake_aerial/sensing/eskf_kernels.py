@@ -1,5 +1,6 @@
-"""The error-state filter's propagation and pose correction, compiled (numba) on the packed
-vectors of ``sensing.layouts``.
+"""The error-state filter's propagation and pose correction, and the tick of its buffer
+(``base_filter``: the propagation to the new tick, the late pose's fusion and the
+re-propagation), compiled (numba) on the packed vectors of ``sensing.layouts``.
 
 The readable definitions are in ``eskf.py``; these are the same operations in the same
 order: the matrix products and solves through the BLAS and LAPACK routines numpy calls
@@ -30,6 +31,7 @@ _POSE_ROWS = (_EP, _EP + 1, _EP + 2, _ET, _ET + 1, _ET + 2)
 
 @njit(**_OPTIONS)
 def hat(w):
+    """The skew matrix of the 3-vector w (``math.jet.hat``)."""
     out = np.zeros((3, 3))
     out[0, 1], out[0, 2] = -w[2], w[1]
     out[1, 0], out[1, 2] = w[2], -w[0]

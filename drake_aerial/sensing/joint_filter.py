@@ -49,9 +49,11 @@ class JointFilter:
         self.layout = layout = joint_filter_layout(n)
         self._sample_layout = encoder_sample_layout(n)
         self.alpha, self.beta = alpha_beta_gains(bandwidth_hz, period)
-        # (The compiled filter reads the blocks at these offsets.)
-        assert [layout.offset(name) for name in layout.names] == [0, n, 2 * n, 2 * n + 1]
-        assert self._sample_layout.offset("sample_time") == n
+        #: The state's offsets (r, rdot, sample time, started), for the compiled filter.
+        self.blocks = tuple(layout.offset(name) for name in ("r", "rdot", "sample_time",
+                                                             "started"))
+        self._angles = self._sample_layout.slice("r")
+        self._taken = self._sample_layout.offset("sample_time")
 
     def initial_state(self, r, rdot) -> np.ndarray:
         """The prior (the initial estimate, at t = 0) before any sample."""
@@ -62,20 +64,20 @@ class JointFilter:
         angles and keeps the prior's rates)."""
         return sensor_kernels.joint_filter_step(
             np.array(state, dtype=float), np.array(z, dtype=float), float(sample_time),
-            self.n, self.alpha, self.beta)
+            self.blocks, self.alpha, self.beta)
 
     def read(self, state, encoder_sample) -> np.ndarray:
         """The state with the encoder_sample_layout(n) vector ``encoder_sample`` in it,
         unless it holds no sample (time -inf) or one already read."""
         return sensor_kernels.joint_filter_read(
-            np.array(state, dtype=float), np.array(encoder_sample, dtype=float), self.n,
-            self.alpha, self.beta)
+            np.array(state, dtype=float), np.array(encoder_sample[self._angles], dtype=float),
+            float(encoder_sample[self._taken]), self.blocks, self.alpha, self.beta)
 
     def estimate(self, state, time: float) -> tuple[np.ndarray, np.ndarray]:
         """(r, rdot) at ``time``: the angles carried on from their sample's time at the
         estimated rates."""
         return sensor_kernels.joint_filter_estimate(np.array(state, dtype=float),
-                                                    float(time), self.n)
+                                                    float(time), self.blocks, self.n)
 
 
 __all__ = ["alpha_beta_gains", "steady_lag", "JointFilter"]

@@ -33,40 +33,44 @@ def imu_reading(walks, w_WB_B, specific_force_B, time, draws, white, walk, const
 
 
 @njit(**_OPTIONS)
-def joint_filter_step(state, z, sample_time, n, alpha, beta):
-    """``JointFilter.step``: the filter state (r, rdot, sample time, started) after the
-    sample z taken at ``sample_time``."""
-    out = np.empty(2 * n + 2)
-    out[2 * n], out[2 * n + 1] = sample_time, 1.0
-    if state[2 * n + 1] == 0.0:
-        out[:n] = z
-        out[n:2 * n] = state[n:2 * n]
+def joint_filter_step(state, z, sample_time, blocks, alpha, beta):
+    """``JointFilter.step``: the filter state after the sample z taken at ``sample_time``;
+    ``blocks`` the state's offsets (r, rdot, sample time, started: ``JointFilter.blocks``)."""
+    r, rdot, taken, started = blocks
+    out = np.empty(state.size)
+    out[taken], out[started] = sample_time, 1.0
+    n = z.size
+    if state[started] == 0.0:
+        for i in range(n):
+            out[r + i], out[rdot + i] = z[i], state[rdot + i]
         return out
-    T = sample_time - state[2 * n]
+    T = sample_time - state[taken]
     for i in range(n):
-        r, rdot = state[i], state[n + i]
-        predicted = r + T * rdot
+        predicted = state[r + i] + T * state[rdot + i]
         innovation = z[i] - predicted
-        out[i] = predicted + alpha * innovation
-        out[n + i] = rdot + (beta / T) * innovation
+        out[r + i] = predicted + alpha * innovation
+        out[rdot + i] = state[rdot + i] + (beta / T) * innovation
     return out
 
 
 @njit(**_OPTIONS)
-def joint_filter_read(state, encoder_sample, n, alpha, beta):
-    """``JointFilter.read``: the state with the encoder sample (r, sample time) in it,
-    unless it holds none (time -inf) or one already read."""
-    taken = encoder_sample[n]
-    if taken == -np.inf or (state[2 * n + 1] > 0.0 and taken <= state[2 * n]):
+def joint_filter_read(state, angles, sample_time, blocks, alpha, beta):
+    """``JointFilter.read``: the state with the encoder sample (its ``angles`` and
+    ``sample_time``) in it, unless it holds none (time -inf) or one already read."""
+    _, _, taken, started = blocks
+    if sample_time == -np.inf or (state[started] > 0.0 and sample_time <= state[taken]):
         return state.copy()
-    return joint_filter_step(state, encoder_sample[:n], taken, n, alpha, beta)
+    return joint_filter_step(state, angles, sample_time, blocks, alpha, beta)
 
 
 @njit(**_OPTIONS)
-def joint_filter_estimate(state, time, n):
-    """``JointFilter.estimate``: (r, rdot) at ``time``."""
-    elapsed = time - state[2 * n]
-    r = np.empty(n)
-    for i in range(n):
-        r[i] = state[i] + elapsed * state[n + i]
-    return r, state[n:2 * n].copy()
+def joint_filter_estimate(state, time, blocks, count):
+    """``JointFilter.estimate``: (r, rdot) of the ``count`` joints at ``time``."""
+    r, rdot, taken, _ = blocks
+    elapsed = time - state[taken]
+    angles = np.empty(count)
+    rates = np.empty(count)
+    for i in range(count):
+        angles[i] = state[r + i] + elapsed * state[rdot + i]
+        rates[i] = state[rdot + i]
+    return angles, rates
