@@ -14,6 +14,7 @@ import math
 import numpy as np
 from numba import njit
 
+from drake_aerial.math.so3_kernels import quaternion_wxyz, rotation_from_quaternion
 from drake_aerial.sensing.layouts import (
     ENTRY, ERROR, IMU_SAMPLE, INPUT_MODEL, NOMINAL, POSE_MEASUREMENT, filter_layout)
 
@@ -60,46 +61,10 @@ def exp_so3(xi):
 
 
 @njit(**_OPTIONS)
-def rotation_from_quaternion(q):
-    """``math.so3.rotation_from_quaternion``."""
-    w, x, y, z = q[0], q[1], q[2], q[3]
-    s = 2.0 / (w * w + x * x + y * y + z * z)
-    out = np.empty((3, 3))
-    out[0, 0], out[0, 1], out[0, 2] = (1.0 - s * (y * y + z * z), s * (x * y - w * z),
-                                       s * (x * z + w * y))
-    out[1, 0], out[1, 1], out[1, 2] = (s * (x * y + w * z), 1.0 - s * (x * x + z * z),
-                                       s * (y * z - w * x))
-    out[2, 0], out[2, 1], out[2, 2] = (s * (x * z - w * y), s * (y * z + w * x),
-                                       1.0 - s * (x * x + y * y))
-    return out
-
-
-@njit(**_OPTIONS)
 def log_so3(R):
-    """``math.so3.log_so3``: Shepperd's quaternion, then its exponential coordinates."""
-    t = R[0, 0] + R[1, 1] + R[2, 2]
-    diagonal = (t, R[0, 0], R[1, 1], R[2, 2])
-    i = 0
-    for m in range(1, 4):
-        if diagonal[m] > diagonal[i]:
-            i = m
-    q = np.empty(4)
-    if i == 0:
-        w = 0.5 * math.sqrt(1.0 + t)
-        q[0] = w
-        q[1] = (R[2, 1] - R[1, 2]) / (4.0 * w)
-        q[2] = (R[0, 2] - R[2, 0]) / (4.0 * w)
-        q[3] = (R[1, 0] - R[0, 1]) / (4.0 * w)
-    else:
-        j, k = (i % 3) + 1, ((i + 1) % 3) + 1
-        a, b, c = i - 1, j - 1, k - 1
-        s = 0.5 * math.sqrt(max(1.0 + 2.0 * R[a, a] - t, 0.0))
-        q[i] = s
-        q[0] = (R[c, b] - R[b, c]) / (4.0 * s)
-        q[j] = (R[b, a] + R[a, b]) / (4.0 * s)
-        q[k] = (R[c, a] + R[a, c]) / (4.0 * s)
-    if q[0] < 0.0:
-        q = -q
+    """``math.so3.log_so3``: Shepperd's quaternion, then its exponential coordinates with
+    |v| through a BLAS dot, as the definition's ``v @ v`` reads it."""
+    q = quaternion_wxyz(R)
     v = q[1:].copy()
     s = math.sqrt(np.dot(v, v))
     if s < 1e-300:
