@@ -156,6 +156,7 @@ def run_simulate(args) -> int:
     from drake_aerial.simulation.outputs import (
         metrics, overflowed, summary_table, time_series, write_outputs)
     from drake_aerial.simulation.run import simulate
+    from drake_aerial.simulation.stand_in import stand_in_series
     from drake_aerial.simulation.divergence import DESCRIPTION as DIVERGED
     scenario = _load(args)
     if args.implementation is not None:  # over the scenario's controller.implementation
@@ -170,6 +171,8 @@ def run_simulate(args) -> int:
             figure_workers(scenario.duration) as drawing:
         meshcat = _meshcat(args)
         closed_loop = build_diagram(scenario, meshcat=meshcat)
+        drawing.rehearse(lambda: stand_in_series(closed_loop),
+                         delta=scenario.controller.delta)
         if meshcat is not None:
             closed_loop.visualization.start_recording()
         result = simulate(scenario, closed_loop=closed_loop, progress=True)

@@ -1,8 +1,10 @@
 """The figures of `simulate` drawn beside the command: a worker process started with the run
-imports matplotlib while the simulation goes on; handed the time series when it ends, it
-draws half of the figures and a fork of itself the other half, in parallel, while the
-command writes the metrics and the logs. The files are those of
-`simulation.figures.write_figures`, byte for byte.
+imports matplotlib while the simulation goes on and draws the figures on a stand-in of the
+run's time series (`simulation.stand_in`), on renderers it keeps
+(`simulation.figure_renderers`), so that their text is laid out already; handed the time
+series when the run ends, it draws half of the figures and a fork of itself the other
+half, in parallel, while the command writes the metrics and the logs. The files are those
+of `simulation.figures.write_figures`, byte for byte.
 
 The worker is spawned (a fresh interpreter: the command's own process runs Drake and numba
 threads, which a fork would not carry); its helper is forked from it, a process that holds
@@ -22,7 +24,7 @@ import traceback
 
 from drake_aerial.experiments.executors import local_cores
 from drake_aerial.experiments.worker_pool import WorkerPool
-from drake_aerial.simulation import figures
+from drake_aerial.simulation import figure_renderers, figures
 
 #: A run shorter than this (s, simulated) draws its figures in the command's own process:
 #: the worker's start (an interpreter and matplotlib, about 0.5 s of CPU) would take longer
@@ -36,6 +38,9 @@ _LONGEST_FIRST = ("fig7_ee_position.png", "fig4_snapshots.png", "fig8_ee_attitud
                   "fig12_estimation.png", "fig11_force_task.png", "fig10_rotor_thrusts.png",
                   "fig9_base_force.png", "fig5_rf_tracking.png", "fig6_joints.png")
 _PR_SET_PDEATHSIG = 1
+#: Where this process's open files are listed (Linux), and the font files among them.
+_OPEN_FILES = "/proc/self/fd"
+_FONT_SUFFIXES = (".ttf", ".otf", ".ttc", ".afm", ".pfa", ".pfb")
 
 
 class FigureError(RuntimeError):
@@ -46,11 +51,12 @@ def draw_in_two(log: dict, out_dir: pathlib.Path, names: list[str], *, delta: fl
                 jumps) -> list[pathlib.Path]:
     """Writes the figures ``names`` of ``log`` into ``out_dir`` (which exists): every other
     one, the longest first, in this process, the others in a fork of it; returns their
-    paths in the order of ``names``. Where fork is missing, all in this process."""
+    paths in the order of ``names``. Where fork is missing, or this process's open files
+    cannot be listed (`_own_font_files`), all in this process."""
     order = sorted(names, key=_LONGEST_FIRST.index)
     mine, theirs = order[0::2], order[1::2]
     kwargs = {"delta": delta, "jumps": jumps}
-    if not theirs or not hasattr(os, "fork"):
+    if not theirs or not hasattr(os, "fork") or not os.path.isdir(_OPEN_FILES):
         mine, theirs = order, []
     helper, read = (_fork_helper(log, out_dir, theirs, kwargs) if theirs else (None, None))
     try:
@@ -67,14 +73,25 @@ def _fork_helper(log, out_dir, names, kwargs) -> tuple[int, int]:
     """Forks the helper that writes ``names``; returns its pid and the pipe it reports on
     (nothing: done; else the pickled error)."""
     read, write = os.pipe()
+    ready_read, ready_write = os.pipe()
     pid = os.fork()
     if pid != 0:
         os.close(write)
+        os.close(ready_write)
+        try:
+            os.read(ready_read, 1)  # the end of the file: the helper has its own fonts
+        finally:
+            os.close(ready_read)
         return pid, read
     # The helper: it ends with this worker (as the worker ends with the command).
     status = 0
     try:
         os.close(read)
+        os.close(ready_read)
+        try:
+            _own_font_files()
+        finally:
+            os.close(ready_write)
         with contextlib.suppress(OSError, AttributeError):
             ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0,
                                                      0)
@@ -90,6 +107,29 @@ def _fork_helper(log, out_dir, names, kwargs) -> tuple[int, int]:
             os.write(write, message)
     finally:
         os._exit(status)  # no cleanup of the worker's state: it is not the helper's
+
+
+def _own_font_files() -> None:
+    """Gives this process (a fork) its own reading position in each font file it holds
+    open: matplotlib keeps a font's file open and FreeType reads a glyph from it when it
+    draws one, by a seek and a read; a fork shares the file's position with its parent, so
+    that the two drawing at once would read each other's glyphs. Each such file is opened
+    again and put in place of the shared one, at its position (the parent waits
+    meanwhile)."""
+    for name in os.listdir(_OPEN_FILES):
+        fd = int(name)
+        try:
+            target = os.readlink(os.path.join(_OPEN_FILES, name))
+        except OSError:  # closed meanwhile (the listing's own)
+            continue
+        if not target.lower().endswith(_FONT_SUFFIXES):
+            continue
+        fresh = os.open(target, os.O_RDONLY | getattr(os, "O_CLOEXEC", 0))
+        try:
+            os.lseek(fresh, os.lseek(fd, 0, os.SEEK_CUR), os.SEEK_SET)
+            os.dup2(fresh, fd, inheritable=False)
+        finally:
+            os.close(fresh)
 
 
 def _join_helper(pid, read) -> BaseException | None:
@@ -115,14 +155,29 @@ class FigureWorkers:
 
     def __init__(self, processes: int):
         self._pool = WorkerPool(1) if processes > 1 else None
+        self._rehearsals = []
         if self._pool is not None:
+            self._pool.submit(figure_renderers.pool)
             self._pool.submit(figures.warm)
+
+    def rehearse(self, stand_in, *, delta: float) -> None:
+        """Has the worker draw the figures on ``stand_in()`` (a stand-in of the run's
+        series: `simulation.stand_in`), one call a figure, while the run goes on; those
+        not begun when the real series comes are dropped. Nothing without a worker."""
+        if self._pool is None:
+            return
+        log = stand_in()
+        names = sorted(figures.figure_names(log), key=_LONGEST_FIRST.index)
+        self._rehearsals = [self._pool.submit(figures.rehearse, log, name, delta=delta)
+                            for name in names]
 
     def draw(self, log: dict, out_dir: pathlib.Path, *, delta: float, jumps):
         """Starts drawing the figures of ``log`` into ``out_dir`` (created); returns a
         function that waits for them and returns their paths, in `write_figures`' order
         (a figure's error is raised there)."""
         out_dir = pathlib.Path(out_dir)
+        for rehearsal in self._rehearsals:  # (their outcome is of no use to the figures)
+            rehearsal.cancel()
         if self._pool is None:
             paths = figures.write_figures(log, out_dir, delta=delta, jumps=jumps)
             return lambda: paths

@@ -12,6 +12,7 @@ import numpy as np
 
 from drake_aerial.atomic import atomic_path
 from drake_aerial.math.allocation import STATUS_LAYOUT
+from drake_aerial.simulation import figure_renderers
 
 DPI = 110
 SNAPSHOT_PERIOD = 0.1  # s, between drawn configurations in Fig. 4
@@ -168,6 +169,7 @@ def _fig_snapshots(log: dict, snapshot_window=(5.0, 6.0)):
     joints = np.asarray(log["joint_positions"], float)
     n_links = joints.shape[1] - 1
     fig = plt.figure(figsize=(11, 8.5))
+    figure_renderers.attach(fig)
     rows = fig.add_gridspec(2, 1, height_ratios=(1.0, 1.0), left=0.0, right=0.96,
                             bottom=0.04, top=0.93, hspace=0.05)
     top = rows[0].subgridspec(1, 2, width_ratios=(4.0, 1.0), wspace=0.0)
@@ -215,6 +217,7 @@ def _time_subplots(n_rows: int, title: str, height: float = 2.2):
     plt = _pyplot()
     fig, axes = plt.subplots(n_rows, 1, sharex=True, squeeze=False,
                              figsize=(9, 1.2 + height * n_rows))
+    figure_renderers.attach(fig)
     fig.suptitle(title)
     frame_note(fig)
     for ax in axes[:, 0]:
@@ -441,10 +444,9 @@ def figure_names(log: dict) -> list[str]:
     return names
 
 
-def write_figure(log: dict, out_dir: pathlib.Path, name: str, *, snapshot_window=(5.0, 6.0),
-                 delta: float = DEFAULT_DELTA, jumps=()) -> pathlib.Path:
-    """Write the figure ``name`` (one of `figure_names`) into ``out_dir`` (which exists),
-    as `write_figures` does; return its path."""
+def _build(log: dict, name: str, *, snapshot_window, delta: float, jumps):
+    """The figure ``name`` of ``log``, laid out (a builder that fails closes what it
+    opened)."""
     builders = {
         "fig4_snapshots.png": lambda lg: _fig_snapshots(lg, snapshot_window),
         "fig5_rf_tracking.png": _fig_rf_tracking,
@@ -459,15 +461,41 @@ def write_figure(log: dict, out_dir: pathlib.Path, name: str, *, snapshot_window
     plt = _pyplot()
     open_before = set(plt.get_fignums())
     try:
-        fig = builders[name](log)
+        return builders[name](log)
     except BaseException:
         # A builder that fails half-way would otherwise leak its figure in pyplot.
         for num in set(plt.get_fignums()) - open_before:
             plt.close(num)
         raise
+
+
+def write_figure(log: dict, out_dir: pathlib.Path, name: str, *, snapshot_window=(5.0, 6.0),
+                 delta: float = DEFAULT_DELTA, jumps=()) -> pathlib.Path:
+    """Write the figure ``name`` (one of `figure_names`) into ``out_dir`` (which exists),
+    as `write_figures` does; return its path."""
+    fig = _build(log, name, snapshot_window=snapshot_window, delta=delta, jumps=jumps)
     path = pathlib.Path(out_dir) / name
     _save_atomic(fig, path)
     return path
+
+
+def rehearse(log: dict, name: str, *, delta: float = DEFAULT_DELTA) -> None:
+    """Draws the figure ``name`` of ``log`` (a stand-in: the real run's keys and shapes)
+    as `write_figure` does (its layout, then its drawing at the PNG's dpi) but writes
+    nothing, and quietly: what a stand-in's flat lines may make numpy or matplotlib warn
+    of is not the run's. In a process whose renderers are pooled
+    (`figure_renderers.pool`) the real figure then finds its text laid out."""
+    import warnings
+
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore")
+        fig = _build(log, name, snapshot_window=(5.0, 6.0), delta=delta, jumps=())
+        try:
+            fig.set_layout_engine(None)
+            fig.set_dpi(DPI)  # savefig's drawing, without the PNG
+            fig.canvas.draw()
+        finally:
+            _pyplot().close(fig)
 
 
 def write_figures(log: dict, out_dir: pathlib.Path, *, snapshot_window=(5.0, 6.0),

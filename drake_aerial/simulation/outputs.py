@@ -123,7 +123,7 @@ def condition_28(result: SimulationResult, series: dict) -> dict:
         P, _ = shape_velocity_map(d.R_WB, p.z1, n)
         M_f.append(P.T @ d.M @ P)
     M_f_dot = np.gradient(np.array(M_f), t, axis=0)
-    half_eig = 0.5 * np.array([np.linalg.eigvalsh(0.5 * (m + m.T)).max() for m in M_f_dot])
+    half_eig = 0.5 * np.linalg.eigvalsh(0.5 * (M_f_dot + M_f_dot.transpose(0, 2, 1))).max(axis=1)
     half_max = float(half_eig.max())
     values.update(half_max_eig_M_f_dot=half_max, holds=bool(k_mu > half_max))
     window = t >= closed_loop.scenario.metrics_window_start - 1e-12

@@ -1,0 +1,123 @@
+"""The worker's preparation of the figures while the run goes on: the stand-in series has
+the run's keys and shapes; figures drawn on the pooled renderers after a rehearsal on the
+stand-in are the bytes write_figures writes without either; a fork drawing beside its
+parent reads the fonts at its own position in their files."""
+
+import os
+import warnings
+
+import numpy as np
+import pytest
+
+from drake_aerial.experiments import figure_workers
+from drake_aerial.scenario import load_scenario
+from drake_aerial.simulation import figure_renderers, figures
+from drake_aerial.simulation.diagram import build_diagram
+from drake_aerial.simulation.outputs import time_series
+from drake_aerial.simulation.run import simulate
+from drake_aerial.simulation.stand_in import SAMPLES, stand_in_series
+
+
+@pytest.fixture(autouse=True)
+def close_all():
+    yield
+    figures._pyplot().close("all")
+
+
+@pytest.fixture
+def pooled(monkeypatch):
+    """Renderers pooled for this test only (a fresh pool, dropped after it)."""
+    monkeypatch.setattr(figure_renderers, "_renderers", {})
+    monkeypatch.setattr(figure_renderers, "_parser", figure_renderers._CachingParser("path"))
+    monkeypatch.setattr(figure_renderers, "_pooled", False)
+    figure_renderers.pool()
+
+
+@pytest.mark.parametrize("name", ["paper", "paper_sensed", "wall_push", "hexarotor_arm"])
+def test_the_stand_in_has_the_keys_and_shapes_of_the_run_s_series(name):
+    scenario = load_scenario(scenario_name=name, scenario_text="{duration: 0.2}")
+    series = time_series(simulate(scenario))
+    stand_in = stand_in_series(build_diagram(scenario))
+    assert sorted(stand_in) == sorted(series)
+    assert figures.figure_names(stand_in) == figures.figure_names(series)
+    for key, value in series.items():
+        assert np.shape(stand_in[key])[1:] == np.shape(value)[1:], key
+        if np.shape(value)[:1] == np.shape(series["t"]):  # a time series
+            assert len(stand_in[key]) == SAMPLES, key
+    assert stand_in["t"][0] == 0.0 and stand_in["t"][-1] == scenario.duration
+
+
+def test_figures_after_a_rehearsal_on_pooled_renderers_are_write_figures_bytes(
+        tmp_path, pooled, monkeypatch):
+    scenario = load_scenario(scenario_name="paper_sensed", scenario_text="{duration: 0.6}")
+    result = simulate(scenario)
+    log = time_series(result)
+    monkeypatch.setattr(figure_renderers, "_pooled", False)
+    plain = figures.write_figures(log, tmp_path / "plain", jumps=result.jumps)
+    monkeypatch.setattr(figure_renderers, "_pooled", True)
+    stand_in = stand_in_series(result.closed_loop)
+    for name in figures.figure_names(stand_in):
+        figures.rehearse(stand_in, name)
+    assert figure_renderers._renderers  # the rehearsal drew on the pool
+    rehearsed = figures.write_figures(log, tmp_path / "rehearsed", jumps=result.jumps)
+    assert [p.name for p in plain] == [p.name for p in rehearsed]
+    for a, b in zip(plain, rehearsed):
+        assert a.read_bytes() == b.read_bytes(), a.name
+    assert figures._pyplot().get_fignums() == []  # rehearsals close their figures
+
+
+def test_a_rehearsal_writes_nothing_and_keeps_its_warnings(tmp_path, pooled, monkeypatch):
+    """What a stand-in's flat lines may make numpy or matplotlib warn of is not the run's
+    (the worker's stderr is the command's)."""
+    stand_in = stand_in_series(build_diagram(load_scenario(scenario_name="paper")))
+    joints = figures._fig_joints
+
+    def warning_joints(log):
+        np.log(np.zeros(1))  # numpy: divide by zero
+        warnings.warn("a matplotlib-like warning")
+        return joints(log)
+
+    monkeypatch.setattr(figures, "_fig_joints", warning_joints)
+    monkeypatch.chdir(tmp_path)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        for name in figures.figure_names(stand_in):
+            figures.rehearse(stand_in, name)
+    assert [str(w.message) for w in caught] == []
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.skipif(not hasattr(os, "fork") or not os.path.isdir("/proc/self/fd"),
+                    reason="no fork, or no listing of the open files")
+def test_a_fork_reads_its_fonts_at_its_own_position_in_their_files():
+    figures.warm()  # opens the fonts (matplotlib keeps them open)
+    fonts = [fd for fd in map(int, os.listdir("/proc/self/fd"))
+             if _target(fd).lower().endswith(figure_workers._FONT_SUFFIXES)]
+    assert fonts, "matplotlib holds no font file open"
+    before = {fd: os.lseek(fd, 0, os.SEEK_CUR) for fd in fonts}
+    read, write = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the fork: its own positions, then it moves every one of them
+        status = 1
+        try:
+            figure_workers._own_font_files()
+            same = all(os.lseek(fd, 0, os.SEEK_CUR) == before[fd] for fd in fonts)
+            for fd in fonts:
+                os.lseek(fd, 12345, os.SEEK_SET)
+            status = 0 if same else 2
+        finally:
+            os.write(write, bytes([status]))
+            os._exit(0)
+    os.close(write)
+    status = os.read(read, 1)
+    os.close(read)
+    os.waitpid(pid, 0)
+    assert status == b"\x00", "the fork's positions were not its parent's at the fork"
+    assert {fd: os.lseek(fd, 0, os.SEEK_CUR) for fd in fonts} == before
+
+
+def _target(fd: int) -> str:
+    try:
+        return os.readlink(f"/proc/self/fd/{fd}")
+    except OSError:
+        return ""
