@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import gc
 import os
 import pathlib
 import pickle
@@ -69,11 +70,22 @@ def draw_in_two(log: dict, out_dir: pathlib.Path, names: list[str], *, delta: fl
     return [paths[name] for name in names]
 
 
+def _settled(prepare, *args, **kwargs) -> None:
+    """``prepare(*args, **kwargs)`` (run in the worker while the run goes on), then the
+    worker's objects collected and the survivors frozen (`gc.freeze`): the collections
+    the figures' drawing triggers later then leave them alone, in the worker and in its
+    fork (where going through them would copy their memory, too)."""
+    prepare(*args, **kwargs)
+    gc.collect()
+    gc.freeze()
+
+
 def _fork_helper(log, out_dir, names, kwargs) -> tuple[int, int]:
     """Forks the helper that writes ``names``; returns its pid and the pipe it reports on
     (nothing: done; else the pickled error)."""
     read, write = os.pipe()
     ready_read, ready_write = os.pipe()
+    gc.freeze()  # (the log and what came with it: see _settled)
     pid = os.fork()
     if pid != 0:
         os.close(write)
@@ -158,7 +170,7 @@ class FigureWorkers:
         self._rehearsals = []
         if self._pool is not None:
             self._pool.submit(figure_renderers.pool)
-            self._pool.submit(figures.warm)
+            self._pool.submit(_settled, figures.warm)
 
     def rehearse(self, stand_in, *, delta: float) -> None:
         """Has the worker draw the figures on ``stand_in()`` (a stand-in of the run's
@@ -168,8 +180,8 @@ class FigureWorkers:
             return
         log = stand_in()
         names = sorted(figures.figure_names(log), key=_LONGEST_FIRST.index)
-        self._rehearsals = [self._pool.submit(figures.rehearse, log, name, delta=delta)
-                            for name in names]
+        self._rehearsals = [self._pool.submit(_settled, figures.rehearse, log, name,
+                                              delta=delta) for name in names]
 
     def draw(self, log: dict, out_dir: pathlib.Path, *, delta: float, jumps):
         """Starts drawing the figures of ``log`` into ``out_dir`` (created); returns a
