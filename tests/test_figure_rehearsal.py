@@ -9,7 +9,7 @@ import warnings
 import numpy as np
 import pytest
 
-from drake_aerial.experiments import figure_workers
+from drake_aerial.experiments import executors, figure_workers
 from drake_aerial.scenario import load_scenario
 from drake_aerial.simulation import figure_renderers, figures
 from drake_aerial.simulation.diagram import build_diagram
@@ -85,6 +85,33 @@ def test_a_rehearsal_writes_nothing_and_keeps_its_warnings(tmp_path, pooled, mon
             figures.rehearse(stand_in, name)
     assert [str(w.message) for w in caught] == []
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_real_series_drops_the_rehearsals_not_begun_and_draws_the_same_bytes(tmp_path):
+    if executors.local_cores() < figure_workers.PROCESSES:
+        pytest.skip("one core: the figures are always drawn in the command's process")
+    result = simulate(load_scenario(scenario_name="paper", scenario_text="{duration: 0.3}"))
+    log = time_series(result)
+    asked = []
+
+    def stand_in():
+        asked.append(True)
+        return stand_in_series(result.closed_loop)
+
+    with figure_workers.figure_workers(1.0) as alone:  # this process: no rehearsal
+        alone.rehearse(stand_in, delta=0.1)
+        plain = alone.draw(log, tmp_path / "alone", delta=0.1, jumps=())()
+    assert asked == [] and alone._rehearsals == []
+    with figure_workers.figure_workers(10.0) as drawing:
+        drawing.rehearse(stand_in, delta=0.1)
+        rehearsals = list(drawing._rehearsals)
+        assert len(rehearsals) == len(figures.figure_names(log)) - 1  # all but Fig. 4
+        drawn = drawing.draw(log, tmp_path / "workers", delta=0.1, jumps=())()
+    # The worker was still starting when the series came: no rehearsal had begun.
+    assert all(rehearsal.cancelled() for rehearsal in rehearsals)
+    assert [p.name for p in plain] == [p.name for p in drawn]
+    for a, b in zip(plain, drawn):
+        assert a.read_bytes() == b.read_bytes(), a.name
 
 
 @pytest.mark.skipif(not hasattr(os, "fork") or not os.path.isdir("/proc/self/fd"),

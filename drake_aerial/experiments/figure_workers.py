@@ -38,6 +38,9 @@ PROCESSES = 2
 _LONGEST_FIRST = ("fig7_ee_position.png", "fig4_snapshots.png", "fig8_ee_attitude_error.png",
                   "fig12_estimation.png", "fig11_force_task.png", "fig10_rotor_thrusts.png",
                   "fig9_base_force.png", "fig5_rf_tracking.png", "fig6_joints.png")
+#: Figures a rehearsal does not speed up: Fig. 4's drawing is its 3-D axes', little of it
+#: text (0.19-0.20 s of CPU in the fork either way, on `paper`).
+_NOT_REHEARSED = ("fig4_snapshots.png",)
 _PR_SET_PDEATHSIG = 1
 #: Where this process's open files are listed (Linux), and the font files among them.
 _OPEN_FILES = "/proc/self/fd"
@@ -173,13 +176,15 @@ class FigureWorkers:
             self._pool.submit(_settled, figures.warm)
 
     def rehearse(self, stand_in, *, delta: float) -> None:
-        """Has the worker draw the figures on ``stand_in()`` (a stand-in of the run's
-        series: `simulation.stand_in`), one call a figure, while the run goes on; those
-        not begun when the real series comes are dropped. Nothing without a worker."""
+        """Has the worker draw the figures (but `_NOT_REHEARSED`) on ``stand_in()`` (a
+        stand-in of the run's series: `simulation.stand_in`), one call a figure, while
+        the run goes on; those not begun when the real series comes (`draw`) are
+        dropped. Nothing without a worker (``stand_in`` is not called)."""
         if self._pool is None:
             return
         log = stand_in()
-        names = sorted(figures.figure_names(log), key=_LONGEST_FIRST.index)
+        names = sorted(set(figures.figure_names(log)) - set(_NOT_REHEARSED),
+                       key=_LONGEST_FIRST.index)
         self._rehearsals = [self._pool.submit(_settled, figures.rehearse, log, name,
                                               delta=delta) for name in names]
 
