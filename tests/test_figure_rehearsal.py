@@ -3,6 +3,7 @@ the run's keys and shapes; figures drawn on the pooled renderers after a rehears
 stand-in are the bytes write_figures writes without either; a fork drawing beside its
 parent reads the fonts at its own position in their files."""
 
+import gc
 import os
 import warnings
 
@@ -112,6 +113,51 @@ def test_the_real_series_drops_the_rehearsals_not_begun_and_draws_the_same_bytes
     assert [p.name for p in plain] == [p.name for p in drawn]
     for a, b in zip(plain, drawn):
         assert a.read_bytes() == b.read_bytes(), a.name
+
+
+class _Clocks:
+    """The wall and CPU clocks `_settled` reads, moved by the preparations."""
+
+    def __init__(self):
+        self.wall = self.cpu = 0.0
+
+    def perf_counter(self):
+        return self.wall
+
+    def process_time(self):
+        return self.cpu
+
+    def spend(self, wall, cpu):
+        self.wall += wall
+        self.cpu += cpu
+
+
+def test_a_worker_without_a_core_of_its_own_drops_its_rehearsals(monkeypatch):
+    """A preparation that got less than FREE_CORE of a core stops the rehearsals after
+    it; one that got a core, or too short to say, lets them run."""
+    clocks = _Clocks()
+    monkeypatch.setattr(figure_workers, "time", clocks)
+    monkeypatch.setattr(figure_workers, "_spare_core", True)
+    done = []
+
+    def rehearsal(name, wall, cpu):
+        done.append(name)
+        clocks.spend(wall, cpu)
+
+    full, short = figure_workers.FREE_CORE, figure_workers.JUDGED / 2
+    try:
+        figure_workers._settled(clocks.spend, 0.3, 0.3)  # the warm-up: a whole core
+        figure_workers._settled(rehearsal, "whole", 0.1, 0.1, rehearsal=True)
+        figure_workers._settled(rehearsal, "short", short, 0.0, rehearsal=True)
+        figure_workers._settled(rehearsal, "shared", 0.1, 0.99 * full * 0.1,
+                                rehearsal=True)
+        figure_workers._settled(rehearsal, "dropped", 0.1, 0.1, rehearsal=True)
+        figure_workers._settled(clocks.spend, 0.1, 0.1)  # not a rehearsal: runs
+    finally:
+        gc.unfreeze()  # (this process is not a worker)
+    assert done == ["whole", "short", "shared"]
+    assert not figure_workers._spare_core
+    assert clocks.wall == pytest.approx(0.3 + 0.1 + short + 0.1 + 0.1)
 
 
 @pytest.mark.skipif(not hasattr(os, "fork") or not os.path.isdir("/proc/self/fd"),

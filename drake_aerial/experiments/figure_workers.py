@@ -21,6 +21,7 @@ import os
 import pathlib
 import pickle
 import signal
+import time
 import traceback
 
 from drake_aerial.experiments.executors import local_cores
@@ -38,6 +39,15 @@ PROCESSES = 2
 _LONGEST_FIRST = ("fig7_ee_position.png", "fig4_snapshots.png", "fig8_ee_attitude_error.png",
                   "fig12_estimation.png", "fig11_force_task.png", "fig10_rotor_thrusts.png",
                   "fig9_base_force.png", "fig5_rf_tracking.png", "fig6_joints.png")
+#: The share of a core below which a preparation of the worker (`_settled`) says the
+#: machine has none to spare: with the simulation on one core of two and the worker
+#: alone on the other, the worker's preparations get 0.95-1.0 of it; beside one more busy
+#: process, about two thirds.
+FREE_CORE = 0.85
+#: The shortest preparation judged so (s): a shorter one's clocks say too little.
+JUDGED = 0.02
+#: (In the worker) whether its preparations had a core to themselves.
+_spare_core = True
 #: Figures a rehearsal does not speed up: Fig. 4's drawing is its 3-D axes', little of it
 #: text (0.19-0.20 s of CPU in the fork either way, on `paper`).
 _NOT_REHEARSED = ("fig4_snapshots.png",)
@@ -73,12 +83,23 @@ def draw_in_two(log: dict, out_dir: pathlib.Path, names: list[str], *, delta: fl
     return [paths[name] for name in names]
 
 
-def _settled(prepare, *args, **kwargs) -> None:
+def _settled(prepare, *args, rehearsal: bool = False, **kwargs) -> None:
     """``prepare(*args, **kwargs)`` (run in the worker while the run goes on), then the
     worker's objects collected and the survivors frozen (`gc.freeze`): the collections
     the figures' drawing triggers later then leave them alone, in the worker and in its
-    fork (where going through them would copy their memory, too)."""
+    fork (where going through them would copy their memory, too).
+
+    A preparation that got less than FREE_CORE of a core (its CPU time over its wall
+    time) says that other work keeps the cores busy: the worker then drops its
+    rehearsals, which would take their time from the simulation's."""
+    global _spare_core
+    if rehearsal and not _spare_core:
+        return
+    wall, cpu = time.perf_counter(), time.process_time()
     prepare(*args, **kwargs)
+    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+    if wall >= JUDGED:
+        _spare_core = _spare_core and cpu >= FREE_CORE * wall
     gc.collect()
     gc.freeze()
 
@@ -178,15 +199,17 @@ class FigureWorkers:
     def rehearse(self, stand_in, *, delta: float) -> None:
         """Has the worker draw the figures (but `_NOT_REHEARSED`) on ``stand_in()`` (a
         stand-in of the run's series: `simulation.stand_in`), one call a figure, while
-        the run goes on; those not begun when the real series comes (`draw`) are
-        dropped. Nothing without a worker (``stand_in`` is not called)."""
+        the run goes on and while the worker has a core to itself (`_settled`); those
+        not begun when the real series comes (`draw`) are dropped. Nothing without a
+        worker (``stand_in`` is not called)."""
         if self._pool is None:
             return
         log = stand_in()
         names = sorted(set(figures.figure_names(log)) - set(_NOT_REHEARSED),
                        key=_LONGEST_FIRST.index)
         self._rehearsals = [self._pool.submit(_settled, figures.rehearse, log, name,
-                                              delta=delta) for name in names]
+                                              delta=delta, rehearsal=True)
+                            for name in names]
 
     def draw(self, log: dict, out_dir: pathlib.Path, *, delta: float, jumps):
         """Starts drawing the figures of ``log`` into ``out_dir`` (created); returns a
