@@ -1,15 +1,20 @@
 """The worker's preparation of the figures while the run goes on: the stand-in series has
 the run's keys and shapes; figures drawn on the pooled renderers after a rehearsal on the
 stand-in are the bytes write_figures writes without either; a fork drawing beside its
-parent reads the fonts at its own position in their files."""
+parent reads the fonts at its own position in their files; the command's own process does
+not import matplotlib for the pool."""
 
 import gc
 import os
+import pathlib
+import subprocess
+import sys
 import warnings
 
 import numpy as np
 import pytest
 
+import drake_aerial
 from drake_aerial.experiments import executors, figure_workers
 from drake_aerial.scenario import load_scenario
 from drake_aerial.simulation import figure_renderers, figures
@@ -29,8 +34,8 @@ def close_all():
 def pooled(monkeypatch):
     """Renderers pooled for this test only (a fresh pool, dropped after it)."""
     monkeypatch.setattr(figure_renderers, "_renderers", {})
-    monkeypatch.setattr(figure_renderers, "_parser", figure_renderers._CachingParser("path"))
-    monkeypatch.setattr(figure_renderers, "_pooled", False)
+    monkeypatch.setattr(figure_renderers, "_parser", None)
+    monkeypatch.setattr(figure_renderers, "_canvas", None)
     figure_renderers.pool()
 
 
@@ -53,9 +58,11 @@ def test_figures_after_a_rehearsal_on_pooled_renderers_are_write_figures_bytes(
     scenario = load_scenario(scenario_name="paper_sensed", scenario_text="{duration: 0.6}")
     result = simulate(scenario)
     log = time_series(result)
-    monkeypatch.setattr(figure_renderers, "_pooled", False)
+    canvas = figure_renderers._canvas
+    monkeypatch.setattr(figure_renderers, "_canvas", None)  # matplotlib's own renderers
     plain = figures.write_figures(log, tmp_path / "plain", jumps=result.jumps)
-    monkeypatch.setattr(figure_renderers, "_pooled", True)
+    assert figure_renderers._renderers == {}
+    monkeypatch.setattr(figure_renderers, "_canvas", canvas)
     stand_in = stand_in_series(result.closed_loop)
     for name in figures.figure_names(stand_in):
         figures.rehearse(stand_in, name)
@@ -194,3 +201,13 @@ def _target(fd: int) -> str:
         return os.readlink(f"/proc/self/fd/{fd}")
     except OSError:
         return ""
+
+
+def test_the_command_s_process_imports_no_matplotlib_for_the_figure_workers():
+    code = ("import sys, drake_aerial.experiments.figure_workers, "
+            "drake_aerial.simulation.stand_in; "
+            "print(sorted(m for m in sys.modules if m.split('.')[0] == 'matplotlib'))")
+    root = pathlib.Path(drake_aerial.__file__).parents[1]  # this tree's package
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True, env=dict(os.environ, PYTHONPATH=str(root)))
+    assert done.stdout.strip() == "[]"
