@@ -289,3 +289,30 @@ def test_every_figure_says_its_world_is_z_up(log, build):
     fig = build(log)
     assert figures.FRAME_NOTE in [text.get_text() for text in fig.texts]
     assert "z-up" in figures.FRAME_NOTE and "z-down" in figures.FRAME_NOTE
+
+
+def test_lay_out_is_tight_layout_measuring_each_axes_once(log, monkeypatch):
+    """The same subplot parameters, to the bit, as tight_layout with the note's rect on the
+    same figure; each axes' tight box measured once instead of twice; the axes' own
+    get_tightbbox back afterwards."""
+    from matplotlib.axes import Axes
+
+    monkeypatch.setattr(figures, "lay_out", lambda fig: None)  # built, not laid out
+    first, second = _fig_ee_position(log), _fig_ee_position(log)
+    monkeypatch.undo()
+    calls = []
+    measure = Axes.get_tightbbox
+
+    def counted(self, *args, **kwargs):
+        calls.append(self)
+        return measure(self, *args, **kwargs)
+
+    monkeypatch.setattr(Axes, "get_tightbbox", counted)
+    first.tight_layout(rect=figures.NOTE_RECT)
+    assert len(calls) == 2 * len(first.axes)  # what lay_out saves
+    calls.clear()
+    figures.lay_out(second)
+    assert sorted(map(id, calls)) == sorted(map(id, second.axes))
+    for name in ("left", "right", "bottom", "top", "wspace", "hspace"):
+        assert getattr(second.subplotpars, name) == getattr(first.subplotpars, name), name
+    assert all("get_tightbbox" not in vars(ax) for ax in second.axes)

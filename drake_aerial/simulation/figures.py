@@ -44,11 +44,40 @@ def _pyplot():
 
 def frame_note(fig) -> None:
     """Writes FRAME_NOTE in the figure's bottom-right corner (below the axes: lay the
-    figure out with ``fig.tight_layout(rect=NOTE_RECT)``)."""
+    figure out with `lay_out`)."""
     fig.text(0.995, 0.005, FRAME_NOTE, ha="right", va="bottom", fontsize=7, color="0.3")
 
 
 NOTE_RECT = (0.0, 0.03, 1.0, 1.0)  # tight_layout's rect: a strip at the bottom for the note
+
+
+def lay_out(fig) -> None:
+    """``fig.tight_layout(rect=NOTE_RECT)``, each axes' tight box measured once: given a
+    rect, tight_layout measures every axes twice (a second time to fit them all in the
+    rect) with nothing changed in between, for the same box, and the measure (ticks,
+    tick labels, legends) is most of its time. The layout is tight_layout's, to the
+    bit."""
+    measured = {}
+
+    def once(ax):
+        measure = ax.get_tightbbox
+
+        def get_tightbbox(*args, **kwargs):
+            if len(args) != 1 or kwargs != {"for_layout_only": True}:
+                return measure(*args, **kwargs)  # not tight_layout's measure
+            key = (id(ax), id(args[0]))
+            if key not in measured:
+                measured[key] = measure(*args, **kwargs)
+            return measured[key]
+        return get_tightbbox
+
+    for ax in fig.axes:
+        ax.get_tightbbox = once(ax)
+    try:
+        fig.tight_layout(rect=NOTE_RECT)
+    finally:
+        for ax in fig.axes:
+            del ax.get_tightbbox  # the class's again
 
 
 def legend_outside(ax, **kwargs):
@@ -241,7 +270,7 @@ def _fig_rf_tracking(log: dict):
         ax.plot(t, r_f_d[:, i], REF, label=f"${name}$ reference")
         ax.set_ylabel(f"${name}$ (rad)")
         legend_outside(ax)
-    fig.tight_layout(rect=NOTE_RECT)
+    lay_out(fig)
     return fig
 
 
@@ -265,7 +294,7 @@ def _fig_joints(log: dict):
         ax.plot(t, r_d[:, i], REF, color=line.get_color(), label=f"$r_{{{i + 1},d}}$")
     ax.set_ylabel("joint angle (rad)")
     legend_outside(ax)
-    fig.tight_layout(rect=NOTE_RECT)
+    lay_out(fig)
     return fig
 
 
@@ -285,7 +314,7 @@ def _fig_ee_position(log: dict):
     # Log scale shows convergence over decades, but is undefined for zero samples.
     if err.size and np.all(np.isfinite(err)) and np.all(err > 0):
         axes[3].set_yscale("log")
-    fig.tight_layout(rect=NOTE_RECT)
+    lay_out(fig)
     return fig
 
 
@@ -314,7 +343,7 @@ def _fig_force_task(log: dict):
     for ax in (ax_f, ax_p, ax_c):
         ax.axvspan(start, end, color="0.9", zorder=0)
         legend_outside(ax)
-    fig.tight_layout(rect=NOTE_RECT)
+    lay_out(fig)
     return fig
 
 
@@ -345,7 +374,7 @@ def _fig_ee_attitude_error(log: dict, delta: float = DEFAULT_DELTA, jumps=()):
     # pi is left off the EE subplot: it would squash the (usually small) tracking error.
     ax_x.set_ylabel(r"$|\xi_e|$ (rad)")
     legend_outside(ax_x)
-    fig.tight_layout(rect=NOTE_RECT)
+    lay_out(fig)
     return fig
 
 
@@ -359,7 +388,7 @@ def _fig_base_force(log: dict):
         ax.plot(t, cmd[:, k], REF, label=f"${name}$ command")
         ax.set_ylabel(f"${name}$ (N)")
         legend_outside(ax)
-    fig.tight_layout(rect=NOTE_RECT)
+    lay_out(fig)
     return fig
 
 
@@ -382,7 +411,7 @@ def _fig_rotor_thrusts(log: dict):
               "k", lw=1.0)
     ax_s.set_ylabel("allocation scale s")
     ax_s.set_ylim(-0.05, 1.05)
-    fig.tight_layout(rect=NOTE_RECT)
+    lay_out(fig)
     return fig
 
 
@@ -412,7 +441,7 @@ def _fig_estimation(log: dict):
         ax_n.set_yscale("log")
     ax_n.set_ylabel("NEES")
     legend_outside(ax_n)
-    fig.tight_layout(rect=NOTE_RECT)
+    lay_out(fig)
     return fig
 
 
@@ -530,7 +559,7 @@ def warm() -> None:
     ax3d = fig.add_subplot(2, 2, 4, projection="3d")
     ax3d.plot([0.0, 1.0], [0.0, 1.0], [0.0, 1.0], color=BASE_AXIS_COLORS[0])
     _label_3d(ax3d)
-    fig.tight_layout(rect=NOTE_RECT)
+    lay_out(fig)
     fig.set_layout_engine(None)
     fig.savefig(io.BytesIO(), format="png", dpi=DPI)
     _pyplot().close(fig)
