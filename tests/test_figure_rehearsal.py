@@ -36,6 +36,7 @@ def pooled(monkeypatch):
     monkeypatch.setattr(figure_renderers, "_renderers", {})
     monkeypatch.setattr(figure_renderers, "_parser", None)
     monkeypatch.setattr(figure_renderers, "_canvas", None)
+    monkeypatch.setattr(figures, "_ready", {})
     figure_renderers.pool()
 
 
@@ -67,11 +68,35 @@ def test_figures_after_a_rehearsal_on_pooled_renderers_are_write_figures_bytes(
     for name in figures.figure_names(stand_in):
         figures.rehearse(stand_in, name)
     assert figure_renderers._renderers  # the rehearsal drew on the pool
+    made = sum(len(ready) for ready in figures._ready.values())
+    assert made == len(figures.figure_names(log)) - 1  # each figure's axes but Fig. 4's
+    assert len(figures._pyplot().get_fignums()) == made  # rehearsals close their own
     rehearsed = figures.write_figures(log, tmp_path / "rehearsed", jumps=result.jumps)
     assert [p.name for p in plain] == [p.name for p in rehearsed]
     for a, b in zip(plain, rehearsed):
         assert a.read_bytes() == b.read_bytes(), a.name
-    assert figures._pyplot().get_fignums() == []  # rehearsals close their figures
+    assert all(ready == [] for ready in figures._ready.values())  # each one taken
+    assert figures._pyplot().get_fignums() == []
+
+
+def test_a_builder_that_fails_on_axes_made_ahead_closes_them(pooled, monkeypatch):
+    stand_in = stand_in_series(build_diagram(load_scenario(scenario_name="paper")))
+    figures.rehearse(stand_in, "fig6_joints.png")
+    figures.rehearse(stand_in, "fig5_rf_tracking.png")
+    (fig6,), (fig5,) = figures._ready.values()
+
+    def broken(ax, **kwargs):
+        raise RuntimeError("a legend that fails")
+
+    monkeypatch.setattr(figures, "legend_outside", broken)  # after the axes are taken
+    with pytest.raises(RuntimeError, match="a legend that fails"):
+        figures.write_figure(stand_in, None, "fig6_joints.png")
+    assert figures._pyplot().get_fignums() == [fig5[0].number]  # Fig. 5's still ready
+    assert not plt_has(fig6[0]) and list(figures._ready.values()) == [[], [fig5]]
+
+
+def plt_has(fig) -> bool:
+    return fig.number in figures._pyplot().get_fignums()
 
 
 def test_a_rehearsal_writes_nothing_and_keeps_its_warnings(tmp_path, pooled, monkeypatch):

@@ -71,6 +71,11 @@ def pool() -> None:
         _canvas = canvas
 
 
+def pooled() -> bool:
+    """Whether `pool` was called in this process."""
+    return _canvas is not None
+
+
 def attach(fig) -> None:
     """Gives ``fig`` (just made, Agg) a pooled canvas, once `pool` was called."""
     if _canvas is not None:

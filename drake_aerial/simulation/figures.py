@@ -242,7 +242,26 @@ def _fig_snapshots(log: dict, snapshot_window=(5.0, 6.0)):
     return fig
 
 
+#: Figures of `_time_subplots` made ahead (`rehearse`), by its arguments: each is taken
+#: by the first figure that asks for the same.
+_ready: dict[tuple, list] = {}
+#: While `rehearse` draws: the arguments of the `_time_subplots` it asked for.
+_asked: list | None = None
+#: Major ticks made ahead on each axis of a figure made ahead (a figure of `simulate` has
+#: up to 8 on an axis; one it does not use is never drawn).
+READY_TICKS = 10
+
+
 def _time_subplots(n_rows: int, title: str, height: float = 2.2):
+    if _asked is not None:
+        _asked.append((n_rows, title, height))
+    ready = _ready.get((n_rows, title, height))
+    if ready:
+        return ready.pop()
+    return _new_time_subplots(n_rows, title, height)
+
+
+def _new_time_subplots(n_rows: int, title: str, height: float):
     plt = _pyplot()
     fig, axes = plt.subplots(n_rows, 1, sharex=True, squeeze=False,
                              figsize=(9, 1.2 + height * n_rows))
@@ -253,6 +272,15 @@ def _time_subplots(n_rows: int, title: str, height: float = 2.2):
         ax.set_xlabel("t (s)")
         ax.grid(True, alpha=0.3)
     return fig, list(axes[:, 0])
+
+
+def _make_ready(n_rows: int, title: str, height: float) -> None:
+    """A figure of `_time_subplots` made ahead, its ticks too."""
+    fig, axes = _new_time_subplots(n_rows, title, height)
+    for ax in axes:
+        ax.xaxis.get_major_ticks(READY_TICKS)
+        ax.yaxis.get_major_ticks(READY_TICKS)
+    _ready.setdefault((n_rows, title, height), []).append((fig, axes))
 
 
 def _shape_label(i: int) -> str:
@@ -488,14 +516,18 @@ def _build(log: dict, name: str, *, snapshot_window, delta: float, jumps):
         "fig12_estimation.png": _fig_estimation,
     }
     plt = _pyplot()
-    open_before = set(plt.get_fignums())
+    open_before = set(plt.get_fignums()) - _ready_numbers()
     try:
         return builders[name](log)
     except BaseException:
         # A builder that fails half-way would otherwise leak its figure in pyplot.
-        for num in set(plt.get_fignums()) - open_before:
+        for num in set(plt.get_fignums()) - open_before - _ready_numbers():
             plt.close(num)
         raise
+
+
+def _ready_numbers() -> set:
+    return {fig.number for ready in _ready.values() for fig, _ in ready}
 
 
 def write_figure(log: dict, out_dir: pathlib.Path, name: str, *, snapshot_window=(5.0, 6.0),
@@ -513,18 +545,29 @@ def rehearse(log: dict, name: str, *, delta: float = DEFAULT_DELTA) -> None:
     as `write_figure` does (its layout, then its drawing at the PNG's dpi) but writes
     nothing, and quietly: what a stand-in's flat lines may make numpy or matplotlib warn
     of is not the run's. In a process whose renderers are pooled
-    (`figure_renderers.pool`) the real figure then finds its text laid out."""
+    (`figure_renderers.pool`) the real figure then finds its text laid out, and its axes
+    made (`_time_subplots`'s figure with its ticks: the stand-in has the run's shapes, so
+    the real figure asks for the same)."""
     import warnings
 
+    global _asked
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore")
-        fig = _build(log, name, snapshot_window=(5.0, 6.0), delta=delta, jumps=())
+        _asked = []
+        try:
+            fig = _build(log, name, snapshot_window=(5.0, 6.0), delta=delta, jumps=())
+            asked, _asked = _asked, None
+        finally:
+            _asked = None
         try:
             fig.set_layout_engine(None)
             fig.set_dpi(DPI)  # savefig's drawing, without the PNG
             fig.canvas.draw()
         finally:
             _pyplot().close(fig)
+    if figure_renderers.pooled():  # a worker: the real figure's axes, made ahead
+        for arguments in asked:
+            _make_ready(*arguments)
 
 
 def write_figures(log: dict, out_dir: pathlib.Path, *, snapshot_window=(5.0, 6.0),
