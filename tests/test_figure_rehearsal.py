@@ -236,3 +236,16 @@ def test_the_command_s_process_imports_no_matplotlib_for_the_figure_workers():
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           check=True, env=dict(os.environ, PYTHONPATH=str(root)))
     assert done.stdout.strip() == "[]"
+
+
+def test_the_figures_are_dealt_to_the_two_processes_by_their_times():
+    """Each to the one with the less so far, the longest first: the two shares' times
+    differ by no more than the shortest figure's."""
+    for log in ({}, {"rotor_thrusts": 1, "normal_force": 1, "estimation_nees": 1}):
+        names = figures.figure_names(log)
+        mine, theirs = figure_workers._deal(names)
+        assert sorted(mine + theirs) == sorted(names)
+        assert "fig4_snapshots.png" in theirs  # the longest: the fork's
+        times = [sum(figure_workers._COST[name] for name in share)
+                 for share in (mine, theirs)]
+        assert abs(times[0] - times[1]) <= min(figure_workers._COST.values()) + 1e-12

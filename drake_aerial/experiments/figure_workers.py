@@ -34,11 +34,14 @@ from drake_aerial.simulation import figure_renderers, figures
 MIN_DURATION = 2.0
 #: The drawing processes: the worker and its fork.
 PROCESSES = 2
-#: The figures, the longest to draw first (on `paper`): dealt alternately to the two
-#: processes, so that their shares are about even.
-_LONGEST_FIRST = ("fig7_ee_position.png", "fig4_snapshots.png", "fig8_ee_attitude_error.png",
-                  "fig12_estimation.png", "fig11_force_task.png", "fig10_rotor_thrusts.png",
-                  "fig9_base_force.png", "fig5_rf_tracking.png", "fig6_joints.png")
+#: Each figure's CPU time (s) in a worker that rehearsed it, on `paper` (Figs. 10-12,
+#: which `paper` has not: about Fig. 8's); the figures are dealt to the two drawing
+#: processes by it (`_deal`).
+_COST = {"fig4_snapshots.png": 0.22, "fig7_ee_position.png": 0.13,
+         "fig8_ee_attitude_error.png": 0.08, "fig12_estimation.png": 0.08,
+         "fig11_force_task.png": 0.08, "fig10_rotor_thrusts.png": 0.08,
+         "fig9_base_force.png": 0.065, "fig5_rf_tracking.png": 0.06,
+         "fig6_joints.png": 0.045}
 #: The share of a core below which a preparation of the worker (`_settled`) says the
 #: machine has none to spare: with the simulation on one core of two and the worker
 #: alone on the other, the worker's preparations get 0.95-1.0 of it; beside one more busy
@@ -63,15 +66,14 @@ class FigureError(RuntimeError):
 
 def draw_in_two(log: dict, out_dir: pathlib.Path, names: list[str], *, delta: float,
                 jumps) -> list[pathlib.Path]:
-    """Writes the figures ``names`` of ``log`` into ``out_dir`` (which exists): every other
-    one, the longest first, in this process, the others in a fork of it; returns their
-    paths in the order of ``names``. Where fork is missing, or this process's open files
-    cannot be listed (`_own_font_files`), all in this process."""
-    order = sorted(names, key=_LONGEST_FIRST.index)
-    mine, theirs = order[0::2], order[1::2]
+    """Writes the figures ``names`` of ``log`` into ``out_dir`` (which exists): some in
+    this process, the others in a fork of it, about the same time each (`_deal`);
+    returns their paths in the order of ``names``. Where fork is missing, or this
+    process's open files cannot be listed (`_own_font_files`), all in this process."""
+    mine, theirs = _deal(names)
     kwargs = {"delta": delta, "jumps": jumps}
-    if not theirs or not hasattr(os, "fork") or not os.path.isdir(_OPEN_FILES):
-        mine, theirs = order, []
+    if not (mine and theirs) or not hasattr(os, "fork") or not os.path.isdir(_OPEN_FILES):
+        mine, theirs = mine + theirs, []
     helper, read = (_fork_helper(log, out_dir, theirs, kwargs) if theirs else (None, None))
     try:
         paths = {name: figures.write_figure(log, out_dir, name, **kwargs) for name in mine}
@@ -102,6 +104,18 @@ def _settled(prepare, *args, rehearsal: bool = False, **kwargs) -> None:
         _spare_core = _spare_core and cpu >= FREE_CORE * wall
     gc.collect()
     gc.freeze()
+
+
+def _deal(names: list[str]) -> tuple[list[str], list[str]]:
+    """``names`` dealt to this process and its fork (the figures of this process, the
+    fork's), the longest first, each to the one with the less to draw so far (the first
+    to the fork)."""
+    shares, loads = ([], []), [0.0, 0.0]  # this process's, the fork's
+    for name in sorted(names, key=lambda name: -_COST[name]):
+        side = 1 if loads[1] <= loads[0] else 0
+        shares[side].append(name)
+        loads[side] += _COST[name]
+    return shares
 
 
 def _fork_helper(log, out_dir, names, kwargs) -> tuple[int, int]:
@@ -206,7 +220,7 @@ class FigureWorkers:
             return
         log = stand_in()
         names = sorted(set(figures.figure_names(log)) - set(_NOT_REHEARSED),
-                       key=_LONGEST_FIRST.index)
+                       key=lambda name: -_COST[name])
         self._rehearsals = [self._pool.submit(_settled, figures.rehearse, log, name,
                                               delta=delta, rehearsal=True)
                             for name in names]
