@@ -12,6 +12,7 @@ import numpy as np
 
 from drake_aerial.atomic import atomic_path
 from drake_aerial.math.allocation import STATUS_LAYOUT
+from drake_aerial.simulation import figure_renderers
 
 DPI = 110
 SNAPSHOT_PERIOD = 0.1  # s, between drawn configurations in Fig. 4
@@ -43,11 +44,40 @@ def _pyplot():
 
 def frame_note(fig) -> None:
     """Writes FRAME_NOTE in the figure's bottom-right corner (below the axes: lay the
-    figure out with ``fig.tight_layout(rect=NOTE_RECT)``)."""
+    figure out with `lay_out`)."""
     fig.text(0.995, 0.005, FRAME_NOTE, ha="right", va="bottom", fontsize=7, color="0.3")
 
 
 NOTE_RECT = (0.0, 0.03, 1.0, 1.0)  # tight_layout's rect: a strip at the bottom for the note
+
+
+def lay_out(fig) -> None:
+    """``fig.tight_layout(rect=NOTE_RECT)``, each axes' tight box measured once: given a
+    rect, tight_layout measures every axes twice (a second time to fit them all in the
+    rect) with nothing changed in between, for the same box, and the measure (ticks,
+    tick labels, legends) is most of its time. The layout is tight_layout's, to the
+    bit."""
+    measured = {}
+
+    def once(ax):
+        measure = ax.get_tightbbox
+
+        def get_tightbbox(*args, **kwargs):
+            if len(args) != 1 or kwargs != {"for_layout_only": True}:
+                return measure(*args, **kwargs)  # not tight_layout's measure
+            key = (id(ax), id(args[0]))
+            if key not in measured:
+                measured[key] = measure(*args, **kwargs)
+            return measured[key]
+        return get_tightbbox
+
+    for ax in fig.axes:
+        ax.get_tightbbox = once(ax)
+    try:
+        fig.tight_layout(rect=NOTE_RECT)
+    finally:
+        for ax in fig.axes:
+            del ax.get_tightbbox  # the class's again
 
 
 def legend_outside(ax, **kwargs):
@@ -168,6 +198,7 @@ def _fig_snapshots(log: dict, snapshot_window=(5.0, 6.0)):
     joints = np.asarray(log["joint_positions"], float)
     n_links = joints.shape[1] - 1
     fig = plt.figure(figsize=(11, 8.5))
+    figure_renderers.attach(fig)
     rows = fig.add_gridspec(2, 1, height_ratios=(1.0, 1.0), left=0.0, right=0.96,
                             bottom=0.04, top=0.93, hspace=0.05)
     top = rows[0].subgridspec(1, 2, width_ratios=(4.0, 1.0), wspace=0.0)
@@ -211,16 +242,45 @@ def _fig_snapshots(log: dict, snapshot_window=(5.0, 6.0)):
     return fig
 
 
+#: Figures of `_time_subplots` made ahead (`rehearse`), by its arguments: each is taken
+#: by the first figure that asks for the same.
+_ready: dict[tuple, list] = {}
+#: While `rehearse` draws: the arguments of the `_time_subplots` it asked for.
+_asked: list | None = None
+#: Major ticks made ahead on each axis of a figure made ahead (a figure of `simulate` has
+#: up to 8 on an axis; one it does not use is never drawn).
+READY_TICKS = 10
+
+
 def _time_subplots(n_rows: int, title: str, height: float = 2.2):
+    if _asked is not None:
+        _asked.append((n_rows, title, height))
+    ready = _ready.get((n_rows, title, height))
+    if ready:
+        return ready.pop()
+    return _new_time_subplots(n_rows, title, height)
+
+
+def _new_time_subplots(n_rows: int, title: str, height: float):
     plt = _pyplot()
     fig, axes = plt.subplots(n_rows, 1, sharex=True, squeeze=False,
                              figsize=(9, 1.2 + height * n_rows))
+    figure_renderers.attach(fig)
     fig.suptitle(title)
     frame_note(fig)
     for ax in axes[:, 0]:
         ax.set_xlabel("t (s)")
         ax.grid(True, alpha=0.3)
     return fig, list(axes[:, 0])
+
+
+def _make_ready(n_rows: int, title: str, height: float) -> None:
+    """A figure of `_time_subplots` made ahead, its ticks too."""
+    fig, axes = _new_time_subplots(n_rows, title, height)
+    for ax in axes:
+        ax.xaxis.get_major_ticks(READY_TICKS)
+        ax.yaxis.get_major_ticks(READY_TICKS)
+    _ready.setdefault((n_rows, title, height), []).append((fig, axes))
 
 
 def _shape_label(i: int) -> str:
@@ -238,7 +298,7 @@ def _fig_rf_tracking(log: dict):
         ax.plot(t, r_f_d[:, i], REF, label=f"${name}$ reference")
         ax.set_ylabel(f"${name}$ (rad)")
         legend_outside(ax)
-    fig.tight_layout(rect=NOTE_RECT)
+    lay_out(fig)
     return fig
 
 
@@ -262,7 +322,7 @@ def _fig_joints(log: dict):
         ax.plot(t, r_d[:, i], REF, color=line.get_color(), label=f"$r_{{{i + 1},d}}$")
     ax.set_ylabel("joint angle (rad)")
     legend_outside(ax)
-    fig.tight_layout(rect=NOTE_RECT)
+    lay_out(fig)
     return fig
 
 
@@ -282,7 +342,7 @@ def _fig_ee_position(log: dict):
     # Log scale shows convergence over decades, but is undefined for zero samples.
     if err.size and np.all(np.isfinite(err)) and np.all(err > 0):
         axes[3].set_yscale("log")
-    fig.tight_layout(rect=NOTE_RECT)
+    lay_out(fig)
     return fig
 
 
@@ -311,7 +371,7 @@ def _fig_force_task(log: dict):
     for ax in (ax_f, ax_p, ax_c):
         ax.axvspan(start, end, color="0.9", zorder=0)
         legend_outside(ax)
-    fig.tight_layout(rect=NOTE_RECT)
+    lay_out(fig)
     return fig
 
 
@@ -342,7 +402,7 @@ def _fig_ee_attitude_error(log: dict, delta: float = DEFAULT_DELTA, jumps=()):
     # pi is left off the EE subplot: it would squash the (usually small) tracking error.
     ax_x.set_ylabel(r"$|\xi_e|$ (rad)")
     legend_outside(ax_x)
-    fig.tight_layout(rect=NOTE_RECT)
+    lay_out(fig)
     return fig
 
 
@@ -356,7 +416,7 @@ def _fig_base_force(log: dict):
         ax.plot(t, cmd[:, k], REF, label=f"${name}$ command")
         ax.set_ylabel(f"${name}$ (N)")
         legend_outside(ax)
-    fig.tight_layout(rect=NOTE_RECT)
+    lay_out(fig)
     return fig
 
 
@@ -379,7 +439,7 @@ def _fig_rotor_thrusts(log: dict):
               "k", lw=1.0)
     ax_s.set_ylabel("allocation scale s")
     ax_s.set_ylim(-0.05, 1.05)
-    fig.tight_layout(rect=NOTE_RECT)
+    lay_out(fig)
     return fig
 
 
@@ -409,7 +469,7 @@ def _fig_estimation(log: dict):
         ax_n.set_yscale("log")
     ax_n.set_ylabel("NEES")
     legend_outside(ax_n)
-    fig.tight_layout(rect=NOTE_RECT)
+    lay_out(fig)
     return fig
 
 
@@ -441,10 +501,9 @@ def figure_names(log: dict) -> list[str]:
     return names
 
 
-def write_figure(log: dict, out_dir: pathlib.Path, name: str, *, snapshot_window=(5.0, 6.0),
-                 delta: float = DEFAULT_DELTA, jumps=()) -> pathlib.Path:
-    """Write the figure ``name`` (one of `figure_names`) into ``out_dir`` (which exists),
-    as `write_figures` does; return its path."""
+def _build(log: dict, name: str, *, snapshot_window, delta: float, jumps):
+    """The figure ``name`` of ``log``, laid out (a builder that fails closes what it
+    opened)."""
     builders = {
         "fig4_snapshots.png": lambda lg: _fig_snapshots(lg, snapshot_window),
         "fig5_rf_tracking.png": _fig_rf_tracking,
@@ -457,17 +516,58 @@ def write_figure(log: dict, out_dir: pathlib.Path, name: str, *, snapshot_window
         "fig12_estimation.png": _fig_estimation,
     }
     plt = _pyplot()
-    open_before = set(plt.get_fignums())
+    open_before = set(plt.get_fignums()) - _ready_numbers()
     try:
-        fig = builders[name](log)
+        return builders[name](log)
     except BaseException:
         # A builder that fails half-way would otherwise leak its figure in pyplot.
-        for num in set(plt.get_fignums()) - open_before:
+        for num in set(plt.get_fignums()) - open_before - _ready_numbers():
             plt.close(num)
         raise
+
+
+def _ready_numbers() -> set:
+    return {fig.number for ready in _ready.values() for fig, _ in ready}
+
+
+def write_figure(log: dict, out_dir: pathlib.Path, name: str, *, snapshot_window=(5.0, 6.0),
+                 delta: float = DEFAULT_DELTA, jumps=()) -> pathlib.Path:
+    """Write the figure ``name`` (one of `figure_names`) into ``out_dir`` (which exists),
+    as `write_figures` does; return its path."""
+    fig = _build(log, name, snapshot_window=snapshot_window, delta=delta, jumps=jumps)
     path = pathlib.Path(out_dir) / name
     _save_atomic(fig, path)
     return path
+
+
+def rehearse(log: dict, name: str, *, delta: float = DEFAULT_DELTA) -> None:
+    """Draws the figure ``name`` of ``log`` (a stand-in: the real run's keys and shapes)
+    as `write_figure` does (its layout, then its drawing at the PNG's dpi) but writes
+    nothing, and quietly: what a stand-in's flat lines may make numpy or matplotlib warn
+    of is not the run's. In a process whose renderers are pooled
+    (`figure_renderers.pool`) the real figure then finds its text laid out, and its axes
+    made (`_time_subplots`'s figure with its ticks: the stand-in has the run's shapes, so
+    the real figure asks for the same)."""
+    import warnings
+
+    global _asked
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore")
+        _asked = []
+        try:
+            fig = _build(log, name, snapshot_window=(5.0, 6.0), delta=delta, jumps=())
+            asked, _asked = _asked, None
+        finally:
+            _asked = None
+        try:
+            fig.set_layout_engine(None)
+            fig.set_dpi(DPI)  # savefig's drawing, without the PNG
+            fig.canvas.draw()
+        finally:
+            _pyplot().close(fig)
+    if figure_renderers.pooled():  # a worker: the real figure's axes, made ahead
+        for arguments in asked:
+            _make_ready(*arguments)
 
 
 def write_figures(log: dict, out_dir: pathlib.Path, *, snapshot_window=(5.0, 6.0),
@@ -502,7 +602,7 @@ def warm() -> None:
     ax3d = fig.add_subplot(2, 2, 4, projection="3d")
     ax3d.plot([0.0, 1.0], [0.0, 1.0], [0.0, 1.0], color=BASE_AXIS_COLORS[0])
     _label_3d(ax3d)
-    fig.tight_layout(rect=NOTE_RECT)
+    lay_out(fig)
     fig.set_layout_engine(None)
     fig.savefig(io.BytesIO(), format="png", dpi=DPI)
     _pyplot().close(fig)
