@@ -1,14 +1,18 @@
 """The cascade's laws at one tick compiled (numba) as one call: the locked law's integral
 (39) one period on, the locked law's F_d with its derivatives and the shape law (27), by
 the very kernels the blocks call one by one (control.locked_kernel,
-control.shape_kernel), on the same arguments in the same order (the fused controller:
-systems.fused_controller; control.cascade_tick)."""
+control.shape_kernel), on the same arguments in the same order, but for the COM and the
+blocks of y2, read once for the three (the fused controller: systems.fused_controller;
+control.cascade_tick)."""
 
 import numpy as np
 from numba import njit
 
-from drake_aerial.control.locked_kernel import integral_step, locked_tick
-from drake_aerial.control.shape_kernel import shape_tick_on_model
+from drake_aerial.control.locked_kernel import integral_step_at, locked_tick_at
+from drake_aerial.control.shape_kernel import shape_tick_at
+from drake_aerial.model.geometry_kernels import com_and_jacobian, com_state
+from drake_aerial.model.layouts import joint_count
+from drake_aerial.planning.layouts import y2_blocks
 
 _OPTIONS = {"cache": True, "nogil": True}
 
@@ -25,19 +29,23 @@ def laws_tick(x, y2, integral, memory, M_drake, bias, integrate_position, integr
     locked law's integral one ``period`` on (when ``integrate_position``: integral_step),
     F_d from the integral before it (locked_tick) and the shape law on F_d with the
     plant's mass matrix and bias term (shape_tick_on_model, its joint integral moving
-    when ``integrate_joints``). Returns (status, margin, the next integral, command,
-    diagnostics, the next memory); when the locked law's margin is below ``margin_min``
-    (status LOCKED_SINGULAR), the shape law is not evaluated and the last three are the
-    shape law's zeros and ``memory``."""
+    when ``integrate_joints``), the COM (com_state) and y2's blocks (y2_blocks) computed
+    once for the three (their `*_at` forms). Returns (status, margin, the next integral,
+    command, diagnostics, the next memory); when the locked law's margin is below
+    ``margin_min`` (status LOCKED_SINGULAR), the shape law is not evaluated and the last
+    three are the shape law's zeros and ``memory``."""
+    p, p_dot = com_state(x, geometry)     # one COM and one y2 reading for the three
+    p_d, R0l_t, r_f_t = y2_blocks(y2, joint_count(x.shape[0]))
     next_integral = integral.copy()
     if integrate_position:
-        next_integral = integral_step(x, y2, integral.copy(), locked_constants, geometry,
-                                      period)[1]
-    F_d, margin, _ = locked_tick(x, y2, integral.copy(), locked_constants, geometry)
+        next_integral = integral_step_at(p - p_d[0], integral, locked_constants,
+                                         period)[1]
+    F_d, margin, _ = locked_tick_at(x, p, p_dot, p_d, R0l_t, integral, locked_constants)
     if margin < margin_min:
         return (LOCKED_SINGULAR, margin, next_integral, np.zeros(0), np.zeros(0),
                 memory.copy())
-    status, margin, command, diagnostics, next_memory = shape_tick_on_model(
-        x, y2, F_d.ravel(), M_drake, bias, memory.copy(), integrate_joints,
-        shape_constants, geometry)
+    p_com_W, J_c = com_and_jacobian(x, geometry)
+    status, margin, command, diagnostics, next_memory = shape_tick_at(
+        x, R0l_t, r_f_t, F_d.ravel(), M_drake, bias, p_com_W, J_c, memory.copy(),
+        integrate_joints, shape_constants)
     return status, margin, next_integral, command, diagnostics, next_memory

@@ -12,7 +12,7 @@ from numba import njit
 
 from drake_aerial.control.layouts import LOCKED, LOCKED_CONSTANTS
 from drake_aerial.math.jet_kernels import (
-    cauchy_dot, cross, reciprocal, rotate, scale, square_root, to_coefficients)
+    cauchy_dot, cross, reciprocal, rotate, scale, square_root)
 from drake_aerial.math.so3_kernels import rotation_from_quaternion
 from drake_aerial.model.geometry_kernels import com_state
 from drake_aerial.model.layouts import ANGULAR_VELOCITY, QUATERNION, joint_count, split_state
@@ -25,7 +25,10 @@ _OPTIONS = {"cache": True, "nogil": True}
 @njit(**_OPTIONS)
 def smooth_saturation(a, limit):
     """a / sqrt(1 + |a|^2 / limit^2) for a vector jet a (K, N), on series (locked.saturate)."""
-    d = cauchy_dot(a, a) / (limit * limit)
+    d = cauchy_dot(a, a)
+    limit_squared = limit * limit
+    for k in range(d.shape[0]):
+        d[k] = d[k] / limit_squared
     d[0] += 1.0
     return scale(reciprocal(square_root(d)), a)
 
@@ -58,12 +61,27 @@ def clamp_integral(integral, ki, limit):
 def _mass_times_acceleration(m, feedback, p_d_ddot, limit):
     """The series of m (sat(a) + p_d_ddot) from the derivatives 0..count-1 of the
     feedback acceleration a and of p_d_ddot (the rows 2..count + 1 of p_d's derivatives).
-    The count is the rows' (a literal count argument would compile one copy per value)."""
-    a = to_coefficients(feedback.copy())
+    The count is the rows' (a literal count argument would compile one copy per value).
+    The sums of `to_coefficients` without its copies."""
+    count = feedback.shape[0]
+    a = np.empty((count, 3))
+    factorial = 1.0
+    for k in range(count):
+        if k > 0:
+            factorial *= k
+        for e in range(3):
+            a[k, e] = feedback[k, e] if k == 0 else feedback[k, e] / factorial
     if math.isfinite(limit):
         a = smooth_saturation(a, limit)
-    acceleration = to_coefficients(p_d_ddot.copy())
-    return m * (a + acceleration)
+    out = np.empty((count, 3))
+    factorial = 1.0
+    for k in range(count):
+        if k > 0:
+            factorial *= k
+        for e in range(3):
+            acceleration = p_d_ddot[k, e] if k == 0 else p_d_ddot[k, e] / factorial
+            out[k, e] = m * (a[k, e] + acceleration)
+    return out
 
 
 @njit(**_OPTIONS)
@@ -115,10 +133,8 @@ def locked_force(constants, p, p_dot, p_d, R0l_d, R_WB, w_WB_B, integral):
         feedback[2, r] = (-kp[r] * (p_ddot[r] - p_d[2, r]) - kv[r] * (p_dddot[r] - p_d[3, r])
                           - ki[r] * z_ddot)
     F_d = _mass_times_acceleration(m, feedback[:3], p_d[2:5], limit)
-    factorial = np.array([1.0, 1.0, 2.0])
-    for k in range(3):
-        for r in range(3):
-            F_d[k, r] *= factorial[k]
+    for r in range(3):
+        F_d[2, r] *= 2.0    # the derivatives 0..2: 0! and 1! are 1
     return F_d, min(margin, margin1), z_dot
 
 
@@ -139,11 +155,18 @@ def locked_tick(x, y2, integral, constants, geometry):
     FlatnessInverse's y2 derivatives (its port's layout) and the integral; ``constants``
     are `locked_constants`', ``geometry`` the model's `geometry_constants` (for the
     COM). Returns (F_d derivatives (3, 3), margin, z_dot) as `locked_force`."""
-    _, v, n = split_state(x)
     p, p_dot = com_state(x, geometry)
+    p_d, R0l_t, _ = y2_blocks(y2, joint_count(x.shape[0]))
+    return locked_tick_at(x, p, p_dot, p_d, R0l_t, integral, constants)
+
+
+@njit(**_OPTIONS)
+def locked_tick_at(x, p, p_dot, p_d, R0l_t, integral, constants):
+    """`locked_tick` with the COM p and its velocity p_dot at x (`com_state`) and y2's
+    blocks p_d and R0l (`y2_blocks`) given: one COM for the law and its integral."""
+    v = split_state(x)[1]
     R_WB = rotation_from_quaternion(x[QUATERNION: QUATERNION + 4])
     w_WB_B = rotate(R_WB.T.copy(), v[ANGULAR_VELOCITY: ANGULAR_VELOCITY + 3].copy())
-    p_d, R0l_t, _ = y2_blocks(y2, n)
     # The series of R0l,d to order 1: its coefficients are the derivatives 0 and 1.
     R0l_d = R0l_t[:2].copy().reshape(2, 3, 3)
     return locked_force(constants, p, p_dot, p_d, R0l_d, R_WB, w_WB_B, integral)
@@ -155,6 +178,12 @@ def integral_step(x, y2, integral, constants, geometry, period):
     the integral of the locked law (locked.integral_rate, clamp_integral)."""
     p, _ = com_state(x, geometry)
     p_e = p - y2_blocks(y2, joint_count(x.shape[0]))[0][0]
+    return integral_step_at(p_e, integral, constants, period)
+
+
+@njit(**_OPTIONS)
+def integral_step_at(p_e, integral, constants, period):
+    """`integral_step` with the COM error p_e = p - p_d given."""
     c = constants
     ki, limit = c[LOCKED.ki: LOCKED.ki + 3], c[LOCKED.integral_limit]
     rate = integral_rate(integral, p_e, ki, limit, c[LOCKED.integral_zone])

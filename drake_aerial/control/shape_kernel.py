@@ -182,11 +182,19 @@ def shape_tick(x, y2, F_d, M_drake, bias, p_com_W, J_c, memory, integrate, const
     (<F0, z1>, <F0, z1_perp>, tau0, tau_r); diagnostics as ShapeController's
     shape_diagnostics port (`control.layouts.shape_diagnostics_layout`); next_memory as
     ``memory``."""
+    _, R0l_t, r_f_t = y2_blocks(y2, split_state(x)[2])
+    return shape_tick_at(x, R0l_t, r_f_t, F_d, M_drake, bias, p_com_W, J_c, memory,
+                         integrate, constants)
+
+
+@njit(**_OPTIONS)
+def shape_tick_at(x, R0l_t, r_f_t, F_d, M_drake, bias, p_com_W, J_c, memory, integrate,
+                  constants):
+    """`shape_tick` with y2's blocks R0l and r_f (`y2_blocks`) given."""
     q, v, n = split_state(x)
     c = constants
     z1 = c[SHAPE.z1: SHAPE.z1 + 3]
     # ----- the desired attitude, eqs. (15)-(18), from R0l,d and F_d (order 2)
-    _, R0l_t, r_f_t = y2_blocks(y2, n)
     R0l_d = to_coefficients(R0l_t[:3].copy())
     r_f_d = r_f_t[:3].copy()  # derivatives 0..2
     R0_d, w0_d, w0_d_dot, force, F0_B, margin_force = desired_attitude(

@@ -54,8 +54,17 @@ def cauchy_multiply(a, b):
 
 @njit(**_OPTIONS)
 def scale(a, b):
-    """The scalar jet a (K,) times b (K, N), as series."""
-    return cauchy_multiply(a.reshape(a.shape[0], 1), b)
+    """The scalar jet a (K,) times b (K, N), as series (`cauchy_multiply`'s sums with a
+    (K, 1), without its copies)."""
+    count = min(a.shape[0], b.shape[0])
+    size = b.shape[1]
+    out = np.zeros((count, size))
+    for k in range(count):
+        for i in range(k + 1):
+            j = k - i
+            for e in range(size):
+                out[k, e] += a[i] * b[j, e]
+    return out
 
 
 @njit(**_OPTIONS)
@@ -162,39 +171,81 @@ def rotation_about_axis(axis, angle):
     """exp(angle hat(axis)) for a unit axis (3,) and a scalar angle jet (K,):
     I + sin(angle) K + (1 - cos(angle)) K^2 with the sine and cosine as series."""
     s, c = sine_cosine(angle)
-    K = np.zeros((3, 3))
-    K[0, 1], K[0, 2] = -axis[2], axis[1]
-    K[1, 0], K[1, 2] = axis[2], -axis[0]
-    K[2, 0], K[2, 1] = -axis[1], axis[0]
-    K2 = np.zeros((3, 3))  # K K (numba's @ would need scipy's BLAS)
-    for r in range(3):
-        for t in range(3):
-            for m in range(3):
-                K2[r, t] += K[r, m] * K[m, t]
+    x, y, z = axis[0], axis[1], axis[2]
+    # K = hat(axis) row by row, and K K summed over the middle index in order (numba's @
+    # would need scipy's BLAS).
+    k00, k01, k02 = 0.0, -z, y
+    k10, k11, k12 = z, 0.0, -x
+    k20, k21, k22 = -y, x, 0.0
+    K = ((k00, k01, k02), (k10, k11, k12), (k20, k21, k22))
     count = angle.shape[0]
-    out = np.zeros((count, 3, 3))
-    for k in range(count):
-        for r in range(3):
-            for t in range(3):
-                out[k, r, t] = s[k] * K[r, t] - c[k] * K2[r, t]
+    out = np.empty((count, 3, 3))
     for r in range(3):
-        out[0, r, r] += 1.0
         for t in range(3):
-            out[0, r, t] += K2[r, t]
+            K_rt = K[r][t]
+            K2_rt = 0.0 + K[r][0] * K[0][t] + K[r][1] * K[1][t] + K[r][2] * K[2][t]
+            for k in range(count):
+                out[k, r, t] = s[k] * K_rt - c[k] * K2_rt
+            if r == t:
+                out[0, r, t] += 1.0
+            out[0, r, t] += K2_rt
     return out
 
 
 @njit(**_OPTIONS)
 def cauchy_dot(a, b):
-    """out[k] = sum_{i <= k} <a[i], b[k - i]> for vector jets a and b (K, N)."""
-    return cauchy_multiply(a, b).sum(axis=1)
+    """out[k] = sum_{i <= k} <a[i], b[k - i]> for vector jets a and b (K, N): each entry's
+    series as `cauchy_multiply` sums it, then the entries in order (as its .sum(axis=1)),
+    without the (K, N) array between."""
+    count = min(a.shape[0], b.shape[0])
+    size = b.shape[1]
+    stride = 1 if a.shape[1] == size else 0
+    out = np.zeros(count)
+    for k in range(count):
+        total = 0.0
+        for e in range(size):
+            entry = 0.0
+            for i in range(k + 1):
+                entry += a[i, e * stride] * b[k - i, e]
+            total += entry
+        out[k] = total
+    return out
 
 
 @njit(**_OPTIONS)
 def cauchy_matvec(A, b):
-    """The series of A(t) b(t) for A (K, 3, 3) and b (K, 3)."""
+    """The series of A(t) b(t) for A (K, m, 3) and b (K, 3): `cauchy_matmul`'s sums on b
+    as a column, without its copies."""
     count = min(A.shape[0], b.shape[0])
-    return cauchy_matmul(A[:count], b[:count].copy().reshape(count, 3, 1)).reshape(count, 3)
+    m, p = A.shape[1], A.shape[2]
+    out = np.empty((count, m))
+    for k in range(count):
+        for r in range(m):
+            total = 0.0
+            for i in range(k + 1):
+                j = k - i
+                for s in range(p):
+                    total += A[i, r, s] * b[j, s]
+            out[k, r] = total
+    return out
+
+
+@njit(**_OPTIONS)
+def cauchy_matvec_transposed(A, b):
+    """The series of A(t)^T b(t) for A (K, 3, m) and b (K, 3): `cauchy_matvec` of
+    `transpose`(A) without the transposed copy."""
+    count = min(A.shape[0], b.shape[0])
+    m, p = A.shape[2], A.shape[1]
+    out = np.empty((count, m))
+    for k in range(count):
+        for r in range(m):
+            total = 0.0
+            for i in range(k + 1):
+                j = k - i
+                for s in range(p):
+                    total += A[i, s, r] * b[j, s]
+            out[k, r] = total
+    return out
 
 
 @njit(**_OPTIONS)

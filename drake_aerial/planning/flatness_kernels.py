@@ -13,8 +13,8 @@ import numpy as np
 from numba import njit
 
 from drake_aerial.math.jet_kernels import (
-    atan2_series, cauchy_dot, cauchy_matmul, cauchy_matvec, cross, rotation_about_axis,
-    square_root, to_coefficients, to_derivatives, transpose)
+    atan2_series, cauchy_dot, cauchy_matmul, cauchy_matvec, cauchy_matvec_transposed,
+    cross, rotation_about_axis, square_root, to_coefficients, to_derivatives, transpose)
 from drake_aerial.math.so3_kernels import lemma1_parts, nearest_branch
 from drake_aerial.model.geometry_kernels import arm_geometry
 from drake_aerial.model.layouts import unpack_geometry
@@ -82,7 +82,7 @@ def base_force(R0l, F_d, z1, z1_perp, gravity_force, margin_min):
     h = F_d[:count].copy()
     for r in range(3):
         h[0, r] -= gravity_force[r]
-    f = cauchy_matvec(transpose(R0l[:count]), h)
+    f = cauchy_matvec_transposed(R0l, h)
     along = np.zeros(count)
     f_perp = np.zeros((count, 3))
     for k in range(count):
