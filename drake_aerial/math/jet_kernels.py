@@ -170,16 +170,20 @@ def atan2_series(y, x, theta0):
 def rotation_about_axis(axis, angle):
     """exp(angle hat(axis)) for a unit axis (3,) and a scalar angle jet (K,):
     I + sin(angle) K + (1 - cos(angle)) K^2 with the sine and cosine as series."""
+    out = np.empty((angle.shape[0], 3, 3))
+    rotation_about_axis_into(axis[0], axis[1], axis[2], angle, out)
+    return out
+
+
+@njit(inline="always", **_OPTIONS)
+def rotation_about_axis_into(x, y, z, angle, out):
+    """`rotation_about_axis` of the axis (x, y, z) written into out (at least (K, 3, 3)):
+    a work buffer instead of a new array."""
     s, c = sine_cosine(angle)
-    x, y, z = axis[0], axis[1], axis[2]
     # K = hat(axis) row by row, and K K summed over the middle index in order (numba's @
     # would need scipy's BLAS).
-    k00, k01, k02 = 0.0, -z, y
-    k10, k11, k12 = z, 0.0, -x
-    k20, k21, k22 = -y, x, 0.0
-    K = ((k00, k01, k02), (k10, k11, k12), (k20, k21, k22))
+    K = ((0.0, -z, y), (z, 0.0, -x), (-y, x, 0.0))
     count = angle.shape[0]
-    out = np.empty((count, 3, 3))
     for r in range(3):
         for t in range(3):
             K_rt = K[r][t]
@@ -189,7 +193,22 @@ def rotation_about_axis(axis, angle):
             if r == t:
                 out[0, r, t] += 1.0
             out[0, r, t] += K2_rt
-    return out
+
+
+@njit(**_OPTIONS)
+def rotation_product_into(a, b, out):
+    """`cauchy_matmul` of two rotation jets a and b (K, 3, 3) written into out (at least
+    (count, 3, 3)): the same sums on a work buffer."""
+    count = min(a.shape[0], b.shape[0])
+    for k in range(count):
+        for r in range(3):
+            for t in range(3):
+                total = 0.0
+                for i in range(k + 1):
+                    j = k - i
+                    for s in range(3):
+                        total += a[i, r, s] * b[j, s, t]
+                out[k, r, t] = total
 
 
 @njit(**_OPTIONS)

@@ -11,11 +11,12 @@ import numpy as np
 from numba import njit
 
 from drake_aerial.math.jet_kernels import (
-    cauchy_matmul, cauchy_matvec, cross, rotation_about_axis)
+    cross, rotation_about_axis, rotation_about_axis_into, rotation_product_into)
 from drake_aerial.math.so3_kernels import rotation_from_quaternion
 from drake_aerial.model.layouts import (
-    ANGULAR_VELOCITY, BASE_POSITION, JOINT_POSITIONS, JOINT_RATES, LINEAR_VELOCITY,
-    QUATERNION, geometry_layout, joint_count, split_state, unpack_geometry)
+    ANGULAR_VELOCITY, BASE_POSITION, GEOMETRY_LINKS, GEOMETRY_TOTAL_MASS, GEOMETRY_Z1,
+    JOINT_POSITIONS, JOINT_RATES, LINEAR_VELOCITY, QUATERNION, geometry_layout, joint_count,
+    split_state)
 
 _OPTIONS = {"cache": True, "nogil": True}
 
@@ -42,28 +43,60 @@ def arm_geometry(r_rest, axes, offsets, coms, masses, total_mass):
     Q_i = Q_{i-1} exp(r_i hat(axis_i)) (link i relative to link 1), the end effector
     and the system COM from joint 1, for r2..rn as series r_rest (K, n - 1) and n links
     (axes (n, 3), offsets and COMs (n, 3) in the links' frames, masses). Returns
-    (Q_n (K, 3, 3), p_ee (K, 3), p_com (K, 3))."""
-    count = r_rest.shape[0]
+    (Q_n (K, 3, 3), p_ee (K, 3), p_com (K, 3)): `arm_series` on those links."""
     n = axes.shape[0]
+    constants = np.zeros(GEOMETRY_LINKS + 10 * n)
+    constants[GEOMETRY_TOTAL_MASS] = total_mass
+    for i in range(n):
+        for r in range(3):
+            constants[GEOMETRY_LINKS + 3 * i + r] = axes[i, r]
+            constants[GEOMETRY_LINKS + 3 * (n + i) + r] = offsets[i, r]
+            constants[GEOMETRY_LINKS + 3 * (2 * n + i) + r] = coms[i, r]
+        constants[GEOMETRY_LINKS + 9 * n + i] = masses[i]
+    return arm_series(r_rest, constants)
+
+
+@njit(**_OPTIONS)
+def arm_series(r_rest, constants):
+    """`arm_geometry` with the links of the model's `geometry_constants` (n - 1 the
+    columns of r_rest), read in place; the links' products on work buffers."""
+    count = r_rest.shape[0]
+    n = r_rest.shape[1] + 1
+    axes, offsets = GEOMETRY_LINKS, GEOMETRY_LINKS + 3 * n
+    coms, masses = GEOMETRY_LINKS + 6 * n, GEOMETRY_LINKS + 9 * n
+    c = constants
     Q = np.zeros((count, 3, 3))
     for r in range(3):
         Q[0, r, r] = 1.0
+    product = np.empty((count, 3, 3))
+    rotation = np.empty((count, 3, 3))
+    angle = np.empty(count)
     joint = np.zeros((count, 3))
     weighted = np.zeros((count, 3))
     for i in range(n):
         if i > 0:
-            Q = cauchy_matmul(Q, rotation_about_axis(axes[i], r_rest[:, i - 1].copy()))
+            for k in range(count):
+                angle[k] = r_rest[k, i - 1]
+            a = axes + 3 * i
+            rotation_about_axis_into(c[a], c[a + 1], c[a + 2], angle, rotation)
+            rotation_product_into(Q, rotation, product)
+            Q, product = product, Q
+        com, offset, mass = coms + 3 * i, offsets + 3 * i, c[masses + i]
         for k in range(count):
             for r in range(3):
                 # Q_i com_i is the link's COM and Q_i offset_i its tip, from its joint.
-                com = (Q[k, r, 0] * coms[i, 0] + Q[k, r, 1] * coms[i, 1]
-                       + Q[k, r, 2] * coms[i, 2])
-                weighted[k, r] += masses[i] * (joint[k, r] + com)
+                position = (Q[k, r, 0] * c[com] + Q[k, r, 1] * c[com + 1]
+                            + Q[k, r, 2] * c[com + 2])
+                weighted[k, r] += mass * (joint[k, r] + position)
         for k in range(count):
             for r in range(3):
-                joint[k, r] += (Q[k, r, 0] * offsets[i, 0] + Q[k, r, 1] * offsets[i, 1]
-                                + Q[k, r, 2] * offsets[i, 2])
-    return Q, joint, weighted / total_mass
+                joint[k, r] += (Q[k, r, 0] * c[offset] + Q[k, r, 1] * c[offset + 1]
+                                + Q[k, r, 2] * c[offset + 2])
+    total_mass = c[GEOMETRY_TOTAL_MASS]
+    for k in range(count):
+        for r in range(3):
+            weighted[k, r] = weighted[k, r] / total_mass
+    return Q, joint, weighted
 
 
 @njit(**_OPTIONS)
@@ -74,27 +107,38 @@ def com_state(x, constants):
     R1 = R_WB exp(r1 hat(z1)) (the base COM is at joint 1). Checked against
     MultibodyPlant in tests/test_kernels.py."""
     q, v, n = split_state(x)
-    axes, offsets, coms, masses, _, total_mass, z1, _, _, _ = unpack_geometry(constants, n)
     R_WB = rotation_from_quaternion(q[QUATERNION: QUATERNION + 4])
     r_rest = np.zeros((2, n - 1))   # the series of r2..rn to order 1
     for j in range(n - 1):
         r_rest[0, j] = q[JOINT_POSITIONS + 1 + j]
         r_rest[1, j] = v[JOINT_RATES + 1 + j]
-    _, _, p_com = arm_geometry(r_rest, axes, offsets, coms, masses, total_mass)
-    R_W = np.zeros((2, 3, 3))       # R_WB and its rate hat(w_WB_W) R_WB
-    w = v[ANGULAR_VELOCITY: ANGULAR_VELOCITY + 3]
+    p_com = arm_series(r_rest, constants)[2]
+    R_W = np.empty((2, 3, 3))       # R_WB and its rate hat(w_WB_W) R_WB
+    w0, w1, w2 = v[ANGULAR_VELOCITY], v[ANGULAR_VELOCITY + 1], v[ANGULAR_VELOCITY + 2]
     for t in range(3):
-        rate = cross(w, R_WB[:, t])
+        b0, b1, b2 = R_WB[0, t], R_WB[1, t], R_WB[2, t]     # w x (column t), as `cross`
+        R_W[1, 0, t] = w1 * b2 - w2 * b1
+        R_W[1, 1, t] = w2 * b0 - w0 * b2
+        R_W[1, 2, t] = w0 * b1 - w1 * b0
         for r in range(3):
             R_W[0, r, t] = R_WB[r, t]
-            R_W[1, r, t] = rate[r]
     angle = np.array([q[JOINT_POSITIONS], v[JOINT_RATES]])
-    offset = cauchy_matvec(cauchy_matmul(R_W, rotation_about_axis(z1, angle)), p_com)
-    p = np.zeros(3)
-    p_dot = np.zeros(3)
-    for r in range(3):
-        p[r] = q[BASE_POSITION + r] + offset[0, r]
-        p_dot[r] = v[LINEAR_VELOCITY + r] + offset[1, r]
+    R1 = np.empty((2, 3, 3))
+    rotation_about_axis_into(constants[GEOMETRY_Z1], constants[GEOMETRY_Z1 + 1],
+                             constants[GEOMETRY_Z1 + 2], angle, R1)
+    rotation_product_into(R_W, R1.copy(), R1)
+    p = np.empty(3)
+    p_dot = np.empty(3)
+    for r in range(3):          # p_WB + (R1 p_com)[0] and v_WB + (R1 p_com)[1]
+        for k in range(2):
+            total = 0.0         # as `cauchy_matvec`
+            for i in range(k + 1):
+                for s in range(3):
+                    total += R1[i, r, s] * p_com[k - i, s]
+            if k == 0:
+                p[r] = q[BASE_POSITION + r] + total
+            else:
+                p_dot[r] = v[LINEAR_VELOCITY + r] + total
     return p, p_dot
 
 
@@ -108,7 +152,7 @@ def com_and_jacobian(x, constants):
     columns are the first-order series of p_com along each joint rate. Checked against
     MultibodyPlant in tests/test_kernels.py."""
     n = joint_count(x.shape[0])
-    axes, offsets, coms, masses, _, total_mass, z1, _, _, _ = unpack_geometry(constants, n)
+    z1 = constants[GEOMETRY_Z1: GEOMETRY_Z1 + 3]
     R_WB = rotation_from_quaternion(x[QUATERNION: QUATERNION + 4])
     E1 = rotation_about_axis(z1, np.array([x[JOINT_POSITIONS]]))[0]   # exp(r1 hat(z1))
     r_rest = np.zeros((2, n - 1))   # r2..rn, with a unit rate along one joint at a time
@@ -120,7 +164,7 @@ def com_and_jacobian(x, constants):
         if n > 1:
             r_rest[1, :] = 0.0
             r_rest[1, j] = 1.0
-        _, _, p_com = arm_geometry(r_rest, axes, offsets, coms, masses, total_mass)
+        p_com = arm_series(r_rest, constants)[2]
         for r in range(3):
             value = 0.0
             rate = 0.0

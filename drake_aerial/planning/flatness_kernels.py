@@ -16,7 +16,7 @@ from drake_aerial.math.jet_kernels import (
     atan2_series, cauchy_dot, cauchy_matmul, cauchy_matvec, cauchy_matvec_transposed,
     cross, rotation_about_axis, square_root, to_coefficients, to_derivatives, transpose)
 from drake_aerial.math.so3_kernels import lemma1_parts, nearest_branch
-from drake_aerial.model.geometry_kernels import arm_geometry
+from drake_aerial.model.geometry_kernels import arm_series
 from drake_aerial.model.layouts import unpack_geometry
 from drake_aerial.planning.layouts import pack_y2, y2_blocks
 
@@ -36,12 +36,11 @@ def proposition1(R_t, p_t, r_rest, constants, r1a_branch, rest_offsets):
     of r2..rn in r_f (flatness.shifted: only the nonzero ones)."""
     count = R_t.shape[0]
     n = r_rest.shape[1] + 1     # r_rest holds r2..rn
-    axes, offsets, coms, masses, R_LE, total_mass, z1, x, y, margin_min = unpack_geometry(
-        constants, n)
+    _, _, _, _, R_LE, _, z1, x, y, margin_min = unpack_geometry(constants, n)
     R_c = to_coefficients(R_t.reshape(count, 9)).reshape(count, 3, 3)
     p_c = to_coefficients(p_t)
     r_c = to_coefficients(r_rest)
-    Q, p_ee, p_com = arm_geometry(r_c, axes, offsets, coms, masses, total_mass)
+    Q, p_ee, p_com = arm_series(r_c, constants)
     QE = np.zeros((count, 3, 3))                   # Q_n R_LE
     for k in range(count):
         for r in range(3):
