@@ -66,15 +66,15 @@ class CascadeTick:
 
     # ----- the reference -------------------------------------------------------------
     def proposition1(self, t: float, r1a_branch: float):
-        """y1,d(t) and Proposition 1 on it: (y2 port, p_WB series, R1 series, tilt);
-        the flatness inverse's tilt check."""
+        """y1,d(t) and Proposition 1 on it: (y2 port, tilt); the flatness inverse's tilt
+        check."""
         y1 = self.flat_output(t)
         (R, R_shape), (p, p_shape), (r, r_shape) = self._y1_blocks
-        result = flatness_kernels.proposition1(
+        result = flatness_kernels.proposition1_y2(
             y1[R].reshape(R_shape), y1[p].reshape(p_shape), y1[r].reshape(r_shape),
             self.geometry, r1a_branch, self.rest_offsets)
-        if result[3] < TILT_MARGIN_MIN:
-            check_tilt(float(result[3]), self.parameters.z1, t)
+        if result[1] < TILT_MARGIN_MIN:
+            check_tilt(float(result[1]), self.parameters.z1, t)
         return result
 
     def branches(self, t: float, y2: np.ndarray, phi_branch: float) -> list:

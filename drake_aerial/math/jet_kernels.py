@@ -212,6 +212,17 @@ def rotation_product_into(a, b, out):
 
 
 @njit(**_OPTIONS)
+def transposed_product_entry(a, b, k, r, t):
+    """The entry (r, t) of the coefficient k of the series of a^T b for a, b (K, 3, 3), as
+    `cauchy_matmul` of `transpose`(a) and b sums it."""
+    total = 0.0
+    for i in range(k + 1):
+        for s in range(3):
+            total += a[i, s, r] * b[k - i, s, t]
+    return total
+
+
+@njit(**_OPTIONS)
 def cauchy_dot(a, b):
     """out[k] = sum_{i <= k} <a[i], b[k - i]> for vector jets a and b (K, N): each entry's
     series as `cauchy_multiply` sums it, then the entries in order (as its .sum(axis=1)),

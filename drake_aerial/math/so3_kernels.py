@@ -9,7 +9,8 @@ import math
 import numpy as np
 from numba import njit
 
-from drake_aerial.math.jet_kernels import cauchy_matmul, reciprocal, scale, transpose
+from drake_aerial.math.jet_kernels import (
+    reciprocal, rotation_product_into, transposed_product_entry)
 
 _OPTIONS = {"cache": True, "nogil": True}
 
@@ -43,18 +44,24 @@ def lemma1_parts(R, z, x, y, margin_min):
         W[k, 0, 1], W[k, 0, 2] = -c2, c1
         W[k, 1, 0], W[k, 1, 2] = c2, -c0
         W[k, 2, 0], W[k, 2, 1] = -c1, c0
-    WW = cauchy_matmul(W, W)
-    quotient = scale(reciprocal(denominator), WW.reshape(count, 9)).reshape(count, 3, 3)
+    WW = np.empty((count, 3, 3))
+    rotation_product_into(W, W, WW)
+    inverse = reciprocal(denominator)
     for k in range(count):
         for r in range(3):
             for t in range(3):
-                R_l[k, r, t] = W[k, r, t] + quotient[k, r, t]
+                quotient = 0.0      # the series of WW / denominator, as `scale`
+                for i in range(k + 1):
+                    quotient += inverse[i] * WW[k - i, r, t]
+                R_l[k, r, t] = W[k, r, t] + quotient
     for r in range(3):
         R_l[0, r, r] += 1.0
-    R_p = cauchy_matmul(transpose(R_l), R)
     for k in range(count):
         for r in range(3):
-            v = R_p[k, r, 0] * x[0] + R_p[k, r, 1] * x[1] + R_p[k, r, 2] * x[2]
+            # The row r of R_p = R_l^T R (`cauchy_matmul` of `transpose`(R_l) and R).
+            v = (transposed_product_entry(R_l, R, k, r, 0) * x[0]
+                 + transposed_product_entry(R_l, R, k, r, 1) * x[1]
+                 + transposed_product_entry(R_l, R, k, r, 2) * x[2])
             sin_theta[k] += y[r] * v
             cos_theta[k] += x[r] * v
     return R_l, sin_theta, cos_theta, margin

@@ -14,7 +14,8 @@ from numba import njit
 
 from drake_aerial.math.jet_kernels import (
     atan2_series, cauchy_dot, cauchy_matmul, cauchy_matvec, cauchy_matvec_transposed,
-    cross, rotation_about_axis, square_root, to_coefficients, to_derivatives, transpose)
+    cross, rotation_about_axis, rotation_product_into, square_root, to_coefficients,
+    to_derivatives, transpose, transposed_product_entry)
 from drake_aerial.math.so3_kernels import lemma1_parts, nearest_branch
 from drake_aerial.model.geometry_kernels import arm_series
 from drake_aerial.model.layouts import unpack_geometry
@@ -70,6 +71,15 @@ def proposition1(R_t, p_t, r_rest, constants, r1a_branch, rest_offsets):
 
 
 @njit(**_OPTIONS)
+def proposition1_y2(R_t, p_t, r_rest, constants, r1a_branch, rest_offsets):
+    """(y2, margin_tilt) of `proposition1`: what the fused controller's tick reads, without
+    the base origin's and R1's series (each array a compiled call returns costs its
+    dispatch about as much as a small map)."""
+    y2, _, _, margin = proposition1(R_t, p_t, r_rest, constants, r1a_branch, rest_offsets)
+    return y2, margin
+
+
+@njit(**_OPTIONS)
 def base_force(R0l, F_d, z1, z1_perp, gravity_force, margin_min):
     """Eqs. (15)-(16) on series (flatness.base_force): f = R0l^T (F_d - m g),
     <F0, z1> = <f, z1>, f_perp = f - <f, z1> z1, <F0, z1_perp> = |f_perp| and
@@ -121,15 +131,23 @@ def base_attitude(R0l, f_perp, z1, z1_perp, phi_branch, has_branch):
     if has_branch:
         phi0 = nearest_branch(phi0, phi_branch)
     phi = atan2_series(sine, cosine, phi0)
-    R0 = cauchy_matmul(R0l[:count], rotation_about_axis(z1, phi))
+    R0 = rotation_about_axis(z1, phi)
+    rotation_product_into(R0l[:count], R0.copy(), R0)
     omega = np.zeros((max(count - 1, 0), 3))
     if count > 1:
-        R0_dot = R0[1:] * np.arange(1.0, count).reshape(count - 1, 1, 1)
-        W = cauchy_matmul(transpose(R0[:count - 1]), R0_dot)
-        for k in range(count - 1):   # vee of the antisymmetric part
-            omega[k, 0] = 0.5 * (W[k, 2, 1] - W[k, 1, 2])
-            omega[k, 1] = 0.5 * (W[k, 0, 2] - W[k, 2, 0])
-            omega[k, 2] = 0.5 * (W[k, 1, 0] - W[k, 0, 1])
+        R0_dot = np.empty((count - 1, 3, 3))
+        for k in range(count - 1):
+            for r in range(3):
+                for t in range(3):
+                    R0_dot[k, r, t] = R0[k + 1, r, t] * (k + 1.0)
+        W = R0[:count - 1]  # vee of the antisymmetric part of W^T R0_dot, W = R0
+        for k in range(count - 1):
+            omega[k, 0] = 0.5 * (transposed_product_entry(W, R0_dot, k, 2, 1)
+                                 - transposed_product_entry(W, R0_dot, k, 1, 2))
+            omega[k, 1] = 0.5 * (transposed_product_entry(W, R0_dot, k, 0, 2)
+                                 - transposed_product_entry(W, R0_dot, k, 2, 0))
+            omega[k, 2] = 0.5 * (transposed_product_entry(W, R0_dot, k, 1, 0)
+                                 - transposed_product_entry(W, R0_dot, k, 0, 1))
     return R0, phi, omega
 
 
