@@ -240,3 +240,27 @@ def test_the_laws_in_one_call_are_the_blocks_kernels_called_one_by_one():
     singular = cascade_kernel.laws_tick(x, y2, integral, memory, M, bias, True, True,
                                         cascade.config.control_period, np.inf, *args)
     assert singular[0] == cascade_kernel.LOCKED_SINGULAR and singular[3].size == 0
+
+
+def test_the_laws_written_into_a_work_array_are_the_laws_returned():
+    from drake_aerial.control import cascade_kernel, shape_kernel
+    from drake_aerial.planning.flatness import FORCE_MARGIN_MIN
+    cascade, x, y2, integral, memory = _cascade_at(4.0)
+    M, bias = cascade.decomposition.mass_matrix_and_bias(x)
+    # The flags CascadeTick.laws passes at a tick.
+    args = (cascade.integrating_position, cascade.integrating_joints,
+            cascade.config.control_period, FORCE_MARGIN_MIN, cascade.locked_constants,
+            cascade.shape_constants, cascade.geometry)
+    status, margin, *parts = cascade_kernel.laws_tick(x, y2, integral, memory, M, bias,
+                                                      *args)
+    out = np.full(sum(part.size for part in parts), np.nan)
+    assert status == shape_kernel.OK
+    assert cascade_kernel.laws_tick_into(out, x, y2, integral, memory, M, bias,
+                                         *args) == (status, margin)
+    assert np.array_equal(out, np.concatenate(parts))
+    # CascadeTick.laws: the same arrays, as views of its work array.
+    views = cascade.laws(4.0, x, y2, integral, memory, integrate=True)
+    for view, part in zip(views, parts):
+        assert np.array_equal(view, part) and view.base is not None
+    with pytest.raises(ValueError, match="out is not the size"):
+        cascade_kernel.laws_tick_into(out[1:], x, y2, integral, memory, M, bias, *args)

@@ -9,7 +9,7 @@ import numpy as np
 from numba import njit
 
 from drake_aerial.control.locked_kernel import integral_step_at, locked_tick_at
-from drake_aerial.control.shape_kernel import shape_tick_at
+from drake_aerial.control.shape_kernel import OK, shape_tick_at
 from drake_aerial.model.geometry_kernels import com_and_jacobian, com_state
 from drake_aerial.model.layouts import joint_count
 from drake_aerial.planning.layouts import y2_blocks
@@ -49,3 +49,30 @@ def laws_tick(x, y2, integral, memory, M_drake, bias, integrate_position, integr
         x, R0l_t, r_f_t, F_d.ravel(), M_drake, bias, p_com_W, J_c, memory.copy(),
         integrate_joints, shape_constants)
     return status, margin, next_integral, command, diagnostics, next_memory
+
+
+@njit(**_OPTIONS)
+def laws_tick_into(out, x, y2, integral, memory, M_drake, bias, integrate_position,
+                   integrate_joints, period, margin_min, locked_constants, shape_constants,
+                   geometry):
+    """`laws_tick` with (the next integral, command, diagnostics, the next memory) written
+    one after the other into ``out`` when the status is OK (each array a compiled call
+    returns costs its dispatch about as much as a small map). Returns (status, margin)."""
+    status, margin, next_integral, command, diagnostics, next_memory = laws_tick(
+        x, y2, integral, memory, M_drake, bias, integrate_position, integrate_joints,
+        period, margin_min, locked_constants, shape_constants, geometry)
+    if status != OK:
+        return status, margin
+    parts = (next_integral, command, diagnostics, next_memory)
+    size = 0
+    for part in parts:
+        size += part.shape[0]
+    if size != out.shape[0]:
+        raise ValueError("laws_tick_into: out is not the size of the integral, the "
+                         "command, the diagnostics and the memory together")
+    start = 0
+    for part in parts:
+        for e in range(part.shape[0]):
+            out[start + e] = part[e]
+        start += part.shape[0]
+    return status, margin

@@ -11,10 +11,12 @@ from __future__ import annotations
 import numpy as np
 
 from drake_aerial.control import cascade_kernel, locked_kernel, shape_kernel
+from drake_aerial.control.layouts import shape_diagnostics_layout, shape_memory_layout
 from drake_aerial.control.shape import ShapeGains
 from drake_aerial.dynamics.decomposition import DynamicsDecomposition
 from drake_aerial.math.so3 import TILT_MARGIN_MIN, check_tilt
 from drake_aerial.model.geometry_kernels import geometry_constants
+from drake_aerial.model.layouts import command_layout
 from drake_aerial.model.parameters import AerialManipulatorParameters
 from drake_aerial.model.plant import make_plant
 from drake_aerial.planning import flatness_kernels
@@ -63,6 +65,13 @@ class CascadeTick:
         self.integrating_joints = bool(np.any(gains.k_i_r > 0))
         self.shape_constants = shape_kernel.shape_constants(
             config, p, gains, FORCE_MARGIN_MIN, TILT_MARGIN_MIN)
+        # What `laws` returns: views of one work array the compiled call writes into.
+        sizes = (3, command_layout(n).size, shape_diagnostics_layout(n).size,
+                 shape_memory_layout(n).size)
+        self._laws_out = np.zeros(sum(sizes))
+        ends = np.cumsum(sizes)
+        self._laws_views = tuple(self._laws_out[end - size: end]
+                                 for end, size in zip(ends, sizes))
 
     # ----- the reference -------------------------------------------------------------
     def proposition1(self, t: float, r1a_branch: float):
@@ -92,22 +101,22 @@ class CascadeTick:
              memory: np.ndarray, *, integrate: bool = False, hold_integral: bool = False):
         """(the locked law's integral one period on, command, diagnostics, the shape
         law's memory after): the locked law (39) and the shape law (27) with the
-        memory's branch as one compiled call (`cascade_kernel.laws_tick`); with
+        memory's branch as one compiled call (`cascade_kernel.laws_tick_into`); with
         ``integrate`` both integrals move on one control period, as at a tick (the locked
         law's not with ``hold_integral``: anti-windup). The blocks' checks: a singular
-        locked or shape law raises."""
-        status, margin, next_integral, command, diagnostics, memory = \
-            cascade_kernel.laws_tick(
-                x, y2, integral, memory, *self.decomposition.mass_matrix_and_bias(x),
-                integrate and self.integrating_position and not hold_integral,
-                integrate and self.integrating_joints, self.config.control_period,
-                FORCE_MARGIN_MIN, self.locked_constants, self.shape_constants,
-                self.geometry)
+        locked or shape law raises. The arrays are views of a work array that the next
+        call overwrites: copy what is kept."""
+        status, margin = cascade_kernel.laws_tick_into(
+            self._laws_out, x, y2, integral, memory,
+            *self.decomposition.mass_matrix_and_bias(x),
+            integrate and self.integrating_position and not hold_integral,
+            integrate and self.integrating_joints, self.config.control_period,
+            FORCE_MARGIN_MIN, self.locked_constants, self.shape_constants, self.geometry)
         if status != shape_kernel.OK:
             if status in (cascade_kernel.LOCKED_SINGULAR, shape_kernel.THEOREM1_SINGULAR):
                 raise theorem1_singular(float(margin), t)
             check_tilt(float(margin), self.parameters.z1, t)
-        return next_integral, command, diagnostics, memory
+        return self._laws_views
 
     def locked(self, t: float, x: np.ndarray, y2: np.ndarray, integral: np.ndarray):
         """F_d with its two derivatives, flattened (9,): the locked law (39) alone."""

@@ -137,8 +137,8 @@ class FusedController(LeafSystem):
             shape_memory[MEMORY_Q_REFERENCE: MEMORY_Q_REFERENCE + 4] = quaternion_reference
         _, command, diagnostics, shape_memory = self._cascade.laws(
             t, self._state.Eval(context), y2, memory[INTEGRAL], shape_memory)
-        return ShapeEvaluation(command=command, diagnostics=diagnostics,
-                               memory=shape_memory)
+        return ShapeEvaluation(command=command.copy(), diagnostics=diagnostics.copy(),
+                               memory=shape_memory.copy())
 
     def _store(self, context, state, evaluation: ShapeEvaluation) -> None:
         """The shape law's evaluation in ``state`` (the rest of the memory as the other
