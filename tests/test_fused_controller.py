@@ -264,3 +264,26 @@ def test_the_laws_written_into_a_work_array_are_the_laws_returned():
         assert np.array_equal(view, part) and view.base is not None
     with pytest.raises(ValueError, match="out is not the size"):
         cascade_kernel.laws_tick_into(out[1:], x, y2, integral, memory, M, bias, *args)
+
+
+def test_the_tick_s_proposition1_is_proposition1_to_the_order_the_laws_read():
+    """Each coefficient of a series is a sum over the lower ones: Lemma 1 to order 2 gives
+    the whole computation's R0l and r1a there, bit for bit, and p and r2..rn whole."""
+    from drake_aerial.planning import flatness_kernels
+    from drake_aerial.systems.fused_controller import R1A
+    cascade, _, _, _, memory = _cascade_at(4.0)
+    layout = cascade.y2_layout
+    for t in (0.0, 1.3, 4.0, 7.7):
+        full, margin = cascade.proposition1(t, memory[R1A])
+        for_laws, margin_for_laws = cascade.proposition1(t, memory[R1A], for_laws=True)
+        assert margin_for_laws == margin
+        count = flatness_kernels.LAWS_ROTATION_COUNT
+        assert np.array_equal(layout.block(for_laws, "p"), layout.block(full, "p"))
+        for name in ("R0l", "r_f"):
+            assert np.array_equal(layout.block(for_laws, name)[:count],
+                                  layout.block(full, name)[:count])
+            assert np.any(layout.block(full, name)[count:] != 0.0)
+        assert not np.any(layout.block(for_laws, "R0l")[count:])
+        assert not np.any(layout.block(for_laws, "r_f")[count:, 0])
+        assert np.array_equal(layout.block(for_laws, "r_f")[count:, 1:],
+                              layout.block(full, "r_f")[count:, 1:])

@@ -13,9 +13,9 @@ import numpy as np
 from numba import njit
 
 from drake_aerial.math.jet_kernels import (
-    atan2_series, cauchy_dot, cauchy_matmul, cauchy_matvec, cauchy_matvec_transposed,
-    cross, rotation_about_axis, rotation_product_into, square_root, to_coefficients,
-    to_derivatives, transpose, transposed_product_entry)
+    atan2_series, cauchy_dot, cauchy_matvec, cauchy_matvec_transposed, cross,
+    rotation_about_axis, rotation_product_into, square_root, to_coefficients,
+    to_derivatives, transposed_product_entry)
 from drake_aerial.math.so3_kernels import lemma1_parts, nearest_branch
 from drake_aerial.model.geometry_kernels import arm_series
 from drake_aerial.model.layouts import unpack_geometry
@@ -35,6 +35,34 @@ def proposition1(R_t, p_t, r_rest, constants, r1a_branch, rest_offsets):
     r1a_branch. When margin_tilt is below the constants' margin (Lemma 1 singular) the
     series are zero. ``rest_offsets`` (n - 1, multiples of 2 pi) are added to the values
     of r2..rn in r_f (flatness.shifted: only the nonzero ones)."""
+    return _proposition1(R_t, p_t, r_rest, constants, r1a_branch, rest_offsets,
+                         R_t.shape[0])
+
+
+#: The derivatives of R0l and r1a that the laws and Theorem 1 read: 0..2 (the desired
+#: attitude with its rate and acceleration).
+LAWS_ROTATION_COUNT = 3
+
+
+@njit(**_OPTIONS)
+def proposition1_for_laws(R_t, p_t, r_rest, constants, r1a_branch, rest_offsets):
+    """(y2, margin_tilt) of `proposition1` for the fused controller's tick: R0l and r1a
+    only to the order that the locked and the shape law and Theorem 1 read (derivatives
+    0..LAWS_ROTATION_COUNT - 1, zeros above), Lemma 1's series to that order. Each
+    coefficient of a series is a sum over the lower ones only, so those computed are
+    `proposition1`'s to the bit; p and r2..rn are whole. Without the base origin's and
+    R1's series (each array a compiled call returns costs its dispatch about as much as
+    a small map)."""
+    y2, _, _, margin = _proposition1(
+        R_t, p_t, r_rest, constants, r1a_branch, rest_offsets,
+        min(LAWS_ROTATION_COUNT, R_t.shape[0]))
+    return y2, margin
+
+
+@njit(**_OPTIONS)
+def _proposition1(R_t, p_t, r_rest, constants, r1a_branch, rest_offsets, rotation_count):
+    """`proposition1` with Lemma 1 (R0l and r1a) on the coefficients 0..rotation_count - 1
+    of R1 (zeros above in y2)."""
     count = R_t.shape[0]
     n = r_rest.shape[1] + 1     # r_rest holds r2..rn
     _, _, _, _, R_LE, _, z1, x, y, margin_min = unpack_geometry(constants, n)
@@ -42,14 +70,16 @@ def proposition1(R_t, p_t, r_rest, constants, r1a_branch, rest_offsets):
     p_c = to_coefficients(p_t)
     r_c = to_coefficients(r_rest)
     Q, p_ee, p_com = arm_series(r_c, constants)
-    QE = np.zeros((count, 3, 3))                   # Q_n R_LE
+    QE_T = np.empty((count, 3, 3))                 # (Q_n R_LE)^T
     for k in range(count):
         for r in range(3):
             for t in range(3):
-                QE[k, r, t] = (Q[k, r, 0] * R_LE[0, t] + Q[k, r, 1] * R_LE[1, t]
-                               + Q[k, r, 2] * R_LE[2, t])
-    R1 = cauchy_matmul(R_c, transpose(QE))         # eq. (12) solved for R1
-    R0l, sin_theta, cos_theta, margin = lemma1_parts(R1, z1, x, y, margin_min)
+                QE_T[k, t, r] = (Q[k, r, 0] * R_LE[0, t] + Q[k, r, 1] * R_LE[1, t]
+                                 + Q[k, r, 2] * R_LE[2, t])
+    R1 = np.empty((count, 3, 3))
+    rotation_product_into(R_c, QE_T, R1)           # eq. (12) solved for R1
+    R0l, sin_theta, cos_theta, margin = lemma1_parts(R1[:rotation_count], z1, x, y,
+                                                     margin_min)
     p_WB = np.zeros((count, 3))
     if margin < margin_min:
         return pack_y2(p_WB, np.zeros((count, 9)), np.zeros((count, n))), p_WB, R1, margin
@@ -59,24 +89,17 @@ def proposition1(R_t, p_t, r_rest, constants, r1a_branch, rest_offsets):
     p = p_WB + cauchy_matvec(R1, p_com)
     r_f = np.zeros((count, n))
     for k in range(count):
-        r_f[k, 0] = r1a[k]
+        if k < rotation_count:
+            r_f[k, 0] = r1a[k]
         for j in range(1, n):
             r_f[k, j] = r_c[k, j - 1]
     for j in range(1, n):
         if rest_offsets[j - 1] != 0.0:
             r_f[0, j] = r_f[0, j] + rest_offsets[j - 1]
-    y2 = pack_y2(to_derivatives(p), to_derivatives(R0l.reshape(count, 9)),
-                 to_derivatives(r_f))
+    R0l_rows = np.zeros((count, 9))
+    R0l_rows[:rotation_count] = R0l.reshape(rotation_count, 9)
+    y2 = pack_y2(to_derivatives(p), to_derivatives(R0l_rows), to_derivatives(r_f))
     return y2, p_WB, R1, margin
-
-
-@njit(**_OPTIONS)
-def proposition1_y2(R_t, p_t, r_rest, constants, r1a_branch, rest_offsets):
-    """(y2, margin_tilt) of `proposition1`: what the fused controller's tick reads, without
-    the base origin's and R1's series (each array a compiled call returns costs its
-    dispatch about as much as a small map)."""
-    y2, _, _, margin = proposition1(R_t, p_t, r_rest, constants, r1a_branch, rest_offsets)
-    return y2, margin
 
 
 @njit(**_OPTIONS)

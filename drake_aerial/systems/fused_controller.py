@@ -165,7 +165,7 @@ class FusedController(LeafSystem):
         cascade = self._cascade
         t = context.get_time()
         memory = self._memory_of(context)
-        y2 = cascade.proposition1(t, memory[R1A])[0]
+        y2 = cascade.proposition1(t, memory[R1A], for_laws=True)[0]
         # The group as the other events at this time left it (the branch update, when it
         # has its own event; else it starts as the context's).
         next_memory = (memory.copy() if self._branch_every is not None
