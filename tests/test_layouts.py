@@ -119,6 +119,8 @@ def test_compiled_model_helpers_match_the_layouts(n):
     for name, value in zip(("axes", "offsets", "coms", "masses", "R_LE", "total_mass", "z1",
                             "x", "y", "margin_min"), unpacked):
         np.testing.assert_array_equal(value, blocks[name], err_msg=name)
+    assert model.geometry_links(n) == (*(geometry.offset(name) for name in (
+        "axes", "offsets", "coms", "masses")), geometry.size)
 
 
 @pytest.mark.parametrize("n", JOINTS)
@@ -142,6 +144,16 @@ def test_compiled_control_helpers_match_the_layouts(n):
     assert memory.offset("known_com") == memory.offset("v_com") + 3
     assert memory.offset("known_shape") == memory.offset("mu") + model.shape_size(n)
     assert memory.offset("estimate") == 0 and memory.names[-1] == "started"
+
+
+@pytest.mark.parametrize("n", JOINTS)
+def test_compiled_y1_reader_matches_the_layout(n):
+    rng = np.random.default_rng(10 + n)
+    layout = planning.y1_layout(n)
+    y1 = rng.normal(size=layout.size)
+    for actual, (name, shape) in zip(planning.y1_blocks(y1, n), (
+            ("R_WE", (3, 3)), ("p_WE", None), ("r_rest", None))):
+        np.testing.assert_array_equal(actual, layout.block(y1, name, shape))
 
 
 @pytest.mark.parametrize("n", JOINTS)

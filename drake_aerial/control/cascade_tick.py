@@ -79,15 +79,14 @@ class CascadeTick:
         check. ``for_laws``: y2 with R0l and r1a only to the order the laws and Theorem 1
         read (`flatness_kernels.proposition1_for_laws`; zeros above), for a tick."""
         y1 = self.flat_output(t)
-        (R, R_shape), (p, p_shape), (r, r_shape) = self._y1_blocks
-        R_t, p_t, r_t = (y1[R].reshape(R_shape), y1[p].reshape(p_shape),
-                         y1[r].reshape(r_shape))
         if for_laws:
             result = flatness_kernels.proposition1_for_laws(
-                R_t, p_t, r_t, self.geometry, r1a_branch, self.rest_offsets)
+                y1, self.geometry, r1a_branch, self.rest_offsets)
         else:
+            (R, R_shape), (p, p_shape), (r, r_shape) = self._y1_blocks
             y2, _, _, margin = flatness_kernels.proposition1(
-                R_t, p_t, r_t, self.geometry, r1a_branch, self.rest_offsets)
+                y1[R].reshape(R_shape), y1[p].reshape(p_shape), y1[r].reshape(r_shape),
+                self.geometry, r1a_branch, self.rest_offsets)
             result = y2, margin
         if result[1] < TILT_MARGIN_MIN:
             check_tilt(float(result[1]), self.parameters.z1, t)

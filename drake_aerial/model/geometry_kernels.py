@@ -14,8 +14,8 @@ from drake_aerial.math.jet_kernels import (
     cross, rotation_about_axis, rotation_about_axis_into, rotation_product_into)
 from drake_aerial.math.so3_kernels import rotation_from_quaternion
 from drake_aerial.model.layouts import (
-    ANGULAR_VELOCITY, BASE_POSITION, GEOMETRY_LINKS, GEOMETRY_TOTAL_MASS, GEOMETRY_Z1,
-    JOINT_POSITIONS, JOINT_RATES, LINEAR_VELOCITY, QUATERNION, geometry_layout, joint_count,
+    ANGULAR_VELOCITY, BASE_POSITION, GEOMETRY_TOTAL_MASS, GEOMETRY_Z1, JOINT_POSITIONS,
+    JOINT_RATES, LINEAR_VELOCITY, QUATERNION, geometry_layout, geometry_links, joint_count,
     split_state)
 
 _OPTIONS = {"cache": True, "nogil": True}
@@ -44,15 +44,16 @@ def arm_geometry(r_rest, axes, offsets, coms, masses, total_mass):
     and the system COM from joint 1, for r2..rn as series r_rest (K, n - 1) and n links
     (axes (n, 3), offsets and COMs (n, 3) in the links' frames, masses). Returns
     (Q_n (K, 3, 3), p_ee (K, 3), p_com (K, 3)): `arm_series` on those links."""
-    n = axes.shape[0]
-    constants = np.zeros(GEOMETRY_LINKS + 10 * n)
+    axes_start, offsets_start, coms_start, masses_start, size = geometry_links(
+        axes.shape[0])
+    constants = np.zeros(size)
     constants[GEOMETRY_TOTAL_MASS] = total_mass
-    for i in range(n):
+    for i in range(axes.shape[0]):
         for r in range(3):
-            constants[GEOMETRY_LINKS + 3 * i + r] = axes[i, r]
-            constants[GEOMETRY_LINKS + 3 * (n + i) + r] = offsets[i, r]
-            constants[GEOMETRY_LINKS + 3 * (2 * n + i) + r] = coms[i, r]
-        constants[GEOMETRY_LINKS + 9 * n + i] = masses[i]
+            constants[axes_start + 3 * i + r] = axes[i, r]
+            constants[offsets_start + 3 * i + r] = offsets[i, r]
+            constants[coms_start + 3 * i + r] = coms[i, r]
+        constants[masses_start + i] = masses[i]
     return arm_series(r_rest, constants)
 
 
@@ -62,8 +63,7 @@ def arm_series(r_rest, constants):
     columns of r_rest), read in place; the links' products on work buffers."""
     count = r_rest.shape[0]
     n = r_rest.shape[1] + 1
-    axes, offsets = GEOMETRY_LINKS, GEOMETRY_LINKS + 3 * n
-    coms, masses = GEOMETRY_LINKS + 6 * n, GEOMETRY_LINKS + 9 * n
+    axes, offsets, coms, masses, _ = geometry_links(n)
     c = constants
     Q = np.zeros((count, 3, 3))
     for r in range(3):

@@ -143,6 +143,14 @@ def split_state(x):
 
 
 @njit(**_OPTIONS)
+def geometry_links(n):
+    """Where the links' blocks of `geometry_layout` start (axes, offsets, coms, masses;
+    a link's 3-vectors one after the other) and the layout's size."""
+    links = GEOMETRY_LINKS
+    return links, links + 3 * n, links + 6 * n, links + 9 * n, links + 10 * n
+
+
+@njit(**_OPTIONS)
 def unpack_geometry(constants, n):
     """(axes (n, 3), offsets (n, 3), coms (n, 3), masses, R_LE (3, 3), total mass, z1, x,
     y, margin) of `geometry_layout`."""
@@ -161,4 +169,4 @@ __all__ = [
     "positions_layout", "velocities_layout", "paper_velocity_layout", "state_layout",
     "shape_velocity_layout", "command_layout", "disturbance_layout", "geometry_layout",
     "inertial_factors_layout", "BODY_FACTORS", "joint_count", "velocities_size",
-    "shape_size", "command_size", "split_state", "unpack_geometry"]
+    "shape_size", "command_size", "split_state", "geometry_links", "unpack_geometry"]

@@ -19,7 +19,7 @@ from drake_aerial.math.jet_kernels import (
 from drake_aerial.math.so3_kernels import lemma1_parts, nearest_branch
 from drake_aerial.model.geometry_kernels import arm_series
 from drake_aerial.model.layouts import unpack_geometry
-from drake_aerial.planning.layouts import pack_y2, y2_blocks
+from drake_aerial.planning.layouts import pack_y2, y1_blocks, y2_blocks
 
 _OPTIONS = {"cache": True, "nogil": True}
 
@@ -45,14 +45,16 @@ LAWS_ROTATION_COUNT = 3
 
 
 @njit(**_OPTIONS)
-def proposition1_for_laws(R_t, p_t, r_rest, constants, r1a_branch, rest_offsets):
-    """(y2, margin_tilt) of `proposition1` for the fused controller's tick: R0l and r1a
+def proposition1_for_laws(y1, constants, r1a_branch, rest_offsets):
+    """(y2, margin_tilt) of `proposition1` on the packed y1 (`y1_layout`, the
+    FlatOutputTrajectorySource's port) for the fused controller's tick: R0l and r1a
     only to the order that the locked and the shape law and Theorem 1 read (derivatives
     0..LAWS_ROTATION_COUNT - 1, zeros above), Lemma 1's series to that order. Each
     coefficient of a series is a sum over the lower ones only, so those computed are
     `proposition1`'s to the bit; p and r2..rn are whole. Without the base origin's and
     R1's series (each array a compiled call returns costs its dispatch about as much as
     a small map)."""
+    R_t, p_t, r_rest = y1_blocks(y1, rest_offsets.shape[0] + 1)
     y2, _, _, margin = _proposition1(
         R_t, p_t, r_rest, constants, r1a_branch, rest_offsets,
         min(LAWS_ROTATION_COUNT, R_t.shape[0]))

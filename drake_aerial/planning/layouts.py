@@ -74,6 +74,11 @@ _Y2 = y2_layout(1)
 #: has n entries).
 Y2_P, Y2_R0L, Y2_R_F = _Y2.column("p"), _Y2.column("R0l"), _Y2.column("r_f")
 Y2_P_SIZE, Y2_R0L_SIZE = _Y2.sizes[0], _Y2.sizes[1]
+_Y1 = y1_layout(1)
+#: Where R_WE, p_WE and r2..rn start in one derivative's row of y1, and the sizes of the
+#: first two.
+Y1_R_WE, Y1_P_WE, Y1_R_REST = _Y1.column("R_WE"), _Y1.column("p_WE"), _Y1.column("r_rest")
+Y1_R_WE_SIZE, Y1_P_WE_SIZE = _Y1.sizes[0], _Y1.sizes[1]
 
 
 @njit(**_OPTIONS)
@@ -92,6 +97,18 @@ def y2_blocks(y2, n):
 
 
 @njit(**_OPTIONS)
+def y1_blocks(y1, n):
+    """The blocks of a packed y1 of an n-joint arm as derivative arrays (views): R_WE
+    (count, 3, 3), p_WE (count, 3) and r2..rn (count, n - 1), as `y1_layout`'s block."""
+    y1 = np.ascontiguousarray(y1)   # (the array itself when it is, as a port's)
+    count = y1.shape[0] // (Y1_R_WE_SIZE + Y1_P_WE_SIZE + n - 1)
+    p_start = count * Y1_P_WE
+    r_start = count * Y1_R_REST
+    return (y1[:p_start].reshape(count, 3, 3), y1[p_start:r_start].reshape(count, 3),
+            y1[r_start:].reshape(count, n - 1))
+
+
+@njit(**_OPTIONS)
 def pack_y2(p, R0l, r_f):
     """The packed y2 of the derivative arrays p (count, 3), R0l (count, 9), r_f (count, n)."""
     count, n = r_f.shape
@@ -102,5 +119,5 @@ def pack_y2(p, R0l, r_f):
     return y2
 
 
-__all__ = ["DERIVATIVE_COUNT", "DerivativeLayout", "y1_layout", "y2_layout", "y2_blocks",
-           "pack_y2", "Y2_P", "Y2_R0L", "Y2_R_F"]
+__all__ = ["DERIVATIVE_COUNT", "DerivativeLayout", "y1_layout", "y2_layout", "y1_blocks",
+           "y2_blocks", "pack_y2", "Y2_P", "Y2_R0L", "Y2_R_F"]

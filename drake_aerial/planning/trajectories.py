@@ -135,10 +135,13 @@ class ScrewTrajectory:
         axis = np.asarray(self.attitude_axis, float)
         axis = axis / np.linalg.norm(axis)
         offset = np.asarray(self.offset, float)
+        # The screw's numbers as the call takes them, once (as its axis and offset).
+        radius, angular_rate, handedness, climb_rate, attitude_rate, attitude_phase = map(
+            float, (self.radius, self.angular_rate, self.handedness, self.climb_rate,
+                    self.attitude_rate, self.attitude_phase))
         return lambda t: trajectory_kernels.screw_flat_output(
-            float(t), float(self.radius), float(self.angular_rate),
-            float(self.handedness), float(self.climb_rate), offset, axis,
-            float(self.attitude_rate), float(self.attitude_phase), joint_parameters, _COUNT)
+            float(t), radius, angular_rate, handedness, climb_rate, offset, axis,
+            attitude_rate, attitude_phase, joint_parameters, _COUNT)
 
 
 # The C^4 smoothstep: s(0)=0, s(1)=1 and derivatives 1..4 vanish at both ends.
