@@ -85,9 +85,14 @@ def tangent_map(R0, w0, z1):
     its rate along R0_dot = R0 hat(w0) (so3.lemma1_rate_gradient_dot)."""
     u = matvec(R0.T, z1)
     denominator = 1.0 + inner(z1, u)
-    a = (z1 + u) / denominator
     u_dot = cross(u, w0)            # d/dt (R0^T z1) = -hat(w0) R0^T z1
-    a_dot = u_dot / denominator - (z1 + u) * inner(z1, u_dot) / denominator ** 2
+    rate, squared = inner(z1, u_dot), denominator ** 2
+    a = np.empty(3)
+    a_dot = np.empty(3)
+    for r in range(3):              # (z1 + u) / d and u_dot / d - (z1 + u) rate / d^2
+        z1_u = z1[r] + u[r]
+        a[r] = z1_u / denominator
+        a_dot[r] = u_dot[r] / denominator - z1_u * rate / squared
     return a, a_dot
 
 
@@ -139,14 +144,38 @@ def shape_law(R0, R_e, xi_e, phi, r, M, C_mu, S_E, mu, w0_d, w0_d_dot, r_f_d, F0
         mu_f_e[SHAPE_JOINTS + j] = mu_f[SHAPE_JOINTS + j] - r_f_d[1, j]
         feedforward_rate[SHAPE_JOINTS + j] = -r_f_d[2, j]
     M_f = matmul(matmul(P.T, M), P)
-    feedback = (-matvec(k_gamma, gamma_e) - matvec(k_mu, mu_f_e)
-                - matvec(M_f, feedforward_rate))
+    # -k_gamma gamma_e - k_mu mu_f_e - M_f w, row by row (matvec's sums)
+    feedback = np.empty(size)
+    for e in range(size):
+        feedback[e] = (-_row_times(k_gamma, e, gamma_e) - _row_times(k_mu, e, mu_f_e)
+                       - _row_times(M_f, e, feedforward_rate))
     for j in range(n):
         if k_i_r[j] > 0.0:
             feedback[SHAPE_JOINTS + j] -= k_i_r[j] * joint_integral[j]
-    tau_E = matvec(P_inv.T, feedback) + matvec(M, P_dot_mu_f) + C_mu  # eq. (27), corrected
-    torques = tau_E - matvec(S_E.T, F0_B)                # tau_E = S_E^T F0 + tau
+    # eq. (27), corrected: tau_E = P^-T feedback + M P_dot mu_f + C_mu; tau_E = S_E^T F0 + tau
+    torques = np.empty(size)
+    for e in range(size):
+        torques[e] = ((_column_times(P_inv, e, feedback) + _row_times(M, e, P_dot_mu_f)
+                       + C_mu[e]) - _column_times(S_E, e, F0_B))
     return torques, gamma_e, w_e, r_f
+
+
+@njit(**_OPTIONS)
+def _row_times(A, row, x):
+    """(A x)[row], summed as `matvec` does."""
+    s = 0.0
+    for e in range(A.shape[1]):
+        s += A[row, e] * x[e]
+    return s
+
+
+@njit(**_OPTIONS)
+def _column_times(A, column, x):
+    """(A^T x)[column], summed as `matvec` of A.T does."""
+    s = 0.0
+    for e in range(A.shape[0]):
+        s += A[e, column] * x[e]
+    return s
 
 
 @njit(**_OPTIONS)

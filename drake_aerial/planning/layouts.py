@@ -83,13 +83,14 @@ Y1_R_WE_SIZE, Y1_P_WE_SIZE = _Y1.sizes[0], _Y1.sizes[1]
 
 @njit(**_OPTIONS)
 def _derivative_block(vector, count, column, size):
-    return vector[count * column: count * (column + size)].copy().reshape(count, size)
+    return vector[count * column: count * (column + size)].reshape(count, size)
 
 
 @njit(**_OPTIONS)
 def y2_blocks(y2, n):
-    """The blocks of a packed y2 of an n-joint arm as derivative arrays (copies): p
-    (count, 3), R0l (count, 9) and r_f (count, n)."""
+    """The blocks of a packed y2 of an n-joint arm as derivative arrays (views of y2:
+    read them, copy before writing): p (count, 3), R0l (count, 9) and r_f (count, n)."""
+    y2 = np.ascontiguousarray(y2)   # (the array itself when it is, as a port's)
     count = y2.shape[0] // (Y2_R_F + n)
     return (_derivative_block(y2, count, Y2_P, Y2_P_SIZE),
             _derivative_block(y2, count, Y2_R0L, Y2_R0L_SIZE),
