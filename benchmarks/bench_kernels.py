@@ -2,6 +2,7 @@
 another revision's, in one run.
 
     .venv/bin/python benchmarks/bench_kernels.py [--against REV] [--rounds 5] [--out FILE]
+        [--implementation fused]
 
 A kernel is a numba-compiled function of drake_aerial that Python calls (the kernels the
 systems call once per tick; the compiled functions they call in turn are inside them).
@@ -17,7 +18,9 @@ With ``--against REV`` the same child runs in a detached git worktree of REV (ma
 temporary folder, removed at the end; its kernels are compiled by a first, untimed
 child), alternating with this tree's child for ``--rounds`` rounds: the medians and the
 ratio this tree / REV come from one run on the same machine under the same load.
-Results also go to a JSON file (benchmarks/results_kernels.json).
+Results also go to a JSON file (benchmarks/results_kernels.json). With
+``--implementation fused`` the run is `paper` on the fused controller (its tick's
+kernels; default benchmarks/results_kernels_fused.json).
 """
 
 import argparse
@@ -71,14 +74,16 @@ def _dispatchers() -> dict:
     return found
 
 
-def child(repeat: int) -> dict:
+def child(repeat: int, implementation: str = "blocks") -> dict:
     """In this process's drake_aerial (PYTHONPATH): record a 1 s `paper` run's kernel
-    calls, replay them; the CPU seconds per tick of each kernel (median of ``repeat``)."""
+    calls (on the controller ``implementation``), replay them; the CPU seconds per tick
+    of each kernel (median of ``repeat``)."""
     import dataclasses
     from drake_aerial.scenario import load_scenario
     from drake_aerial.simulation.run import simulate
     scenario = load_scenario(scenario_name="paper")
     scenario = dataclasses.replace(scenario, duration=DURATION, metrics_window_start=0.5)
+    scenario.controller.implementation = implementation
     simulate(scenario)  # loads (or compiles) every kernel the run calls
     calls = []
 
@@ -122,12 +127,12 @@ def child(repeat: int) -> dict:
     return costs
 
 
-def _run_child(tree: Path, repeat: int) -> dict:
+def _run_child(tree: Path, repeat: int, implementation: str) -> dict:
     env = dict(os.environ, PYTHONPATH=str(tree))
     with tempfile.NamedTemporaryFile(suffix=".pickle") as out:
         subprocess.run([sys.executable, str(Path(__file__).resolve()), "--child",
-                        "--repeat", str(repeat), "--child_out", out.name], cwd=tree,
-                       env=env, check=True)
+                        "--repeat", str(repeat), "--child_out", out.name,
+                        "--implementation", implementation], cwd=tree, env=env, check=True)
         return pickle.loads(Path(out.name).read_bytes())
 
 
@@ -158,13 +163,21 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument("--repeat", type=int, default=5,
                         help="replays per round (their median is the round's number)")
-    parser.add_argument("--out", type=Path, default=HERE / "results_kernels.json")
+    parser.add_argument("--implementation", choices=("blocks", "fused"), default="blocks",
+                        help="the controller of the recorded paper run")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="JSON file (default benchmarks/results_kernels.json, "
+                             "results_kernels_fused.json with --implementation fused)")
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--child_out", default=None, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
-        Path(args.child_out).write_bytes(pickle.dumps(child(args.repeat)))
+        Path(args.child_out).write_bytes(pickle.dumps(child(args.repeat,
+                                                            args.implementation)))
         return
+    if args.out is None:
+        args.out = HERE / ("results_kernels.json" if args.implementation == "blocks"
+                           else "results_kernels_fused.json")
     trees = {"this tree": ROOT}
     with tempfile.TemporaryDirectory() as folder:
         if args.against is not None:
@@ -174,16 +187,18 @@ def main() -> None:
             trees[args.against] = other
         try:
             if args.against is not None:
-                _run_child(trees[args.against], 1)  # compiles its kernels, untimed
+                _run_child(trees[args.against], 1, args.implementation)  # compiles, untimed
             rounds = {label: [] for label in trees}
             for _ in range(args.rounds):
                 for label, tree in trees.items():
-                    rounds[label].append(_run_child(tree, args.repeat))
+                    rounds[label].append(_run_child(tree, args.repeat,
+                                                    args.implementation))
         finally:
             if args.against is not None:
                 subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force",
                                 str(trees[args.against])], check=False)
-    results = {"rounds": args.rounds, "repeat": args.repeat, "cores": os.cpu_count(),
+    results = {"implementation": args.implementation, "rounds": args.rounds,
+               "repeat": args.repeat, "cores": os.cpu_count(),
                "load_average": os.getloadavg(), "trees": {}}
     for label, measured in rounds.items():
         results["trees"][label] = _table(label, measured)
