@@ -287,3 +287,7 @@ def test_the_tick_s_proposition1_is_proposition1_to_the_order_the_laws_read():
         assert not np.any(layout.block(for_laws, "r_f")[count:, 0])
         assert np.array_equal(layout.block(for_laws, "r_f")[count:, 1:],
                               layout.block(full, "r_f")[count:, 1:])
+    y1 = cascade.flat_output(1.3)
+    with pytest.raises(ValueError, match="out is not the size of y2"):
+        flatness_kernels.proposition1_for_laws(y1, cascade.geometry, memory[R1A],
+                                               cascade.rest_offsets, np.zeros(3))

@@ -65,7 +65,9 @@ class CascadeTick:
         self.integrating_joints = bool(np.any(gains.k_i_r > 0))
         self.shape_constants = shape_kernel.shape_constants(
             config, p, gains, FORCE_MARGIN_MIN, TILT_MARGIN_MIN)
-        # What `laws` returns: views of one work array the compiled call writes into.
+        # What `proposition1(for_laws=True)` and `laws` return: work arrays the compiled
+        # calls write into (views of one for `laws`).
+        self._y2_out = np.zeros(self.y2_layout.size)
         sizes = (3, command_layout(n).size, shape_diagnostics_layout(n).size,
                  shape_memory_layout(n).size)
         self._laws_out = np.zeros(sum(sizes))
@@ -77,11 +79,12 @@ class CascadeTick:
     def proposition1(self, t: float, r1a_branch: float, *, for_laws: bool = False):
         """y1,d(t) and Proposition 1 on it: (y2 port, tilt); the flatness inverse's tilt
         check. ``for_laws``: y2 with R0l and r1a only to the order the laws and Theorem 1
-        read (`flatness_kernels.proposition1_for_laws`; zeros above), for a tick."""
+        read (`flatness_kernels.proposition1_for_laws`; zeros above), for a tick, in a
+        work array that the next such call overwrites."""
         y1 = self.flat_output(t)
         if for_laws:
-            result = flatness_kernels.proposition1_for_laws(
-                y1, self.geometry, r1a_branch, self.rest_offsets)
+            result = self._y2_out, flatness_kernels.proposition1_for_laws(
+                y1, self.geometry, r1a_branch, self.rest_offsets, self._y2_out)
         else:
             (R, R_shape), (p, p_shape), (r, r_shape) = self._y1_blocks
             y2, _, _, margin = flatness_kernels.proposition1(

@@ -45,20 +45,24 @@ LAWS_ROTATION_COUNT = 3
 
 
 @njit(**_OPTIONS)
-def proposition1_for_laws(y1, constants, r1a_branch, rest_offsets):
-    """(y2, margin_tilt) of `proposition1` on the packed y1 (`y1_layout`, the
-    FlatOutputTrajectorySource's port) for the fused controller's tick: R0l and r1a
-    only to the order that the locked and the shape law and Theorem 1 read (derivatives
-    0..LAWS_ROTATION_COUNT - 1, zeros above), Lemma 1's series to that order. Each
-    coefficient of a series is a sum over the lower ones only, so those computed are
-    `proposition1`'s to the bit; p and r2..rn are whole. Without the base origin's and
-    R1's series (each array a compiled call returns costs its dispatch about as much as
-    a small map)."""
+def proposition1_for_laws(y1, constants, r1a_branch, rest_offsets, out):
+    """`proposition1` on the packed y1 (`y1_layout`, the FlatOutputTrajectorySource's
+    port) for the fused controller's tick: y2 written into ``out`` (a work array of y2's
+    size; each array a compiled call returns costs its dispatch about as much as a small
+    map), the tilt margin returned, with R0l and r1a only to the order that the locked
+    and the shape law and Theorem 1 read (derivatives 0..LAWS_ROTATION_COUNT - 1, zeros
+    above): Lemma 1's series to that order. Each coefficient of a series is a sum over
+    the lower ones only, so those computed are `proposition1`'s to the bit; p and
+    r2..rn are whole."""
     R_t, p_t, r_rest = y1_blocks(y1, rest_offsets.shape[0] + 1)
     y2, _, _, margin = _proposition1(
         R_t, p_t, r_rest, constants, r1a_branch, rest_offsets,
         min(LAWS_ROTATION_COUNT, R_t.shape[0]))
-    return y2, margin
+    if out.shape[0] != y2.shape[0]:
+        raise ValueError("proposition1_for_laws: out is not the size of y2")
+    for e in range(y2.shape[0]):
+        out[e] = y2[e]
+    return margin
 
 
 @njit(**_OPTIONS)
