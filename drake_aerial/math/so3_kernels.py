@@ -76,12 +76,39 @@ def nearest_branch(angle, near):
 @njit(**_OPTIONS)
 def lemma1_angle(R, z, x, y, branch, margin_min):
     """theta of Lemma 1, R = R_l exp(theta hat(z)), for one rotation R (3, 3), on the
-    branch nearest ``branch``; returns (theta, 1 + z^T R z). so3.lemma1_decompose."""
-    parts = lemma1_parts(R.reshape(1, 3, 3), z, x, y, margin_min)
-    margin = parts[3]
+    branch nearest ``branch``; returns (theta, 1 + z^T R z). so3.lemma1_decompose.
+    `lemma1_parts`' sums at order 0, on a few 3 x 3 arrays."""
+    Rz = np.empty(3)
+    for r in range(3):
+        Rz[r] = R[r, 0] * z[0] + R[r, 1] * z[1] + R[r, 2] * z[2]
+    margin = (z[0] * Rz[0] + z[1] * Rz[1] + z[2] * Rz[2]) + 1.0
     if margin < margin_min:
         return 0.0, margin
-    return nearest_branch(math.atan2(parts[1][0], parts[2][0]), branch), margin
+    c0 = z[1] * Rz[2] - z[2] * Rz[1]
+    c1 = z[2] * Rz[0] - z[0] * Rz[2]
+    c2 = z[0] * Rz[1] - z[1] * Rz[0]
+    W = np.zeros((3, 3))
+    W[0, 1], W[0, 2] = -c2, c1
+    W[1, 0], W[1, 2] = c2, -c0
+    W[2, 0], W[2, 1] = -c1, c0
+    inverse = 1.0 / margin
+    R_l = np.empty((3, 3))
+    for r in range(3):
+        for t in range(3):
+            WW = 0.0 + W[r, 0] * W[0, t] + W[r, 1] * W[1, t] + W[r, 2] * W[2, t]
+            R_l[r, t] = W[r, t] + (0.0 + inverse * WW)
+        R_l[r, r] += 1.0
+    sin_theta = 0.0
+    cos_theta = 0.0
+    for r in range(3):
+        # The row r of R_p = R_l^T R.
+        row0 = 0.0 + R_l[0, r] * R[0, 0] + R_l[1, r] * R[1, 0] + R_l[2, r] * R[2, 0]
+        row1 = 0.0 + R_l[0, r] * R[0, 1] + R_l[1, r] * R[1, 1] + R_l[2, r] * R[2, 1]
+        row2 = 0.0 + R_l[0, r] * R[0, 2] + R_l[1, r] * R[1, 2] + R_l[2, r] * R[2, 2]
+        v = row0 * x[0] + row1 * x[1] + row2 * x[2]
+        sin_theta += y[r] * v
+        cos_theta += x[r] * v
+    return nearest_branch(math.atan2(sin_theta, cos_theta), branch), margin
 
 
 @njit(**_OPTIONS)
