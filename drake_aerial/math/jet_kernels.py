@@ -175,7 +175,7 @@ def rotation_about_axis(axis, angle):
     return out
 
 
-@njit(inline="always", **_OPTIONS)
+@njit(**_OPTIONS)
 def rotation_about_axis_into(x, y, z, angle, out):
     """`rotation_about_axis` of the axis (x, y, z) written into out (at least (K, 3, 3)):
     a work buffer instead of a new array."""
