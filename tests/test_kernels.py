@@ -343,3 +343,41 @@ def test_proposition1_runs_once_per_time_and_input(monkeypatch):
         inverse.get_output_port(port).Eval(context)
     inverse._update_branches(context, context.Clone().get_mutable_state())
     assert calls == {"proposition1": 1, "theorem1": 1}
+
+
+def test_the_products_on_work_arrays_are_the_series_of_the_products():
+    """The jets' products that write into work arrays (or read a factor transposed) are
+    the Taylor coefficients of the products of polynomial matrices, by numpy's own
+    polynomial products entry by entry."""
+    from drake_aerial.math.jet_kernels import (
+        cauchy_matvec_transposed, rotation_product_into, transposed_product_entry)
+    rng = np.random.default_rng(7)
+    eps = np.finfo(float).eps
+    for count in (1, 2, 5):
+        A, B = rng.normal(size=(2, count, 3, 3))
+        b = rng.normal(size=(count, 3))
+
+        def product(P, Q, transposed):
+            """P(t) Q(t) (or P^T Q) to order count - 1 by np.convolve, and the rounding
+            bound of a sum of n = 3 count products: n eps times the sum of their sizes."""
+            P = P.transpose(0, 2, 1) if transposed else P
+            value = np.zeros((count, 3, Q.shape[2]))
+            size = np.zeros_like(value)
+            for r in range(3):
+                for t in range(Q.shape[2]):
+                    for s in range(3):
+                        value[:, r, t] += np.convolve(P[:, r, s], Q[:, s, t])[:count]
+                        size[:, r, t] += np.convolve(abs(P[:, r, s]), abs(Q[:, s, t]))[:count]
+            return value, 2 * 3 * count * eps * size
+
+        out = np.full((count, 3, 3), np.nan)
+        rotation_product_into(A, B, out)
+        expected, bound = product(A, B, False)
+        assert np.all(abs(out - expected) <= bound)
+        expected, bound = product(A, b[:, :, None], True)
+        actual = cauchy_matvec_transposed(A, b)
+        assert np.all(abs(actual - expected[:, :, 0]) <= bound[:, :, 0])
+        expected, bound = product(A, B, True)
+        entries = np.array([[[transposed_product_entry(A, B, k, r, t) for t in range(3)]
+                             for r in range(3)] for k in range(count)])
+        assert np.all(abs(entries - expected) <= bound)
