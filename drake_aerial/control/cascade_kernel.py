@@ -15,6 +15,10 @@ from drake_aerial.model.layouts import joint_count
 from drake_aerial.planning.layouts import y2_blocks
 
 _OPTIONS = {"cache": True, "nogil": True}
+#: A body that compiled callers share: numba inlines it (its IR) in each, so that it is
+#: not also compiled on its own (numba optimizes a callee's code for itself and again in
+#: the module of each caller it is linked into). Called from Python, it compiles as any.
+_INLINED = dict(_OPTIONS, inline="always")
 
 #: Status of `laws_tick` when F_d - m g is too close to R0 z1 (the locked law's margin);
 #: the shape law's own statuses (control.shape_kernel: OK, THEOREM1_SINGULAR,
@@ -22,7 +26,7 @@ _OPTIONS = {"cache": True, "nogil": True}
 LOCKED_SINGULAR = -1
 
 
-@njit(**_OPTIONS)
+@njit(**_INLINED)
 def laws_tick(x, y2, integral, memory, M_drake, bias, integrate_position, integrate_joints,
               period, margin_min, locked_constants, shape_constants, geometry):
     """At the plant state x with the flatness inverse's y2 (its port's layout): the

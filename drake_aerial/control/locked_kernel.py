@@ -20,6 +20,10 @@ from drake_aerial.planning.flatness_kernels import base_force
 from drake_aerial.planning.layouts import y2_blocks
 
 _OPTIONS = {"cache": True, "nogil": True}
+#: A body that compiled callers share: numba inlines it (its IR) in each, so that it is
+#: not also compiled on its own (numba optimizes a callee's code for itself and again in
+#: the module of each caller it is linked into). Called from Python, it compiles as any.
+_INLINED = dict(_OPTIONS, inline="always")
 
 
 @njit(**_OPTIONS)
@@ -160,7 +164,7 @@ def locked_tick(x, y2, integral, constants, geometry):
     return locked_tick_at(x, p, p_dot, p_d, R0l_t, integral, constants)
 
 
-@njit(**_OPTIONS)
+@njit(**_INLINED)
 def locked_tick_at(x, p, p_dot, p_d, R0l_t, integral, constants):
     """`locked_tick` with the COM p and its velocity p_dot at x (`com_state`) and y2's
     blocks p_d and R0l (`y2_blocks`) given: one COM for the law and its integral."""
@@ -181,7 +185,7 @@ def integral_step(x, y2, integral, constants, geometry, period):
     return integral_step_at(p_e, integral, constants, period)
 
 
-@njit(**_OPTIONS)
+@njit(**_INLINED)
 def integral_step_at(p_e, integral, constants, period):
     """`integral_step` with the COM error p_e = p - p_d given."""
     c = constants

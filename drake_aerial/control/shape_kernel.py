@@ -30,6 +30,10 @@ from drake_aerial.planning.flatness_kernels import base_attitude, base_force
 from drake_aerial.planning.layouts import y2_blocks
 
 _OPTIONS = {"cache": True, "nogil": True}
+#: A body that compiled callers share: numba inlines it (its IR) in each, so that it is
+#: not also compiled on its own (numba optimizes a callee's code for itself and again in
+#: the module of each caller it is linked into). Called from Python, it compiles as any.
+_INLINED = dict(_OPTIONS, inline="always")
 
 #: Status codes of `shape_tick`: the law was computed, or which map was singular.
 OK, THEOREM1_SINGULAR, LEMMA1_SINGULAR = 0, 1, 2
@@ -216,7 +220,7 @@ def shape_tick(x, y2, F_d, M_drake, bias, p_com_W, J_c, memory, integrate, const
                          integrate, constants)
 
 
-@njit(**_OPTIONS)
+@njit(**_INLINED)
 def shape_tick_at(x, R0l_t, r_f_t, F_d, M_drake, bias, p_com_W, J_c, memory, integrate,
                   constants):
     """`shape_tick` with y2's blocks R0l and r_f (`y2_blocks`) given."""
@@ -267,5 +271,6 @@ def shape_tick_on_model(x, y2, F_d, M_drake, bias, memory, integrate, constants,
     (`model.geometry_kernels.com_and_jacobian`, ``geometry`` its `geometry_constants`):
     only the mass matrix and the bias term come from MultibodyPlant."""
     p_com_W, J_c = com_and_jacobian(x, geometry)
-    return shape_tick(x, y2, F_d, M_drake, bias, p_com_W, J_c, memory, integrate,
-                      constants)
+    _, R0l_t, r_f_t = y2_blocks(y2, split_state(x)[2])   # shape_tick's body
+    return shape_tick_at(x, R0l_t, r_f_t, F_d, M_drake, bias, p_com_W, J_c, memory,
+                         integrate, constants)

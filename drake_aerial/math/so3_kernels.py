@@ -59,9 +59,12 @@ def lemma1_parts(R, z, x, y, margin_min):
     for k in range(count):
         for r in range(3):
             # The row r of R_p = R_l^T R (`cauchy_matmul` of `transpose`(R_l) and R).
-            v = (transposed_product_entry(R_l, R, k, r, 0) * x[0]
-                 + transposed_product_entry(R_l, R, k, r, 1) * x[1]
-                 + transposed_product_entry(R_l, R, k, r, 2) * x[2])
+            # (R_p[r, 0] x[0] + R_p[r, 1] x[1]) + R_p[r, 2] x[2], the column a run-time
+            # index (literal ones would compile transposed_product_entry once for each)
+            v = 0.0
+            for t in range(3):
+                term = transposed_product_entry(R_l, R, k, r, t) * x[t]
+                v = term if t == 0 else v + term
             sin_theta[k] += y[r] * v
             cos_theta[k] += x[r] * v
     return R_l, sin_theta, cos_theta, margin

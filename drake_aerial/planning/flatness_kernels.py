@@ -22,6 +22,10 @@ from drake_aerial.model.layouts import unpack_geometry
 from drake_aerial.planning.layouts import pack_y2, y1_blocks, y2_blocks
 
 _OPTIONS = {"cache": True, "nogil": True}
+#: A body that compiled callers share: numba inlines it (its IR) in each, so that it is
+#: not also compiled on its own (numba optimizes a callee's code for itself and again in
+#: the module of each caller it is linked into). Called from Python, it compiles as any.
+_INLINED = dict(_OPTIONS, inline="always")
 
 
 @njit(**_OPTIONS)
@@ -65,7 +69,7 @@ def proposition1_for_laws(y1, constants, r1a_branch, rest_offsets, out):
     return margin
 
 
-@njit(**_OPTIONS)
+@njit(**_INLINED)
 def _proposition1(R_t, p_t, r_rest, constants, r1a_branch, rest_offsets, rotation_count):
     """`proposition1` with Lemma 1 (R0l and r1a) on the coefficients 0..rotation_count - 1
     of R1 (zeros above in y2)."""
@@ -171,12 +175,10 @@ def base_attitude(R0l, f_perp, z1, z1_perp, phi_branch, has_branch):
                     R0_dot[k, r, t] = R0[k + 1, r, t] * (k + 1.0)
         W = R0[:count - 1]  # vee of the antisymmetric part of W^T R0_dot, W = R0
         for k in range(count - 1):
-            omega[k, 0] = 0.5 * (transposed_product_entry(W, R0_dot, k, 2, 1)
-                                 - transposed_product_entry(W, R0_dot, k, 1, 2))
-            omega[k, 1] = 0.5 * (transposed_product_entry(W, R0_dot, k, 0, 2)
-                                 - transposed_product_entry(W, R0_dot, k, 2, 0))
-            omega[k, 2] = 0.5 * (transposed_product_entry(W, R0_dot, k, 1, 0)
-                                 - transposed_product_entry(W, R0_dot, k, 0, 1))
+            for e in range(3):  # omega[e]: the entries (e + 2, e + 1) less (e + 1, e + 2),
+                r, t = (e + 2) % 3, (e + 1) % 3  # run-time indices (one compiled entry)
+                omega[k, e] = 0.5 * (transposed_product_entry(W, R0_dot, k, r, t)
+                                     - transposed_product_entry(W, R0_dot, k, t, r))
     return R0, phi, omega
 
 
