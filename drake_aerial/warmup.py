@@ -177,10 +177,14 @@ def kernels(module) -> list:
 
 def cache_is_cold() -> bool:
     """Whether some kernel has no valid entry in numba's cache (none, or one of an older
-    source), so that its first call compiles it."""
+    source), so that its first call compiles it. The kernels numba inlines in their
+    compiled callers (``inline="always"``) have none until Python calls them, which the
+    commands do not: they do not count."""
     import importlib
     for name in KERNEL_MODULES:
         for dispatcher in kernels(importlib.import_module(name)):
+            if dispatcher.targetoptions.get("inline") == "always":
+                continue
             try:
                 if not dispatcher._cache._cache_file._load_index():  # numba's own check
                     return True

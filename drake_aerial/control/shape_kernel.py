@@ -200,7 +200,7 @@ def _next_memory(memory, q_e, phi, gamma_e, constants, n, integrate):
     return next_memory
 
 
-@njit(**_OPTIONS)
+@njit(**_INLINED)
 def shape_tick(x, y2, F_d, M_drake, bias, p_com_W, J_c, memory, integrate, constants):
     """One evaluation of the shape law at the plant state x = (q, v), the FlatnessInverse's
     y2 derivatives, the locked law's F_d derivatives (9,) and the plant terms of
@@ -271,6 +271,5 @@ def shape_tick_on_model(x, y2, F_d, M_drake, bias, memory, integrate, constants,
     (`model.geometry_kernels.com_and_jacobian`, ``geometry`` its `geometry_constants`):
     only the mass matrix and the bias term come from MultibodyPlant."""
     p_com_W, J_c = com_and_jacobian(x, geometry)
-    _, R0l_t, r_f_t = y2_blocks(y2, split_state(x)[2])   # shape_tick's body
-    return shape_tick_at(x, R0l_t, r_f_t, F_d, M_drake, bias, p_com_W, J_c, memory,
-                         integrate, constants)
+    return shape_tick(x, y2, F_d, M_drake, bias, p_com_W, J_c, memory, integrate,
+                      constants)

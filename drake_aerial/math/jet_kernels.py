@@ -214,7 +214,7 @@ def rotation_product_into(a, b, out):
 @njit(**_OPTIONS)
 def transposed_product_entry(a, b, k, r, t):
     """The entry (r, t) of the coefficient k of the series of a^T b for a, b (K, 3, 3), as
-    `cauchy_matmul` of `transpose`(a) and b sums it."""
+    `cauchy_matmul` of a's transpose and b sums it."""
     total = 0.0
     for i in range(k + 1):
         for s in range(3):
@@ -263,7 +263,7 @@ def cauchy_matvec(A, b):
 @njit(**_OPTIONS)
 def cauchy_matvec_transposed(A, b):
     """The series of A(t)^T b(t) for A (K, 3, m) and b (K, 3): `cauchy_matvec` of
-    `transpose`(A) without the transposed copy."""
+    A's transpose without the transposed copy."""
     count = min(A.shape[0], b.shape[0])
     m, p = A.shape[2], A.shape[1]
     out = np.empty((count, m))
@@ -275,19 +275,6 @@ def cauchy_matvec_transposed(A, b):
                 for s in range(p):
                     total += A[i, s, r] * b[j, s]
             out[k, r] = total
-    return out
-
-
-@njit(**_OPTIONS)
-def transpose(a):
-    """The transpose of every coefficient of a matrix jet (K, m, p), contiguous (the
-    products' loops run several times faster on contiguous arrays than on views)."""
-    count, m, p = a.shape
-    out = np.empty((count, p, m))
-    for k in range(count):
-        for r in range(m):
-            for t in range(p):
-                out[k, t, r] = a[k, r, t]
     return out
 
 

@@ -58,7 +58,7 @@ def lemma1_parts(R, z, x, y, margin_min):
         R_l[0, r, r] += 1.0
     for k in range(count):
         for r in range(3):
-            # The row r of R_p = R_l^T R (`cauchy_matmul` of `transpose`(R_l) and R).
+            # The row r of R_p = R_l^T R (`cauchy_matmul` of R_l's transpose and R).
             # (R_p[r, 0] x[0] + R_p[r, 1] x[1]) + R_p[r, 2] x[2], the column a run-time
             # index (literal ones would compile transposed_product_entry once for each)
             v = 0.0

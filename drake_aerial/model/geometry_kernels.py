@@ -37,23 +37,22 @@ def geometry_constants(parameters, margin_min) -> np.ndarray:
         coms=[link.com_position() for link in links], masses=[link.mass for link in links])
 
 
-@njit(**_OPTIONS)
 def arm_geometry(r_rest, axes, offsets, coms, masses, total_mass):
     """Eq. (12) and the positions behind eq. (13) on series (flatness.arm_geometry):
     Q_i = Q_{i-1} exp(r_i hat(axis_i)) (link i relative to link 1), the end effector
     and the system COM from joint 1, for r2..rn as series r_rest (K, n - 1) and n links
     (axes (n, 3), offsets and COMs (n, 3) in the links' frames, masses). Returns
-    (Q_n (K, 3, 3), p_ee (K, 3), p_com (K, 3)): `arm_series` on those links."""
+    (Q_n (K, 3, 3), p_ee (K, 3), p_com (K, 3)): `arm_series` on those links, packed in
+    plain Python (no command calls it: a kernel of its own would stay uncompiled)."""
+    axes, offsets, coms = (np.asarray(a, float) for a in (axes, offsets, coms))
     axes_start, offsets_start, coms_start, masses_start, size = geometry_links(
         axes.shape[0])
     constants = np.zeros(size)
     constants[GEOMETRY_TOTAL_MASS] = total_mass
-    for i in range(axes.shape[0]):
-        for r in range(3):
-            constants[axes_start + 3 * i + r] = axes[i, r]
-            constants[offsets_start + 3 * i + r] = offsets[i, r]
-            constants[coms_start + 3 * i + r] = coms[i, r]
-        constants[masses_start + i] = masses[i]
+    constants[axes_start: offsets_start] = axes.ravel()
+    constants[offsets_start: coms_start] = offsets.ravel()
+    constants[coms_start: masses_start] = coms.ravel()
+    constants[masses_start: size] = masses
     return arm_series(r_rest, constants)
 
 
