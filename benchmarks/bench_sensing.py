@@ -31,7 +31,6 @@ also go to a JSON file.
 
 import argparse
 import collections
-import copy
 import json
 import statistics
 import time

@@ -11,10 +11,12 @@ from __future__ import annotations
 import numpy as np
 
 from drake_aerial.control import cascade_kernel, locked_kernel, shape_kernel
+from drake_aerial.control.layouts import shape_diagnostics_layout, shape_memory_layout
 from drake_aerial.control.shape import ShapeGains
 from drake_aerial.dynamics.decomposition import DynamicsDecomposition
 from drake_aerial.math.so3 import TILT_MARGIN_MIN, check_tilt
 from drake_aerial.model.geometry_kernels import geometry_constants
+from drake_aerial.model.layouts import command_layout
 from drake_aerial.model.parameters import AerialManipulatorParameters
 from drake_aerial.model.plant import make_plant
 from drake_aerial.planning import flatness_kernels
@@ -63,18 +65,34 @@ class CascadeTick:
         self.integrating_joints = bool(np.any(gains.k_i_r > 0))
         self.shape_constants = shape_kernel.shape_constants(
             config, p, gains, FORCE_MARGIN_MIN, TILT_MARGIN_MIN)
+        # What `proposition1(for_laws=True)` and `laws` return: work arrays the compiled
+        # calls write into (views of one for `laws`).
+        self._y2_out = np.zeros(self.y2_layout.size)
+        sizes = (3, command_layout(n).size, shape_diagnostics_layout(n).size,
+                 shape_memory_layout(n).size)
+        self._laws_out = np.zeros(sum(sizes))
+        ends = np.cumsum(sizes)
+        self._laws_views = tuple(self._laws_out[end - size: end]
+                                 for end, size in zip(ends, sizes))
 
     # ----- the reference -------------------------------------------------------------
-    def proposition1(self, t: float, r1a_branch: float):
-        """y1,d(t) and Proposition 1 on it: (y2 port, p_WB series, R1 series, tilt);
-        the flatness inverse's tilt check."""
+    def proposition1(self, t: float, r1a_branch: float, *, for_laws: bool = False):
+        """y1,d(t) and Proposition 1 on it: (y2 port, tilt); the flatness inverse's tilt
+        check. ``for_laws``: y2 with R0l and r1a only to the order the laws and Theorem 1
+        read (`flatness_kernels.proposition1_for_laws`; zeros above), for a tick, in a
+        work array that the next such call overwrites."""
         y1 = self.flat_output(t)
-        (R, R_shape), (p, p_shape), (r, r_shape) = self._y1_blocks
-        result = flatness_kernels.proposition1(
-            y1[R].reshape(R_shape), y1[p].reshape(p_shape), y1[r].reshape(r_shape),
-            self.geometry, r1a_branch, self.rest_offsets)
-        if result[3] < TILT_MARGIN_MIN:
-            check_tilt(float(result[3]), self.parameters.z1, t)
+        if for_laws:
+            result = self._y2_out, flatness_kernels.proposition1_for_laws(
+                y1, self.geometry, r1a_branch, self.rest_offsets, self._y2_out)
+        else:
+            (R, R_shape), (p, p_shape), (r, r_shape) = self._y1_blocks
+            y2, _, _, margin = flatness_kernels.proposition1(
+                y1[R].reshape(R_shape), y1[p].reshape(p_shape), y1[r].reshape(r_shape),
+                self.geometry, r1a_branch, self.rest_offsets)
+            result = y2, margin
+        if result[1] < TILT_MARGIN_MIN:
+            check_tilt(float(result[1]), self.parameters.z1, t)
         return result
 
     def branches(self, t: float, y2: np.ndarray, phi_branch: float) -> list:
@@ -92,22 +110,22 @@ class CascadeTick:
              memory: np.ndarray, *, integrate: bool = False, hold_integral: bool = False):
         """(the locked law's integral one period on, command, diagnostics, the shape
         law's memory after): the locked law (39) and the shape law (27) with the
-        memory's branch as one compiled call (`cascade_kernel.laws_tick`); with
+        memory's branch as one compiled call (`cascade_kernel.laws_tick_into`); with
         ``integrate`` both integrals move on one control period, as at a tick (the locked
         law's not with ``hold_integral``: anti-windup). The blocks' checks: a singular
-        locked or shape law raises."""
-        status, margin, next_integral, command, diagnostics, memory = \
-            cascade_kernel.laws_tick(
-                x, y2, integral, memory, *self.decomposition.mass_matrix_and_bias(x),
-                integrate and self.integrating_position and not hold_integral,
-                integrate and self.integrating_joints, self.config.control_period,
-                FORCE_MARGIN_MIN, self.locked_constants, self.shape_constants,
-                self.geometry)
+        locked or shape law raises. The arrays are views of a work array that the next
+        call overwrites: copy what is kept."""
+        status, margin = cascade_kernel.laws_tick_into(
+            self._laws_out, x, y2, integral, memory,
+            *self.decomposition.mass_matrix_and_bias(x),
+            integrate and self.integrating_position and not hold_integral,
+            integrate and self.integrating_joints, self.config.control_period,
+            FORCE_MARGIN_MIN, self.locked_constants, self.shape_constants, self.geometry)
         if status != shape_kernel.OK:
             if status in (cascade_kernel.LOCKED_SINGULAR, shape_kernel.THEOREM1_SINGULAR):
                 raise theorem1_singular(float(margin), t)
             check_tilt(float(margin), self.parameters.z1, t)
-        return next_integral, command, diagnostics, memory
+        return self._laws_views
 
     def locked(self, t: float, x: np.ndarray, y2: np.ndarray, integral: np.ndarray):
         """F_d with its two derivatives, flattened (9,): the locked law (39) alone."""

@@ -30,6 +30,10 @@ from drake_aerial.planning.flatness_kernels import base_attitude, base_force
 from drake_aerial.planning.layouts import y2_blocks
 
 _OPTIONS = {"cache": True, "nogil": True}
+#: A body that compiled callers share: numba inlines it (its IR) in each, so that it is
+#: not also compiled on its own (numba optimizes a callee's code for itself and again in
+#: the module of each caller it is linked into). Called from Python, it compiles as any.
+_INLINED = dict(_OPTIONS, inline="always")
 
 #: Status codes of `shape_tick`: the law was computed, or which map was singular.
 OK, THEOREM1_SINGULAR, LEMMA1_SINGULAR = 0, 1, 2
@@ -85,9 +89,14 @@ def tangent_map(R0, w0, z1):
     its rate along R0_dot = R0 hat(w0) (so3.lemma1_rate_gradient_dot)."""
     u = matvec(R0.T, z1)
     denominator = 1.0 + inner(z1, u)
-    a = (z1 + u) / denominator
     u_dot = cross(u, w0)            # d/dt (R0^T z1) = -hat(w0) R0^T z1
-    a_dot = u_dot / denominator - (z1 + u) * inner(z1, u_dot) / denominator ** 2
+    rate, squared = inner(z1, u_dot), denominator ** 2
+    a = np.empty(3)
+    a_dot = np.empty(3)
+    for r in range(3):              # (z1 + u) / d and u_dot / d - (z1 + u) rate / d^2
+        z1_u = z1[r] + u[r]
+        a[r] = z1_u / denominator
+        a_dot[r] = u_dot[r] / denominator - z1_u * rate / squared
     return a, a_dot
 
 
@@ -139,14 +148,38 @@ def shape_law(R0, R_e, xi_e, phi, r, M, C_mu, S_E, mu, w0_d, w0_d_dot, r_f_d, F0
         mu_f_e[SHAPE_JOINTS + j] = mu_f[SHAPE_JOINTS + j] - r_f_d[1, j]
         feedforward_rate[SHAPE_JOINTS + j] = -r_f_d[2, j]
     M_f = matmul(matmul(P.T, M), P)
-    feedback = (-matvec(k_gamma, gamma_e) - matvec(k_mu, mu_f_e)
-                - matvec(M_f, feedforward_rate))
+    # -k_gamma gamma_e - k_mu mu_f_e - M_f w, row by row (matvec's sums)
+    feedback = np.empty(size)
+    for e in range(size):
+        feedback[e] = (-_row_times(k_gamma, e, gamma_e) - _row_times(k_mu, e, mu_f_e)
+                       - _row_times(M_f, e, feedforward_rate))
     for j in range(n):
         if k_i_r[j] > 0.0:
             feedback[SHAPE_JOINTS + j] -= k_i_r[j] * joint_integral[j]
-    tau_E = matvec(P_inv.T, feedback) + matvec(M, P_dot_mu_f) + C_mu  # eq. (27), corrected
-    torques = tau_E - matvec(S_E.T, F0_B)                # tau_E = S_E^T F0 + tau
+    # eq. (27), corrected: tau_E = P^-T feedback + M P_dot mu_f + C_mu; tau_E = S_E^T F0 + tau
+    torques = np.empty(size)
+    for e in range(size):
+        torques[e] = ((_column_times(P_inv, e, feedback) + _row_times(M, e, P_dot_mu_f)
+                       + C_mu[e]) - _column_times(S_E, e, F0_B))
     return torques, gamma_e, w_e, r_f
+
+
+@njit(**_OPTIONS)
+def _row_times(A, row, x):
+    """(A x)[row], summed as `matvec` does."""
+    s = 0.0
+    for e in range(A.shape[1]):
+        s += A[row, e] * x[e]
+    return s
+
+
+@njit(**_OPTIONS)
+def _column_times(A, column, x):
+    """(A^T x)[column], summed as `matvec` of A.T does."""
+    s = 0.0
+    for e in range(A.shape[0]):
+        s += A[e, column] * x[e]
+    return s
 
 
 @njit(**_OPTIONS)
@@ -167,7 +200,7 @@ def _next_memory(memory, q_e, phi, gamma_e, constants, n, integrate):
     return next_memory
 
 
-@njit(**_OPTIONS)
+@njit(**_INLINED)
 def shape_tick(x, y2, F_d, M_drake, bias, p_com_W, J_c, memory, integrate, constants):
     """One evaluation of the shape law at the plant state x = (q, v), the FlatnessInverse's
     y2 derivatives, the locked law's F_d derivatives (9,) and the plant terms of
@@ -182,11 +215,19 @@ def shape_tick(x, y2, F_d, M_drake, bias, p_com_W, J_c, memory, integrate, const
     (<F0, z1>, <F0, z1_perp>, tau0, tau_r); diagnostics as ShapeController's
     shape_diagnostics port (`control.layouts.shape_diagnostics_layout`); next_memory as
     ``memory``."""
+    _, R0l_t, r_f_t = y2_blocks(y2, split_state(x)[2])
+    return shape_tick_at(x, R0l_t, r_f_t, F_d, M_drake, bias, p_com_W, J_c, memory,
+                         integrate, constants)
+
+
+@njit(**_INLINED)
+def shape_tick_at(x, R0l_t, r_f_t, F_d, M_drake, bias, p_com_W, J_c, memory, integrate,
+                  constants):
+    """`shape_tick` with y2's blocks R0l and r_f (`y2_blocks`) given."""
     q, v, n = split_state(x)
     c = constants
     z1 = c[SHAPE.z1: SHAPE.z1 + 3]
     # ----- the desired attitude, eqs. (15)-(18), from R0l,d and F_d (order 2)
-    _, R0l_t, r_f_t = y2_blocks(y2, n)
     R0l_d = to_coefficients(R0l_t[:3].copy())
     r_f_d = r_f_t[:3].copy()  # derivatives 0..2
     R0_d, w0_d, w0_d_dot, force, F0_B, margin_force = desired_attitude(

@@ -9,7 +9,8 @@ import math
 import numpy as np
 from numba import njit
 
-from drake_aerial.math.jet_kernels import cauchy_matmul, reciprocal, scale, transpose
+from drake_aerial.math.jet_kernels import (
+    reciprocal, rotation_product_into, transposed_product_entry)
 
 _OPTIONS = {"cache": True, "nogil": True}
 
@@ -43,18 +44,27 @@ def lemma1_parts(R, z, x, y, margin_min):
         W[k, 0, 1], W[k, 0, 2] = -c2, c1
         W[k, 1, 0], W[k, 1, 2] = c2, -c0
         W[k, 2, 0], W[k, 2, 1] = -c1, c0
-    WW = cauchy_matmul(W, W)
-    quotient = scale(reciprocal(denominator), WW.reshape(count, 9)).reshape(count, 3, 3)
+    WW = np.empty((count, 3, 3))
+    rotation_product_into(W, W, WW)
+    inverse = reciprocal(denominator)
     for k in range(count):
         for r in range(3):
             for t in range(3):
-                R_l[k, r, t] = W[k, r, t] + quotient[k, r, t]
+                quotient = 0.0      # the series of WW / denominator, as `scale`
+                for i in range(k + 1):
+                    quotient += inverse[i] * WW[k - i, r, t]
+                R_l[k, r, t] = W[k, r, t] + quotient
     for r in range(3):
         R_l[0, r, r] += 1.0
-    R_p = cauchy_matmul(transpose(R_l), R)
     for k in range(count):
         for r in range(3):
-            v = R_p[k, r, 0] * x[0] + R_p[k, r, 1] * x[1] + R_p[k, r, 2] * x[2]
+            # The row r of R_p = R_l^T R (`cauchy_matmul` of R_l's transpose and R).
+            # (R_p[r, 0] x[0] + R_p[r, 1] x[1]) + R_p[r, 2] x[2], the column a run-time
+            # index (literal ones would compile transposed_product_entry once for each)
+            v = 0.0
+            for t in range(3):
+                term = transposed_product_entry(R_l, R, k, r, t) * x[t]
+                v = term if t == 0 else v + term
             sin_theta[k] += y[r] * v
             cos_theta[k] += x[r] * v
     return R_l, sin_theta, cos_theta, margin
@@ -69,12 +79,39 @@ def nearest_branch(angle, near):
 @njit(**_OPTIONS)
 def lemma1_angle(R, z, x, y, branch, margin_min):
     """theta of Lemma 1, R = R_l exp(theta hat(z)), for one rotation R (3, 3), on the
-    branch nearest ``branch``; returns (theta, 1 + z^T R z). so3.lemma1_decompose."""
-    parts = lemma1_parts(R.reshape(1, 3, 3), z, x, y, margin_min)
-    margin = parts[3]
+    branch nearest ``branch``; returns (theta, 1 + z^T R z). so3.lemma1_decompose.
+    `lemma1_parts`' sums at order 0, on a few 3 x 3 arrays."""
+    Rz = np.empty(3)
+    for r in range(3):
+        Rz[r] = R[r, 0] * z[0] + R[r, 1] * z[1] + R[r, 2] * z[2]
+    margin = (z[0] * Rz[0] + z[1] * Rz[1] + z[2] * Rz[2]) + 1.0
     if margin < margin_min:
         return 0.0, margin
-    return nearest_branch(math.atan2(parts[1][0], parts[2][0]), branch), margin
+    c0 = z[1] * Rz[2] - z[2] * Rz[1]
+    c1 = z[2] * Rz[0] - z[0] * Rz[2]
+    c2 = z[0] * Rz[1] - z[1] * Rz[0]
+    W = np.zeros((3, 3))
+    W[0, 1], W[0, 2] = -c2, c1
+    W[1, 0], W[1, 2] = c2, -c0
+    W[2, 0], W[2, 1] = -c1, c0
+    inverse = 1.0 / margin
+    R_l = np.empty((3, 3))
+    for r in range(3):
+        for t in range(3):
+            WW = 0.0 + W[r, 0] * W[0, t] + W[r, 1] * W[1, t] + W[r, 2] * W[2, t]
+            R_l[r, t] = W[r, t] + (0.0 + inverse * WW)
+        R_l[r, r] += 1.0
+    sin_theta = 0.0
+    cos_theta = 0.0
+    for r in range(3):
+        # The row r of R_p = R_l^T R.
+        row0 = 0.0 + R_l[0, r] * R[0, 0] + R_l[1, r] * R[1, 0] + R_l[2, r] * R[2, 0]
+        row1 = 0.0 + R_l[0, r] * R[0, 1] + R_l[1, r] * R[1, 1] + R_l[2, r] * R[2, 1]
+        row2 = 0.0 + R_l[0, r] * R[0, 2] + R_l[1, r] * R[1, 2] + R_l[2, r] * R[2, 2]
+        v = row0 * x[0] + row1 * x[1] + row2 * x[2]
+        sin_theta += y[r] * v
+        cos_theta += x[r] * v
+    return nearest_branch(math.atan2(sin_theta, cos_theta), branch), margin
 
 
 @njit(**_OPTIONS)

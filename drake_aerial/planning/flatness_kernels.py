@@ -13,14 +13,19 @@ import numpy as np
 from numba import njit
 
 from drake_aerial.math.jet_kernels import (
-    atan2_series, cauchy_dot, cauchy_matmul, cauchy_matvec, cross, rotation_about_axis,
-    square_root, to_coefficients, to_derivatives, transpose)
+    atan2_series, cauchy_dot, cauchy_matvec, cauchy_matvec_transposed, cross,
+    rotation_about_axis, rotation_product_into, square_root, to_coefficients,
+    to_derivatives, transposed_product_entry)
 from drake_aerial.math.so3_kernels import lemma1_parts, nearest_branch
-from drake_aerial.model.geometry_kernels import arm_geometry
+from drake_aerial.model.geometry_kernels import arm_series
 from drake_aerial.model.layouts import unpack_geometry
-from drake_aerial.planning.layouts import pack_y2, y2_blocks
+from drake_aerial.planning.layouts import pack_y2, y1_blocks, y2_blocks
 
 _OPTIONS = {"cache": True, "nogil": True}
+#: A body that compiled callers share: numba inlines it (its IR) in each, so that it is
+#: not also compiled on its own (numba optimizes a callee's code for itself and again in
+#: the module of each caller it is linked into). Called from Python, it compiles as any.
+_INLINED = dict(_OPTIONS, inline="always")
 
 
 @njit(**_OPTIONS)
@@ -34,22 +39,57 @@ def proposition1(R_t, p_t, r_rest, constants, r1a_branch, rest_offsets):
     r1a_branch. When margin_tilt is below the constants' margin (Lemma 1 singular) the
     series are zero. ``rest_offsets`` (n - 1, multiples of 2 pi) are added to the values
     of r2..rn in r_f (flatness.shifted: only the nonzero ones)."""
+    return _proposition1(R_t, p_t, r_rest, constants, r1a_branch, rest_offsets,
+                         R_t.shape[0])
+
+
+#: The derivatives of R0l and r1a that the laws and Theorem 1 read: 0..2 (the desired
+#: attitude with its rate and acceleration).
+LAWS_ROTATION_COUNT = 3
+
+
+@njit(**_OPTIONS)
+def proposition1_for_laws(y1, constants, r1a_branch, rest_offsets, out):
+    """`proposition1` on the packed y1 (`y1_layout`, the FlatOutputTrajectorySource's
+    port) for the fused controller's tick: y2 written into ``out`` (a work array of y2's
+    size; each array a compiled call returns costs its dispatch about as much as a small
+    map), the tilt margin returned, with R0l and r1a only to the order that the locked
+    and the shape law and Theorem 1 read (derivatives 0..LAWS_ROTATION_COUNT - 1, zeros
+    above): Lemma 1's series to that order. Each coefficient of a series is a sum over
+    the lower ones only, so those computed are `proposition1`'s to the bit; p and
+    r2..rn are whole."""
+    R_t, p_t, r_rest = y1_blocks(y1, rest_offsets.shape[0] + 1)
+    y2, _, _, margin = _proposition1(
+        R_t, p_t, r_rest, constants, r1a_branch, rest_offsets,
+        min(LAWS_ROTATION_COUNT, R_t.shape[0]))
+    if out.shape[0] != y2.shape[0]:
+        raise ValueError("proposition1_for_laws: out is not the size of y2")
+    for e in range(y2.shape[0]):
+        out[e] = y2[e]
+    return margin
+
+
+@njit(**_INLINED)
+def _proposition1(R_t, p_t, r_rest, constants, r1a_branch, rest_offsets, rotation_count):
+    """`proposition1` with Lemma 1 (R0l and r1a) on the coefficients 0..rotation_count - 1
+    of R1 (zeros above in y2)."""
     count = R_t.shape[0]
     n = r_rest.shape[1] + 1     # r_rest holds r2..rn
-    axes, offsets, coms, masses, R_LE, total_mass, z1, x, y, margin_min = unpack_geometry(
-        constants, n)
+    _, _, _, _, R_LE, _, z1, x, y, margin_min = unpack_geometry(constants, n)
     R_c = to_coefficients(R_t.reshape(count, 9)).reshape(count, 3, 3)
     p_c = to_coefficients(p_t)
     r_c = to_coefficients(r_rest)
-    Q, p_ee, p_com = arm_geometry(r_c, axes, offsets, coms, masses, total_mass)
-    QE = np.zeros((count, 3, 3))                   # Q_n R_LE
+    Q, p_ee, p_com = arm_series(r_c, constants)
+    QE_T = np.empty((count, 3, 3))                 # (Q_n R_LE)^T
     for k in range(count):
         for r in range(3):
             for t in range(3):
-                QE[k, r, t] = (Q[k, r, 0] * R_LE[0, t] + Q[k, r, 1] * R_LE[1, t]
-                               + Q[k, r, 2] * R_LE[2, t])
-    R1 = cauchy_matmul(R_c, transpose(QE))         # eq. (12) solved for R1
-    R0l, sin_theta, cos_theta, margin = lemma1_parts(R1, z1, x, y, margin_min)
+                QE_T[k, t, r] = (Q[k, r, 0] * R_LE[0, t] + Q[k, r, 1] * R_LE[1, t]
+                                 + Q[k, r, 2] * R_LE[2, t])
+    R1 = np.empty((count, 3, 3))
+    rotation_product_into(R_c, QE_T, R1)           # eq. (12) solved for R1
+    R0l, sin_theta, cos_theta, margin = lemma1_parts(R1[:rotation_count], z1, x, y,
+                                                     margin_min)
     p_WB = np.zeros((count, 3))
     if margin < margin_min:
         return pack_y2(p_WB, np.zeros((count, 9)), np.zeros((count, n))), p_WB, R1, margin
@@ -59,14 +99,16 @@ def proposition1(R_t, p_t, r_rest, constants, r1a_branch, rest_offsets):
     p = p_WB + cauchy_matvec(R1, p_com)
     r_f = np.zeros((count, n))
     for k in range(count):
-        r_f[k, 0] = r1a[k]
+        if k < rotation_count:
+            r_f[k, 0] = r1a[k]
         for j in range(1, n):
             r_f[k, j] = r_c[k, j - 1]
     for j in range(1, n):
         if rest_offsets[j - 1] != 0.0:
             r_f[0, j] = r_f[0, j] + rest_offsets[j - 1]
-    y2 = pack_y2(to_derivatives(p), to_derivatives(R0l.reshape(count, 9)),
-                 to_derivatives(r_f))
+    R0l_rows = np.zeros((count, 9))
+    R0l_rows[:rotation_count] = R0l.reshape(rotation_count, 9)
+    y2 = pack_y2(to_derivatives(p), to_derivatives(R0l_rows), to_derivatives(r_f))
     return y2, p_WB, R1, margin
 
 
@@ -82,7 +124,7 @@ def base_force(R0l, F_d, z1, z1_perp, gravity_force, margin_min):
     h = F_d[:count].copy()
     for r in range(3):
         h[0, r] -= gravity_force[r]
-    f = cauchy_matvec(transpose(R0l[:count]), h)
+    f = cauchy_matvec_transposed(R0l, h)
     along = np.zeros(count)
     f_perp = np.zeros((count, 3))
     for k in range(count):
@@ -122,15 +164,21 @@ def base_attitude(R0l, f_perp, z1, z1_perp, phi_branch, has_branch):
     if has_branch:
         phi0 = nearest_branch(phi0, phi_branch)
     phi = atan2_series(sine, cosine, phi0)
-    R0 = cauchy_matmul(R0l[:count], rotation_about_axis(z1, phi))
+    R0 = rotation_about_axis(z1, phi)
+    rotation_product_into(R0l[:count], R0.copy(), R0)
     omega = np.zeros((max(count - 1, 0), 3))
     if count > 1:
-        R0_dot = R0[1:] * np.arange(1.0, count).reshape(count - 1, 1, 1)
-        W = cauchy_matmul(transpose(R0[:count - 1]), R0_dot)
-        for k in range(count - 1):   # vee of the antisymmetric part
-            omega[k, 0] = 0.5 * (W[k, 2, 1] - W[k, 1, 2])
-            omega[k, 1] = 0.5 * (W[k, 0, 2] - W[k, 2, 0])
-            omega[k, 2] = 0.5 * (W[k, 1, 0] - W[k, 0, 1])
+        R0_dot = np.empty((count - 1, 3, 3))
+        for k in range(count - 1):
+            for r in range(3):
+                for t in range(3):
+                    R0_dot[k, r, t] = R0[k + 1, r, t] * (k + 1.0)
+        W = R0[:count - 1]  # vee of the antisymmetric part of W^T R0_dot, W = R0
+        for k in range(count - 1):
+            for e in range(3):  # omega[e]: the entries (e + 2, e + 1) less (e + 1, e + 2),
+                r, t = (e + 2) % 3, (e + 1) % 3  # run-time indices (one compiled entry)
+                omega[k, e] = 0.5 * (transposed_product_entry(W, R0_dot, k, r, t)
+                                     - transposed_product_entry(W, R0_dot, k, t, r))
     return R0, phi, omega
 
 

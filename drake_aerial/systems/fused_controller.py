@@ -137,8 +137,8 @@ class FusedController(LeafSystem):
             shape_memory[MEMORY_Q_REFERENCE: MEMORY_Q_REFERENCE + 4] = quaternion_reference
         _, command, diagnostics, shape_memory = self._cascade.laws(
             t, self._state.Eval(context), y2, memory[INTEGRAL], shape_memory)
-        return ShapeEvaluation(command=command, diagnostics=diagnostics,
-                               memory=shape_memory)
+        return ShapeEvaluation(command=command.copy(), diagnostics=diagnostics.copy(),
+                               memory=shape_memory.copy())
 
     def _store(self, context, state, evaluation: ShapeEvaluation) -> None:
         """The shape law's evaluation in ``state`` (the rest of the memory as the other
@@ -165,7 +165,7 @@ class FusedController(LeafSystem):
         cascade = self._cascade
         t = context.get_time()
         memory = self._memory_of(context)
-        y2 = cascade.proposition1(t, memory[R1A])[0]
+        y2 = cascade.proposition1(t, memory[R1A], for_laws=True)[0]
         # The group as the other events at this time left it (the branch update, when it
         # has its own event; else it starts as the context's).
         next_memory = (memory.copy() if self._branch_every is not None
