@@ -116,7 +116,7 @@ def test_the_pose_correction_is_the_definition(rng):
     p_m = NOMINAL.block(nominal, "p_WB") + 1e-3 * rng.standard_normal(3)
     R_m = R @ exp_so3(3e-3 * rng.standard_normal(3))
     expected = eskf.correct_pose(nominal, covariance, p_m, R_m, position_std, attitude_std)
-    measured = np.diag(np.r_[np.full(3, position_std ** 2), np.full(3, attitude_std ** 2)])
+    measured = eskf.pose_noise_covariance(position_std, attitude_std)
     got = eskf_kernels.correct_pose(nominal, covariance, p_m, R_m, measured)
     # S = H P H^T + M is solved (LU): its rounding is kappa(S) gamma_6 relative; every
     # later product is as in the propagation (gamma_15 of the operands' magnitudes).

@@ -23,8 +23,6 @@ __all__ = [
     "lemma1_rate_gradient_dot",
 ]
 
-_EYE3 = np.eye(3)
-_EYE3.flags.writeable = False
 #: Below this value of 1 + z^T R z, eq. (6) is treated as singular (R z = -z).
 TILT_MARGIN_MIN = 1e-9
 
@@ -44,9 +42,8 @@ def exp_so3(xi) -> np.ndarray:
         theta = math.sqrt(theta2)
         a = math.sin(theta) / theta
         b = (1.0 - math.cos(theta)) / theta2
-    x, y, z = xi.tolist()
-    K = np.array(((0.0, -z, y), (z, 0.0, -x), (-y, x, 0.0)))    # hat(xi)
-    return _EYE3 + a * K + b * (K @ K)
+    K = hat(xi)
+    return np.eye(3) + a * K + b * (K @ K)
 
 
 def quaternion_wxyz(R: np.ndarray) -> np.ndarray:

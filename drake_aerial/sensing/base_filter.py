@@ -53,8 +53,8 @@ class BaseFilter:
                              "noiseless model is singular)")
         self.noise = eskf.ProcessNoise(*densities)
         #: The pose measurement's noise covariance (``eskf.correct_pose``'s).
-        self._measured = None if pose is None else np.diag(np.r_[
-            np.full(3, pose.position_noise_m ** 2), np.full(3, pose.attitude_noise_rad ** 2)])
+        self._measured = None if pose is None else eskf.pose_noise_covariance(
+            pose.position_noise_m, pose.attitude_noise_rad)
         self.gravity_W = np.array([0.0, 0.0, -float(gravity)])
         self.entries = buffer_entries(imu, pose)
         self.layout = layout = filter_layout(self.entries)
@@ -64,11 +64,7 @@ class BaseFilter:
                                                 layout.slice("entries"))
         #: The current estimate's time: the last entry's.
         self._time = layout.offset("entries") + (self.entries - 1) * ENTRY.size + _TIME
-        #: (accelerometer, gyroscope, gyroscope walk, accelerometer walk) squared, in
-        #: ``eskf.ProcessNoise.covariance``'s order.
-        self._squared_densities = np.array([
-            self.noise.accel_noise_density ** 2, self.noise.gyro_noise_density ** 2,
-            self.noise.gyro_bias_random_walk ** 2, self.noise.accel_bias_random_walk ** 2])
+        self._squared_densities = self.noise.squared_densities()
 
     def initial_covariance(self) -> np.ndarray:
         c = self.config

@@ -13,11 +13,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 
-from drake_aerial.math.so3 import exp_so3, log_so3, rotation_from_quaternion
+from drake_aerial.math.so3 import exp_so3, hat, log_so3, rotation_from_quaternion
 from drake_aerial.sensing.layouts import ERROR, INPUT_MODEL, NOMINAL
 
 _P, _V, _Q = NOMINAL.slice("p_WB"), NOMINAL.slice("v_WB_W"), NOMINAL.slice("quaternion_WB")
@@ -27,7 +26,6 @@ _EBG, _EBA = ERROR.slice("gyro_bias"), ERROR.slice("accel_bias")
 _UW, _UF = INPUT_MODEL.slice("w_WB_B"), INPUT_MODEL.slice("specific_force_B")
 _UWR, _UFR = INPUT_MODEL.slice("w_rate"), INPUT_MODEL.slice("specific_force_rate")
 _EYE3 = np.eye(3)
-_EYE15 = np.eye(ERROR.size)
 #: The rows of the error state a pose measures: (dp, dtheta).
 _POSE_ROWS = np.r_[_EP, _ET]
 
@@ -42,19 +40,25 @@ class ProcessNoise:
     gyro_bias_random_walk: float
     accel_bias_random_walk: float
 
-    @lru_cache(maxsize=64)  # (the filter's steps take a few lengths: the IMU period's)
     def covariance(self, dt: float) -> np.ndarray:
         """Q of one step of dt: each density squared times dt, on (dv, dtheta, db_g,
-        db_a); none on dp (it enters through dv, to first order in dt). Read-only (kept
-        per dt)."""
+        db_a); none on dp (it enters through dv, to first order in dt)."""
         diagonal = np.zeros(ERROR.size)
-        diagonal[_EV] = self.accel_noise_density ** 2 * dt
-        diagonal[_ET] = self.gyro_noise_density ** 2 * dt
-        diagonal[_EBG] = self.gyro_bias_random_walk ** 2 * dt
-        diagonal[_EBA] = self.accel_bias_random_walk ** 2 * dt
-        covariance = np.diag(diagonal)
-        covariance.flags.writeable = False
-        return covariance
+        squared = self.squared_densities()
+        for block, value in zip((_EV, _ET, _EBG, _EBA), squared):
+            diagonal[block] = value * dt
+        return np.diag(diagonal)
+
+    def squared_densities(self) -> np.ndarray:
+        """The densities squared, in the order ``covariance`` puts them on (dv, dtheta,
+        db_g, db_a): accelerometer, gyroscope, gyroscope walk, accelerometer walk."""
+        return np.array([self.accel_noise_density ** 2, self.gyro_noise_density ** 2,
+                         self.gyro_bias_random_walk ** 2, self.accel_bias_random_walk ** 2])
+
+
+def pose_noise_covariance(position_std: float, attitude_std: float) -> np.ndarray:
+    """The 6 x 6 covariance of a pose measurement's noise (n_p, n_theta)."""
+    return np.diag(np.r_[np.full(3, position_std ** 2), np.full(3, attitude_std ** 2)])
 
 
 def input_model(sample, previous=None) -> np.ndarray:
@@ -110,8 +114,8 @@ def propagate(nominal, covariance, model, dt: float, gravity_W, noise: ProcessNo
     covariance by P' = F P F^T + Q with F the error dynamics' transition over the step
     (first order in dt, the linearisation at the midpoint)."""
     w_mid, f_mid, phi, _, R_mid, a = _midpoint(nominal, model, dt, gravity_W)
-    F = _EYE15.copy()
-    Rf = R_mid @ _hat(f_mid)
+    F = np.eye(ERROR.size)
+    Rf = R_mid @ hat(f_mid)
     F[_EP, _EV] = _EYE3 * dt
     F[_EP, _ET] = -0.5 * dt * dt * Rf
     F[_EP, _EBA] = -0.5 * dt * dt * R_mid
@@ -133,7 +137,7 @@ def correct_pose(nominal, covariance, p_m, R_m, position_std: float,
     (nominal, covariance, y, y^T S^-1 y)."""
     R = rotation_from_quaternion(nominal[_Q])
     y = np.concatenate([np.asarray(p_m, float) - nominal[_P], log_so3(R.T @ R_m)])
-    measured = np.diag(np.r_[np.full(3, position_std ** 2), np.full(3, attitude_std ** 2)])
+    measured = pose_noise_covariance(position_std, attitude_std)
     S = covariance[np.ix_(_POSE_ROWS, _POSE_ROWS)] + measured
     S_inverse_y = np.linalg.solve(S, y)
     K = np.linalg.solve(S, covariance[_POSE_ROWS, :]).T    # P H^T S^-1 (S symmetric)
@@ -148,15 +152,9 @@ def correct_pose(nominal, covariance, p_m, R_m, position_std: float,
     out[_BG] += dx[_EBG]
     out[_BA] += dx[_EBA]
     G = np.eye(ERROR.size)
-    G[_ET, _ET] = _EYE3 - 0.5 * _hat(dx[_ET])
+    G[_ET, _ET] = _EYE3 - 0.5 * hat(dx[_ET])
     covariance = G @ covariance @ G.T
     return out, 0.5 * (covariance + covariance.T), y, float(y @ S_inverse_y)
-
-
-def _hat(w) -> np.ndarray:
-    """The skew matrix of the 3-vector w (``math.jet.hat`` on floats)."""
-    x, y, z = w.tolist()
-    return np.array(((0.0, -z, y), (z, 0.0, -x), (-y, x, 0.0)))
 
 
 def error_state(truth, estimate) -> np.ndarray:
@@ -190,4 +188,4 @@ def quaternion_times_rotation(q, phi) -> np.ndarray:
 
 
 __all__ = ["ProcessNoise", "input_model", "shift_model", "propagate_nominal", "propagate",
-           "correct_pose", "error_state", "quaternion_times_rotation"]
+           "correct_pose", "pose_noise_covariance", "error_state", "quaternion_times_rotation"]

@@ -230,8 +230,7 @@ _POSE_P, _POSE_Q = POSE_MEASUREMENT.offset("p_WB"), POSE_MEASUREMENT.offset("qua
 
 @njit(**_OPTIONS)
 def process_noise(squared_densities, dt):
-    """``eskf.ProcessNoise.covariance(dt)`` of the squared densities (accelerometer,
-    gyroscope, gyroscope walk, accelerometer walk)."""
+    """``eskf.ProcessNoise.covariance(dt)`` of its ``squared_densities()``."""
     Q = np.zeros((_ERROR_SIZE, _ERROR_SIZE))
     for i in range(3):
         Q[_EV + i, _EV + i] = squared_densities[0] * dt
