@@ -163,6 +163,7 @@ KERNEL_MODULES = (
     "drake_aerial.planning.drake_trajectory_kernels",
     "drake_aerial.control.compensation_kernel", "drake_aerial.control.locked_kernel",
     "drake_aerial.control.shape_kernel", "drake_aerial.control.cascade_kernel",
+    "drake_aerial.control.hybrid_kernels",
     "drake_aerial.simulation.divergence_kernel", "drake_aerial.sensing.eskf_kernels",
     "drake_aerial.sensing.sensor_kernels")
 

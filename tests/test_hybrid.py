@@ -156,3 +156,31 @@ def test_controller_chatters_when_noise_exceeds_delta():
     assert len(jumps) >= 5
     for _, norm in jumps:
         assert abs(norm - (math.pi + 0.02)) <= 1e-6
+
+
+def test_near_jump_set_is_the_guard_within_its_window():
+    """The compiled test of whether a sampled law watches its jump: |xi_e| within
+    GUARD_WINDOW_TICKS |omega_e| h + GUARD_WINDOW_MIN of pi + delta (the guard's own
+    definition, hybrid.jump_guard), on both sides of the window's edge."""
+    from drake_aerial.control.hybrid_kernels import (
+        GUARD_WINDOW_MIN, GUARD_WINDOW_TICKS, near_jump_set)
+    from drake_aerial.control.layouts import (
+        DIAGNOSTICS_OMEGA_E_NORM, DIAGNOSTICS_XI_E, shape_diagnostics_layout)
+    rng = np.random.default_rng(3)
+    delta, period = 0.1, 1.0 / 1024.0
+    size = shape_diagnostics_layout(2).size
+    for _ in range(200):
+        omega = float(rng.uniform(0.0, 20.0))
+        window = GUARD_WINDOW_TICKS * omega * period + GUARD_WINDOW_MIN
+        axis = rng.standard_normal(3)
+        axis /= np.linalg.norm(axis)
+        for offset, expected in ((-1.01 * window, False), (-0.99 * window, True),
+                                 (0.5, True), (-2.0, False)):
+            diagnostics = np.zeros(size)
+            diagnostics[DIAGNOSTICS_XI_E: DIAGNOSTICS_XI_E + 3] = \
+                (math.pi + delta + offset) * axis
+            diagnostics[DIAGNOSTICS_OMEGA_E_NORM] = omega
+            guard = hybrid.jump_guard(diagnostics[DIAGNOSTICS_XI_E: DIAGNOSTICS_XI_E + 3],
+                                      delta)
+            assert (guard >= -window) == expected
+            assert near_jump_set(diagnostics, delta, period) == expected

@@ -44,6 +44,8 @@ class CascadeTick:
         if len(rest_offsets):
             self.rest_offsets[:] = np.asarray(rest_offsets, dtype=float)
         self.decomposition = DynamicsDecomposition(make_plant(p), n)
+        # MultibodyPlant's mass matrix and bias term for the laws (mass_matrix_and_bias).
+        self._plant_terms = self.decomposition.plant, self.decomposition.context
         # The geometry of the model (the same constants every block builds).
         self.geometry = geometry_constants(p, TILT_MARGIN_MIN)
         self.y1_layout, self.y2_layout = y1_layout(n), y2_layout(n)
@@ -95,6 +97,23 @@ class CascadeTick:
             check_tilt(float(result[1]), self.parameters.z1, t)
         return result
 
+    def reference_tick(self, t: float, r1a_branch: float, phi_branch: float,
+                       branch_tick: bool):
+        """A tick's reference: (``proposition1(t, r1a_branch, for_laws=True)[0]``, on a
+        ``branch_tick`` the new phi of `branches`, else None), as one compiled call
+        (`flatness_kernels.reference_for_laws`) with the same checks in the same order
+        (the tilt, then Theorem 1's margin). r1a's branch is y2's value at r1a_index."""
+        p = self.parameters
+        tilt, force_margin, phi = flatness_kernels.reference_for_laws(
+            self.flat_output(t), self.geometry, r1a_branch, self.rest_offsets, self._y2_out,
+            branch_tick, TILT_MARGIN_MIN, p.total_mass, self.z1, self.z1_perp,
+            self.gravity_force, phi_branch, FORCE_MARGIN_MIN)
+        if tilt < TILT_MARGIN_MIN:
+            check_tilt(float(tilt), p.z1, t)
+        if force_margin < FORCE_MARGIN_MIN:
+            raise theorem1_singular(float(force_margin), t)
+        return self._y2_out, (phi if branch_tick else None)
+
     def branches(self, t: float, y2: np.ndarray, phi_branch: float) -> list:
         """The flatness inverse's branch update: [r1a, phi] from Theorem 1 on y2."""
         p = self.parameters
@@ -115,12 +134,22 @@ class CascadeTick:
         law's not with ``hold_integral``: anti-windup). The blocks' checks: a singular
         locked or shape law raises. The arrays are views of a work array that the next
         call overwrites: copy what is kept."""
+        return self.laws_at(t, x, y2, integral, memory,
+                            integrate and self.integrating_position and not hold_integral,
+                            integrate and self.integrating_joints)
+
+    def laws_at(self, t, x, y2, integral, memory, integrate_position: bool,
+                integrate_joints: bool):
+        """`laws` with the two integrals' moves given (a tick's: ``integrate_position``
+        is ``integrating_position`` and not held, ``integrate_joints`` is
+        ``integrating_joints``)."""
+        plant, context = self._plant_terms
+        plant.SetPositionsAndVelocities(context, x)
         status, margin = cascade_kernel.laws_tick_into(
-            self._laws_out, x, y2, integral, memory,
-            *self.decomposition.mass_matrix_and_bias(x),
-            integrate and self.integrating_position and not hold_integral,
-            integrate and self.integrating_joints, self.config.control_period,
-            FORCE_MARGIN_MIN, self.locked_constants, self.shape_constants, self.geometry)
+            self._laws_out, x, y2, integral, memory, plant.CalcMassMatrix(context),
+            plant.CalcBiasTerm(context), integrate_position, integrate_joints,
+            self.config.control_period, FORCE_MARGIN_MIN, self.locked_constants,
+            self.shape_constants, self.geometry)
         if status != shape_kernel.OK:
             if status in (cascade_kernel.LOCKED_SINGULAR, shape_kernel.THEOREM1_SINGULAR):
                 raise theorem1_singular(float(margin), t)

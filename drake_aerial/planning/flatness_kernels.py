@@ -69,6 +69,23 @@ def proposition1_for_laws(y1, constants, r1a_branch, rest_offsets, out):
     return margin
 
 
+@njit(**_OPTIONS)
+def reference_for_laws(y1, constants, r1a_branch, rest_offsets, out, branch_tick,
+                       tilt_margin_min, total_mass, z1, z1_perp, gravity_force, phi_branch,
+                       force_margin_min):
+    """A tick's reference in one call: `proposition1_for_laws` (y2 into ``out``) and, on
+    a ``branch_tick`` whose tilt margin is not below ``tilt_margin_min``, `theorem1` on
+    that y2 (the flatness inverse's branch update: phi on the branch nearest
+    ``phi_branch``). Returns (the tilt margin, Theorem 1's force margin, phi), the last
+    two ``force_margin_min`` and ``phi_branch`` when Theorem 1 is not evaluated."""
+    tilt = proposition1_for_laws(y1, constants, r1a_branch, rest_offsets, out)
+    if not branch_tick or tilt < tilt_margin_min:
+        return tilt, force_margin_min, phi_branch
+    result = theorem1(out, rest_offsets.shape[0] + 1, total_mass, z1, z1_perp,
+                      gravity_force, phi_branch, force_margin_min)
+    return tilt, result[-1], result[1][0]
+
+
 @njit(**_INLINED)
 def _proposition1(R_t, p_t, r_rest, constants, r1a_branch, rest_offsets, rotation_count):
     """`proposition1` with Lemma 1 (R0l and r1a) on the coefficients 0..rotation_count - 1

@@ -12,15 +12,15 @@ from pydrake.systems.framework import (
 
 from drake_aerial.control import hybrid
 from drake_aerial.control.cascade_tick import CascadeTick
+from drake_aerial.control.hybrid_kernels import near_jump_set
 from drake_aerial.control.layouts import (
-    DIAGNOSTICS_OMEGA_E_NORM, DIAGNOSTICS_XI_E, MEMORY_Q_REFERENCE,
-    shape_diagnostics_layout, shape_memory_layout)
+    MEMORY_Q_REFERENCE, shape_diagnostics_layout, shape_memory_layout)
 from drake_aerial.math.allocation import EXACT, STATUS_LAYOUT
 from drake_aerial.model.layouts import command_layout
 from drake_aerial.model.plant import StateLayout
 from drake_aerial.systems.flatness_inverse import BRANCH_UPDATE_PERIOD
 from drake_aerial.systems.shape_controller import (
-    GUARD_WINDOW_MIN, GUARD_WINDOW_TICKS, ShapeEvaluation, record_jump, recorded_jumps)
+    ShapeEvaluation, record_jump, recorded_jumps)
 from drake_aerial.validation import BadInputError
 
 
@@ -164,17 +164,21 @@ class FusedController(LeafSystem):
         shape law."""
         cascade = self._cascade
         t = context.get_time()
-        memory = self._memory_of(context)
-        y2 = cascade.proposition1(t, memory[R1A], for_laws=True)[0]
-        # The group as the other events at this time left it (the branch update, when it
-        # has its own event; else it starts as the context's).
-        next_memory = (memory.copy() if self._branch_every is not None
-                       else state.get_discrete_state().value(self._memory).copy())
-        if self._branch_every is not None and round(
-                t / self._config.control_period) % self._branch_every == 0:
-            next_memory[BRANCHES] = cascade.branches(t, y2, memory[PHI])
+        memory = context.get_discrete_state().value(self._memory).copy()
+        branch_tick = (self._branch_every is not None and round(
+            t / self._config.control_period) % self._branch_every == 0)
+        y2, phi = cascade.reference_tick(t, memory[R1A], memory[PHI], branch_tick)
+        # The group as the other events at this time left it: the context's, or the
+        # branch update's when it has its own event. Every entry of ``memory`` below is
+        # read before the same entry of ``next_memory`` is written.
+        if self._branch_every is None:
+            next_memory = state.get_discrete_state().value(self._memory).copy()
+        else:
+            next_memory = memory
+            if branch_tick:
+                next_memory[R1A], next_memory[PHI] = y2[cascade.r1a_index], phi
         x = self._state.Eval(context)
-        integrate_position = not self._saturated(context)
+        integrate_position = self._allocation_status is None or not self._saturated(context)
         discrete = state.get_mutable_discrete_state()
         if self._within_bounds is not None and not self._within_bounds(x, y2[:3]):
             if integrate_position and cascade.integrating_position:
@@ -182,8 +186,9 @@ class FusedController(LeafSystem):
             discrete.set_value(self._memory, next_memory)
             return EventStatus.ReachedTermination(self, "diverged")
         next_memory[INTEGRAL], command, diagnostics, next_memory[SHAPE_MEMORY] = \
-            cascade.laws(t, x, y2, memory[INTEGRAL], memory[SHAPE_MEMORY],
-                         integrate=True, hold_integral=not integrate_position)
+            cascade.laws_at(t, x, y2, memory[INTEGRAL], memory[SHAPE_MEMORY],
+                            integrate_position and cascade.integrating_position,
+                            cascade.integrating_joints)
         discrete.set_value(self._command, command)
         discrete.set_value(self._diagnostics, diagnostics)
         discrete.set_value(self._memory, next_memory)
@@ -197,14 +202,6 @@ class FusedController(LeafSystem):
         next_memory[BRANCHES] = self._cascade.branches(t, y2, memory[PHI])
         state.get_mutable_discrete_state().set_value(self._memory, next_memory)
 
-    def _near_jump_set(self, context) -> bool:
-        diagnostics = context.get_discrete_state().value(self._diagnostics)
-        last = hybrid.jump_guard(diagnostics[DIAGNOSTICS_XI_E: DIAGNOSTICS_XI_E + 3],
-                                 self._config.delta)
-        window = (GUARD_WINDOW_TICKS * diagnostics[DIAGNOSTICS_OMEGA_E_NORM]
-                  * self._config.control_period + GUARD_WINDOW_MIN)
-        return last >= -window
-
     def _guard(self, context) -> float:
         return hybrid.jump_guard(self.Evaluate(context).xi_e, self._config.delta)
 
@@ -215,7 +212,10 @@ class FusedController(LeafSystem):
         record_jump(context, state, self._jumps, before.xi_e)
 
     def DoGetWitnessFunctions(self, context):
-        return [self._witness] if self._near_jump_set(context) else []
+        # Asked after every unrestricted update (every tick): the guard only near the set.
+        return [self._witness] if near_jump_set(
+            context.get_discrete_state().value(self._diagnostics), self._config.delta,
+            self._config.control_period) else []
 
     # ----- read-outs ---------------------------------------------------------------------
     def memory_state_index(self):

@@ -12,9 +12,10 @@ from pydrake.systems.framework import (
 
 from drake_aerial.control import hybrid, shape_kernel
 from drake_aerial.control.config import ControllerConfig
+from drake_aerial.control.hybrid_kernels import near_jump_set
 from drake_aerial.control.layouts import (
-    DIAGNOSTICS_OMEGA_E_NORM, DIAGNOSTICS_XI_E, MEMORY_Q_REFERENCE, shape_constants_layout,
-    shape_diagnostics_layout, shape_memory_layout)
+    DIAGNOSTICS_XI_E, MEMORY_Q_REFERENCE, shape_constants_layout, shape_diagnostics_layout,
+    shape_memory_layout)
 from drake_aerial.control.shape import ShapeGains
 from drake_aerial.math.so3 import TILT_MARGIN_MIN, check_tilt
 from drake_aerial.model.geometry_kernels import geometry_constants
@@ -41,12 +42,6 @@ class ShapeEvaluation:
         """The lifted quaternion of R_e (its sign is the hybrid branch)."""
         return self.memory[MEMORY_Q_REFERENCE: MEMORY_Q_REFERENCE + 4]
 
-
-#: The guard is evaluated exactly only when the last tick's |xi_e| is within
-#: GUARD_WINDOW_TICKS * |omega_e| * h + GUARD_WINDOW_MIN of pi + delta; |xi_e| cannot move
-#: faster than |omega_e| (d|xi|/dt = <xi/|xi|, J_a(xi) omega_e> = <xi/|xi|, omega_e>).
-GUARD_WINDOW_TICKS = 10.0
-GUARD_WINDOW_MIN = 1e-2
 
 class ShapeController(ControllerSystem):
     """Eq. (27) in r_f coordinates with the hybrid attitude error; outputs the command u.
@@ -208,13 +203,8 @@ class ShapeController(ControllerSystem):
         before the next tick (sampled mode); the guard is constant until then."""
         if self._config.control_period <= 0:
             return True
-        diagnostics = context.get_discrete_state().value(self._diagnostics)
-        last = hybrid.jump_guard(diagnostics[DIAGNOSTICS_XI_E: DIAGNOSTICS_XI_E + 3],
-                                 self._config.delta)
-        window = (GUARD_WINDOW_TICKS * diagnostics[DIAGNOSTICS_OMEGA_E_NORM]
-                  * self._config.control_period
-                  + GUARD_WINDOW_MIN)
-        return last >= -window
+        return near_jump_set(context.get_discrete_state().value(self._diagnostics),
+                             self._config.delta, self._config.control_period)
 
     def _guard(self, context) -> float:
         if self._config.control_period <= 0:

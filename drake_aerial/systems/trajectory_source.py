@@ -61,10 +61,11 @@ class FlatOutputTrajectorySource(Diagram):
         builder.ExportOutput(packed.get_output_port(), "y1_derivatives")
         builder.BuildInto(self)
 
-    def flat_output(self, t: float) -> np.ndarray:
-        """``y1_derivatives`` at time t, without a context: the port's own compiled call
-        (the fused controller's reference)."""
-        return self._flat_output(t)
+    @property
+    def flat_output(self):
+        """t -> ``y1_derivatives`` at time t, without a context: the port's own compiled
+        call (the fused controller's reference)."""
+        return self._flat_output
 
     def evaluate(self, t: float) -> FlatOutput:
         """y1,d at time t, without a context (the readable definition, on jets)."""
