@@ -29,17 +29,20 @@ class CascadeTick:
     controller model, and the cascade's steps on them.
 
     ``flat_output``: t -> the packed y1,d derivatives (the trajectory source's compiled
-    call, `trajectory_source.compiled_flat_output`); ``rest_offsets``: the branches of
+    call, `trajectory_source.compiled_flat_output`); ``screw``: when the flat output is
+    the screw's, its kernel's arguments (`FlatOutputTrajectorySource.screw_arguments`),
+    for a tick's reference as one compiled call; ``rest_offsets``: the branches of
     r2..rn (`planning.branches`)."""
 
     def __init__(self, *, controller_parameters: AerialManipulatorParameters, config,
-                 flat_output, rest_offsets=()):
+                 flat_output, screw=None, rest_offsets=()):
         p = controller_parameters.validate()
         n = p.n
         self.n = n
         self.parameters = p
         self.config = config
         self.flat_output = flat_output
+        self.screw = screw
         self.rest_offsets = np.zeros(n - 1)
         if len(rest_offsets):
             self.rest_offsets[:] = np.asarray(rest_offsets, dtype=float)
@@ -102,12 +105,20 @@ class CascadeTick:
         """A tick's reference: (``proposition1(t, r1a_branch, for_laws=True)[0]``, on a
         ``branch_tick`` the new phi of `branches`, else None), as one compiled call
         (`flatness_kernels.reference_for_laws`) with the same checks in the same order
-        (the tilt, then Theorem 1's margin). r1a's branch is y2's value at r1a_index."""
+        (the tilt, then Theorem 1's margin); with ``screw``, the flat output inside that
+        call (`flatness_kernels.screw_reference_for_laws`, the same bits). r1a's branch is
+        y2's value at r1a_index."""
         p = self.parameters
-        tilt, force_margin, phi = flatness_kernels.reference_for_laws(
-            self.flat_output(t), self.geometry, r1a_branch, self.rest_offsets, self._y2_out,
-            branch_tick, TILT_MARGIN_MIN, p.total_mass, self.z1, self.z1_perp,
-            self.gravity_force, phi_branch, FORCE_MARGIN_MIN)
+        if self.screw is not None:
+            tilt, force_margin, phi = flatness_kernels.screw_reference_for_laws(
+                t, *self.screw, self.geometry, r1a_branch, self.rest_offsets, self._y2_out,
+                branch_tick, TILT_MARGIN_MIN, p.total_mass, self.z1, self.z1_perp,
+                self.gravity_force, phi_branch, FORCE_MARGIN_MIN)
+        else:
+            tilt, force_margin, phi = flatness_kernels.reference_for_laws(
+                self.flat_output(t), self.geometry, r1a_branch, self.rest_offsets,
+                self._y2_out, branch_tick, TILT_MARGIN_MIN, p.total_mass, self.z1,
+                self.z1_perp, self.gravity_force, phi_branch, FORCE_MARGIN_MIN)
         if tilt < TILT_MARGIN_MIN:
             check_tilt(float(tilt), p.z1, t)
         if force_margin < FORCE_MARGIN_MIN:

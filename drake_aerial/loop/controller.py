@@ -36,10 +36,11 @@ def _add_fused(loop, scenario):
     and the cascade: it reads the trajectory source's compiled call and publishes
     y2_derivatives itself."""
     branches = loop.parts["reference_branches"]
+    source = loop.parts["flat_output_trajectory"]
     controller = loop.add("controller", FusedController(
         controller_parameters=loop.resolved.controller_parameters,
-        config=scenario.controller,
-        flat_output=loop.parts["flat_output_trajectory"].flat_output,
+        config=scenario.controller, flat_output=source.flat_output,
+        screw=source.screw_arguments,
         initial_r1a=branches.r1a, initial_phi=branches.phi,
         rest_offsets=branches.rest_offsets, anti_windup=loop.options.anti_windup,
         within_bounds=loop.within_bounds))

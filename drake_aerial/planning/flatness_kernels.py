@@ -19,7 +19,8 @@ from drake_aerial.math.jet_kernels import (
 from drake_aerial.math.so3_kernels import lemma1_parts, nearest_branch
 from drake_aerial.model.geometry_kernels import arm_series
 from drake_aerial.model.layouts import unpack_geometry
-from drake_aerial.planning.layouts import pack_y2, y1_blocks, y2_blocks
+from drake_aerial.planning.layouts import DERIVATIVE_COUNT, pack_y2, y1_blocks, y2_blocks
+from drake_aerial.planning.trajectory_kernels import screw_flat_output_packed
 
 _OPTIONS = {"cache": True, "nogil": True}
 #: A body that compiled callers share: numba inlines it (its IR) in each, so that it is
@@ -48,7 +49,7 @@ def proposition1(R_t, p_t, r_rest, constants, r1a_branch, rest_offsets):
 LAWS_ROTATION_COUNT = 3
 
 
-@njit(**_OPTIONS)
+@njit(**_INLINED)
 def proposition1_for_laws(y1, constants, r1a_branch, rest_offsets, out):
     """`proposition1` on the packed y1 (`y1_layout`, the FlatOutputTrajectorySource's
     port) for the fused controller's tick: y2 written into ``out`` (a work array of y2's
@@ -69,7 +70,7 @@ def proposition1_for_laws(y1, constants, r1a_branch, rest_offsets, out):
     return margin
 
 
-@njit(**_OPTIONS)
+@njit(**_INLINED)
 def reference_for_laws(y1, constants, r1a_branch, rest_offsets, out, branch_tick,
                        tilt_margin_min, total_mass, z1, z1_perp, gravity_force, phi_branch,
                        force_margin_min):
@@ -84,6 +85,19 @@ def reference_for_laws(y1, constants, r1a_branch, rest_offsets, out, branch_tick
     result = theorem1(out, rest_offsets.shape[0] + 1, total_mass, z1, z1_perp,
                       gravity_force, phi_branch, force_margin_min)
     return tilt, result[-1], result[1][0]
+
+
+@njit(**_OPTIONS)
+def screw_reference_for_laws(t, screw, joints, constants, r1a_branch, rest_offsets, out,
+                             branch_tick, tilt_margin_min, total_mass, z1, z1_perp,
+                             gravity_force, phi_branch, force_margin_min):
+    """`reference_for_laws` on the screw's flat output at t
+    (`trajectory_kernels.screw_flat_output_packed`, derivatives 0..FLAT_ORDER): the
+    flat output, Proposition 1 and the branch update of a tick in one call."""
+    return reference_for_laws(
+        screw_flat_output_packed(t, screw, joints, DERIVATIVE_COUNT), constants, r1a_branch,
+        rest_offsets, out, branch_tick, tilt_margin_min, total_mass, z1, z1_perp,
+        gravity_force, phi_branch, force_margin_min)
 
 
 @njit(**_INLINED)

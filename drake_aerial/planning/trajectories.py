@@ -127,21 +127,27 @@ class ScrewTrajectory:
         """Defined at every time: any run can use it."""
 
     def compiled_flat_output(self, joints: list):
-        """One compiled call per time (`trajectory_kernels.screw_flat_output`) with
+        """One compiled call per time (`trajectory_kernels.screw_flat_output_packed`) with
         sinusoid joint references; None with other joint references."""
+        arguments = self.kernel_arguments(joints)
+        if arguments is None:
+            return None
+        screw, joint_parameters = arguments
+        return lambda t: trajectory_kernels.screw_flat_output_packed(
+            float(t), screw, joint_parameters, _COUNT)
+
+    def kernel_arguments(self, joints: list):
+        """(the screw's numbers as `trajectory_kernels.screw_flat_output_packed` takes
+        them, the sinusoid joints' parameters) with sinusoid joint references, else None."""
         joint_parameters = sinusoid_parameters(joints)
         if joint_parameters is None:
             return None
         axis = np.asarray(self.attitude_axis, float)
         axis = axis / np.linalg.norm(axis)
-        offset = np.asarray(self.offset, float)
-        # The screw's numbers as the call takes them, once (as its axis and offset).
-        radius, angular_rate, handedness, climb_rate, attitude_rate, attitude_phase = map(
-            float, (self.radius, self.angular_rate, self.handedness, self.climb_rate,
-                    self.attitude_rate, self.attitude_phase))
-        return lambda t: trajectory_kernels.screw_flat_output(
-            float(t), radius, angular_rate, handedness, climb_rate, offset, axis,
-            attitude_rate, attitude_phase, joint_parameters, _COUNT)
+        screw = np.concatenate([
+            [self.radius, self.angular_rate, self.handedness, self.climb_rate],
+            np.asarray(self.offset, float), axis, [self.attitude_rate, self.attitude_phase]])
+        return screw, joint_parameters
 
 
 # The C^4 smoothstep: s(0)=0, s(1)=1 and derivatives 1..4 vanish at both ends.

@@ -39,7 +39,23 @@ def _pack(R, p, r):
                            r.reshape(count * r.shape[1])))
 
 
+#: A body that compiled callers share: numba inlines it (its IR) in each, so that it is
+#: not also compiled on its own. Called from Python, it compiles as any.
+_INLINED = dict(_OPTIONS, inline="always")
+#: The screw's numbers in `screw_flat_output_packed`'s ``screw`` array: radius, angular
+#: rate, handedness, climb rate, offset (3), the unit attitude axis (3), attitude rate
+#: and phase.
+SCREW_SIZE = 12
+
+
 @njit(**_OPTIONS)
+def screw_flat_output_packed(t, screw, joints, count):
+    """`screw_flat_output` with the screw's numbers in one array (SCREW_SIZE)."""
+    return screw_flat_output(t, screw[0], screw[1], screw[2], screw[3], screw[4:7],
+                             screw[7:10], screw[10], screw[11], joints, count)
+
+
+@njit(**_INLINED)
 def screw_flat_output(t, radius, angular_rate, handedness, climb_rate, offset, axis,
                       attitude_rate, attitude_phase, joints, count):
     """ScrewTrajectory.pose and the joint references at t (derivatives 0..count-1),

@@ -54,12 +54,16 @@ class FusedController(LeafSystem):
     read. The hybrid jump is the shape controller's: a witness function on |xi_e| near
     pi + delta, whose event applies xi+ = xi- - 2 pi xi-/|xi-|.
 
+    ``flat_output`` is the trajectory source's compiled call (t -> y1,d); with ``screw``
+    (`FlatOutputTrajectorySource.screw_arguments`), the tick evaluates the screw inside
+    its own compiled call of the reference instead (the same numbers).
+
     Sampled laws only (control_period > 0), without the wrench observer's estimate.
     """
 
     def __init__(self, *, controller_parameters, config, flat_output, initial_r1a: float,
                  initial_phi: float, rest_offsets=(), anti_windup: bool = False,
-                 within_bounds=None):
+                 within_bounds=None, screw=None):
         super().__init__()
         n = controller_parameters.n
         self._config = config.validate(n)
@@ -69,7 +73,7 @@ class FusedController(LeafSystem):
                                 "controller needs a control period > 0")
         self._cascade = CascadeTick(controller_parameters=controller_parameters,
                                     config=self._config, flat_output=flat_output,
-                                    rest_offsets=rest_offsets)
+                                    screw=screw, rest_offsets=rest_offsets)
         self._within_bounds = within_bounds
         self._state = self.DeclareVectorInputPort("plant_state", StateLayout(n).size)
         self._allocation_status = (

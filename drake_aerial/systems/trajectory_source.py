@@ -67,6 +67,14 @@ class FlatOutputTrajectorySource(Diagram):
         call (the fused controller's reference)."""
         return self._flat_output
 
+    @property
+    def screw_arguments(self):
+        """(screw, joints): the arguments of `trajectory_kernels.screw_flat_output_packed`
+        when the pose is a ScrewTrajectory and the joints sinusoids (what the fused
+        controller's tick calls within its own compiled call), else None."""
+        kernel_arguments = getattr(self._pose, "kernel_arguments", None)
+        return None if kernel_arguments is None else kernel_arguments(self._joints)
+
     def evaluate(self, t: float) -> FlatOutput:
         """y1,d at time t, without a context (the readable definition, on jets)."""
         return evaluate_flat_output(self._pose, self._joints, t)
