@@ -34,6 +34,8 @@ ALL_PATHS = (
     ("simulate", "paper_sensed", ""),        # the sensors and the state estimator
     ("simulate", "three_joint", ""),
     ("simulate", "waypoints", ""),           # rest-to-rest waypoint interpolation
+    ("simulate", "waypoints", "{controller: {implementation: fused}}"),  # a flat output
+                                             # other than the screw's, on the fused tick
     ("simulate", "paper", "{trajectory: !PoseKnots {times: [0, 2], positions: "
                           "[[1.3, 0, 0], [1.4, 0, 0.1]], rpy: [[0, 0, 0], [0, 0, 0.2]]}}"),
     ("plan", "paper", ""),

@@ -381,3 +381,76 @@ def test_the_products_on_work_arrays_are_the_series_of_the_products():
         entries = np.array([[[transposed_product_entry(A, B, k, r, t) for t in range(3)]
                              for r in range(3)] for k in range(count)])
         assert np.all(abs(entries - expected) <= bound)
+
+
+def _locked_force_by_whole_series(constants, p, p_dot, p_d, R0l_d, R_WB, w_WB_B, integral):
+    """Eq. (39) with its derivatives as the whole series' kernels compute it, each order
+    from the start: the saturation by jet_kernels' cauchy_dot, square_root, reciprocal
+    and scale, F0 by flatness_kernels.base_force at counts 1 and 2."""
+    from drake_aerial.control.layouts import LOCKED
+    from drake_aerial.control.locked_kernel import integral_rate as integral_rate_kernel
+    from drake_aerial.math.jet_kernels import (
+        cauchy_dot, reciprocal, rotate, scale, square_root)
+    from drake_aerial.planning.flatness_kernels import base_force
+    c = constants
+    m, limit = c[LOCKED.m], c[LOCKED.acceleration_limit]
+    kp, kv, ki = (c[getattr(LOCKED, name): getattr(LOCKED, name) + 3]
+                  for name in ("kp", "kv", "ki"))
+    z1, z1_perp = c[LOCKED.z1: LOCKED.z1 + 3], c[LOCKED.z1_perp: LOCKED.z1_perp + 3]
+    gravity_force = c[LOCKED.gravity_force: LOCKED.gravity_force + 3]
+    g_W, margin_min = c[LOCKED.g_W: LOCKED.g_W + 3], c[LOCKED.margin_min]
+
+    def force(feedback, p_d_ddot):
+        count = feedback.shape[0]
+        factorials = np.array([1.0, 1.0, 2.0])[:count, None]
+        a = np.concatenate([feedback[:1], feedback[1:] / factorials[1:]])
+        if np.isfinite(limit):
+            d = cauchy_dot(a, a) / (limit * limit)
+            d[0] += 1.0
+            a = scale(reciprocal(square_root(d)), a)
+        return m * (a + np.concatenate([p_d_ddot[:1], p_d_ddot[1:] / factorials[1:]]))
+
+    p_e, p_e_dot = p - p_d[0], p_dot - p_d[1]
+    z_dot = integral_rate_kernel(integral, p_e, ki, c[LOCKED.integral_limit],
+                                 c[LOCKED.integral_zone])
+    feedback = np.zeros((3, 3))
+    feedback[0] = -kp * p_e - kv * p_e_dot - ki * integral
+    result = base_force(R0l_d[:1].copy(), force(feedback[:1], p_d[2:3]), z1, z1_perp,
+                        gravity_force, margin_min)
+    if result[4] < margin_min:
+        return np.zeros((3, 3)), result[4], z_dot
+    p_ddot = rotate(R_WB, result[3][0]) / m + g_W
+    feedback[1] = -kp * p_e_dot - kv * (p_ddot - p_d[2]) - ki * z_dot
+    F0_B = base_force(R0l_d[:2].copy(), force(feedback[:2], p_d[2:4]), z1, z1_perp,
+                      gravity_force, margin_min)[3]
+    p_dddot = rotate(R_WB, cross(w_WB_B, F0_B[0]) + F0_B[1]) / m
+    z_ddot = np.where(z_dot == 0.0, 0.0, p_e_dot)
+    feedback[2] = -kp * (p_ddot - p_d[2]) - kv * (p_dddot - p_d[3]) - ki * z_ddot
+    F_d = force(feedback, p_d[2:5])
+    F_d[2] *= 2.0
+    return F_d, result[4], z_dot
+
+
+@pytest.mark.parametrize("limit", [8.0, 0.5, np.inf])
+def test_locked_law_order_by_order_is_the_whole_series_bit_for_bit(limit):
+    """The compiled locked law computes each order's coefficients once; a coefficient of
+    a series is a sum over the lower ones only, so it must equal, to the bit, the law
+    computed with the whole series' kernels at each order (the same sums in the same
+    order), saturated or not, with the integral held on some axes."""
+    from drake_aerial.control.locked_kernel import locked_constants
+    from drake_aerial.control import locked_kernel
+    rng = np.random.default_rng(11)
+    parameters = random_arm(rng, 2)
+    config = ControllerConfig(acceleration_limit=limit)
+    constants = locked_constants(config, parameters, parameters.total_mass, 0.05)
+    for trial in range(300):
+        p_d = rng.standard_normal((5, 3)) * rng.choice([1e-3, 1.0, 30.0])
+        R0l_d = np.stack([random_rotation(rng), rng.standard_normal((3, 3))])
+        integral = rng.standard_normal(3) * rng.choice([0.0, 0.01, 1.0])
+        integral[trial % 3] = 0.0
+        args = (constants, rng.standard_normal(3), rng.standard_normal(3), p_d, R0l_d,
+                random_rotation(rng), rng.standard_normal(3), integral)
+        F_d, margin, z_dot = locked_kernel.locked_force(*args)
+        expected = _locked_force_by_whole_series(*args)
+        assert F_d.tobytes() == expected[0].tobytes()
+        assert margin == expected[1] and z_dot.tobytes() == expected[2].tobytes()
