@@ -242,7 +242,7 @@ def test_the_laws_in_one_call_are_the_blocks_kernels_called_one_by_one():
     assert singular[0] == cascade_kernel.LOCKED_SINGULAR and singular[3].size == 0
 
 
-def test_the_laws_written_into_a_work_array_are_the_laws_returned():
+def test_the_laws_written_into_work_arrays_are_the_laws_returned():
     from drake_aerial.control import cascade_kernel, shape_kernel
     from drake_aerial.planning.flatness import FORCE_MARGIN_MIN
     cascade, x, y2, integral, memory = _cascade_at(4.0)
@@ -251,19 +251,32 @@ def test_the_laws_written_into_a_work_array_are_the_laws_returned():
     args = (cascade.integrating_position, cascade.integrating_joints,
             cascade.config.control_period, FORCE_MARGIN_MIN, cascade.locked_constants,
             cascade.shape_constants, cascade.geometry)
-    status, margin, *parts = cascade_kernel.laws_tick(x, y2, integral, memory, M, bias,
-                                                      *args)
-    out = np.full(sum(part.size for part in parts), np.nan)
+    status, margin, next_integral, command, diagnostics, next_memory = \
+        cascade_kernel.laws_tick(x, y2, integral, memory, M, bias, *args)
     assert status == shape_kernel.OK
-    assert cascade_kernel.laws_tick_into(out, x, y2, integral, memory, M, bias,
+    branches = [0.7, -0.2]
+    group = np.concatenate((branches, integral, memory))
+    before = group.copy()
+    outputs = np.full(command.size, np.nan), np.full(diagnostics.size, np.nan)
+    out = np.full(group.size, np.nan)
+    assert cascade_kernel.laws_tick_into(*outputs, out, x, y2, group, M, bias,
                                          *args) == (status, margin)
-    assert np.array_equal(out, np.concatenate(parts))
-    # CascadeTick.laws: the same arrays, as views of its work array.
-    views = cascade.laws(4.0, x, y2, integral, memory, integrate=True)
-    for view, part in zip(views, parts):
-        assert np.array_equal(view, part) and view.base is not None
-    with pytest.raises(ValueError, match="out is not the size"):
-        cascade_kernel.laws_tick_into(out[1:], x, y2, integral, memory, M, bias, *args)
+    assert np.array_equal(outputs[0], command) and np.array_equal(outputs[1], diagnostics)
+    assert np.array_equal(out[cascade_kernel.TICK_INTEGRAL:],
+                          np.concatenate((next_integral, next_memory)))
+    assert np.all(np.isnan(out[:cascade_kernel.TICK_INTEGRAL]))   # the branches untouched
+    assert np.array_equal(group, before)
+    # In place (the tick's: the group read whole before it is written).
+    assert cascade_kernel.laws_tick_into(*outputs, group, x, y2, group, M, bias,
+                                         *args) == (status, margin)
+    assert np.array_equal(group, np.concatenate((branches, next_integral, next_memory)))
+    # CascadeTick.laws: the same arrays.
+    for value, part in zip(cascade.laws(4.0, x, y2, integral, memory, integrate=True),
+                           (next_integral, command, diagnostics, next_memory)):
+        assert np.array_equal(value, part)
+    with pytest.raises(ValueError, match="not the size"):
+        cascade_kernel.laws_tick_into(outputs[0][1:], outputs[1], out, x, y2, before, M,
+                                      bias, *args)
 
 
 def test_the_tick_s_proposition1_is_proposition1_to_the_order_the_laws_read():

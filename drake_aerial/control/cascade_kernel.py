@@ -55,28 +55,39 @@ def laws_tick(x, y2, integral, memory, M_drake, bias, integrate_position, integr
     return status, margin, next_integral, command, diagnostics, next_memory
 
 
+#: The fused tick's memory group: [r1a, phi] (the flatness inverse's branches) from
+#: TICK_BRANCHES, the locked law's integral (3) from TICK_INTEGRAL, the shape law's
+#: memory (control.layouts.shape_memory_layout) from TICK_SHAPE_MEMORY on.
+TICK_BRANCHES, TICK_INTEGRAL, TICK_SHAPE_MEMORY = 0, 2, 5
+
+
 @njit(**_OPTIONS)
-def laws_tick_into(out, x, y2, integral, memory, M_drake, bias, integrate_position,
-                   integrate_joints, period, margin_min, locked_constants, shape_constants,
-                   geometry):
-    """`laws_tick` with (the next integral, command, diagnostics, the next memory) written
-    one after the other into ``out`` when the status is OK (each array a compiled call
-    returns costs its dispatch about as much as a small map). Returns (status, margin)."""
+def laws_tick_into(command_out, diagnostics_out, memory_out, x, y2, memory, M_drake, bias,
+                   integrate_position, integrate_joints, period, margin_min,
+                   locked_constants, shape_constants, geometry):
+    """`laws_tick` on the tick's memory group (``memory``: TICK_INTEGRAL, ...), written
+    out when the status is OK: the command and the diagnostics into ``command_out`` and
+    ``diagnostics_out``, the next integral and shape memory into their places in
+    ``memory_out`` (the branches left as they are; ``memory_out`` may be ``memory``:
+    everything is read before anything is written). Each array a compiled call returns
+    costs its dispatch about as much as a small map. Returns (status, margin)."""
     status, margin, next_integral, command, diagnostics, next_memory = laws_tick(
-        x, y2, integral, memory, M_drake, bias, integrate_position, integrate_joints,
-        period, margin_min, locked_constants, shape_constants, geometry)
+        x, y2, memory[TICK_INTEGRAL: TICK_SHAPE_MEMORY], memory[TICK_SHAPE_MEMORY:],
+        M_drake, bias, integrate_position, integrate_joints, period, margin_min,
+        locked_constants, shape_constants, geometry)
     if status != OK:
         return status, margin
-    parts = (next_integral, command, diagnostics, next_memory)
-    size = 0
-    for part in parts:
-        size += part.shape[0]
-    if size != out.shape[0]:
-        raise ValueError("laws_tick_into: out is not the size of the integral, the "
-                         "command, the diagnostics and the memory together")
-    start = 0
-    for part in parts:
-        for e in range(part.shape[0]):
-            out[start + e] = part[e]
-        start += part.shape[0]
+    if (command.shape[0] != command_out.shape[0]
+            or diagnostics.shape[0] != diagnostics_out.shape[0]
+            or memory_out.shape[0] != memory.shape[0]):
+        raise ValueError("laws_tick_into: an output is not the size of the command, the "
+                         "diagnostics or the memory group")
+    for e in range(command.shape[0]):
+        command_out[e] = command[e]
+    for e in range(diagnostics.shape[0]):
+        diagnostics_out[e] = diagnostics[e]
+    for e in range(3):
+        memory_out[TICK_INTEGRAL + e] = next_integral[e]
+    for e in range(next_memory.shape[0]):
+        memory_out[TICK_SHAPE_MEMORY + e] = next_memory[e]
     return status, margin

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from drake_aerial.control import cascade_kernel, locked_kernel, shape_kernel
-from drake_aerial.control.layouts import shape_diagnostics_layout, shape_memory_layout
+from drake_aerial.control.layouts import shape_diagnostics_layout
 from drake_aerial.control.shape import ShapeGains
 from drake_aerial.dynamics.decomposition import DynamicsDecomposition
 from drake_aerial.math.so3 import TILT_MARGIN_MIN, check_tilt
@@ -70,15 +70,11 @@ class CascadeTick:
         self.integrating_joints = bool(np.any(gains.k_i_r > 0))
         self.shape_constants = shape_kernel.shape_constants(
             config, p, gains, FORCE_MARGIN_MIN, TILT_MARGIN_MIN)
-        # What `proposition1(for_laws=True)` and `laws` return: work arrays the compiled
-        # calls write into (views of one for `laws`).
+        # What `proposition1(for_laws=True)` and `laws_at` return: work arrays the
+        # compiled calls write into.
         self._y2_out = np.zeros(self.y2_layout.size)
-        sizes = (3, command_layout(n).size, shape_diagnostics_layout(n).size,
-                 shape_memory_layout(n).size)
-        self._laws_out = np.zeros(sum(sizes))
-        ends = np.cumsum(sizes)
-        self._laws_views = tuple(self._laws_out[end - size: end]
-                                 for end, size in zip(ends, sizes))
+        self._command_out = np.zeros(command_layout(n).size)
+        self._diagnostics_out = np.zeros(shape_diagnostics_layout(n).size)
 
     # ----- the reference -------------------------------------------------------------
     def proposition1(self, t: float, r1a_branch: float, *, for_laws: bool = False):
@@ -140,32 +136,38 @@ class CascadeTick:
              memory: np.ndarray, *, integrate: bool = False, hold_integral: bool = False):
         """(the locked law's integral one period on, command, diagnostics, the shape
         law's memory after): the locked law (39) and the shape law (27) with the
-        memory's branch as one compiled call (`cascade_kernel.laws_tick_into`); with
-        ``integrate`` both integrals move on one control period, as at a tick (the locked
-        law's not with ``hold_integral``: anti-windup). The blocks' checks: a singular
-        locked or shape law raises. The arrays are views of a work array that the next
-        call overwrites: copy what is kept."""
-        return self.laws_at(t, x, y2, integral, memory,
-                            integrate and self.integrating_position and not hold_integral,
-                            integrate and self.integrating_joints)
+        memory's branch as one compiled call (`laws_at`); with ``integrate`` both
+        integrals move on one control period, as at a tick (the locked law's not with
+        ``hold_integral``: anti-windup). The blocks' checks: a singular locked or shape
+        law raises. The command and diagnostics are work arrays that the next call
+        overwrites: copy what is kept."""
+        group = np.concatenate((np.zeros(cascade_kernel.TICK_INTEGRAL), integral, memory))
+        command, diagnostics = self.laws_at(
+            t, x, y2, group, integrate and self.integrating_position and not hold_integral,
+            integrate and self.integrating_joints, group)
+        return (group[cascade_kernel.TICK_INTEGRAL: cascade_kernel.TICK_SHAPE_MEMORY],
+                command, diagnostics, group[cascade_kernel.TICK_SHAPE_MEMORY:])
 
-    def laws_at(self, t, x, y2, integral, memory, integrate_position: bool,
-                integrate_joints: bool):
-        """`laws` with the two integrals' moves given (a tick's: ``integrate_position``
-        is ``integrating_position`` and not held, ``integrate_joints`` is
-        ``integrating_joints``)."""
+    def laws_at(self, t, x, y2, memory, integrate_position: bool, integrate_joints: bool,
+                memory_out):
+        """A tick's laws on the fused controller's memory group ``memory``
+        (`cascade_kernel.TICK_INTEGRAL`, ...): (command, diagnostics), the next integral
+        and shape memory written into ``memory_out`` (which may be ``memory``), with the
+        two integrals' moves given (``integrate_position``: `integrating_position` and not
+        held; ``integrate_joints``: `integrating_joints`). MultibodyPlant's mass matrix
+        and bias term at x come from the model's plant (mass_matrix_and_bias)."""
         plant, context = self._plant_terms
         plant.SetPositionsAndVelocities(context, x)
         status, margin = cascade_kernel.laws_tick_into(
-            self._laws_out, x, y2, integral, memory, plant.CalcMassMatrix(context),
-            plant.CalcBiasTerm(context), integrate_position, integrate_joints,
-            self.config.control_period, FORCE_MARGIN_MIN, self.locked_constants,
-            self.shape_constants, self.geometry)
+            self._command_out, self._diagnostics_out, memory_out, x, y2, memory,
+            plant.CalcMassMatrix(context), plant.CalcBiasTerm(context), integrate_position,
+            integrate_joints, self.config.control_period, FORCE_MARGIN_MIN,
+            self.locked_constants, self.shape_constants, self.geometry)
         if status != shape_kernel.OK:
             if status in (cascade_kernel.LOCKED_SINGULAR, shape_kernel.THEOREM1_SINGULAR):
                 raise theorem1_singular(float(margin), t)
             check_tilt(float(margin), self.parameters.z1, t)
-        return self._laws_views
+        return self._command_out, self._diagnostics_out
 
     def locked(self, t: float, x: np.ndarray, y2: np.ndarray, integral: np.ndarray):
         """F_d with its two derivatives, flattened (9,): the locked law (39) alone."""

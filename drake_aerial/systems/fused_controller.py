@@ -11,6 +11,8 @@ from pydrake.systems.framework import (
     EventStatus, LeafSystem, UnrestrictedUpdateEvent, WitnessFunctionDirection)
 
 from drake_aerial.control import hybrid
+from drake_aerial.control.cascade_kernel import (
+    TICK_BRANCHES, TICK_INTEGRAL, TICK_SHAPE_MEMORY)
 from drake_aerial.control.cascade_tick import CascadeTick
 from drake_aerial.control.hybrid_kernels import near_jump_set
 from drake_aerial.control.layouts import (
@@ -25,8 +27,12 @@ from drake_aerial.validation import BadInputError
 
 
 #: Where the memory group holds the inverse's branches (r1a, phi), the locked law's
-#: integral and the shape law's memory (control.layouts.shape_memory_layout).
-R1A, PHI, BRANCHES, INTEGRAL, SHAPE_MEMORY = 0, 1, slice(0, 2), slice(2, 5), slice(5, None)
+#: integral and the shape law's memory (control.layouts.shape_memory_layout), as
+#: control.cascade_kernel lays it out.
+R1A, PHI = TICK_BRANCHES, TICK_BRANCHES + 1
+BRANCHES = slice(TICK_BRANCHES, TICK_INTEGRAL)
+INTEGRAL = slice(TICK_INTEGRAL, TICK_SHAPE_MEMORY)
+SHAPE_MEMORY = slice(TICK_SHAPE_MEMORY, None)
 
 
 class FusedController(LeafSystem):
@@ -189,10 +195,9 @@ class FusedController(LeafSystem):
                 next_memory[INTEGRAL] = cascade.integral_step(x, y2, memory[INTEGRAL])
             discrete.set_value(self._memory, next_memory)
             return EventStatus.ReachedTermination(self, "diverged")
-        next_memory[INTEGRAL], command, diagnostics, next_memory[SHAPE_MEMORY] = \
-            cascade.laws_at(t, x, y2, memory[INTEGRAL], memory[SHAPE_MEMORY],
-                            integrate_position and cascade.integrating_position,
-                            cascade.integrating_joints)
+        command, diagnostics = cascade.laws_at(
+            t, x, y2, memory, integrate_position and cascade.integrating_position,
+            cascade.integrating_joints, next_memory)
         discrete.set_value(self._command, command)
         discrete.set_value(self._diagnostics, diagnostics)
         discrete.set_value(self._memory, next_memory)
