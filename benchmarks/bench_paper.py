@@ -10,8 +10,10 @@ replaced by Drake's C++ sources (the paper run's command replayed through a zero
 hold at the control period) on the same integrator and the same step sequence
 (fixed-step RK3 cut at the same events: the step counts are printed and must match),
 and the floor on the plant registered with its SceneGraph as the closed loop's (the
-shipped diagram without its Python systems); and `paper` with each Python block's
-callbacks timed (exclusive of the blocks they call through ports). Each run's wall
+shipped diagram without its Python systems); the fused run with its tick replaced by
+its recorded outcome (`fused_replay`: the diagram, Drake's dispatch of the update, the
+witness list and the state writes, without the tick's own work); and `paper` with each
+Python block's callbacks timed (exclusive of the blocks they call through ports). Each run's wall
 time and CPU time (of this process: what the machine's other load does not inflate) are
 kept; medians are printed. The per-tick budget, in CPU time: trajectory source, flatness inverse, locked law, shape law, the
 witness guard, the step monitor (none in `paper`: its shape tick checks divergence), the
@@ -47,6 +49,7 @@ from drake_aerial.simulation import run as run_module
 from drake_aerial.simulation.diagram import add_actuation, build_diagram
 from drake_aerial.simulation.run import initial_plant_state, simulate
 from drake_aerial.systems.flatness_inverse import FlatnessInverse
+from drake_aerial.systems.fused_controller import FusedController
 from drake_aerial.systems.locked_controller import LockedController
 from drake_aerial.systems.shape_controller import ShapeController
 from drake_aerial.systems.trajectory_source import PackedFlatOutput
@@ -124,6 +127,49 @@ def _paper_run(scenario, implementation="blocks"):
     return {"wall": result.wall_time, "cpu": cpu, "steps": integrator.get_num_steps_taken(),
             "derivatives": integrator.get_num_derivative_evaluations(),
             "sim": result.sim_time, "result": result}
+
+
+class _FusedReplay:
+    """The fused controller's tick replaced by its recorded outcome: a recording run
+    keeps, per tick, the state the tick wrote (command, diagnostics, memory); a replay
+    run writes those back and does nothing else. What is left over the floor is the
+    fused diagram itself (the trajectory source the loggers read, the SceneGraph), Drake's
+    dispatch of one unrestricted Python update per tick, its witness list and the state
+    writes: the part of the fused run that no faster tick can remove."""
+
+    def __init__(self):
+        self.ticks = {}
+        self._tick = FusedController.__dict__["_tick"]
+
+    def _key(self, context):
+        return round(context.get_time() / self.period)
+
+    def record(self, scenario):
+        self.period = scenario.controller.control_period
+        tick = self._tick
+
+        def recording(controller, context, state):
+            status = tick(controller, context, state)
+            discrete = state.get_discrete_state()
+            self.ticks[self._key(context)] = tuple(
+                discrete.value(index).copy() for index in controller.state_groups())
+            return status
+        return self._with(recording, scenario)
+
+    def replay(self, scenario):
+        def replaying(controller, context, state):
+            discrete = state.get_mutable_discrete_state()
+            for index, value in zip(controller.state_groups(),
+                                    self.ticks[self._key(context)]):
+                discrete.set_value(index, value)
+        return self._with(replaying, scenario)
+
+    def _with(self, tick, scenario):
+        FusedController._tick = tick
+        try:
+            return _paper_run(scenario, "fused")
+        finally:
+            FusedController._tick = self._tick
 
 
 def _floor_run(scenario, paper_result, scene_graph=False, extra=None):
@@ -294,24 +340,28 @@ def main():
     reference = _paper_run(scenario)
     _floor_run(scenario, reference["result"])  # warm-up
     _paper_run(load_scenario(scenario_text="{duration: 0.2}"), "fused")  # warm-up
+    replay = _FusedReplay()
+    replay.record(scenario)
     paper_runs, fused_runs, floor_runs, instrumented_runs = [], [], [], []
-    scene_graph_runs = []
+    scene_graph_runs, replay_runs = [], []
     for _ in range(args.runs):  # interleaved
         paper_runs.append(_paper_run(scenario))
         fused_runs.append(_paper_run(scenario, "fused"))
+        replay_runs.append(replay.replay(scenario))
         floor_runs.append(_floor_run(scenario, reference["result"]))
         scene_graph_runs.append(_floor_run(scenario, reference["result"], scene_graph=True))
         instrumented_runs.append(_instrumented_paper_run(scenario))
-    for run in fused_runs:  # the same run: the same command, the same step sequence
+    for run in fused_runs + replay_runs:  # the same run: the same command and steps
         assert np.array_equal(run["result"].logs["command"][1],
                               reference["result"].logs["command"][1])
         assert run["steps"] == reference["steps"]
     results = {"paper": _summary(paper_runs), "fused": _summary(fused_runs),
+               "fused_replay": _summary(replay_runs),
                "floor": _summary(floor_runs),
                "floor_with_scene_graph": _summary(scene_graph_runs),
                "instrumented": _summary([run for run, _ in instrumented_runs])}
     for clock in ("wall", "cpu"):
-        for name in ("paper", "fused", "floor_with_scene_graph"):
+        for name in ("paper", "fused", "fused_replay", "floor_with_scene_graph"):
             results[f"ratio_{clock}_{name}_over_floor"] = (
                 results[name][f"{clock}_median_s"] / results["floor"][f"{clock}_median_s"])
     period = scenario.controller.control_period
@@ -322,6 +372,9 @@ def main():
                      for name in names}
     results["fused_controller_cpu_us_per_tick"] = (
         results["fused"]["cpu_median_s"] - results["floor"]["cpu_median_s"]) / ticks * 1e6
+    results["fused_replay_cpu_us_per_tick"] = (
+        results["fused_replay"]["cpu_median_s"] - results["floor"]["cpu_median_s"]
+    ) / ticks * 1e6
     results["budget_cpu_us_per_tick"] = budget(
         results["instrumented"]["cpu_median_s"], results["floor"]["cpu_median_s"],
         block_seconds, ticks)
@@ -346,17 +399,19 @@ def _print(results):
     print(f"integrator {integrator['scheme']}, error control {integrator['error_control']}, "
           f"max step {integrator['max_step_size']:.6g} s; control rate "
           f"{results['control_rate_hz']:.0f} Hz")
-    for name in ("paper", "fused", "floor", "floor_with_scene_graph", "instrumented"):
+    for name in ("paper", "fused", "fused_replay", "floor", "floor_with_scene_graph",
+                 "instrumented"):
         r = results[name]
         print(f"{name:22s} wall median {r['wall_median_s']:.3f} s (min {r['wall_min_s']:.3f}, "
               f"max {r['wall_max_s']:.3f}), CPU median {r['cpu_median_s']:.3f} s, "
               f"realtime x{r['realtime_factor']:.2f}, steps {r['steps']}, "
               f"derivative evaluations {r['derivative_evaluations']}")
-    for name in ("paper", "fused", "floor_with_scene_graph"):
+    for name in ("paper", "fused", "fused_replay", "floor_with_scene_graph"):
         print(f"ratio {name} / floor: wall {results[f'ratio_wall_{name}_over_floor']:.2f}, "
               f"CPU {results[f'ratio_cpu_{name}_over_floor']:.2f}")
     print(f"fused controller over the floor: {results['fused_controller_cpu_us_per_tick']:.1f}"
-          " CPU us per control tick")
+          " CPU us per control tick, of which the replayed tick (no work of its own) "
+          f"{results['fused_replay_cpu_us_per_tick']:.1f}")
     print("budget, CPU us per control tick (adds up to the instrumented run's CPU time):")
     for name, us in results["budget_cpu_us_per_tick"].items():
         calls = results["python_callbacks_per_tick"].get(name)

@@ -227,6 +227,11 @@ class FusedController(LeafSystem):
             self._config.control_period) else []
 
     # ----- read-outs ---------------------------------------------------------------------
+    def state_groups(self) -> tuple:
+        """The discrete-state groups a tick writes: the command, the diagnostics and the
+        memory (`memory_state_index`)."""
+        return self._command, self._diagnostics, self._memory
+
     def memory_state_index(self):
         """The discrete-state group of the memory: [r1a, phi] (the inverse's branches),
         the locked law's integral (3) and the shape law's memory from SHAPE_MEMORY on."""
