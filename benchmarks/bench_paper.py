@@ -15,7 +15,8 @@ its recorded outcome (`fused_replay`: the diagram, Drake's dispatch of the updat
 witness list and the state writes, without the tick's own work); and `paper` with each
 Python block's callbacks timed (exclusive of the blocks they call through ports). Each run's wall
 time and CPU time (of this process: what the machine's other load does not inflate) are
-kept; medians are printed. The per-tick budget, in CPU time: trajectory source, flatness inverse, locked law, shape law, the
+kept, both over the same window in every run (the simulator's Initialize and AdvanceTo);
+medians are printed. The per-tick budget, in CPU time: trajectory source, flatness inverse, locked law, shape law, the
 witness guard, the step monitor (none in `paper`: its shape tick checks divergence), the
 integration (the floor) and the framework (what is left of the instrumented run: events,
 port evaluations across systems, state copies, loggers, and the timers themselves),
@@ -117,12 +118,27 @@ def _instrumented_paper_run(scenario):
 
 
 def _paper_run(scenario, implementation="blocks"):
+    """One run of ``scenario``; its wall and CPU time over the floor's window, the
+    simulator's Initialize and AdvanceTo (`simulation.run.advance`), not simulate()'s
+    checks around them or the logs' collection after."""
     scenario = copy.deepcopy(scenario)
     scenario.controller.implementation = implementation
     closed_loop = build_diagram(scenario)
-    cpu = time.process_time()
-    result = simulate(scenario, closed_loop=closed_loop)
-    cpu = time.process_time() - cpu
+    cpu = []
+    advance = run_module.advance
+
+    def timed_advance(simulator, duration):
+        start = time.process_time()
+        try:
+            advance(simulator, duration)
+        finally:
+            cpu.append(time.process_time() - start)
+    run_module.advance = timed_advance
+    try:
+        result = simulate(scenario, closed_loop=closed_loop)
+    finally:
+        run_module.advance = advance
+    cpu = cpu[0]
     integrator = result.simulator.get_integrator()
     return {"wall": result.wall_time, "cpu": cpu, "steps": integrator.get_num_steps_taken(),
             "derivatives": integrator.get_num_derivative_evaluations(),
