@@ -53,11 +53,11 @@ from drake_aerial.systems.flatness_inverse import FlatnessInverse
 from drake_aerial.systems.fused_controller import FusedController
 from drake_aerial.systems.locked_controller import LockedController
 from drake_aerial.systems.shape_controller import ShapeController
-from drake_aerial.systems.trajectory_source import PackedFlatOutput
+from drake_aerial.systems.trajectory_source import FlatOutputTrajectorySource
 
 #: The Python callbacks of each block, as the systems declare them.
 BLOCKS = {
-    "trajectory_source": (PackedFlatOutput, ("_calc",)),
+    "trajectory_source": (FlatOutputTrajectorySource, ("_calc", "_calc_block")),
     "flatness_inverse": (FlatnessInverse, ("_calc_y2", "_calc_theorem1", "_calc",
                                            "_update_branches")),
     "locked_law": (LockedController, ("_calc_output", "_integrate")),

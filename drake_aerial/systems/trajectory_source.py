@@ -2,16 +2,17 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
-from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer
+from pydrake.systems.framework import LeafSystem
 
 from drake_aerial.planning.drake_trajectories import as_joint_references, as_pose_trajectory
 from drake_aerial.planning.layouts import y1_layout
 from drake_aerial.planning.trajectories import FlatOutput, evaluate_flat_output
 
 
-class FlatOutputTrajectorySource(Diagram):
+class FlatOutputTrajectorySource(LeafSystem):
     """The end-effector pose and joints r2..rn to track, with derivatives 0..4.
 
     .. pydrake_system::
@@ -25,10 +26,11 @@ class FlatOutputTrajectorySource(Diagram):
 
     Each of the first three ports stacks [x, x', x'', x''', x''''] of its quantity (R_WE
     row-major); ``y1_derivatives`` is the three, concatenated (what the FlatnessInverse
-    reads). The outputs depend on time only. Inside, one Python system (``flat_output``,
-    a PackedFlatOutput: one compiled call per time) computes ``y1_derivatives`` and
-    Drake's Demultiplexer (``split``) cuts it apart: one Python callback per time, not
-    one per port.
+    reads). The outputs depend on time only. Each port is one compiled call per time
+    (`flat_output`; the first three take their block of it): the inverse reads
+    ``y1_derivatives`` at every tick, the loggers the desired pose at their own times. One
+    system, not a diagram of one: a nested diagram costs Drake's event and witness
+    bookkeeping at every step.
 
     ``pose_trajectory``: a `PoseTrajectory` (a shipped family: `ScrewTrajectory`,
     `WaypointTrajectory`, `PoseKnots`; a `DrakePoseTrajectory`: a position trajectory with
@@ -42,24 +44,22 @@ class FlatOutputTrajectorySource(Diagram):
         pose_trajectory = as_pose_trajectory(pose_trajectory).validate()
         self._pose = pose_trajectory
         self._joints = [j.validate() for j in as_joint_references(joint_references)]
-        n_rest = len(self._joints)
-        builder = DiagramBuilder()
-        packed = builder.AddNamedSystem("flat_output", PackedFlatOutput(
-            pose_trajectory=pose_trajectory, joint_references=self._joints))
-        self._flat_output = packed.flat_output
-        layout = y1_layout(n_rest + 1)
-        sizes = layout.block_sizes()[:3 if n_rest else 2]
-        split = builder.AddNamedSystem("split", Demultiplexer(sizes))
-        builder.Connect(packed.get_output_port(), split.get_input_port())
-        builder.ExportOutput(split.get_output_port(0), "R_WE_derivatives")
-        builder.ExportOutput(split.get_output_port(1), "p_WE_derivatives")
-        if n_rest:
-            builder.ExportOutput(split.get_output_port(2), "r_rest_derivatives")
-        else:  # a one-joint arm has no r2..rn (and a Demultiplexer no empty output)
-            none = builder.AddNamedSystem("no_rest_joints", ConstantVectorSource(np.zeros(0)))
-            builder.ExportOutput(none.get_output_port(), "r_rest_derivatives")
-        builder.ExportOutput(packed.get_output_port(), "y1_derivatives")
-        builder.BuildInto(self)
+        self._flat_output = compiled_flat_output(pose_trajectory, self._joints)
+        layout = y1_layout(len(self._joints) + 1)
+        time = {self.time_ticket()}
+        for name in ("R_WE", "p_WE", "r_rest"):
+            block = layout.slice(name)
+            self.DeclareVectorOutputPort(
+                f"{name}_derivatives", block.stop - block.start,
+                functools.partial(self._calc_block, block), prerequisites_of_calc=time)
+        self.DeclareVectorOutputPort("y1_derivatives", layout.size, self._calc,
+                                     prerequisites_of_calc=time)
+
+    def _calc(self, context, output) -> None:
+        output.SetFromVector(self._flat_output(context.get_time()))
+
+    def _calc_block(self, block: slice, context, output) -> None:
+        output.SetFromVector(self._flat_output(context.get_time())[block])
 
     @property
     def flat_output(self):
@@ -78,33 +78,6 @@ class FlatOutputTrajectorySource(Diagram):
     def evaluate(self, t: float) -> FlatOutput:
         """y1,d at time t, without a context (the readable definition, on jets)."""
         return evaluate_flat_output(self._pose, self._joints, t)
-
-
-class PackedFlatOutput(LeafSystem):
-    """FlatOutputTrajectorySource's three outputs packed as one port, ``y1_derivatives`` =
-    [R_WE, p_WE, r2..rn] derivatives 0..4: one compiled call per time.
-
-    .. pydrake_system::
-
-        name: PackedFlatOutput
-        output_ports:
-        - y1_derivatives
-    """
-
-    def __init__(self, *, pose_trajectory, joint_references: list):
-        super().__init__()
-        self._compiled = compiled_flat_output(pose_trajectory, list(joint_references))
-        size = y1_layout(len(joint_references) + 1).size
-        self.DeclareVectorOutputPort("y1_derivatives", size,
-                                     self._calc, prerequisites_of_calc={self.time_ticket()})
-
-    def _calc(self, context, output) -> None:
-        output.SetFromVector(self._compiled(context.get_time()))
-
-    @property
-    def flat_output(self):
-        """t -> the port's value (the compiled call)."""
-        return self._compiled
 
 
 def compiled_flat_output(pose_trajectory, joints: list):
