@@ -1,6 +1,7 @@
 """Bad input, across the four subcommands and the Python API: one line naming the cause,
 exit 2, no traceback, nothing written."""
 
+import copy
 import math
 
 import numpy as np
@@ -8,7 +9,7 @@ import pytest
 
 from drake_aerial.cli import main
 from drake_aerial.scenario import Scenario, load_scenario
-from drake_aerial.simulation.diagram import build_diagram
+from drake_aerial.simulation.diagram import build_diagram, scenario_difference
 from drake_aerial.simulation.run import simulate
 from helpers import assert_bad_input
 
@@ -140,6 +141,17 @@ def test_simulate_rejects_a_closed_loop_of_another_scenario():
         simulate(scenario, closed_loop=other)
     with pytest.raises(TypeError, match="closed_loop must be a closed loop from build_diagram"):
         simulate(scenario, closed_loop=other.diagram)
+
+
+def test_a_scenario_changed_after_the_build_is_named_by_its_field_however_small_the_change():
+    scenario = load_scenario(scenario_text="{duration: 0.01}")
+    built = build_diagram(scenario).resolved.source
+    assert scenario_difference(built, copy.deepcopy(scenario)) is None
+    scenario.initial_joints[1] = math.nextafter(scenario.initial_joints[1], math.inf)
+    assert scenario_difference(built, scenario) == "initial_joints[1]"
+    scenario = copy.deepcopy(built)
+    scenario.controller.kp[2] *= 1.0 + 2.0 ** -52
+    assert scenario_difference(built, scenario) == "controller.kp[2]"
 
 
 def test_one_seed_range():

@@ -18,6 +18,7 @@ import textwrap
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from drake_aerial import atomic
@@ -566,6 +567,25 @@ def test_a_dead_worker_fails_only_its_call_and_is_replaced():
     finally:
         pool.shutdown()
     assert pool.pids() == [] or all(not _alive(pid) for pid in pool.pids())
+
+
+def test_a_call_is_handed_to_its_worker_whole_before_wait_handed_returns():
+    pool = WorkerPool(1)
+    try:
+        assert pool.submit(os.getpid).result(timeout=120)  # the worker is up
+        blocker = pool.submit(time.sleep, 1.5)
+        big = np.arange(2_000_000, dtype=float)  # 16 MB: many times a pipe's buffer
+        summed = pool.submit(np.sum, big)
+        dropped = pool.submit(os.getpid)
+        assert dropped.cancel()                  # queued: it will not be handed
+        pool.wait_handed(blocker)
+        assert blocker.running() and not summed.running()  # one call at a time
+        pool.wait_handed(summed)                 # after the sleep, the 16 MB sent
+        assert blocker.done() and (summed.running() or summed.done())
+        pool.wait_handed(dropped)                # (passed over once it came up)
+        assert summed.result(timeout=60) == big.sum()
+    finally:
+        pool.shutdown()
 
 
 def _alive(pid: int) -> bool:

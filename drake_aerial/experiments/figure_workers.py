@@ -238,6 +238,9 @@ class FigureWorkers:
         out_dir.mkdir(parents=True, exist_ok=True)
         drawn = self._pool.submit(draw_in_two, log, out_dir, figures.figure_names(log),
                                   delta=delta, jumps=jumps)
+        # The series is sent before this process goes on (to the metrics and the log),
+        # which would hold the GIL against the sending (`WorkerPool.wait_handed`).
+        self._pool.wait_handed(drawn)
         return drawn.result
 
     def close(self, *, finished: bool) -> None:

@@ -96,6 +96,15 @@ class _Worker:
         self.future = None  # the call it runs
 
 
+class _Call(concurrent.futures.Future):
+    """A submitted call's future; ``handed`` is set once the call is sent to a worker, or
+    once the queue reaches it cancelled (or the pool drops it at its end)."""
+
+    def __init__(self):
+        super().__init__()
+        self.handed = threading.Event()
+
+
 class WorkerPool(concurrent.futures.Executor):
     """``workers`` local worker processes (spawned: a fresh interpreter each, as forking a
     process that runs Drake and numba threads is unsafe). A worker that dies fails only
@@ -125,7 +134,7 @@ class WorkerPool(concurrent.futures.Executor):
         self._thread.start()
 
     def submit(self, fn, /, *args, **kwargs):
-        future = concurrent.futures.Future()
+        future = _Call()
         blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
         try:
             with self._lock:
@@ -140,6 +149,15 @@ class WorkerPool(concurrent.futures.Executor):
         finally:
             signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
         return future
+
+    @staticmethod
+    def wait_handed(future) -> None:
+        """Waits until the call of ``future`` (from ``submit``) is sent to a worker, or will
+        not be. The pool's thread sends it (pickled, through a pipe a worker reads as it
+        comes): a caller that would compute meanwhile holds the GIL, which the thread then
+        takes back only at each switch interval (5 ms), a large call taking tens of
+        milliseconds so."""
+        future.handed.wait()
 
     def _room(self) -> bool:
         """Under the lock: whether a queued call finds no idle worker, and one more may
@@ -177,13 +195,14 @@ class WorkerPool(concurrent.futures.Executor):
         with self._lock:
             while self._queue:
                 if self._queue[0][0].cancelled():
-                    self._queue.popleft()
+                    self._queue.popleft()[0].handed.set()
                     continue
                 idle = next((w for w in self._workers if w.future is None), None)
                 if idle is None:
                     return
                 future, job = self._queue.popleft()
                 if not future.set_running_or_notify_cancel():
+                    future.handed.set()
                     continue
                 try:
                     idle.connection.send(job)
@@ -192,6 +211,8 @@ class WorkerPool(concurrent.futures.Executor):
                                                          f"(pid {idle.process.pid}) is gone "
                                                          f"({e})"))
                     continue
+                finally:
+                    future.handed.set()
                 idle.future = future
 
     def _finished(self, worker: _Worker) -> None:
@@ -262,7 +283,9 @@ class WorkerPool(concurrent.futures.Executor):
             self._closing = True
             if cancel_futures:
                 while self._queue:
-                    self._queue.popleft()[0].cancel()
+                    future = self._queue.popleft()[0]
+                    future.cancel()
+                    future.handed.set()
         self._wake()
         if wait:
             self._thread.join()

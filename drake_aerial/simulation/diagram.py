@@ -197,10 +197,14 @@ def scenario_difference(a: Scenario, b: Scenario) -> str | None:
     if not isinstance(b, Scenario):
         return "its type"
     try:
-        b_data = yaml_load(data=yaml_dump_typed(b))
+        b_text = yaml_dump_typed(b)
+        a_text = yaml_dump_typed(a)
+        if a_text == b_text:  # (the same text loads as the same data: no field differs)
+            return None
+        b_data = yaml_load(data=b_text)
     except Exception:  # noqa: BLE001 - a value the YAML schema cannot hold
         return "a field whose value is not of the schema's type"
-    return _first_difference(yaml_load(data=yaml_dump_typed(a)), b_data, "")
+    return _first_difference(yaml_load(data=a_text), b_data, "")
 
 
 def _first_difference(a, b, path: str) -> str | None:
