@@ -1,6 +1,7 @@
 """Benchmark: the whole `drake-aerial simulate` command against its simulation's own time.
 
     .venv/bin/python benchmarks/bench_command.py [--runs 5] [--scenario_name paper] [--out FILE]
+                                                 [--bytecode]
 
 Runs the command as a user does (a fresh process: `python -m drake_aerial.cli simulate
 --scenario_name NAME --out DIR`) ``--runs`` times after one warm-up run, and times each
@@ -50,6 +51,20 @@ def command_run(scenario_name: str, scenario_text: str, out: Path) -> dict:
             "rest_wall_s": wall - simulation, "ratio": wall / simulation}
 
 
+def package_folder() -> str:
+    """The folder of the package that `python -m drake_aerial.cli` imports (the tree on
+    PYTHONPATH, or the installed one)."""
+    return subprocess.run(
+        [sys.executable, "-c", "import importlib.util; print(importlib.util.find_spec("
+         "'drake_aerial').submodule_search_locations[0])"],
+        capture_output=True, text=True, check=True).stdout.strip()
+
+
+def compile_bytecode(folder: str) -> None:
+    """Compiles the bytecode of the package in ``folder``, beside its sources."""
+    subprocess.run([sys.executable, "-m", "compileall", "-q", folder], check=True)
+
+
 def _summary(runs: list[dict]) -> dict:
     summary = {}
     for key in runs[0]:
@@ -69,7 +84,12 @@ def main():
     parser.add_argument("--scenario_text", default="{}")
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results_command.json"),
                         help="JSON file (default benchmarks/results_command.json)")
+    parser.add_argument("--bytecode", action="store_true",
+                        help="compile the package's bytecode ahead (see above)")
     args = parser.parse_args()
+    package = package_folder()
+    if args.bytecode:
+        compile_bytecode(package)
     folder = Path(tempfile.mkdtemp(prefix="bench_command-"))
     try:
         load_before = os.getloadavg()
@@ -81,6 +101,8 @@ def main():
         shutil.rmtree(folder, ignore_errors=True)
     results = {"scenario_name": args.scenario_name, "scenario_text": args.scenario_text,
                "runs": args.runs, "cores": len(os.sched_getaffinity(0)),
+               "package": package, "bytecode_compiled_ahead": args.bytecode,
+               "python_writes_bytecode": not os.environ.get("PYTHONDONTWRITEBYTECODE"),
                "load_average_before": load_before, "load_average_after": load_after,
                "summary": _summary(runs), "each_run": runs}
     summary = results["summary"]
@@ -91,6 +113,7 @@ def main():
               f"{value['max']:.3f})")
     print(f"command / simulation, ratio of the medians: {summary['ratio_of_medians']:.3f}")
     print(f"load average (1, 5, 15 min) before {load_before}, after {load_after}")
+    print(f"package {package}" + (" (bytecode compiled ahead)" if args.bytecode else ""))
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(results, indent=2, allow_nan=False) + "\n")
     print(f"wrote {args.out}")
