@@ -175,7 +175,9 @@ def run_simulate(args) -> int:
                          delta=scenario.controller.delta)
         if meshcat is not None:
             closed_loop.visualization.start_recording()
-        result = simulate(scenario, closed_loop=closed_loop, progress=True)
+        result = simulate(scenario, closed_loop=closed_loop, progress=True,
+                          at=drawing.early(staging.folder / "figures",
+                                           log_period=scenario.log_period))
         if meshcat is not None:
             closed_loop.visualization.finish_recording(result.sim_time)
         series = time_series(result)

@@ -100,3 +100,88 @@ def test_a_figure_is_the_bytes_of_a_plain_savefig(tmp_path, monkeypatch):
         figures.write_figure(log, tmp_path, name)
         assert ((tmp_path / "written" / name).read_bytes()
                 == (tmp_path / "plain" / name).read_bytes()), name
+
+
+def _series(duration: float) -> dict:
+    return time_series(simulate(load_scenario(
+        scenario_name="paper", scenario_text=f"{{duration: {duration}}}")))
+
+
+def test_fig4_draws_only_its_snapshot_of_a_log_which_a_log_cut_past_the_window_has_too(
+        tmp_path):
+    log = _series(6.3)
+    snapshot = figures.snapshot_log(log)
+    t = log["t"]
+    t0, t1 = figures.SNAPSHOT_WINDOW
+    assert snapshot["t"][0] < t0 <= snapshot["t"][1] and snapshot["t"][-2] <= t1 < \
+        snapshot["t"][-1]                      # the window and one sample each side
+    assert len(snapshot["t"]) < len(t) / 4
+    again = figures.snapshot_log(snapshot)
+    for key in figures.SNAPSHOT_KEYS:
+        assert np.array_equal(again[key], snapshot[key]), key
+    # Cut one sample past the window: the same; cut at its end: another window.
+    last = int(np.searchsorted(t, t1 + 1e-9, "right"))
+    for cut, same in ((last + 1, True), (last, False)):
+        part = figures.snapshot_log({key: log[key][:cut] for key in figures.SNAPSHOT_KEYS})
+        assert all(np.array_equal(part[key], snapshot[key])
+                   for key in figures.SNAPSHOT_KEYS) is same, cut
+    for name, source in (("whole", log), ("snapshot", snapshot)):
+        (tmp_path / name).mkdir()
+        figures.write_figure(source, tmp_path / name, "fig4_snapshots.png")
+    assert ((tmp_path / "whole" / "fig4_snapshots.png").read_bytes()
+            == (tmp_path / "snapshot" / "fig4_snapshots.png").read_bytes())
+
+
+def test_simulate_hands_the_run_so_far_to_at_once_and_runs_the_same(tmp_path):
+    scenario = load_scenario(scenario_name="paper", scenario_text="{duration: 0.3}")
+    seen = []
+    result = simulate(scenario, at=(0.12, seen.append))
+    plain = simulate(scenario)
+    assert len(seen) == 1
+    times, _ = seen[0].logs["plant_state"]
+    assert 0.12 <= times[-1] < 0.12 + 0.01 and times[-1] < result.sim_time
+    for name, (t, data) in result.logs.items():
+        assert np.array_equal(t, plain.logs[name][0]), name
+        assert np.array_equal(data, plain.logs[name][1], equal_nan=True), name
+    assert simulate(scenario, at=(1.0, seen.append)).sim_time == 0.3 and len(seen) == 1
+
+
+def test_fig4_drawn_during_the_run_is_kept_only_for_the_same_snapshot():
+    import concurrent.futures
+    log = _series(6.2)
+    drawing = figure_workers.FigureWorkers(1)
+    done = concurrent.futures.Future()
+    done.set_result(None)
+    snapshot = figures.snapshot_log(log)
+    drawing._early = snapshot, done
+    assert drawing._drawn_early(log)
+    nudged = dict(snapshot, p_WB=snapshot["p_WB"].copy())
+    nudged["p_WB"][3, 1] = np.nextafter(nudged["p_WB"][3, 1], np.inf)
+    drawing._early = nudged, done
+    assert not drawing._drawn_early(log)
+    failed = concurrent.futures.Future()
+    failed.set_exception(RuntimeError("a figure failed"))
+    drawing._early = snapshot, failed
+    assert not drawing._drawn_early(log)
+
+
+def test_a_run_past_fig4s_window_has_the_same_files_with_fig4_drawn_during_it(
+        tmp_path, monkeypatch):
+    if executors.local_cores() < figure_workers.PROCESSES:
+        pytest.skip("one core: the figures are always drawn in the command's process")
+    kept = []
+    drawn_early = figure_workers.FigureWorkers._drawn_early
+    monkeypatch.setattr(figure_workers.FigureWorkers, "_drawn_early",
+                        lambda self, log: kept.append(drawn_early(self, log)) or kept[-1])
+    roots = {}
+    for name, min_duration in (("workers", 1.0), ("alone", math.inf)):
+        monkeypatch.setattr(figure_workers, "MIN_DURATION", min_duration)
+        roots[name] = tmp_path / name
+        assert main(["simulate", "--scenario_name", "paper", "--scenario_text",
+                     "{duration: 6.3}", "--out", str(roots[name])]) == 0
+    assert kept == [True]
+    names = ["figures/" + name for name in figures.figure_names({})]
+    assert _files(roots["workers"]) == _files(roots["alone"])
+    for name in names + ["log.npz"]:
+        assert (roots["workers"] / name).read_bytes() == (roots["alone"] / name).read_bytes(), \
+            name

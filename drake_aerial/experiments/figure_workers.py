@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import dataclasses
 import gc
 import os
 import pathlib
@@ -23,6 +24,8 @@ import pickle
 import signal
 import time
 import traceback
+
+import numpy as np
 
 from drake_aerial.experiments.executors import local_cores
 from drake_aerial.experiments.worker_pool import WorkerPool
@@ -58,6 +61,20 @@ _PR_SET_PDEATHSIG = 1
 #: Where this process's open files are listed (Linux), and the font files among them.
 _OPEN_FILES = "/proc/self/fd"
 _FONT_SUFFIXES = (".ttf", ".otf", ".ttc", ".afm", ".pfa", ".pfb")
+
+
+#: Fig. 4, which the worker draws during a run that passes its window
+#: (`FigureWorkers.early`).
+FIG4 = "fig4_snapshots.png"
+#: Simulated seconds of the run's logs before Fig. 4's window given to its early drawing,
+#: and the least time past the window before it starts.
+EARLY_MARGIN = 0.05
+
+
+def _since(times, data, start: float):
+    """A logger's (times, data[k, :]) from ``start`` on."""
+    first = int(np.searchsorted(times, start, "left"))
+    return times[first:], data[first:]
 
 
 class FigureError(RuntimeError):
@@ -206,6 +223,7 @@ class FigureWorkers:
     def __init__(self, processes: int):
         self._pool = WorkerPool(1) if processes > 1 else None
         self._rehearsals = []
+        self._early = None  # (Fig. 4's snapshot_log, the future of its drawing)
         if self._pool is not None:
             self._pool.submit(figure_renderers.pool)
             self._pool.submit(_settled, figures.warm)
@@ -225,6 +243,33 @@ class FigureWorkers:
                                               delta=delta, rehearsal=True)
                             for name in names]
 
+    def early(self, out_dir: pathlib.Path, *, log_period: float):
+        """For `simulate`'s ``at``: (a simulated time, a callback) that has the worker
+        draw Fig. 4 into ``out_dir`` while the run goes on, from the run's series so far
+        once it has passed Fig. 4's window (`figures.snapshot_log`: what Fig. 4 draws of
+        the whole run's series too); `draw` keeps that file if the whole run's series
+        has the same window, else draws it again. None without a worker."""
+        if self._pool is None:
+            return None
+        out_dir = pathlib.Path(out_dir)
+        window = figures.SNAPSHOT_WINDOW
+
+        def draw_fig4(so_far) -> None:
+            from drake_aerial.simulation.outputs import time_series
+            logs = {name: _since(times, data, window[0] - EARLY_MARGIN)
+                    for name, (times, data) in so_far.logs.items()}
+            try:
+                snapshot = figures.snapshot_log(time_series(dataclasses.replace(
+                    so_far, logs=logs)))
+            except Exception:  # noqa: BLE001 - drawn with the others after the run
+                return
+            out_dir.mkdir(parents=True, exist_ok=True)
+            future = self._pool.submit(figures.write_figure, snapshot, out_dir, FIG4)
+            self._pool.wait_handed(future)
+            self._early = snapshot, future
+
+        return window[1] + max(EARLY_MARGIN, 5.0 * log_period), draw_fig4
+
     def draw(self, log: dict, out_dir: pathlib.Path, *, delta: float, jumps):
         """Starts drawing the figures of ``log`` into ``out_dir`` (created); returns a
         function that waits for them and returns their paths, in `write_figures`' order
@@ -236,12 +281,32 @@ class FigureWorkers:
             paths = figures.write_figures(log, out_dir, delta=delta, jumps=jumps)
             return lambda: paths
         out_dir.mkdir(parents=True, exist_ok=True)
-        drawn = self._pool.submit(draw_in_two, log, out_dir, figures.figure_names(log),
-                                  delta=delta, jumps=jumps)
+        names = figures.figure_names(log)
+        drawn_early = self._drawn_early(log)
+        if drawn_early:
+            names = [name for name in names if name != FIG4]
+        drawn = self._pool.submit(draw_in_two, log, out_dir, names, delta=delta,
+                                  jumps=jumps)
         # The series is sent before this process goes on (to the metrics and the log),
         # which would hold the GIL against the sending (`WorkerPool.wait_handed`).
         self._pool.wait_handed(drawn)
-        return drawn.result
+        if not drawn_early:
+            return drawn.result
+        return lambda: sorted(drawn.result() + [out_dir / FIG4],
+                              key=lambda path: figures.figure_names(log).index(path.name))
+
+    def _drawn_early(self, log: dict) -> bool:
+        """Whether the worker drew Fig. 4 of ``log`` during the run: its drawing
+        succeeded, on the same window of the series as ``log``'s, sample for sample."""
+        if self._early is None or FIG4 not in figures.figure_names(log):
+            return False
+        snapshot, future = self._early
+        if future.exception() is not None:  # (waits for it: the worker's next call anyway)
+            return False
+        whole = figures.snapshot_log(log)
+        return all(snapshot[key].dtype == whole[key].dtype
+                   and snapshot[key].shape == whole[key].shape
+                   and snapshot[key].tobytes() == whole[key].tobytes() for key in whole)
 
     def close(self, *, finished: bool) -> None:
         """Ends the worker: let it exit once idle (``finished``), else now."""

@@ -16,6 +16,9 @@ from drake_aerial.simulation import figure_renderers
 
 DPI = 110
 SNAPSHOT_PERIOD = 0.1  # s, between drawn configurations in Fig. 4
+SNAPSHOT_WINDOW = (5.0, 6.0)  # s, Fig. 4's window (the last 1 s of a shorter log)
+#: What Fig. 4 reads of a log.
+SNAPSHOT_KEYS = ("t", "p_WB", "R_WB", "joint_positions", "p_WE_d")
 BASE_AXIS_LENGTH = 0.3  # m
 # The paper's cyan, green, blue for R0 e1, R0 e2, R0 e3 ("c" is a cyan dark enough to read
 # on white).
@@ -94,6 +97,18 @@ def _snapshot_window(t: np.ndarray, window: tuple[float, float]) -> tuple[float,
         t1 = float(t[-1])
         t0 = t1 - 1.0
     return max(t0, float(t[0])), t1
+
+
+def snapshot_log(log: dict, snapshot_window=SNAPSHOT_WINDOW) -> dict:
+    """What Fig. 4 draws of ``log``: its SNAPSHOT_KEYS, the samples of the window and one
+    on each side of it (the nearest samples to its times are among them); Fig. 4 of this
+    is Fig. 4 of ``log``, and this of this is this. A log of a run that has passed the
+    window by one sample gives the same as the whole run's."""
+    t = np.asarray(log["t"], float)
+    t0, t1 = _snapshot_window(t, snapshot_window)
+    lo = max(int(np.searchsorted(t, t0 - 1e-9, "left")) - 1, 0)
+    hi = min(int(np.searchsorted(t, t1 + 1e-9, "right")) + 1, len(t))
+    return {key: np.asarray(log[key])[lo:hi] for key in SNAPSHOT_KEYS}
 
 
 def _nearest_indices(t: np.ndarray, times: np.ndarray) -> np.ndarray:
@@ -186,11 +201,13 @@ def _close_up(ax, t, k, p_WB, R_WB, joints, path_d) -> None:
     ax.set_title(f"t = {t[k]:.2f} s, close up", fontsize=10)
 
 
-def _fig_snapshots(log: dict, snapshot_window=(5.0, 6.0)):
+def _fig_snapshots(log: dict, snapshot_window=SNAPSHOT_WINDOW):
     """Fig. 4: base frame and arm links every 0.1 s, with the desired EE path (top), and
-    the configurations at the start, middle and end of the window close up (bottom)."""
+    the configurations at the start, middle and end of the window close up (bottom).
+    Drawn from `snapshot_log`, the same for a log and for what it has of the window."""
     plt = _pyplot()
     from matplotlib.lines import Line2D
+    log = snapshot_log(log, snapshot_window)
     t = np.asarray(log["t"], float)
     t0, t1 = _snapshot_window(t, snapshot_window)
     times = np.arange(t0, t1 + 1e-9, SNAPSHOT_PERIOD)
@@ -530,8 +547,9 @@ def _ready_numbers() -> set:
     return {fig.number for ready in _ready.values() for fig, _ in ready}
 
 
-def write_figure(log: dict, out_dir: pathlib.Path, name: str, *, snapshot_window=(5.0, 6.0),
-                 delta: float = DEFAULT_DELTA, jumps=()) -> pathlib.Path:
+def write_figure(log: dict, out_dir: pathlib.Path, name: str, *,
+                 snapshot_window=SNAPSHOT_WINDOW, delta: float = DEFAULT_DELTA,
+                 jumps=()) -> pathlib.Path:
     """Write the figure ``name`` (one of `figure_names`) into ``out_dir`` (which exists),
     as `write_figures` does; return its path."""
     fig = _build(log, name, snapshot_window=snapshot_window, delta=delta, jumps=jumps)
@@ -555,7 +573,7 @@ def rehearse(log: dict, name: str, *, delta: float = DEFAULT_DELTA) -> None:
         warnings.simplefilter("ignore")
         _asked = []
         try:
-            fig = _build(log, name, snapshot_window=(5.0, 6.0), delta=delta, jumps=())
+            fig = _build(log, name, snapshot_window=SNAPSHOT_WINDOW, delta=delta, jumps=())
             asked, _asked = _asked, None
         finally:
             _asked = None
@@ -570,7 +588,7 @@ def rehearse(log: dict, name: str, *, delta: float = DEFAULT_DELTA) -> None:
             _make_ready(*arguments)
 
 
-def write_figures(log: dict, out_dir: pathlib.Path, *, snapshot_window=(5.0, 6.0),
+def write_figures(log: dict, out_dir: pathlib.Path, *, snapshot_window=SNAPSHOT_WINDOW,
                   delta: float = DEFAULT_DELTA, jumps=()) -> list[pathlib.Path]:
     """Write Figs. 4-9 as PNGs into ``out_dir`` (created if needed), and with a rotor
     platform its thrusts (fig10_rotor_thrusts.png), with a force task fig11_force_task.png

@@ -7,6 +7,7 @@ import time as wallclock
 from dataclasses import dataclass
 
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.framework import EventStatus
 
 from drake_aerial.scenario import Scenario
 from drake_aerial.simulation.diagram import (  # noqa: F401 - initial_plant_state: public
@@ -53,13 +54,16 @@ def make_simulator(closed_loop) -> tuple[Simulator, DivergenceMonitor | Divergen
 
 
 def simulate(scenario: Scenario, *, closed_loop: ClosedLoopBase | None = None,
-             progress: bool = False) -> SimulationResult:
+             progress: bool = False, at=None) -> SimulationResult:
     """Runs the scenario to its duration (or until it diverges); ``closed_loop``, when
     given (from build_diagram, or the quadrotor baseline's build_quadrotor_diagram), must
     have been built from this scenario, unchanged since (BadInputError otherwise: the
     diagram holds the values it was built with). With ``progress``, a run that takes more
     than a few seconds reports its progress and ETA on stderr (``simulation.progress``);
-    the numbers are the same."""
+    ``at``, a pair (time, callback), has the callback given the run so far (a
+    SimulationResult of its logs up to then, from `collect_result`) once, after the first
+    step that reaches the simulated time (not at all if the run stops before it). The
+    numbers are the same."""
     if not isinstance(scenario, Scenario):
         raise TypeError(f"simulate needs a Scenario (see load_scenario), got "
                         f"{type(scenario).__name__}")
@@ -77,6 +81,9 @@ def simulate(scenario: Scenario, *, closed_loop: ClosedLoopBase | None = None,
         reporter = SimulationProgress(duration, then=monitor if isinstance(
             monitor, DivergenceMonitor) else None)
         simulator.set_monitor(reporter)
+    if at is not None:
+        simulator.set_monitor(_At(*at, closed_loop, simulator, then=reporter or (
+            monitor if isinstance(monitor, DivergenceMonitor) else None)))
     start = wallclock.perf_counter()
     try:
         advance(simulator, duration)
@@ -91,6 +98,23 @@ def simulate(scenario: Scenario, *, closed_loop: ClosedLoopBase | None = None,
                and simulator.get_context().get_time() < duration)
     return collect_result(closed_loop, simulator, wall_time=wall,
                           diverged=monitor.diverged or stopped)
+
+
+class _At:
+    """A monitor: ``callback(the run so far)`` once, after the first step that reaches
+    ``time``; then ``then``'s status (another monitor), if given. It reads the logs and
+    changes nothing of the run."""
+
+    def __init__(self, time: float, callback, closed_loop, simulator, *, then=None):
+        self._time, self._callback, self._then = float(time), callback, then
+        self._closed_loop, self._simulator = closed_loop, simulator
+        self._succeeded = EventStatus.Succeeded()
+
+    def __call__(self, root_context):
+        if self._callback is not None and root_context.get_time() >= self._time:
+            callback, self._callback = self._callback, None
+            callback(collect_result(self._closed_loop, self._simulator))
+        return self._succeeded if self._then is None else self._then(root_context)
 
 
 def advance(simulator: Simulator, duration: float) -> None:
