@@ -6,11 +6,12 @@
 Runs the command as a user does (a fresh process: `python -m drake_aerial.cli simulate
 --scenario_name NAME --out DIR`) ``--runs`` times after one warm-up run, and times each
 from start to exit (wall, and the CPU of the process and its workers); the simulation's
-own wall time is its metrics.json's wall_time_s (Simulator.AdvanceTo alone). The ratio
-command / simulation is the number to compare: what the command adds around the run
-(start-up and imports, the build, the time series and metrics, log.npz, the figures)
-relative to the run itself, on the same machine under the same load. The machine's load
-average is kept, before and after. Results also go to a JSON file.
+own wall time is its metrics.json's wall_time_s (the simulator's Initialize and
+AdvanceTo: numba's one-time start in the process, at the first kernel call, is in it).
+The ratio command / simulation is the number to compare: what the command adds around
+the run (start-up and imports, the build, the time series and metrics, log.npz, the
+figures) relative to the run itself, on the same machine under the same load. The
+machine's load average is kept, before and after. Results also go to a JSON file.
 """
 
 import argparse
