@@ -151,7 +151,7 @@ def test_fig4_drawn_during_the_run_is_kept_only_for_the_same_snapshot():
     log = _series(6.2)
     drawing = figure_workers.FigureWorkers(1)
     done = concurrent.futures.Future()
-    done.set_result(None)
+    done.set_result("fig4_snapshots.png")
     snapshot = figures.snapshot_log(log)
     drawing._early = snapshot, done
     assert drawing._drawn_early(log)
@@ -162,6 +162,10 @@ def test_fig4_drawn_during_the_run_is_kept_only_for_the_same_snapshot():
     failed = concurrent.futures.Future()
     failed.set_exception(RuntimeError("a figure failed"))
     drawing._early = snapshot, failed
+    assert not drawing._drawn_early(log)
+    skipped = concurrent.futures.Future()  # the worker had no core to spare
+    skipped.set_result(None)
+    drawing._early = snapshot, skipped
     assert not drawing._drawn_early(log)
 
 
@@ -179,9 +183,23 @@ def test_a_run_past_fig4s_window_has_the_same_files_with_fig4_drawn_during_it(
         roots[name] = tmp_path / name
         assert main(["simulate", "--scenario_name", "paper", "--scenario_text",
                      "{duration: 6.3}", "--out", str(roots[name])]) == 0
-    assert kept == [True]
+    assert len(kept) == 1  # (True where the worker had a core to spare for it)
     names = ["figures/" + name for name in figures.figure_names({})]
     assert _files(roots["workers"]) == _files(roots["alone"])
     for name in names + ["log.npz"]:
         assert (roots["workers"] / name).read_bytes() == (roots["alone"] / name).read_bytes(), \
             name
+
+
+def test_the_worker_draws_during_the_run_only_with_a_core_to_spare(tmp_path, monkeypatch):
+    log = _series(6.2)
+    snapshot = figures.snapshot_log(log)
+    monkeypatch.setattr(figure_workers, "_spare_core", False)
+    assert figure_workers._draw_during_run(snapshot, tmp_path, "fig4_snapshots.png") is None
+    assert not (tmp_path / "fig4_snapshots.png").exists()
+    monkeypatch.setattr(figure_workers, "_spare_core", True)
+    path = figure_workers._draw_during_run(snapshot, tmp_path, "fig4_snapshots.png")
+    (tmp_path / "whole").mkdir()
+    whole = figures.write_figure(log, tmp_path / "whole", "fig4_snapshots.png")
+    assert path == tmp_path / "fig4_snapshots.png"
+    assert path.read_bytes() == whole.read_bytes()

@@ -123,6 +123,16 @@ def _settled(prepare, *args, rehearsal: bool = False, **kwargs) -> None:
     gc.freeze()
 
 
+def _draw_during_run(log: dict, out_dir: pathlib.Path, name: str):
+    """(In the worker, while the run goes on) writes the figure ``name`` of ``log`` and
+    returns its path, if the worker's preparations had a core to themselves
+    (`_settled`); else nothing (None): the drawing would take its time from the
+    simulation's, and the figure is drawn after the run with the others."""
+    if not _spare_core:
+        return None
+    return figures.write_figure(log, out_dir, name)
+
+
 def _deal(names: list[str]) -> tuple[list[str], list[str]]:
     """``names`` dealt to this process and its fork (the figures of this process, the
     fork's), the longest first, each to the one with the less to draw so far (the first
@@ -247,8 +257,9 @@ class FigureWorkers:
         """For `simulate`'s ``at``: (a simulated time, a callback) that has the worker
         draw Fig. 4 into ``out_dir`` while the run goes on, from the run's series so far
         once it has passed Fig. 4's window (`figures.snapshot_log`: what Fig. 4 draws of
-        the whole run's series too); `draw` keeps that file if the whole run's series
-        has the same window, else draws it again. None without a worker."""
+        the whole run's series too), if it has a core to spare (`_draw_during_run`);
+        `draw` keeps that file if the whole run's series has the same window, else draws
+        it again. None without a worker."""
         if self._pool is None:
             return None
         out_dir = pathlib.Path(out_dir)
@@ -264,7 +275,7 @@ class FigureWorkers:
             except Exception:  # noqa: BLE001 - drawn with the others after the run
                 return
             out_dir.mkdir(parents=True, exist_ok=True)
-            future = self._pool.submit(figures.write_figure, snapshot, out_dir, FIG4)
+            future = self._pool.submit(_draw_during_run, snapshot, out_dir, FIG4)
             self._pool.wait_handed(future)
             self._early = snapshot, future
 
@@ -296,12 +307,14 @@ class FigureWorkers:
                               key=lambda path: figures.figure_names(log).index(path.name))
 
     def _drawn_early(self, log: dict) -> bool:
-        """Whether the worker drew Fig. 4 of ``log`` during the run: its drawing
-        succeeded, on the same window of the series as ``log``'s, sample for sample."""
+        """Whether the worker drew Fig. 4 of ``log`` during the run: it had a core to
+        spare for it, its drawing succeeded, on the same window of the series as
+        ``log``'s, sample for sample."""
         if self._early is None or FIG4 not in figures.figure_names(log):
             return False
         snapshot, future = self._early
-        if future.exception() is not None:  # (waits for it: the worker's next call anyway)
+        # (Waits for it: the worker's next call anyway.)
+        if future.exception() is not None or future.result() is None:
             return False
         whole = figures.snapshot_log(log)
         return all(snapshot[key].dtype == whole[key].dtype
