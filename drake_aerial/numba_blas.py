@@ -25,12 +25,16 @@ PACKAGE, _, ATTRIBUTE = NAME.rpartition(".")
 
 class _Bind(importlib.abc.MetaPathFinder):
     """On the import of scipy.linalg (found by the other finders, loaded by its own
-    loader): once it ran, the module loaded alone becomes its ``cython_blas``."""
+    loader): the module loaded alone becomes its ``cython_blas``. Once only; it stays in
+    ``sys.meta_path`` (another thread may be going through the list), finding nothing."""
+
+    def __init__(self):
+        self._done = False
 
     def find_spec(self, name, path=None, target=None):
-        if name != PACKAGE:
+        if self._done or name != PACKAGE:
             return None
-        sys.meta_path.remove(self)
+        self._done = True  # (the finders below find scipy.linalg's spec)
         spec = importlib.util.find_spec(name)
         if spec is None or spec.loader is None:
             return spec
