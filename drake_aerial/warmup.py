@@ -25,7 +25,6 @@ from contextlib import contextmanager
 
 from numba.core import event
 
-from drake_aerial.numba_blas import load_cython_blas
 
 #: The code paths `drake-aerial compile --all` runs: (what, scenario name, scenario_text).
 ALL_PATHS = (
@@ -143,10 +142,8 @@ def compile_notice(command: str, stream=None):
     """While ``command`` runs: when it compiles kernels (their cache is cold: a fresh clone,
     or a kernel `drake-aerial compile` left to its first use), a first line says so, a line
     per outermost kernel function follows on ``stream`` (stderr) with its CPU time, and a
-    last one gives the total. Silent when every kernel comes from the cache. numba's
-    BLAS is readied without the rest of scipy.linalg first (`numba_blas`)."""
+    last one gives the total. Silent when every kernel comes from the cache."""
     stream = stream or sys.stderr
-    load_cython_blas()
 
     def first(dispatcher):
         print(f"drake-aerial {command}: numba compiles the kernels this run needs, once "
@@ -240,7 +237,6 @@ def compile_paths(paths=PAPER_PATHS, stream=None, *, verbose: bool = True) -> Co
     """Compiles (or loads from the cache) the kernels of ``paths`` (PAPER_PATHS, ALL_PATHS),
     with a line per outermost kernel on ``stream`` (stdout); returns the compile times per
     module (none when everything was cached)."""
-    load_cython_blas()
     times = CompileTimes(verbose=verbose, stream=stream or sys.stdout)
     with opt_level(), times.listening():
         for what, name, text in paths:

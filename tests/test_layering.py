@@ -13,9 +13,8 @@ PACKAGE = pathlib.Path(drake_aerial.__file__).resolve().parent
 #: the package's own __init__ (its public face).
 LAYERS = (
     # leaves: the size bounds, the input checks, strict YAML (and the two-pass loading of
-    # named entries), the atomic file writes, numba's BLAS
-    ("bounds", "validation", "yaml_input", "atomic", "kernel_cache", "scenario_files",
-     "numba_blas"),
+    # named entries), the atomic file writes
+    ("bounds", "validation", "yaml_input", "atomic", "kernel_cache", "scenario_files"),
     ("math",),                 # SO(3) and jets, pure math
     ("model",),                # the parameters, the SDFormat model and its plant
     ("dynamics",),             # the dynamics in the paper's coordinates
