@@ -36,10 +36,10 @@ DESCRIPTION = (f"a state entry went non-finite, the base went more than "
 def within_bounds(x: np.ndarray, p_reference: np.ndarray) -> bool:
     """Whether the plant state ``x`` is not diverged from the reference position
     ``p_reference`` (3): every entry within its bound, as one compiled call (a NaN fails
-    it; no square is taken, which would overflow, and warn, on a huge entry)."""
-    return state_within_bounds(np.asarray(x, dtype=float),
-                               np.asarray(p_reference, dtype=float),
-                               DIVERGENCE_POSITION_BOUND, DIVERGENCE_STATE_BOUND)
+    it; no square is taken, which would overflow, and warn, on a huge entry). Both are
+    float arrays (the ports' values: a controller checks it at every tick)."""
+    return state_within_bounds(x, p_reference, DIVERGENCE_POSITION_BOUND,
+                               DIVERGENCE_STATE_BOUND)
 
 
 class DivergenceMonitor:
