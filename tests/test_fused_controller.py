@@ -281,25 +281,37 @@ def test_the_laws_written_into_work_arrays_are_the_laws_returned():
 
 def test_the_tick_s_proposition1_is_proposition1_to_the_order_the_laws_read():
     """Each coefficient of a series is a sum over the lower ones: Lemma 1 to order 2 gives
-    the whole computation's R0l and r1a there, bit for bit, and p and r2..rn whole."""
+    the whole computation's R0l and r1a there, bit for bit, and p and r2..rn whole; the
+    same with the screw's flat output inside the tick's call and on the flat output's own
+    call (the path of the other flat outputs)."""
+    import copy
     from drake_aerial.planning import flatness_kernels
-    from drake_aerial.systems.fused_controller import R1A
+    from drake_aerial.systems.fused_controller import PHI, R1A
     cascade, _, _, _, memory = _cascade_at(4.0)
+    assert cascade.screw is not None   # paper's screw
+    generic = copy.copy(cascade)
+    generic.screw = None
     layout = cascade.y2_layout
+    count = flatness_kernels.LAWS_ROTATION_COUNT
     for t in (0.0, 1.3, 4.0, 7.7):
-        full, margin = cascade.proposition1(t, memory[R1A])
-        for_laws, margin_for_laws = cascade.proposition1(t, memory[R1A], for_laws=True)
-        assert margin_for_laws == margin
-        count = flatness_kernels.LAWS_ROTATION_COUNT
-        assert np.array_equal(layout.block(for_laws, "p"), layout.block(full, "p"))
-        for name in ("R0l", "r_f"):
-            assert np.array_equal(layout.block(for_laws, name)[:count],
-                                  layout.block(full, name)[:count])
-            assert np.any(layout.block(full, name)[count:] != 0.0)
-        assert not np.any(layout.block(for_laws, "R0l")[count:])
-        assert not np.any(layout.block(for_laws, "r_f")[count:, 0])
-        assert np.array_equal(layout.block(for_laws, "r_f")[count:, 1:],
-                              layout.block(full, "r_f")[count:, 1:])
+        full, _ = cascade.proposition1(t, memory[R1A])
+        for tick in (cascade, generic):
+            for_laws, phi = tick.reference_tick(t, memory[R1A], memory[PHI], False)
+            assert phi is None
+            assert np.array_equal(layout.block(for_laws, "p"), layout.block(full, "p"))
+            for name in ("R0l", "r_f"):
+                assert np.array_equal(layout.block(for_laws, name)[:count],
+                                      layout.block(full, name)[:count])
+                assert np.any(layout.block(full, name)[count:] != 0.0)
+            assert not np.any(layout.block(for_laws, "R0l")[count:])
+            assert not np.any(layout.block(for_laws, "r_f")[count:, 0])
+            assert np.array_equal(layout.block(for_laws, "r_f")[count:, 1:],
+                                  layout.block(full, "r_f")[count:, 1:])
+        # On a branch tick, Theorem 1's phi as the branch update's.
+        expected = cascade.branches(t, cascade.proposition1(t, memory[R1A])[0], memory[PHI])
+        for tick in (cascade, generic):
+            y2, phi = tick.reference_tick(t, memory[R1A], memory[PHI], True)
+            assert [y2[tick.r1a_index], phi] == expected
     y1 = cascade.flat_output(1.3)
     with pytest.raises(ValueError, match="out is not the size of y2"):
         flatness_kernels.proposition1_for_laws(y1, cascade.geometry, memory[R1A],

@@ -47,8 +47,6 @@ class CascadeTick:
         if len(rest_offsets):
             self.rest_offsets[:] = np.asarray(rest_offsets, dtype=float)
         self.decomposition = DynamicsDecomposition(make_plant(p), n)
-        # MultibodyPlant's mass matrix and bias term for the laws (mass_matrix_and_bias).
-        self._plant_terms = self.decomposition.plant, self.decomposition.context
         # The geometry of the model (the same constants every block builds).
         self.geometry = geometry_constants(p, TILT_MARGIN_MIN)
         self.y1_layout, self.y2_layout = y1_layout(n), y2_layout(n)
@@ -70,40 +68,34 @@ class CascadeTick:
         self.integrating_joints = bool(np.any(gains.k_i_r > 0))
         self.shape_constants = shape_kernel.shape_constants(
             config, p, gains, FORCE_MARGIN_MIN, TILT_MARGIN_MIN)
-        # What `proposition1(for_laws=True)` and `laws_at` return: work arrays the
-        # compiled calls write into.
+        # What `reference_tick` and `laws_at` return: work arrays the compiled calls
+        # write into.
         self._y2_out = np.zeros(self.y2_layout.size)
         self._command_out = np.zeros(command_layout(n).size)
         self._diagnostics_out = np.zeros(shape_diagnostics_layout(n).size)
 
     # ----- the reference -------------------------------------------------------------
-    def proposition1(self, t: float, r1a_branch: float, *, for_laws: bool = False):
+    def proposition1(self, t: float, r1a_branch: float):
         """y1,d(t) and Proposition 1 on it: (y2 port, tilt); the flatness inverse's tilt
-        check. ``for_laws``: y2 with R0l and r1a only to the order the laws and Theorem 1
-        read (`flatness_kernels.proposition1_for_laws`; zeros above), for a tick, in a
-        work array that the next such call overwrites."""
+        check."""
+        (R, R_shape), (p, p_shape), (r, r_shape) = self._y1_blocks
         y1 = self.flat_output(t)
-        if for_laws:
-            result = self._y2_out, flatness_kernels.proposition1_for_laws(
-                y1, self.geometry, r1a_branch, self.rest_offsets, self._y2_out)
-        else:
-            (R, R_shape), (p, p_shape), (r, r_shape) = self._y1_blocks
-            y2, _, _, margin = flatness_kernels.proposition1(
-                y1[R].reshape(R_shape), y1[p].reshape(p_shape), y1[r].reshape(r_shape),
-                self.geometry, r1a_branch, self.rest_offsets)
-            result = y2, margin
-        if result[1] < TILT_MARGIN_MIN:
-            check_tilt(float(result[1]), self.parameters.z1, t)
-        return result
+        y2, _, _, margin = flatness_kernels.proposition1(
+            y1[R].reshape(R_shape), y1[p].reshape(p_shape), y1[r].reshape(r_shape),
+            self.geometry, r1a_branch, self.rest_offsets)
+        if margin < TILT_MARGIN_MIN:
+            check_tilt(float(margin), self.parameters.z1, t)
+        return y2, margin
 
     def reference_tick(self, t: float, r1a_branch: float, phi_branch: float,
                        branch_tick: bool):
-        """A tick's reference: (``proposition1(t, r1a_branch, for_laws=True)[0]``, on a
+        """A tick's reference: (y2 with R0l and r1a only to the order the laws and Theorem
+        1 read (`flatness_kernels.proposition1_for_laws`; zeros above), on a
         ``branch_tick`` the new phi of `branches`, else None), as one compiled call
         (`flatness_kernels.reference_for_laws`) with the same checks in the same order
         (the tilt, then Theorem 1's margin); with ``screw``, the flat output inside that
-        call (`flatness_kernels.screw_reference_for_laws`, the same bits). r1a's branch is
-        y2's value at r1a_index."""
+        call (`flatness_kernels.screw_reference_for_laws`, the same bits). y2 is a work
+        array that the next call overwrites; r1a's branch is its value at r1a_index."""
         p = self.parameters
         if self.screw is not None:
             tilt, force_margin, phi = flatness_kernels.screw_reference_for_laws(
@@ -156,11 +148,9 @@ class CascadeTick:
         two integrals' moves given (``integrate_position``: `integrating_position` and not
         held; ``integrate_joints``: `integrating_joints`). MultibodyPlant's mass matrix
         and bias term at x come from the model's plant (mass_matrix_and_bias)."""
-        plant, context = self._plant_terms
-        plant.SetPositionsAndVelocities(context, x)
         status, margin = cascade_kernel.laws_tick_into(
             self._command_out, self._diagnostics_out, memory_out, x, y2, memory,
-            plant.CalcMassMatrix(context), plant.CalcBiasTerm(context), integrate_position,
+            *self.decomposition.mass_matrix_and_bias(x), integrate_position,
             integrate_joints, self.config.control_period, FORCE_MARGIN_MIN,
             self.locked_constants, self.shape_constants, self.geometry)
         if status != shape_kernel.OK:

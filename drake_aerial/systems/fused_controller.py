@@ -188,7 +188,7 @@ class FusedController(LeafSystem):
             if branch_tick:
                 next_memory[R1A], next_memory[PHI] = y2[cascade.r1a_index], phi
         x = self._state.Eval(context)
-        integrate_position = self._allocation_status is None or not self._saturated(context)
+        integrate_position = not self._saturated(context)
         discrete = state.get_mutable_discrete_state()
         if self._within_bounds is not None and not self._within_bounds(x, y2[:3]):
             if integrate_position and cascade.integrating_position:
